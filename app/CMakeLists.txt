@@ -1,15 +1,10 @@
-# The renderer (raster + path-tracing paths, denoise integration) is a library of its own so the
-# tests can drive it frame by frame; the executable adds the CLI commands and the viewer.
-add_library(himalaya_app_core STATIC "${CMAKE_CURRENT_SOURCE_DIR}/src/renderer.cpp")
-target_include_directories(himalaya_app_core PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/src")
-target_link_libraries(himalaya_app_core PUBLIC himalaya::passes PRIVATE himalaya::warnings spdlog::spdlog)
-
+# The `himalaya` command-line tool and viewer, thin on top of the modules.
 file(GLOB HIMALAYA_APP_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp")
-list(REMOVE_ITEM HIMALAYA_APP_SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/src/renderer.cpp")
 add_executable(himalaya ${HIMALAYA_APP_SOURCES})
 target_include_directories(himalaya PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/src")
-target_link_libraries(himalaya PRIVATE himalaya_app_core himalaya::passes himalaya::warnings himalaya::shaders
-  CLI11::CLI11 spdlog::spdlog fmt::fmt Threads::Threads)
+target_link_libraries(himalaya PRIVATE himalaya::renderer himalaya::io himalaya::denoise_backends
+  himalaya::denoise_unet himalaya::warnings CLI11::CLI11 spdlog::spdlog fmt::fmt Threads::Threads)
+himalaya_embed_shaders(himalaya ID app SOURCES "${PROJECT_SOURCE_DIR}/shaders/bandwidth_copy.comp")
 
 # The viewer (`himalaya view`): GLFW + Dear ImGui. Debian's static libimgui.a carries the GLFW and
 # Vulkan backends and is built against Debian's libstb (font packing). Without them the command

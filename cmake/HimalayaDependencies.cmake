@@ -11,7 +11,7 @@ find_package(spdlog REQUIRED CONFIG)
 # the library is imported directly.
 find_library(HIMALAYA_DNNL_LIB NAMES dnnl REQUIRED)
 find_path(HIMALAYA_DNNL_INCLUDE NAMES oneapi/dnnl/dnnl.hpp REQUIRED)
-add_library(DNNL::dnnl UNKNOWN IMPORTED)
+add_library(DNNL::dnnl UNKNOWN IMPORTED GLOBAL)
 set_target_properties(DNNL::dnnl PROPERTIES IMPORTED_LOCATION "${HIMALAYA_DNNL_LIB}"
   INTERFACE_INCLUDE_DIRECTORIES "${HIMALAYA_DNNL_INCLUDE}")
 
@@ -24,9 +24,6 @@ if(NOT HIMALAYA_VMA_INCLUDE)
   message(FATAL_ERROR "vk_mem_alloc.h not found: run scripts/setup first "
                       "(looked in ${HIMALAYA_DEPS_PREFIX}/usr/include)")
 endif()
-add_library(himalaya_vma INTERFACE)
-target_include_directories(himalaya_vma SYSTEM INTERFACE
-  $<BUILD_INTERFACE:${HIMALAYA_VMA_INCLUDE}> $<INSTALL_INTERFACE:include/himalaya/third_party>)
 
 find_path(HIMALAYA_TINYGLTF_INCLUDE NAMES tiny_gltf.h REQUIRED)
 find_path(HIMALAYA_STB_INCLUDE NAMES stb_image.h PATH_SUFFIXES stb REQUIRED)
@@ -34,7 +31,10 @@ find_package(nlohmann_json CONFIG REQUIRED)
 
 find_program(HIMALAYA_GLSLC glslc REQUIRED)
 find_program(HIMALAYA_SPIRV_VAL spirv-val REQUIRED)
-find_package(CLI11 CONFIG REQUIRED)
-find_package(glfw3 CONFIG QUIET)
-find_path(HIMALAYA_IMGUI_INCLUDE NAMES imgui.h PATH_SUFFIXES imgui)
-find_library(HIMALAYA_IMGUI_LIB NAMES imgui)
+# The command-line tool and viewer only (HIMALAYA_BUILD_APP).
+if(HIMALAYA_BUILD_APP)
+  find_package(CLI11 CONFIG REQUIRED)
+  find_package(glfw3 CONFIG QUIET)
+  find_path(HIMALAYA_IMGUI_INCLUDE NAMES imgui.h PATH_SUFFIXES imgui)
+  find_library(HIMALAYA_IMGUI_LIB NAMES imgui)
+endif()

@@ -2,16 +2,17 @@
 // memory-bandwidth floor, path-tracing and raster frames) and end-to-end denoise latency.
 // Prints numbers; asserts nothing.
 #include "commands.h"
-#include "renderer.h"
+#include <himalaya/denoise/backends.h>
+#include <himalaya/renderer/renderer.h>
 
-#include <himalaya/framework/builtin_scenes.h>
-#include <himalaya/framework/frame_resources.h>
-#include <himalaya/framework/gpu_transfer.h>
-#include <himalaya/framework/unet/unet_synthetic.h>
+#include <himalaya/scene/builtin_scenes.h>
+#include <himalaya/graph/frame_resources.h>
+#include <himalaya/graph/gpu_transfer.h>
+#include <himalaya/denoise/unet/unet_synthetic.h>
 #include <himalaya/passes/tonemapping_pass.h>
 #include <himalaya/rhi/commands.h>
 #include <himalaya/rhi/timestamps.h>
-#include <himalaya/shaders/registry.h>
+#include <himalaya/shaders_app.h>
 #include <himalaya/rhi/descriptors.h>
 #include <himalaya/rhi/pipeline.h>
 
@@ -79,7 +80,7 @@ Result<double> copy_bandwidth(rhi::Context& ctx, VkDeviceSize bytes, uint32_t it
     rhi::write_storage_buffer(ctx, *set, 0, a->handle());
     rhi::write_storage_buffer(ctx, *set, 1, b->handle());
     rhi::ComputePipelineDesc desc;
-    desc.shader.spirv = shaders::find("bandwidth_copy.comp");
+    desc.shader.spirv = shaders_app::find("bandwidth_copy.comp");
     desc.set_layouts = {layout->handle()};
     desc.push_constants = {{VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(uint32_t)}};
     auto pipeline = rhi::Pipeline::create_compute(ctx, desc);
@@ -87,15 +88,15 @@ Result<double> copy_bandwidth(rhi::Context& ctx, VkDeviceSize bytes, uint32_t it
     auto timer = rhi::GpuTimer::create(ctx, 2 * iterations);
     if (!timer) return timer.error();
     const uint32_t words = uint32_t(bytes / 16);
-    framework::RenderGraph graph(&ctx);
-    framework::ResourceState sa, sb;
-    const framework::BufferId src = graph.import_buffer("src", a->handle(), bytes, sa);
-    const framework::BufferId dst = graph.import_buffer("dst", b->handle(), bytes, sb);
-    graph.add_pass("fill").use(src, framework::Use::kTransferDst).execute([&](VkCommandBuffer cmd) {
+    graph::RenderGraph graph(&ctx);
+    graph::ResourceState sa, sb;
+    const graph::BufferId src = graph.import_buffer("src", a->handle(), bytes, sa);
+    const graph::BufferId dst = graph.import_buffer("dst", b->handle(), bytes, sb);
+    graph.add_pass("fill").use(src, graph::Use::kTransferDst).execute([&](VkCommandBuffer cmd) {
         vkCmdFillBuffer(cmd, a->handle(), 0, VK_WHOLE_SIZE, 0x3f800000u);
     });
     for (uint32_t i = 0; i < iterations; ++i) {
-        graph.add_pass("copy").use(src, framework::Use::kStorageReadCompute).use(dst, framework::Use::kStorageWriteCompute)
+        graph.add_pass("copy").use(src, graph::Use::kStorageReadCompute).use(dst, graph::Use::kStorageWriteCompute)
             .execute([&, i](VkCommandBuffer cmd) {
                 timer->write(cmd, 2 * i, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
                 vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline->handle());
@@ -118,7 +119,7 @@ Result<double> copy_bandwidth(rhi::Context& ctx, VkDeviceSize bytes, uint32_t it
 }
 
 Status bench_tonemap(rhi::Context& ctx, const BenchArgs& args) {
-    auto resources = framework::FrameResources::create(ctx);
+    auto resources = graph::FrameResources::create(ctx);
     if (!resources) return resources.error();
     auto bandwidth = copy_bandwidth(ctx, 256ull << 20, args.iterations);
     if (!bandwidth) return bandwidth.error();
@@ -140,14 +141,14 @@ Status bench_tonemap(rhi::Context& ctx, const BenchArgs& args) {
             if (!dst) return dst.error();
             auto timer = rhi::GpuTimer::create(ctx, 2 * args.iterations);
             if (!timer) return timer.error();
-            framework::ResourceState ss, ds;
-            framework::RenderGraph graph(&ctx);
-            framework::FrameContext frame;
+            graph::ResourceState ss, ds;
+            graph::RenderGraph graph(&ctx);
+            graph::FrameContext frame;
             (*resources)->fill(frame, 0);
             frame.hdr_color = graph.import_image("src", {src->handle(), src->view(), format, size}, ss);
             frame.target = graph.import_image("dst", {dst->handle(), dst->view(), dst->format(), size}, ds,
                                               {false, std::nullopt});
-            graph.add_pass("clear").use(frame.hdr_color, framework::Use::kTransferDst).execute([&](VkCommandBuffer cmd) {
+            graph.add_pass("clear").use(frame.hdr_color, graph::Use::kTransferDst).execute([&](VkCommandBuffer cmd) {
                 const VkClearColorValue value{{0.5f, 1.0f, 2.0f, 1.0f}};
                 const VkImageSubresourceRange range{VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
                 vkCmdClearColorImage(cmd, src->handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &value, 1, &range);
@@ -189,29 +190,29 @@ Status bench_tonemap(rhi::Context& ctx, const BenchArgs& args) {
 Status bench_frame(rhi::Context& ctx, const BenchArgs& args) {
     std::printf("device: %s\n", ctx.info().name.c_str());
     for (const VkExtent2D size : sizes_of(args, {{1920, 1080}})) {
-        for (const RenderMode mode : {RenderMode::kPathTracing, RenderMode::kRaster}) {
-            RenderSettings settings;
+        for (const renderer::RenderMode mode : {renderer::RenderMode::kPathTracing, renderer::RenderMode::kRaster}) {
+            renderer::RenderSettings settings;
             settings.mode = mode;
             settings.target_samples = 0;
             settings.denoise_enabled = false;
-            auto renderer = Renderer::create(ctx, framework::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB, size, settings);
+            auto renderer = renderer::Renderer::create(ctx, scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB, size, settings);
             if (!renderer) return renderer.error();
             auto target = rhi::Image::create(ctx, {size.width, size.height, VK_FORMAT_R8G8B8A8_SRGB,
                                                    VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT, "bench target"});
             if (!target) return target.error();
-            framework::ResourceState ts;
+            graph::ResourceState ts;
             auto timer = rhi::GpuTimer::create(ctx, 2);
             if (!timer) return timer.error();
             auto ring = rhi::FrameRing::create(ctx);
             if (!ring) return ring.error();
-            framework::RenderGraph graph(&ctx);
-            const uint32_t frames = args.frames ? args.frames : (mode == RenderMode::kPathTracing ? 16 : 30);
+            graph::RenderGraph graph(&ctx);
+            const uint32_t frames = args.frames ? args.frames : (mode == renderer::RenderMode::kPathTracing ? 16 : 30);
             std::vector<double> gpu_ms;
             for (uint32_t f = 0; f < frames + 2; ++f) {
                 auto cmd = ring->begin();
                 if (!cmd) return cmd.error();
                 graph.reset();
-                const framework::ImageId t = graph.import_image("target", {target->handle(), target->view(),
+                const graph::ImageId t = graph.import_image("target", {target->handle(), target->view(),
                                                                            target->format(), size},
                                                                 ts, {false, std::nullopt});
                 graph.add_pass("t0").execute([&](VkCommandBuffer c) {
@@ -234,7 +235,7 @@ Status bench_frame(rhi::Context& ctx, const BenchArgs& args) {
                 if (f >= 2) gpu_ms.push_back(timer->ticks_to_ms((*ticks)[1] - (*ticks)[0]));
             }
             const double ms = median(gpu_ms);
-            if (mode == RenderMode::kPathTracing) {
+            if (mode == renderer::RenderMode::kPathTracing) {
                 std::printf("path tracing %ux%u (cornell): %.3f ms/frame GPU (1 spp), %.1f spp/s, %.1f Msamples/s\n",
                             size.width, size.height, ms, 1e3 / ms, double(size.width) * size.height / (ms * 1e3));
             } else {
@@ -245,15 +246,15 @@ Status bench_frame(rhi::Context& ctx, const BenchArgs& args) {
         if (args.denoise) {
             // Main-thread frame time (record + submit + wait for the slot) with and without a denoise
             // in flight: the worker must never stall the render thread.
-            RenderSettings settings;
+            renderer::RenderSettings settings;
             settings.target_samples = 0;
             settings.auto_denoise = true;
             settings.auto_denoise_interval = 16;
-            auto renderer = Renderer::create(ctx, framework::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB, size, settings);
+            auto renderer = renderer::Renderer::create(ctx, scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB, size, settings);
             if (!renderer) return renderer.error();
             auto ring = rhi::FrameRing::create(ctx);
             if (!ring) return ring.error();
-            framework::RenderGraph graph(&ctx);
+            graph::RenderGraph graph(&ctx);
             std::vector<double> busy, idle;
             const uint32_t frames = args.frames ? args.frames * 4 : 240;
             for (uint32_t f = 0; f < frames; ++f) {
@@ -270,7 +271,7 @@ Status bench_frame(rhi::Context& ctx, const BenchArgs& args) {
                 (*renderer)->after_submit(*value);
                 const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
                 const auto state = (*renderer)->stats().denoise_state;
-                if (f >= 4) (state == framework::DenoiseState::kProcessing ? busy : idle).push_back(ms);
+                if (f >= 4) (state == denoise::DenoiseState::kProcessing ? busy : idle).push_back(ms);
             }
             HIMALAYA_TRY(ctx.wait_idle());
             std::printf("main thread %ux%u: no denoise in flight p50 %.3f / p99 %.3f ms (%zu frames); "
@@ -312,7 +313,7 @@ Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
             const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
             const std::filesystem::path path =
                 dir / ("himalaya_synthetic_" + args.synthetic_weights + "_" + std::to_string(stamp) + ".tza");
-            HIMALAYA_TRY(framework::write_synthetic_unet_weights(path, args.synthetic_weights, 9, 1));
+            HIMALAYA_TRY(denoise::write_synthetic_unet_weights(path, args.synthetic_weights, 9, 1));
             synthetic.path = path;
             std::printf("unet weights: synthetic %s, 9 inputs, random (%s): timings measure speed only, not "
                         "quality\n",
@@ -322,26 +323,26 @@ Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
     std::printf("%-8s %-10s %12s %12s %12s %12s %10s %12s %10s\n", "backend", "size", "total ms", "readback ms",
                 "filter ms", "upload ms", "GFLOP/s", "GFLOP/s/core", "MiB");
     for (const std::string& name : args.denoisers) {
-        framework::DenoiseBackendOptions options;
+        denoise::DenoiseBackendOptions options;
         options.name = name;
         options.weights = name == "unet" && !synthetic.path.empty() ? synthetic.path.string() : args.weights;
         options.threads = args.threads;
         const uint32_t threads = options.threads ? options.threads : std::max(1u, std::thread::hardware_concurrency());
-        auto probe = framework::create_denoise_backend(options);
+        auto probe = denoise::create_denoise_backend(options);
         if (!probe) {
             std::printf("%-8s skipped: %s\n", name.c_str(), probe.error().message.c_str());
             continue;
         }
         for (const VkExtent2D size : sizes_of(args, {{512, 512}, {1920, 1080}})) {
-            RenderSettings settings;
+            renderer::RenderSettings settings;
             settings.target_samples = 2;
             settings.auto_denoise = false;
             settings.denoiser = options;
-            auto renderer = Renderer::create(ctx, framework::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB, size, settings);
+            auto renderer = renderer::Renderer::create(ctx, scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB, size, settings);
             if (!renderer) return renderer.error();
             auto ring = rhi::FrameRing::create(ctx);
             if (!ring) return ring.error();
-            framework::RenderGraph graph(&ctx);
+            graph::RenderGraph graph(&ctx);
             std::vector<double> total, readback, filter, upload;
             const uint32_t runs = 3;
             uint32_t done_runs = 0;
@@ -351,7 +352,7 @@ Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
                 if (!cmd) return cmd.error();
                 graph.reset();
                 const auto before = (*renderer)->stats();
-                if (!pending && before.converged && before.denoise_state == framework::DenoiseState::kIdle) {
+                if (!pending && before.converged && before.denoise_state == denoise::DenoiseState::kIdle) {
                     (*renderer)->request_manual_denoise();
                     pending = true;
                 }
@@ -361,7 +362,7 @@ Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
                 graph.execute(*cmd);
                 auto value = ring->submit({}, info->signals);
                 if (!value) return value.error();
-                const bool had_upload = (*renderer)->stats().denoise_state == framework::DenoiseState::kUploadPending;
+                const bool had_upload = (*renderer)->stats().denoise_state == denoise::DenoiseState::kUploadPending;
                 (*renderer)->after_submit(*value);
                 if (had_upload) {
                     const auto t = (*renderer)->stats().denoise_timings;

@@ -3,9 +3,9 @@
 // relative MSE) and a pass/fail threshold for regression scripts.
 #include "commands.h"
 
-#include <himalaya/framework/denoise_backend.h>
-#include <himalaya/framework/image_io.h>
-#include <himalaya/framework/image_metrics.h>
+#include <himalaya/denoise/backends.h>
+#include <himalaya/io/image_io.h>
+#include <himalaya/base/image_metrics.h>
 
 #include <chrono>
 #include <cmath>
@@ -30,26 +30,26 @@ struct DenoiseArgs {
 };
 
 // RGB float view of a 3- or 4-channel image.
-framework::HostImageView view_of(framework::Image& img) {
-    framework::HostImageView v;
+denoise::HostImageView view_of(base::HostImage& img) {
+    denoise::HostImageView v;
     v.data = img.pixels.data();
-    v.format = img.channels == 4 ? framework::PixelFormat::kFloat4 : framework::PixelFormat::kFloat3;
+    v.format = img.channels == 4 ? denoise::PixelFormat::kFloat4 : denoise::PixelFormat::kFloat3;
     v.width = img.width;
     v.height = img.height;
     return v;
 }
 
-Result<framework::Image> to_rgb(framework::Image img, const std::string& what) {
+Result<base::HostImage> to_rgb(base::HostImage img, const std::string& what) {
     if (img.channels == 3) return img;
     if (img.channels == 4) {
-        framework::Image rgb(img.width, img.height, 3);
+        base::HostImage rgb(img.width, img.height, 3);
         for (size_t i = 0; i < img.pixel_count(); ++i) {
             for (int c = 0; c < 3; ++c) rgb.pixels[i * 3 + c] = img.pixels[i * 4 + c];
         }
         return rgb;
     }
     if (img.channels == 1) {
-        framework::Image rgb(img.width, img.height, 3);
+        base::HostImage rgb(img.width, img.height, 3);
         for (size_t i = 0; i < img.pixel_count(); ++i) {
             for (int c = 0; c < 3; ++c) rgb.pixels[i * 3 + c] = img.pixels[i];
         }
@@ -75,31 +75,31 @@ Status run_denoise(const DenoiseArgs& args) {
     }
     if (args.max_error >= 0.0 && args.ref.empty()) return make_error(ErrorCode::kInvalidArgument, "--maxerror needs --ref");
 
-    framework::DenoiseInputs inputs;
+    io::DenoiseInputs inputs;
     std::string color_name = args.input.empty() ? args.color : args.input;
     if (!args.input.empty()) {
-        auto read = framework::read_denoise_inputs(args.input);
+        auto read = io::read_denoise_inputs(args.input);
         if (!read) return read.error();
         inputs = std::move(*read);
     } else {
-        auto c = framework::read_image(args.color);
+        auto c = io::read_image(args.color);
         if (!c) return c.error();
         inputs.color = std::move(*c);
         if (!args.albedo.empty()) {
-            auto a = framework::read_image(args.albedo);
+            auto a = io::read_image(args.albedo);
             if (!a) return a.error();
             inputs.albedo = std::move(*a);
         }
         if (!args.normal.empty()) {
-            auto n = framework::read_image(args.normal);
+            auto n = io::read_image(args.normal);
             if (!n) return n.error();
             inputs.normal = std::move(*n);
         }
     }
     auto color = to_rgb(std::move(inputs.color), color_name);
     if (!color) return color.error();
-    framework::Image albedo, normal;
-    auto check_size = [&](const framework::Image& img, const std::string& name) -> Status {
+    base::HostImage albedo, normal;
+    auto check_size = [&](const base::HostImage& img, const std::string& name) -> Status {
         if (img.width != color->width || img.height != color->height) {
             return make_error(ErrorCode::kInvalidArgument, name + " is " + std::to_string(img.width) + "x" +
                                                                std::to_string(img.height) + " but color is " +
@@ -120,9 +120,9 @@ Status run_denoise(const DenoiseArgs& args) {
         normal = std::move(*n);
         HIMALAYA_TRY(check_size(normal, args.normal.empty() ? "normal" : args.normal));
     }
-    framework::Image reference;
+    base::HostImage reference;
     if (!args.ref.empty()) {
-        auto r = framework::read_image(args.ref);
+        auto r = io::read_image(args.ref);
         if (!r) return r.error();
         auto rgb = to_rgb(std::move(*r), args.ref);
         if (!rgb) return rgb.error();
@@ -130,21 +130,21 @@ Status run_denoise(const DenoiseArgs& args) {
         HIMALAYA_TRY(check_size(reference, args.ref));
     }
 
-    framework::DenoiseBackendOptions options;
+    denoise::DenoiseBackendOptions options;
     options.name = args.denoiser;
     options.weights = args.weights;
     options.quality = args.quality;
     options.threads = args.threads;
-    auto backend = framework::create_denoise_backend(options);
+    auto backend = denoise::create_denoise_backend(options);
     if (!backend) return backend.error();
 
     // Quality of the input, measured before the backend runs (a backend may sanitize in place).
     const float exposure = std::exp2(args.ev);
-    framework::ImageQuality in_quality;
-    if (!reference.empty()) in_quality = framework::measure_quality(*color, reference, exposure);
+    base::ImageQuality in_quality;
+    if (!reference.empty()) in_quality = base::measure_quality(*color, reference, exposure);
 
-    framework::Image output(color->width, color->height, 3);
-    framework::DenoiseRequest request;
+    base::HostImage output(color->width, color->height, 3);
+    denoise::DenoiseRequest request;
     request.color = view_of(*color);
     if (!albedo.empty()) request.albedo = view_of(albedo);
     if (!normal.empty()) request.normal = view_of(normal);
@@ -152,7 +152,7 @@ Status run_denoise(const DenoiseArgs& args) {
     request.hdr = true;
     request.clean_aux = !args.noisy_aux;
     Progress progress("denoising", 100, "%");
-    framework::DenoiseControl control;
+    denoise::DenoiseControl control;
     control.progress = [&progress](float f) { progress.update(uint64_t(std::lround(f * 100.0f))); };
     const auto t0 = std::chrono::steady_clock::now();
     HIMALAYA_TRY((*backend)->denoise(request, control));
@@ -160,7 +160,7 @@ Status run_denoise(const DenoiseArgs& args) {
     progress.finish();
 
     if (out_ext == "png") {
-        const framework::Image display = framework::display_transform(output, exposure);
+        const base::HostImage display = base::display_transform(output, exposure);
         std::vector<uint8_t> rgba(display.pixel_count() * 4);
         for (size_t i = 0; i < display.pixel_count(); ++i) {
             for (int c = 0; c < 3; ++c) {
@@ -168,17 +168,17 @@ Status run_denoise(const DenoiseArgs& args) {
             }
             rgba[i * 4 + 3] = 255;
         }
-        HIMALAYA_TRY(framework::write_png_rgba8(args.output, output.width, output.height, rgba.data(), size_t(output.width) * 4));
+        HIMALAYA_TRY(io::write_png_rgba8(args.output, output.width, output.height, rgba.data(), size_t(output.width) * 4));
     } else {
-        HIMALAYA_TRY(framework::write_image(args.output, output));
+        HIMALAYA_TRY(io::write_image(args.output, output));
     }
     std::fprintf(stderr, "himalaya: denoised %s (%ux%u, %s%s) in %.3f s -> %s\n", color_name.c_str(), color->width,
                  color->height, std::string((*backend)->name()).c_str(),
                  normal.empty() ? (albedo.empty() ? ", color only" : ", color+albedo") : ", color+albedo+normal", seconds,
                  args.output.c_str());
     if (!reference.empty()) {
-        const framework::ImageQuality& in_q = in_quality;
-        const framework::ImageQuality out_q = framework::measure_quality(output, reference, exposure);
+        const base::ImageQuality& in_q = in_quality;
+        const base::ImageQuality out_q = base::measure_quality(output, reference, exposure);
         std::printf("input:    PSNR %.2f dB  SSIM %.4f  relMSE %.6f\n", in_q.psnr, in_q.ssim, in_q.relative_mse);
         std::printf("denoised: PSNR %.2f dB  SSIM %.4f  relMSE %.6f\n", out_q.psnr, out_q.ssim, out_q.relative_mse);
         if (args.max_error >= 0.0 && out_q.relative_mse > args.max_error) {

@@ -2,11 +2,11 @@
 // accumulation and denoising, or the raster path) and writes PNG (tonemapped) or EXR/PFM (linear HDR).
 #include "commands.h"
 #include "render_args.h"
-#include "renderer.h"
+#include <himalaya/renderer/renderer.h>
 
-#include <himalaya/framework/builtin_scenes.h>
-#include <himalaya/framework/gpu_transfer.h>
-#include <himalaya/framework/image_io.h>
+#include <himalaya/scene/builtin_scenes.h>
+#include <himalaya/graph/gpu_transfer.h>
+#include <himalaya/io/image_io.h>
 #include <himalaya/rhi/commands.h>
 
 #include <cstdio>
@@ -44,8 +44,8 @@ Status check_output_path(const std::filesystem::path& path, bool allow_png) {
     return {};
 }
 
-framework::Image drop_alpha(const framework::Image& rgba) {
-    framework::Image rgb(rgba.width, rgba.height, 3);
+base::HostImage drop_alpha(const base::HostImage& rgba) {
+    base::HostImage rgb(rgba.width, rgba.height, 3);
     for (size_t i = 0; i < rgba.pixel_count(); ++i) {
         for (int c = 0; c < 3; ++c) rgb.pixels[i * 3 + c] = rgba.pixels[i * rgba.channels + c];
     }
@@ -56,16 +56,16 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
     const std::filesystem::path output(args.output);
     HIMALAYA_TRY(check_output_path(output, true));
     if (args.common.spp == 0) return make_error(ErrorCode::kInvalidArgument, "--spp must be at least 1");
-    auto base = make_render_settings(args.common);
-    if (!base) return base.error();
+    auto parsed = make_render_settings(args.common);
+    if (!parsed) return parsed.error();
     if (!args.aov_dir.empty() && !std::filesystem::is_directory(args.aov_dir)) {
         return make_error(ErrorCode::kNotFound, "AOV folder '" + args.aov_dir + "' does not exist");
     }
-    auto scene = framework::load_scene(args.common.scene);
+    auto scene = scene::load_scene(args.common.scene);
     if (!scene) return scene.error();
 
-    RenderSettings settings = *base;
-    settings.denoise_enabled = settings.denoise_enabled && settings.mode == RenderMode::kPathTracing;
+    renderer::RenderSettings settings = *parsed;
+    settings.denoise_enabled = settings.denoise_enabled && settings.mode == renderer::RenderMode::kPathTracing;
     settings.auto_denoise = true;
     settings.auto_denoise_interval = args.common.spp;  // offline: only the final, converged image is denoised
 
@@ -75,7 +75,7 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
     const VkExtent2D extent{args.common.width, args.common.height};
     const passes::OffscreenTonemapTarget offscreen = passes::preferred_offscreen_target(c);
     const VkFormat target_format = offscreen.format;
-    auto renderer = Renderer::create(c, std::move(*scene), target_format, extent, settings, offscreen.path);
+    auto renderer = renderer::Renderer::create(c, std::move(*scene), target_format, extent, settings, offscreen.path);
     if (!renderer) return renderer.error();
     const VkImageUsageFlags target_usage = offscreen.path == passes::TonemapPath::kCompute
                                                ? VK_IMAGE_USAGE_STORAGE_BIT
@@ -83,12 +83,12 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
     auto target = rhi::Image::create(c, {args.common.width, args.common.height, target_format,
                                          target_usage | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, "LDR target"});
     if (!target) return target.error();
-    framework::ResourceState target_state;
+    graph::ResourceState target_state;
     auto ring = rhi::FrameRing::create(c);
     if (!ring) return ring.error();
-    framework::RenderGraph graph(&c);
+    graph::RenderGraph graph(&c);
 
-    const bool path_tracing = settings.mode == RenderMode::kPathTracing;
+    const bool path_tracing = settings.mode == renderer::RenderMode::kPathTracing;
     Progress progress(path_tracing ? "rendering" : "rasterizing", path_tracing ? args.common.spp : 1, "spp");
     const bool want_png = extension_of(output) == "png";
     bool done = false;
@@ -97,7 +97,7 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
         auto cmd = ring->begin();
         if (!cmd) return cmd.error();
         graph.reset();
-        std::optional<framework::ImageId> target_id;
+        std::optional<graph::ImageId> target_id;
         if (last && want_png) {
             target_id = graph.import_image("LDR target", {target->handle(), target->view(), target->format(), extent},
                                            target_state, {false, std::nullopt});
@@ -121,38 +121,38 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
     }
     progress.finish();
     HIMALAYA_TRY(c.wait_idle());
-    const RendererStats stats = (*renderer)->stats();
+    const renderer::RendererStats stats = (*renderer)->stats();
     if (!stats.denoise_error.empty() && settings.denoise_enabled) {
         return make_error(ErrorCode::kInternal, "denoising failed: " + stats.denoise_error);
     }
 
     if (want_png) {
-        auto bytes = framework::download_texels(c, {target->handle(), target->view(), target->format(), extent}, target_state);
+        auto bytes = graph::download_texels(c, {target->handle(), target->view(), target->format(), extent}, target_state);
         if (!bytes) return bytes.error();
-        HIMALAYA_TRY(framework::write_png_rgba8(output, args.common.width, args.common.height,
+        HIMALAYA_TRY(io::write_png_rgba8(output, args.common.width, args.common.height,
                                                 reinterpret_cast<const uint8_t*>(bytes->data()), size_t(args.common.width) * 4));
     } else {
         auto hdr = (*renderer)->read_display_hdr();
         if (!hdr) return hdr.error();
-        HIMALAYA_TRY(framework::write_image(output, drop_alpha(*hdr)));
+        HIMALAYA_TRY(io::write_image(output, drop_alpha(*hdr)));
     }
     if (!args.aov_dir.empty()) {
         if (!path_tracing) return make_error(ErrorCode::kInvalidArgument, "--aov needs --mode pt");
-        const std::pair<const char*, Renderer::Aov> aovs[] = {
-            {"color", Renderer::Aov::kColor}, {"albedo", Renderer::Aov::kAlbedo}, {"normal", Renderer::Aov::kNormal}};
+        const std::pair<const char*, renderer::Renderer::Aov> aovs[] = {
+            {"color", renderer::Renderer::Aov::kColor}, {"albedo", renderer::Renderer::Aov::kAlbedo}, {"normal", renderer::Renderer::Aov::kNormal}};
         for (const auto& [name, aov] : aovs) {
             auto img = (*renderer)->read_aov(aov);
             if (!img) return img.error();
-            const framework::Image rgb = drop_alpha(*img);
+            const base::HostImage rgb = drop_alpha(*img);
             for (const char* ext : {".exr", ".pfm"}) {
-                HIMALAYA_TRY(framework::write_image(std::filesystem::path(args.aov_dir) / (std::string(name) + ext), rgb));
+                HIMALAYA_TRY(io::write_image(std::filesystem::path(args.aov_dir) / (std::string(name) + ext), rgb));
             }
         }
     }
     if (!args.quiet) {
         std::fprintf(stderr, "himalaya: wrote %s (%ux%u, %s, %u spp, source %s, device %s)\n", output.string().c_str(),
                      args.common.width, args.common.height, path_tracing ? "path traced" : "raster", stats.sample_count,
-                     display_source_name(stats.source), c.info().name.c_str());
+                     renderer::display_source_name(stats.source), c.info().name.c_str());
     }
     return {};
 }

@@ -1,9 +1,9 @@
 // himalaya tonemap: runs the real Vulkan TonemappingPass on an HDR file and writes the 8-bit sRGB PNG.
 #include "commands.h"
 
-#include <himalaya/framework/frame_resources.h>
-#include <himalaya/framework/gpu_transfer.h>
-#include <himalaya/framework/image_io.h>
+#include <himalaya/graph/frame_resources.h>
+#include <himalaya/graph/gpu_transfer.h>
+#include <himalaya/io/image_io.h>
 #include <himalaya/passes/offscreen_tonemap.h>
 
 #include <cmath>
@@ -29,27 +29,27 @@ Status run_tonemap(const TonemapArgs& args, const CommonOptions& common) {
         return make_error(ErrorCode::kInvalidArgument, "output '" + args.output + "': expected a .png file");
     }
     if (!std::isfinite(args.ev)) return make_error(ErrorCode::kInvalidArgument, "--ev must be finite");
-    auto image = framework::read_image(args.input);
+    auto image = io::read_image(args.input);
     if (!image) return image.error();
     auto ctx = make_context(common);
     if (!ctx) return ctx.error();
-    auto resources = framework::FrameResources::create(**ctx);
+    auto resources = graph::FrameResources::create(**ctx);
     if (!resources) return resources.error();
     const passes::OffscreenTonemapTarget offscreen = passes::preferred_offscreen_target(**ctx);
     auto pass = passes::TonemappingPass::create(**ctx, **resources, offscreen.format, offscreen.path);
     if (!pass) return pass.error();
-    framework::ResourceState state;
-    auto gpu = framework::upload_image(**ctx, *image, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, state,
+    graph::ResourceState state;
+    auto gpu = graph::upload_image(**ctx, *image, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, state,
                                        "tonemap input");
     if (!gpu) return gpu.error();
     auto ldr = passes::tonemap_offscreen(**ctx, **resources, **pass,
                                          {gpu->handle(), gpu->view(), gpu->format(), gpu->extent()}, state,
-                                         {framework::exposure_from_ev(args.ev), args.debug_mode});
+                                         {graph::exposure_from_ev(args.ev), args.debug_mode});
     if (!ldr) return ldr.error();
     if ((*ctx)->validation_message_count() > 0) {
         return make_error(ErrorCode::kInternal, "validation layer reported: " + (*ctx)->last_validation_message());
     }
-    return framework::write_png_rgba8(args.output, image->width, image->height, ldr->data(), size_t(image->width) * 4);
+    return io::write_png_rgba8(args.output, image->width, image->height, ldr->data(), size_t(image->width) * 4);
 }
 
 }  // namespace

@@ -6,7 +6,7 @@
 #ifdef HIMALAYA_HAS_VIEWER
 #include "viewer.h"
 
-#include <himalaya/framework/denoise_backend.h>
+#include <himalaya/denoise/denoise_backend.h>
 #endif
 
 #include <cstdio>

@@ -1,6 +1,6 @@
 #include "render_args.h"
 
-#include <himalaya/framework/denoise_backend.h>
+#include <himalaya/denoise/backends.h>
 
 namespace himalaya::app {
 
@@ -19,7 +19,7 @@ void add_render_options(CLI::App* cmd, RenderArgs& args, const char* spp_help) {
     cmd->add_option("--weights", args.weights, "UNet weights (.tza file or folder; default HIMALAYA_WEIGHTS)");
 }
 
-Result<RenderSettings> make_render_settings(const RenderArgs& args) {
+Result<renderer::RenderSettings> make_render_settings(const RenderArgs& args) {
     if (args.mode != "pt" && args.mode != "raster") {
         return make_error(ErrorCode::kInvalidArgument, "--mode must be 'pt' or 'raster', not '" + args.mode + "'");
     }
@@ -30,8 +30,8 @@ Result<RenderSettings> make_render_settings(const RenderArgs& args) {
         return make_error(ErrorCode::kInvalidArgument, "size " + std::to_string(args.width) + "x" +
                                                            std::to_string(args.height) + " is out of range (1..16384)");
     }
-    RenderSettings s;
-    s.mode = args.mode == "pt" ? RenderMode::kPathTracing : RenderMode::kRaster;
+    renderer::RenderSettings s;
+    s.mode = args.mode == "pt" ? renderer::RenderMode::kPathTracing : renderer::RenderMode::kRaster;
     s.ev = args.ev;
     s.debug_render_mode = args.debug_mode;
     s.target_samples = args.spp;
@@ -41,7 +41,7 @@ Result<RenderSettings> make_render_settings(const RenderArgs& args) {
     s.denoiser.name = args.denoiser;
     s.denoiser.weights = args.weights;
     if (s.denoise_enabled) {
-        auto probe = framework::create_denoise_backend(s.denoiser);
+        auto probe = denoise::create_denoise_backend(s.denoiser);
         if (!probe) return probe.error();
     }
     return s;

@@ -1,7 +1,7 @@
 #pragma once
 // The flags `render` and `view` share (scene, mode, size, samples, exposure, path tracing,
 // denoising), declared and validated in one place.
-#include "renderer.h"
+#include <himalaya/renderer/renderer.h>
 
 #include <CLI/CLI.hpp>
 
@@ -30,6 +30,6 @@ void add_render_options(CLI::App* cmd, RenderArgs& args, const char* spp_help);
 
 // Validates the flags (one clear error per bad value) and builds the renderer settings; probes the
 // denoiser backend so a missing backend fails before any rendering or window.
-[[nodiscard]] Result<RenderSettings> make_render_settings(const RenderArgs& args);
+[[nodiscard]] Result<renderer::RenderSettings> make_render_settings(const RenderArgs& args);
 
 }  // namespace himalaya::app

@@ -1,7 +1,7 @@
 #include "viewer.h"
 
-#include <himalaya/framework/gpu_transfer.h>
-#include <himalaya/framework/image_io.h>
+#include <himalaya/graph/gpu_transfer.h>
+#include <himalaya/io/image_io.h>
 #include <himalaya/rhi/commands.h>
 #include <himalaya/rhi/image.h>
 #include <himalaya/rhi/swapchain.h>
@@ -43,8 +43,8 @@ glm::vec3 pitch_clamped(const glm::vec3& dir, const glm::vec3& up, const glm::ve
 
 }  // namespace
 
-framework::Camera CameraController::orbit(const framework::Camera& camera, float yaw, float pitch) {
-    framework::Camera c = camera;
+scene::Camera CameraController::orbit(const scene::Camera& camera, float yaw, float pitch) {
+    scene::Camera c = camera;
     glm::vec3 offset = camera.position - camera.target;
     offset = rotate_about(offset, camera.up, yaw);
     const glm::vec3 right = glm::normalize(glm::cross(-offset, camera.up));
@@ -53,8 +53,8 @@ framework::Camera CameraController::orbit(const framework::Camera& camera, float
     return c;
 }
 
-framework::Camera CameraController::dolly(const framework::Camera& camera, float factor) {
-    framework::Camera c = camera;
+scene::Camera CameraController::dolly(const scene::Camera& camera, float factor) {
+    scene::Camera c = camera;
     const glm::vec3 offset = camera.position - camera.target;
     const float distance = glm::length(offset);
     const float next = std::max(distance * factor, 1e-3f);
@@ -62,8 +62,8 @@ framework::Camera CameraController::dolly(const framework::Camera& camera, float
     return c;
 }
 
-framework::Camera CameraController::look(const framework::Camera& camera, float yaw, float pitch) {
-    framework::Camera c = camera;
+scene::Camera CameraController::look(const scene::Camera& camera, float yaw, float pitch) {
+    scene::Camera c = camera;
     glm::vec3 dir = camera.target - camera.position;
     const float distance = glm::length(dir);
     dir = rotate_about(dir, camera.up, yaw);
@@ -73,17 +73,17 @@ framework::Camera CameraController::look(const framework::Camera& camera, float 
     return c;
 }
 
-framework::Camera CameraController::translate(const framework::Camera& camera, const glm::vec3& local) {
-    framework::Camera c = camera;
+scene::Camera CameraController::translate(const scene::Camera& camera, const glm::vec3& local) {
+    scene::Camera c = camera;
     const glm::vec3 delta = camera.right() * local.x + glm::normalize(camera.up) * local.y + camera.forward() * local.z;
     c.position += delta;
     c.target += delta;
     return c;
 }
 
-framework::Camera CameraController::focus(const framework::Camera& camera, const framework::Aabb& bounds) {
+scene::Camera CameraController::focus(const scene::Camera& camera, const scene::Aabb& bounds) {
     if (!(bounds.min.x <= bounds.max.x)) return camera;  // empty scene
-    framework::Camera c = camera;
+    scene::Camera c = camera;
     const glm::vec3 center = 0.5f * (bounds.min + bounds.max);
     const float radius = std::max(0.5f * glm::length(bounds.max - bounds.min), 1e-3f);
     const float half_fov = glm::radians(std::clamp(camera.vertical_fov_degrees, 1.0f, 170.0f)) * 0.5f;
@@ -157,7 +157,7 @@ public:
     Viewer(const ViewerOptions& options, rhi::Context& ctx) : options_(options), ctx_(ctx) {}
     ~Viewer();
 
-    [[nodiscard]] Status init(framework::Scene scene);
+    [[nodiscard]] Status init(scene::Scene scene);
     [[nodiscard]] Status run();
 
 private:
@@ -185,12 +185,12 @@ private:
     rhi::Context& ctx_;
     Window window_;
     std::unique_ptr<rhi::Swapchain> swapchain_;
-    std::unique_ptr<Renderer> renderer_;
+    std::unique_ptr<renderer::Renderer> renderer_;
     rhi::FrameRing ring_;
-    framework::RenderGraph graph_{&ctx_};
-    std::vector<framework::ResourceState> image_states_;
+    graph::RenderGraph graph_{&ctx_};
+    std::vector<graph::ResourceState> image_states_;
     rhi::Image shot_target_;
-    framework::ResourceState shot_state_;
+    graph::ResourceState shot_state_;
     VkPresentModeKHR present_mode_ = VK_PRESENT_MODE_FIFO_KHR;
     VkExtent2D window_extent_{};  // framebuffer size the swapchain was last built for
     bool swapchain_dirty_ = false;
@@ -209,7 +209,7 @@ private:
     std::array<bool, GLFW_KEY_LAST + 1> key_down_{};
     double scroll_ = 0.0;
     std::vector<std::string> dropped_;
-    framework::Camera camera_;
+    scene::Camera camera_;
 
     // Statistics
     uint64_t frames_ = 0;
@@ -242,7 +242,7 @@ Viewer::~Viewer() {
     ctx_.collect();
 }
 
-Status Viewer::init(framework::Scene scene) {
+Status Viewer::init(scene::Scene scene) {
     glfwWindowHint(GLFW_CLIENT_API, GLFW_NO_API);
     glfwWindowHint(GLFW_RESIZABLE, GLFW_TRUE);
     const std::string title = "himalaya view: " + options_.scene;
@@ -270,7 +270,7 @@ Status Viewer::init(framework::Scene scene) {
     image_states_.resize(swapchain_->image_count());
 
     // A UNORM swapchain makes the tonemapping pass encode sRGB itself.
-    auto renderer = Renderer::create(ctx_, std::move(scene), swapchain_->format(), swapchain_->extent(), options_.settings);
+    auto renderer = renderer::Renderer::create(ctx_, std::move(scene), swapchain_->format(), swapchain_->extent(), options_.settings);
     if (!renderer) return renderer.error();
     renderer_ = std::move(*renderer);
     camera_ = renderer_->camera();
@@ -406,7 +406,7 @@ void Viewer::handle_drops() {
             set_message("dropped '" + path + "': only .gltf and .glb files can be loaded", true);
             continue;
         }
-        auto scene = framework::load_scene(path);
+        auto scene = scene::load_scene(path);
         if (!scene) {
             set_message(scene.error().message, true);
             continue;
@@ -434,7 +434,7 @@ void Viewer::handle_input(float dt) {
         return edge && keys_free;
     };
 
-    framework::Camera cam = camera_;
+    scene::Camera cam = camera_;
     double x = 0.0, y = 0.0;
     glfwGetCursorPos(w, &x, &y);
     const bool left = glfwGetMouseButton(w, GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
@@ -458,7 +458,7 @@ void Viewer::handle_input(float dt) {
         scroll_ = 0.0;
     }
     if (keys_free) {
-        const framework::Aabb& b = renderer_->scene().bounds;
+        const scene::Aabb& b = renderer_->scene().bounds;
         const float size = b.min.x <= b.max.x ? glm::length(b.max - b.min) : 1.0f;
         float speed = 0.5f * size * dt;
         if (glfwGetKey(w, GLFW_KEY_LEFT_SHIFT) == GLFW_PRESS) speed *= 4.0f;
@@ -506,15 +506,15 @@ void Viewer::build_panel() {
         ImGui::SetNextWindowSize(ImVec2(420, 0), ImGuiCond_FirstUseEver);
         ImGui::Begin("Himalaya", &show_panel_);
         ImGui::PushItemWidth(200.0f);
-        RenderSettings s = renderer_->settings();
-        const RendererStats stats = renderer_->stats();
+        renderer::RenderSettings s = renderer_->settings();
+        const renderer::RendererStats stats = renderer_->stats();
 
         if (ImGui::CollapsingHeader("Rendering", ImGuiTreeNodeFlags_DefaultOpen)) {
-            int mode = s.mode == RenderMode::kPathTracing ? 0 : 1;
+            int mode = s.mode == renderer::RenderMode::kPathTracing ? 0 : 1;
             ImGui::RadioButton("path tracing", &mode, 0);
             ImGui::SameLine();
             ImGui::RadioButton("raster", &mode, 1);
-            s.mode = mode == 0 ? RenderMode::kPathTracing : RenderMode::kRaster;
+            s.mode = mode == 0 ? renderer::RenderMode::kPathTracing : renderer::RenderMode::kRaster;
             ImGui::SliderFloat("exposure (EV)", &s.ev, -10.0f, 10.0f, "%.2f");
             ImGui::Text("multiplier: x%.4g", double(std::exp2(s.ev)));
             int debug = int(std::min<uint32_t>(s.debug_render_mode, 7));
@@ -559,8 +559,8 @@ void Viewer::build_panel() {
             }
             ImGui::TextDisabled(".tza file or folder (unet); Enter applies");
             if (ImGui::Button("Denoise now")) renderer_->request_manual_denoise();
-            ImGui::Text("state: %s, shown: %s", framework::denoise_state_name(stats.denoise_state),
-                        display_source_name(stats.source));
+            ImGui::Text("state: %s, shown: %s", denoise::denoise_state_name(stats.denoise_state),
+                        renderer::display_source_name(stats.source));
             if (stats.denoised_sample_count > 0) ImGui::Text("denoised image: %u spp", stats.denoised_sample_count);
             const auto& t = stats.denoise_timings;
             ImGui::Text("last: readback wait %.1f ms, filter %.1f ms, upload %.1f ms", t.readback_wait_ms, t.filter_ms,
@@ -573,7 +573,7 @@ void Viewer::build_panel() {
             }
         }
         if (ImGui::CollapsingHeader("Statistics", ImGuiTreeNodeFlags_DefaultOpen)) {
-            if (s.mode == RenderMode::kPathTracing) {
+            if (s.mode == renderer::RenderMode::kPathTracing) {
                 ImGui::Text("samples: %u / %u%s", stats.sample_count, s.target_samples, stats.converged ? " (converged)" : "");
                 ImGui::Text("samples/s: %.1f", samples_per_second_);
             }
@@ -633,10 +633,10 @@ Status Viewer::render_frame() {
     auto cmd = ring_.begin();
     if (!cmd) return cmd.error();
     graph_.reset();
-    framework::ResourceState& state = image_states_.at(image.index);
-    state = framework::swapchain_acquire_state();
+    graph::ResourceState& state = image_states_.at(image.index);
+    state = graph::swapchain_acquire_state();
     const VkExtent2D extent = swapchain_->extent();
-    const framework::ImageId target =
+    const graph::ImageId target =
         graph_.import_image("swapchain", {image.image, image.view, swapchain_->format(), extent}, state,
                             {false, VK_IMAGE_LAYOUT_PRESENT_SRC_KHR});
     auto submit_info = renderer_->record(graph_, slot, target);
@@ -645,7 +645,7 @@ Status Viewer::render_frame() {
         VkFramebuffer fb = framebuffers_.at(image.index);
         VkRenderPass rp = render_pass_;
         graph_.add_pass("Dear ImGui")
-            .use(target, framework::Use::kColorAttachmentReadWrite)
+            .use(target, graph::Use::kColorAttachmentReadWrite)
             .execute([fb, rp, extent](VkCommandBuffer c) {
                 VkRenderPassBeginInfo begin{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};
                 begin.renderPass = rp;
@@ -694,8 +694,8 @@ Status Viewer::save_screenshot(const std::filesystem::path& path) {
     auto cmd = ring_.begin();
     if (!cmd) return cmd.error();
     graph_.reset();
-    const framework::ImportedImage imported{shot_target_.handle(), shot_target_.view(), format, extent};
-    const framework::ImageId target = graph_.import_image("screenshot", imported, shot_state_, {false, std::nullopt});
+    const graph::ImportedImage imported{shot_target_.handle(), shot_target_.view(), format, extent};
+    const graph::ImageId target = graph_.import_image("screenshot", imported, shot_state_, {false, std::nullopt});
     auto submit_info = renderer_->record(graph_, slot, target);
     if (!submit_info) return submit_info.error();
     HIMALAYA_TRY(graph_.compile());
@@ -704,13 +704,13 @@ Status Viewer::save_screenshot(const std::filesystem::path& path) {
     if (!value) return value.error();
     renderer_->after_submit(*value);
     HIMALAYA_TRY(ctx_.wait(*value));
-    auto bytes = framework::download_texels(ctx_, imported, shot_state_);
+    auto bytes = graph::download_texels(ctx_, imported, shot_state_);
     if (!bytes) return bytes.error();
     auto* rgba = reinterpret_cast<uint8_t*>(bytes->data());
     if (format == VK_FORMAT_B8G8R8A8_SRGB || format == VK_FORMAT_B8G8R8A8_UNORM) {
         for (size_t i = 0; i + 3 < bytes->size(); i += 4) std::swap(rgba[i], rgba[i + 2]);
     }
-    return framework::write_png_rgba8(path, extent.width, extent.height, rgba, size_t(extent.width) * 4);
+    return io::write_png_rgba8(path, extent.width, extent.height, rgba, size_t(extent.width) * 4);
 }
 
 Status Viewer::apply_test_resize() {
@@ -787,7 +787,7 @@ Status Viewer::run() {
         }
     }
     HIMALAYA_TRY(ctx_.wait_idle());
-    const RendererStats stats = renderer_->stats();
+    const renderer::RendererStats stats = renderer_->stats();
     if (options_.frames && !stats.denoise_error.empty() && renderer_->settings().denoise_enabled) {
         return make_error(ErrorCode::kInternal, "denoising failed: " + stats.denoise_error);
     }
@@ -800,7 +800,7 @@ Status run_viewer(const ViewerOptions& options, const CommonOptions& common) {
     const char* display = std::getenv("DISPLAY");
     const char* wayland = std::getenv("WAYLAND_DISPLAY");
     if ((!display || !*display) && (!wayland || !*wayland)) return no_display("DISPLAY and WAYLAND_DISPLAY are unset");
-    auto scene = framework::load_scene(options.scene);
+    auto scene = scene::load_scene(options.scene);
     if (!scene) return scene.error();
 
     glfwSetErrorCallback(&on_glfw_error);

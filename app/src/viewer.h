@@ -6,7 +6,7 @@
 // Threading: everything runs on the calling (main) thread, which GLFW requires; the Denoiser's
 // worker stays inside the Renderer.
 #include "cli_common.h"
-#include "renderer.h"
+#include <himalaya/renderer/renderer.h>
 
 #include <optional>
 #include <string>
@@ -15,7 +15,7 @@ namespace himalaya::app {
 
 struct ViewerOptions {
     std::string scene = "cornell";  // cornell, furnace or a .gltf/.glb file
-    RenderSettings settings;
+    renderer::RenderSettings settings;
     uint32_t width = 1280;  // initial window size in pixels
     uint32_t height = 720;
     bool ui = true;  // false: no panel (screenshots never contain it anyway)
@@ -41,15 +41,15 @@ struct ViewerOptions {
 class CameraController {
 public:
     // Rotates the position around the target (yaw about `up`, pitch towards it, kept off the pole).
-    static framework::Camera orbit(const framework::Camera& camera, float yaw, float pitch);
+    static scene::Camera orbit(const scene::Camera& camera, float yaw, float pitch);
     // Moves the position towards the target by `factor` of the distance (< 1 closer).
-    static framework::Camera dolly(const framework::Camera& camera, float factor);
+    static scene::Camera dolly(const scene::Camera& camera, float factor);
     // Turns the view direction around the position (fly mode); the target follows.
-    static framework::Camera look(const framework::Camera& camera, float yaw, float pitch);
+    static scene::Camera look(const scene::Camera& camera, float yaw, float pitch);
     // Moves position and target by `local` = (right, up, forward) in scene units.
-    static framework::Camera translate(const framework::Camera& camera, const glm::vec3& local);
+    static scene::Camera translate(const scene::Camera& camera, const glm::vec3& local);
     // Looks at the centre of `bounds` from the current direction, at a distance that frames it.
-    static framework::Camera focus(const framework::Camera& camera, const framework::Aabb& bounds);
+    static scene::Camera focus(const scene::Camera& camera, const scene::Aabb& bounds);
 };
 
 }  // namespace himalaya::app

@@ -1,7 +1,7 @@
 // End-to-end tests of the real `himalaya` binary: the commands users run, their outputs and every
 // bad-input case they handle (one clear line, non-zero exit, no output file).
-#include <himalaya/framework/image_io.h>
-#include <himalaya/framework/image_metrics.h>
+#include <himalaya/io/image_io.h>
+#include <himalaya/base/image_metrics.h>
 
 #include "support/test_paths.h"
 
@@ -77,7 +77,7 @@ TEST(Cli, RenderCornellPngThroughTheWholePipeline) {
     const CommandResult r = run_himalaya("render --width 64 --height 48 --spp 8 -o " + png.string());
     ASSERT_EQ(r.code, 0) << r.output;
     EXPECT_NE(r.output.find("source denoised"), std::string::npos) << r.output;
-    auto img = himalaya::framework::read_image(png);
+    auto img = himalaya::io::read_image(png);
     ASSERT_TRUE(img) << img.error().message;
     EXPECT_EQ(img->width, 64u);
     EXPECT_EQ(img->height, 48u);
@@ -92,7 +92,7 @@ TEST(Cli, RenderFurnaceExrIsEnergyConserving) {
     const fs::path exr = output_dir() / "furnace.exr";
     const CommandResult r = run_himalaya("render --scene furnace --width 48 --height 48 --spp 4 --denoise off -o " + exr.string());
     ASSERT_EQ(r.code, 0) << r.output;
-    auto img = himalaya::framework::read_image(exr);
+    auto img = himalaya::io::read_image(exr);
     ASSERT_TRUE(img) << img.error().message;
     EXPECT_NEAR(img->at(24, 24, 0), 0.5f, 0.0025f);  // sphere centre
     EXPECT_FLOAT_EQ(img->at(1, 1, 1), 1.0f);         // background = environment
@@ -110,12 +110,12 @@ TEST(Cli, RenderRasterAndAovs) {
     ASSERT_EQ(pt.code, 0) << pt.output;
     for (const char* name : {"color", "albedo", "normal"}) {
         for (const char* ext : {".exr", ".pfm"}) {
-            auto img = himalaya::framework::read_image(aov / (std::string(name) + ext));
+            auto img = himalaya::io::read_image(aov / (std::string(name) + ext));
             ASSERT_TRUE(img) << name << ext;
             EXPECT_EQ(img->width, 40u);
         }
     }
-    auto pfm = himalaya::framework::read_image(dir / "pt.pfm");
+    auto pfm = himalaya::io::read_image(dir / "pt.pfm");
     ASSERT_TRUE(pfm);
     EXPECT_EQ(pfm->channels, 3u);
 }
@@ -142,18 +142,18 @@ TEST(Cli, RenderBadInputs) {
 
 TEST(Cli, TonemapMatchesTheCpuReference) {
     const fs::path dir = output_dir();
-    himalaya::framework::Image hdr(16, 4, 3);
+    himalaya::base::HostImage hdr(16, 4, 3);
     const float values[] = {0.0f, 0.01f, 0.18f, 1.0f, 4.0f, 100.0f, 1e4f, -1.0f};
     for (size_t i = 0; i < hdr.pixels.size(); ++i) hdr.pixels[i] = values[i % 8] * float(1 + i % 3);
-    ASSERT_TRUE(himalaya::framework::write_image(dir / "in.exr", hdr));
+    ASSERT_TRUE(himalaya::io::write_image(dir / "in.exr", hdr));
     const CommandResult r = run_himalaya("tonemap " + (dir / "in.exr").string() + " --ev 1 -o " + (dir / "out.png").string());
     ASSERT_EQ(r.code, 0) << r.output;
-    auto png = himalaya::framework::read_image(dir / "out.png");
+    auto png = himalaya::io::read_image(dir / "out.png");
     ASSERT_TRUE(png);
     for (uint32_t y = 0; y < hdr.height; ++y) {
         for (uint32_t x = 0; x < hdr.width; ++x) {
             for (uint32_t c = 0; c < 3; ++c) {
-                const int want = himalaya::framework::aces_tonemap_srgb8(hdr.at(x, y, c), 2.0f);
+                const int want = himalaya::base::aces_tonemap_srgb8(hdr.at(x, y, c), 2.0f);
                 const int got = int(std::lround(png->at(x, y, c) * 255.0f));
                 EXPECT_LE(std::abs(want - got), 1) << x << "," << y << "," << c;
             }
@@ -172,8 +172,8 @@ TEST(Cli, TonemapBadInputs) {
     expect_bad_input(run_himalaya("tonemap " + (dir / "trunc.pfm").string() + " -o " + (dir / "o.png").string()),
                      "trunc.pfm", dir / "o.png");
     expect_bad_input(run_himalaya("tonemap " + (dir / "in.png").string() + " -o " + (dir / "o.png").string()), ".exr or .pfm");
-    himalaya::framework::Image hdr(4, 4, 3, 1.0f);
-    ASSERT_TRUE(himalaya::framework::write_image(dir / "ok.exr", hdr));
+    himalaya::base::HostImage hdr(4, 4, 3, 1.0f);
+    ASSERT_TRUE(himalaya::io::write_image(dir / "ok.exr", hdr));
     expect_bad_input(run_himalaya("tonemap " + (dir / "ok.exr").string() + " -o " + (dir / "o.jpg").string()), ".png",
                      dir / "o.jpg");
     expect_bad_input(run_himalaya("tonemap " + (dir / "ok.exr").string()), "--output");
@@ -216,9 +216,9 @@ TEST(Cli, DenoiseBeatsNoisyInputOnPathTracedCornell) {
 
 TEST(Cli, DenoiseBadInputs) {
     const fs::path dir = output_dir();
-    himalaya::framework::Image a(8, 8, 3, 0.5f), b(4, 8, 3, 0.5f);
-    ASSERT_TRUE(himalaya::framework::write_image(dir / "a.exr", a));
-    ASSERT_TRUE(himalaya::framework::write_image(dir / "b.pfm", b));
+    himalaya::base::HostImage a(8, 8, 3, 0.5f), b(4, 8, 3, 0.5f);
+    ASSERT_TRUE(himalaya::io::write_image(dir / "a.exr", a));
+    ASSERT_TRUE(himalaya::io::write_image(dir / "b.pfm", b));
     const std::string out = (dir / "o.exr").string();
     expect_bad_input(run_himalaya("denoise --color " + (dir / "a.exr").string() + " --albedo " + (dir / "b.pfm").string() +
                               " -o " + out),
@@ -238,13 +238,13 @@ TEST(Cli, DenoiseBadInputs) {
     expect_bad_input(run_himalaya("denoise --color " + (dir / "a.exr").string() + " -o " + (dir / "o.tif").string()),
                      ".exr, .pfm or .png", dir / "o.tif");
     // NaN/Inf pixels are sanitized, never propagated.
-    himalaya::framework::Image nan(8, 8, 3, 0.5f);
+    himalaya::base::HostImage nan(8, 8, 3, 0.5f);
     nan.at(3, 3, 0) = std::nanf("");
     nan.at(4, 4, 1) = INFINITY;
-    ASSERT_TRUE(himalaya::framework::write_image(dir / "nan.exr", nan));
+    ASSERT_TRUE(himalaya::io::write_image(dir / "nan.exr", nan));
     const CommandResult r = run_himalaya("denoise --color " + (dir / "nan.exr").string() + " -o " + out);
     ASSERT_EQ(r.code, 0) << r.output;
-    auto den = himalaya::framework::read_image(out);
+    auto den = himalaya::io::read_image(out);
     ASSERT_TRUE(den);
     for (float v : den->pixels) EXPECT_TRUE(std::isfinite(v));
 }

@@ -3,7 +3,7 @@
 // scene, mode, size and sample count, and the no-display message.
 #include "support/test_paths.h"
 
-#include <himalaya/framework/image_io.h>
+#include <himalaya/io/image_io.h>
 
 #include <gtest/gtest.h>
 
@@ -73,7 +73,7 @@ int run_view(const std::string& args, std::string* output) {
                        output);
 }
 
-double mean_abs_diff(const framework::Image& a, const framework::Image& b) {
+double mean_abs_diff(const base::HostImage& a, const base::HostImage& b) {
     double sum = 0.0;
     size_t n = 0;
     for (uint32_t y = 0; y < a.height; ++y) {
@@ -97,8 +97,8 @@ void expect_matches_render(const std::filesystem::path& shot, const std::string&
                           &out),
               0)
         << out;
-    auto a = framework::read_image(shot);
-    auto b = framework::read_image(ref);
+    auto a = io::read_image(shot);
+    auto b = io::read_image(ref);
     ASSERT_TRUE(a) << a.error().message;
     ASSERT_TRUE(b) << b.error().message;
     ASSERT_EQ(a->width, width);

@@ -11,9 +11,9 @@ set_target_properties(himalaya_oidn_stub PROPERTIES
 target_compile_options(himalaya_oidn_stub PRIVATE -Wall -Wextra -Wpedantic)
 target_link_libraries(himalaya_oidn_stub PRIVATE himalaya::warnings)
 
-if(TARGET himalaya_framework_tests)
-  add_dependencies(himalaya_framework_tests himalaya_oidn_stub)
-  target_compile_definitions(himalaya_framework_tests PRIVATE
+if(TARGET himalaya_denoise_tests)
+  add_dependencies(himalaya_denoise_tests himalaya_oidn_stub)
+  target_compile_definitions(himalaya_denoise_tests PRIVATE
     HIMALAYA_OIDN_STUB="$<TARGET_FILE:himalaya_oidn_stub>")
-  target_link_libraries(himalaya_framework_tests PRIVATE ${CMAKE_DL_LIBS})
+  target_link_libraries(himalaya_denoise_tests PRIVATE ${CMAKE_DL_LIBS})
 endif()

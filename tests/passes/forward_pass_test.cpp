@@ -1,10 +1,10 @@
 // ForwardPass on lavapipe: the built-in scenes render sensibly (range, wall colours, emitter,
 // background), single pixels match a CPU reference of forward.frag written independently of it,
 // textures and debug modes behave, and recording across both frame-in-flight slots stays silent.
-#include <himalaya/framework/builtin_scenes.h>
-#include <himalaya/framework/frame_resources.h>
-#include <himalaya/framework/gpu_transfer.h>
-#include <himalaya/framework/image_io.h>
+#include <himalaya/scene/builtin_scenes.h>
+#include <himalaya/graph/frame_resources.h>
+#include <himalaya/graph/gpu_transfer.h>
+#include <himalaya/io/image_io.h>
 #include <himalaya/passes/forward_pass.h>
 #include <himalaya/rhi/commands.h>
 
@@ -22,7 +22,7 @@
 #include <vector>
 
 using namespace himalaya;
-using framework::Image;
+using base::HostImage;
 
 namespace {
 
@@ -30,12 +30,12 @@ constexpr VkFormat kColorFormat = VK_FORMAT_R16G16B16A16_SFLOAT;
 constexpr VkFormat kDepthFormat = VK_FORMAT_D32_SFLOAT;
 constexpr double kPi = std::numbers::pi;
 
-glm::dvec3 pixel(const Image& img, uint32_t x, uint32_t y) {
+glm::dvec3 pixel(const HostImage& img, uint32_t x, uint32_t y) {
     return {img.at(x, y, 0), img.at(x, y, 1), img.at(x, y, 2)};
 }
 
 // Mean colour of the pixels [x0, x1) × [y0, y1).
-glm::dvec3 region_mean(const Image& img, uint32_t x0, uint32_t x1, uint32_t y0, uint32_t y1) {
+glm::dvec3 region_mean(const HostImage& img, uint32_t x0, uint32_t x1, uint32_t y0, uint32_t y1) {
     glm::dvec3 sum(0.0);
     for (uint32_t y = y0; y < y1; ++y) {
         for (uint32_t x = x0; x < x1; ++x) sum += pixel(img, x, y);
@@ -163,9 +163,9 @@ Lobes reference_ambient(const Shading& s, const glm::dvec3& n, const glm::dvec3&
 
 // The white furnace with a coloured, partly metallic material, a directional light and a tinted
 // environment: every term of the shading at the sphere's front pole.
-framework::Scene lit_furnace() {
-    framework::Scene scene = framework::make_furnace_scene();
-    framework::Material& m = scene.materials[0];
+scene::Scene lit_furnace() {
+    scene::Scene scene = scene::make_furnace_scene();
+    scene::Material& m = scene.materials[0];
     m.base_color = {0.8f, 0.5f, 0.2f};
     m.metallic = 0.25f;
     m.roughness = 0.5f;
@@ -177,32 +177,32 @@ framework::Scene lit_furnace() {
     return scene;
 }
 
-framework::Vertex vertex(glm::vec3 p, glm::vec3 n, glm::vec2 uv, glm::vec4 tangent = glm::vec4(0.0f)) {
-    return framework::Vertex{p, n, uv, tangent};
+scene::Vertex vertex(glm::vec3 p, glm::vec3 n, glm::vec2 uv, glm::vec4 tangent = glm::vec4(0.0f)) {
+    return scene::Vertex{p, n, uv, tangent};
 }
 
 // A large grey floor (y = 0, facing +y) under a 1 × 1 emissive square at y = 1 facing down; no
 // directional light, black environment; the camera looks at (1.2, 0, 0.4), off the square's shadow.
-framework::Scene emitter_over_floor() {
-    framework::Scene scene;
+scene::Scene emitter_over_floor() {
+    scene::Scene scene;
     scene.name = "emitter over floor";
-    framework::Material floor;
+    scene::Material floor;
     floor.name = "floor";
     floor.base_color = {0.5f, 0.6f, 0.7f};
     floor.roughness = 0.7f;
-    framework::Material lamp;
+    scene::Material lamp;
     lamp.name = "lamp";
     lamp.base_color = glm::vec3(0.0f);
     lamp.emission = {4.0f, 3.0f, 2.0f};
     scene.materials = {floor, lamp};
-    framework::Mesh f;
+    scene::Mesh f;
     f.name = "floor";
     f.material = 0;
     const glm::vec3 up(0.0f, 1.0f, 0.0f);
     f.vertices = {vertex({-10, 0, -10}, up, {0, 0}), vertex({-10, 0, 10}, up, {0, 1}), vertex({10, 0, 10}, up, {1, 1}),
                   vertex({10, 0, -10}, up, {1, 0})};
     f.indices = {0, 1, 2, 0, 2, 3};  // counter-clockwise seen from +y
-    framework::Mesh l;
+    scene::Mesh l;
     l.name = "lamp";
     l.material = 1;
     const glm::vec3 down(0.0f, -1.0f, 0.0f);
@@ -220,8 +220,8 @@ framework::Scene emitter_over_floor() {
     return scene;
 }
 
-framework::Texture solid_texture(std::string name, std::array<uint8_t, 4> rgba, bool srgb) {
-    framework::Texture t;
+scene::Texture solid_texture(std::string name, std::array<uint8_t, 4> rgba, bool srgb) {
+    scene::Texture t;
     t.name = std::move(name);
     t.width = 2;
     t.height = 2;
@@ -232,13 +232,13 @@ framework::Texture solid_texture(std::string name, std::array<uint8_t, 4> rgba, 
 
 // One quad facing the camera (+z) with base colour, metallic-roughness, normal and emissive
 // textures, each uniform; tangent +x. Environment 0.25, no directional light.
-framework::Scene textured_quad() {
-    framework::Scene scene;
+scene::Scene textured_quad() {
+    scene::Scene scene;
     scene.name = "textured quad";
     scene.textures = {solid_texture("base", {200, 100, 50, 255}, true), solid_texture("mr", {0, 128, 51, 255}, false),
                       solid_texture("normal", {218, 128, 218, 255}, false),  // (0.71, 0, 0.71): tilted towards +x
                       solid_texture("emissive", {64, 128, 255, 255}, true)};
-    framework::Material m;
+    scene::Material m;
     m.name = "textured";
     m.base_color = {1.0f, 1.0f, 1.0f};
     m.metallic = 1.0f;
@@ -249,7 +249,7 @@ framework::Scene textured_quad() {
     m.normal_texture = 2;
     m.emissive_texture = 3;
     scene.materials = {m};
-    framework::Mesh q;
+    scene::Mesh q;
     q.name = "quad";
     q.has_tangents = true;
     const glm::vec3 n(0.0f, 0.0f, 1.0f);
@@ -281,9 +281,9 @@ protected:
     }
 
     // A FrameResources, a ForwardPass of `scene` and w × h colour + depth targets.
-    bool setup(const framework::Scene& scene, uint32_t width, uint32_t height) {
+    bool setup(const scene::Scene& scene, uint32_t width, uint32_t height) {
         scene_ = scene;
-        auto resources = framework::FrameResources::create(ctx());
+        auto resources = graph::FrameResources::create(ctx());
         EXPECT_TRUE(resources) << resources.error().message;
         if (!resources) return false;
         resources_ = std::move(*resources);
@@ -304,38 +304,38 @@ protected:
         return true;
     }
 
-    framework::ImportedImage color_image() const {
+    graph::ImportedImage color_image() const {
         return {color_.handle(), color_.view(), color_.format(), color_.extent()};
     }
 
     // Adds the forward pass of slot `slot` to `graph` with globals from make_scene_uniforms.
-    void add_forward(framework::RenderGraph& graph, uint32_t slot, uint32_t debug_mode) {
-        framework::GlobalUniforms globals = passes::make_scene_uniforms(scene_, color_.extent(), 1.0f);
+    void add_forward(graph::RenderGraph& graph, uint32_t slot, uint32_t debug_mode) {
+        graph::GlobalUniforms globals = passes::make_scene_uniforms(scene_, color_.extent(), 1.0f);
         globals.debug_render_mode = debug_mode;
         resources_->update_globals(slot, globals);
-        framework::FrameContext frame;
+        graph::FrameContext frame;
         resources_->fill(frame, slot);
-        const framework::ImportOptions discard{false, std::nullopt};
-        const framework::ImageId color = graph.import_image("hdr_color", color_image(), color_state_, discard);
-        const framework::ImportedImage depth_image{depth_.handle(), depth_.view(), kDepthFormat, depth_.extent(),
+        const graph::ImportOptions discard{false, std::nullopt};
+        const graph::ImageId color = graph.import_image("hdr_color", color_image(), color_state_, discard);
+        const graph::ImportedImage depth_image{depth_.handle(), depth_.view(), kDepthFormat, depth_.extent(),
                                                    VK_IMAGE_ASPECT_DEPTH_BIT};
-        const framework::ImageId depth = graph.import_image("depth", depth_image, depth_state_, discard);
+        const graph::ImageId depth = graph.import_image("depth", depth_image, depth_state_, discard);
         frame.hdr_color = color;
         pass_->record(graph, frame, color, depth);
     }
 
-    Image download() {
-        auto bytes = framework::download_texels(ctx(), color_image(), color_state_);
+    HostImage download() {
+        auto bytes = graph::download_texels(ctx(), color_image(), color_state_);
         EXPECT_TRUE(bytes) << bytes.error().message;
         if (!bytes) return {};
-        auto img = framework::unpack_texels(bytes->data(), color_.extent().width, color_.extent().height, kColorFormat);
+        auto img = graph::unpack_texels(bytes->data(), color_.extent().width, color_.extent().height, kColorFormat);
         EXPECT_TRUE(img) << img.error().message;
-        return img ? std::move(*img) : Image{};
+        return img ? std::move(*img) : HostImage{};
     }
 
     // Renders once (one-time submit, slot 0) and reads the result back.
-    Image render(uint32_t debug_mode = 0) {
-        framework::RenderGraph graph(&ctx());
+    HostImage render(uint32_t debug_mode = 0) {
+        graph::RenderGraph graph(&ctx());
         add_forward(graph, 0, debug_mode);
         const Status compiled = graph.compile();
         EXPECT_TRUE(compiled) << compiled.error().message;
@@ -346,37 +346,37 @@ protected:
     }
 
     // Writes `img` under the test output folder when the test has failed.
-    void save_on_failure(const Image& img, const char* name) {
+    void save_on_failure(const HostImage& img, const char* name) {
         if (!HasFailure() || img.empty()) return;
-        Image rgb(img.width, img.height, 3);
+        HostImage rgb(img.width, img.height, 3);
         for (size_t i = 0; i < img.pixel_count(); ++i) {
             for (int c = 0; c < 3; ++c) rgb.pixels[i * 3 + c] = img.pixels[i * 4 + c];
         }
         const auto path = test::output_dir() / name;
-        const Status written = framework::write_image(path, rgb);
+        const Status written = io::write_image(path, rgb);
         ADD_FAILURE() << (written ? "wrote " + path.string()
                                   : "cannot write " + path.string() + ": " + written.error().message);
     }
 
-    static void expect_finite_non_negative(const Image& img) {
+    static void expect_finite_non_negative(const HostImage& img) {
         for (size_t i = 0; i < img.pixels.size(); ++i) {
             ASSERT_TRUE(std::isfinite(img.pixels[i])) << "value " << i;
             ASSERT_GE(img.pixels[i], 0.0f) << "value " << i;
         }
     }
 
-    framework::Scene scene_;
-    std::unique_ptr<framework::FrameResources> resources_;
+    scene::Scene scene_;
+    std::unique_ptr<graph::FrameResources> resources_;
     std::unique_ptr<passes::ForwardPass> pass_;
     rhi::Image color_;
     rhi::Image depth_;
-    framework::ResourceState color_state_;
-    framework::ResourceState depth_state_;
+    graph::ResourceState color_state_;
+    graph::ResourceState depth_state_;
 };
 
 TEST_F(ForwardPassTest, SceneUniformsComeFromCameraLightAndEnvironment) {
-    const framework::Scene scene = framework::make_cornell_box_scene();
-    const framework::GlobalUniforms g = passes::make_scene_uniforms(scene, {200, 100}, 2.0f);
+    const scene::Scene scene = scene::make_cornell_box_scene();
+    const graph::GlobalUniforms g = passes::make_scene_uniforms(scene, {200, 100}, 2.0f);
     const glm::mat4 vp = scene.camera.projection_matrix(2.0f) * scene.camera.view_matrix();
     for (int c = 0; c < 4; ++c) {
         for (int r = 0; r < 4; ++r) EXPECT_FLOAT_EQ(g.view_projection[c][r], vp[c][r]);
@@ -396,9 +396,9 @@ TEST_F(ForwardPassTest, SceneUniformsComeFromCameraLightAndEnvironment) {
 }
 
 TEST_F(ForwardPassTest, CornellBoxHasRedAndGreenWallsTheLampAndARealisticRange) {
-    ASSERT_TRUE(setup(framework::make_cornell_box_scene(), 96, 96));
+    ASSERT_TRUE(setup(scene::make_cornell_box_scene(), 96, 96));
     EXPECT_EQ(pass_->emitter_count(), 2u);  // the lamp quad
-    const Image img = render();
+    const HostImage img = render();
     ASSERT_FALSE(img.empty());
     expect_finite_non_negative(img);
     double sum = 0.0;
@@ -429,9 +429,9 @@ TEST_F(ForwardPassTest, CornellBoxHasRedAndGreenWallsTheLampAndARealisticRange) 
 }
 
 TEST_F(ForwardPassTest, FurnaceBackgroundIsTheEnvironmentAndTheSphereIsShaded) {
-    ASSERT_TRUE(setup(framework::make_furnace_scene(), 96, 96));
+    ASSERT_TRUE(setup(scene::make_furnace_scene(), 96, 96));
     EXPECT_EQ(pass_->emitter_count(), 0u);
-    const Image img = render();
+    const HostImage img = render();
     ASSERT_FALSE(img.empty());
     expect_finite_non_negative(img);
     for (uint32_t corner : {0u, 95u}) {
@@ -448,9 +448,9 @@ TEST_F(ForwardPassTest, FurnaceBackgroundIsTheEnvironmentAndTheSphereIsShaded) {
 TEST_F(ForwardPassTest, SpherePoleMatchesCpuReference) {
     // 97 × 97: the centre pixel's sample lies exactly on the image centre, where the sphere's
     // tessellation has a vertex at (0, 0, 1) with normal +z facing the camera.
-    const framework::Scene scene = lit_furnace();
+    const scene::Scene scene = lit_furnace();
     ASSERT_TRUE(setup(scene, 97, 97));
-    const framework::Material& m = scene.materials[0];
+    const scene::Material& m = scene.materials[0];
     const Shading s = make_shading(glm::dvec3(m.base_color), m.metallic, m.roughness, glm::dvec3(0.0), m.specular);
     const glm::dvec3 x(0.0, 0.0, 1.0);
     const glm::dvec3 n(0.0, 0.0, 1.0);
@@ -461,11 +461,11 @@ TEST_F(ForwardPassTest, SpherePoleMatchesCpuReference) {
                     s.alpha);
     const Lobes ambient = reference_ambient(s, n, v, glm::dvec3(scene.environment.radiance));
 
-    const Image full = render(0);
-    const Image diffuse = render(1);
-    const Image specular = render(2);
-    const Image indirect = render(3);
-    const Image normal = render(4);
+    const HostImage full = render(0);
+    const HostImage diffuse = render(1);
+    const HostImage specular = render(2);
+    const HostImage indirect = render(3);
+    const HostImage normal = render(4);
     ASSERT_FALSE(full.empty() || diffuse.empty() || specular.empty() || indirect.empty() || normal.empty());
     expect_near_rgb(pixel(full, 48, 48), direct.diffuse + direct.specular + ambient.diffuse + ambient.specular, 3e-3,
                     "full");
@@ -500,23 +500,23 @@ TEST_F(ForwardPassTest, EmitterLightMatchesCpuReferenceAndQuadrature) {
     }
 
     // 97 × 97: the centre pixel sees exactly the camera target on the floor.
-    const framework::Scene scene = emitter_over_floor();
+    const scene::Scene scene = emitter_over_floor();
     ASSERT_TRUE(setup(scene, 97, 97));
     EXPECT_EQ(pass_->emitter_count(), 2u);
-    const framework::Material& m = scene.materials[0];
+    const scene::Material& m = scene.materials[0];
     const Shading s = make_shading(glm::dvec3(m.base_color), m.metallic, m.roughness, glm::dvec3(0.0), m.specular);
     const glm::dvec3 x(scene.camera.target);
     const glm::dvec3 n(0.0, 1.0, 0.0);
     const glm::dvec3 v = glm::normalize(glm::dvec3(scene.camera.position) - x);
     Lobes direct;
-    const framework::Mesh& lamp = scene.meshes[1];
+    const scene::Mesh& lamp = scene.meshes[1];
     for (size_t t = 0; t < lamp.indices.size(); t += 3) {
         const std::array<glm::dvec3, 3> tri = {glm::dvec3(lamp.vertices[lamp.indices[t]].position),
                                                glm::dvec3(lamp.vertices[lamp.indices[t + 1]].position),
                                                glm::dvec3(lamp.vertices[lamp.indices[t + 2]].position)};
         reference_emitter(direct, s, x, n, v, tri, glm::dvec3(scene.materials[1].emission));
     }
-    const Image img = render();
+    const HostImage img = render();
     ASSERT_FALSE(img.empty());
     expect_finite_non_negative(img);
     expect_near_rgb(pixel(img, 48, 48), direct.diffuse + direct.specular, 3e-3, "floor lit by the lamp");
@@ -525,15 +525,15 @@ TEST_F(ForwardPassTest, EmitterLightMatchesCpuReferenceAndQuadrature) {
 }
 
 TEST_F(ForwardPassTest, TexturesAndMaterialDebugModes) {
-    const framework::Scene scene = textured_quad();
+    const scene::Scene scene = textured_quad();
     ASSERT_TRUE(setup(scene, 33, 33));
-    const Image full = render(0);
-    const Image normal = render(4);
-    const Image metallic = render(5);
-    const Image roughness = render(6);
-    const Image ao = render(7);
+    const HostImage full = render(0);
+    const HostImage normal = render(4);
+    const HostImage metallic = render(5);
+    const HostImage roughness = render(6);
+    const HostImage ao = render(7);
     ASSERT_FALSE(full.empty() || normal.empty() || metallic.empty() || roughness.empty() || ao.empty());
-    for (const Image* img : {&normal, &metallic, &roughness, &ao}) {
+    for (const HostImage* img : {&normal, &metallic, &roughness, &ao}) {
         for (float value : img->pixels) {
             ASSERT_GE(value, 0.0f);
             ASSERT_LE(value, 1.0f);
@@ -564,12 +564,12 @@ TEST_F(ForwardPassTest, TexturesAndMaterialDebugModes) {
 }
 
 TEST_F(ForwardPassTest, RecordingAcrossBothFrameSlotsIsSilentAndStable) {
-    ASSERT_TRUE(setup(framework::make_cornell_box_scene(), 64, 64));
-    const Image once = render();
+    ASSERT_TRUE(setup(scene::make_cornell_box_scene(), 64, 64));
+    const HostImage once = render();
     ASSERT_FALSE(once.empty());
     auto ring = rhi::FrameRing::create(ctx());
     ASSERT_TRUE(ring) << ring.error().message;
-    framework::RenderGraph graph(&ctx());
+    graph::RenderGraph graph(&ctx());
     std::array<bool, rhi::kFramesInFlight> seen{};
     for (int frame = 0; frame < 4; ++frame) {
         auto cmd = ring->begin();
@@ -584,21 +584,21 @@ TEST_F(ForwardPassTest, RecordingAcrossBothFrameSlotsIsSilentAndStable) {
     }
     EXPECT_TRUE(std::all_of(seen.begin(), seen.end(), [](bool b) { return b; }));
     ASSERT_TRUE(ctx().wait_idle());
-    const Image last = download();
+    const HostImage last = download();
     ASSERT_EQ(last.pixels.size(), once.pixels.size());
     for (size_t i = 0; i < once.pixels.size(); ++i) ASSERT_EQ(last.pixels[i], once.pixels[i]) << "value " << i;
     EXPECT_EQ(ctx().validation_message_count(), 0u) << ctx().last_validation_message();
 }
 
 TEST_F(ForwardPassTest, SetSceneReplacesGeometryAndRejectsInvalidScenes) {
-    ASSERT_TRUE(setup(framework::make_furnace_scene(), 32, 32));
-    framework::Scene broken = framework::make_furnace_scene();
+    ASSERT_TRUE(setup(scene::make_furnace_scene(), 32, 32));
+    scene::Scene broken = scene::make_furnace_scene();
     broken.meshes[0].material = 7;
     EXPECT_FALSE(pass_->set_scene(broken));
-    ASSERT_TRUE(pass_->set_scene(framework::make_cornell_box_scene()));
-    scene_ = framework::make_cornell_box_scene();
+    ASSERT_TRUE(pass_->set_scene(scene::make_cornell_box_scene()));
+    scene_ = scene::make_cornell_box_scene();
     EXPECT_EQ(pass_->emitter_count(), 2u);
-    const Image img = render();
+    const HostImage img = render();
     ASSERT_FALSE(img.empty());
     expect_finite_non_negative(img);
     EXPECT_NE(pixel(img, 0, 0), glm::dvec3(1.0));  // no longer the furnace's white background

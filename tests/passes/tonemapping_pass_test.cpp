@@ -1,6 +1,6 @@
 // TonemappingPass on lavapipe against a CPU reference of exposure + ACES (Narkowicz) + sRGB.
-#include <himalaya/framework/frame_resources.h>
-#include <himalaya/framework/gpu_transfer.h>
+#include <himalaya/graph/frame_resources.h>
+#include <himalaya/graph/gpu_transfer.h>
 #include <himalaya/passes/offscreen_tonemap.h>
 #include <himalaya/passes/tonemapping_pass.h>
 #include <himalaya/rhi/commands.h>
@@ -13,7 +13,7 @@
 #include <random>
 
 using namespace himalaya;
-using framework::Image;
+using base::HostImage;
 
 namespace {
 
@@ -34,12 +34,12 @@ uint8_t reference_srgb8(float linear) {
     return uint8_t(std::lround(s * 255.0));
 }
 
-Image test_image() {
+HostImage test_image() {
     const float inf = std::numeric_limits<float>::infinity();
     const float nan = std::numeric_limits<float>::quiet_NaN();
     std::vector<float> special = {0.0f, 1e-6f, 1e-3f, 0.18f, 0.5f, 1.0f, 2.0f, 10.0f, 1e4f, 65504.0f,
                                   inf, nan, -1.0f, -inf, 3e-5f, 0.01f};
-    Image img(32, 16, 4);
+    HostImage img(32, 16, 4);
     std::mt19937 rng(7);
     std::lognormal_distribution<float> hdr(-1.0f, 2.0f);
     for (uint32_t y = 0; y < img.height; ++y) {
@@ -55,7 +55,7 @@ Image test_image() {
 }
 
 struct Fixture {
-    std::unique_ptr<framework::FrameResources> resources;
+    std::unique_ptr<graph::FrameResources> resources;
     std::unique_ptr<passes::TonemappingPass> pass;
 };
 
@@ -65,23 +65,23 @@ class TonemappingTest : public test::GpuTest {
 protected:
     void run_case(VkFormat source_format, VkFormat target_format, float ev, uint32_t debug_mode,
                   passes::TonemapPath path = passes::TonemapPath::kGraphics) {
-        auto resources = framework::FrameResources::create(ctx());
+        auto resources = graph::FrameResources::create(ctx());
         ASSERT_TRUE(resources) << resources.error().message;
         auto pass = passes::TonemappingPass::create(ctx(), **resources, target_format, path);
         ASSERT_TRUE(pass) << pass.error().message;
-        const Image src = test_image();
-        framework::ResourceState state;
-        auto gpu = framework::upload_image(ctx(), src, source_format, VK_IMAGE_USAGE_SAMPLED_BIT, state, "source");
+        const HostImage src = test_image();
+        graph::ResourceState state;
+        auto gpu = graph::upload_image(ctx(), src, source_format, VK_IMAGE_USAGE_SAMPLED_BIT, state, "source");
         ASSERT_TRUE(gpu) << gpu.error().message;
-        const float exposure = framework::exposure_from_ev(ev);
+        const float exposure = graph::exposure_from_ev(ev);
         auto out = passes::tonemap_offscreen(ctx(), **resources, **pass, {gpu->handle(), gpu->view(), source_format, gpu->extent()},
                                              state, {exposure, debug_mode});
         ASSERT_TRUE(out) << out.error().message;
         ASSERT_EQ(out->size(), src.pixel_count() * 4);
         // What the GPU actually read (half rounding for RGBA16F).
-        auto packed = framework::pack_texels(src, source_format);
+        auto packed = graph::pack_texels(src, source_format);
         ASSERT_TRUE(packed);
-        auto as_read = framework::unpack_texels(packed->data(), src.width, src.height, source_format);
+        auto as_read = graph::unpack_texels(packed->data(), src.width, src.height, source_format);
         ASSERT_TRUE(as_read);
         int worst = 0;
         for (size_t i = 0; i < src.pixel_count(); ++i) {
@@ -127,7 +127,7 @@ TEST_F(TonemappingTest, ComputePathMatchesReference) {
         run_case(VK_FORMAT_R16G16B16A16_SFLOAT, target.format, ev, 0, target.path);
     }
     run_case(VK_FORMAT_R32G32B32A32_SFLOAT, target.format, 2.0f, 5, target.path);
-    auto resources = framework::FrameResources::create(ctx());
+    auto resources = graph::FrameResources::create(ctx());
     ASSERT_TRUE(resources);
     auto bad = passes::TonemappingPass::create(ctx(), **resources, VK_FORMAT_R8G8B8A8_SRGB, passes::TonemapPath::kCompute);
     ASSERT_FALSE(bad);
@@ -135,29 +135,29 @@ TEST_F(TonemappingTest, ComputePathMatchesReference) {
 }
 
 TEST_F(TonemappingTest, SourceSwitchingAcrossFramesInFlightWritesOnlyTheCurrentSet) {
-    auto resources = framework::FrameResources::create(ctx());
+    auto resources = graph::FrameResources::create(ctx());
     ASSERT_TRUE(resources);
     auto pass = passes::TonemappingPass::create(ctx(), **resources, VK_FORMAT_R8G8B8A8_SRGB);
     ASSERT_TRUE(pass);
-    Image a(16, 16, 4, 0.18f), b(16, 16, 4, 4.0f);
-    framework::ResourceState sa, sb, st;
-    auto ga = framework::upload_image(ctx(), a, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, sa, "a");
-    auto gb = framework::upload_image(ctx(), b, VK_FORMAT_R16G16B16A16_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, sb, "b");
+    HostImage a(16, 16, 4, 0.18f), b(16, 16, 4, 4.0f);
+    graph::ResourceState sa, sb, st;
+    auto ga = graph::upload_image(ctx(), a, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, sa, "a");
+    auto gb = graph::upload_image(ctx(), b, VK_FORMAT_R16G16B16A16_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, sb, "b");
     auto target = rhi::Image::create(ctx(), {16, 16, VK_FORMAT_R8G8B8A8_SRGB,
                                              VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, "t"});
     ASSERT_TRUE(ga && gb && target);
     auto ring = rhi::FrameRing::create(ctx());
     ASSERT_TRUE(ring);
-    framework::RenderGraph graph(&ctx());
+    graph::RenderGraph graph(&ctx());
     const uint64_t writes_before = (*resources)->render_target_writes();
     for (int frame = 0; frame < 6; ++frame) {
         auto cmd = ring->begin();
         ASSERT_TRUE(cmd);
         const uint32_t slot = ring->frame_index();
-        framework::GlobalUniforms globals;
+        graph::GlobalUniforms globals;
         (*resources)->update_globals(slot, globals);
         graph.reset();
-        framework::FrameContext fc;
+        graph::FrameContext fc;
         (*resources)->fill(fc, slot);
         const bool use_b = frame >= 2;
         const rhi::Image& src = use_b ? *gb : *ga;
@@ -172,14 +172,14 @@ TEST_F(TonemappingTest, SourceSwitchingAcrossFramesInFlightWritesOnlyTheCurrentS
     ASSERT_TRUE(ctx().wait_idle());
     // Slot 0 and 1 each switched placeholder→a→b once: 4 writes, none for unchanged frames.
     EXPECT_EQ((*resources)->render_target_writes() - writes_before, 4u);
-    auto bytes = framework::download_texels(ctx(), {target->handle(), target->view(), target->format(), target->extent()}, st);
+    auto bytes = graph::download_texels(ctx(), {target->handle(), target->view(), target->format(), target->extent()}, st);
     ASSERT_TRUE(bytes);
     const uint8_t want = reference_srgb8(reference_curve(4.0f, 1.0f, false));
     EXPECT_NEAR(int(uint8_t((*bytes)[0])), int(want), 1);
 }
 
 TEST_F(TonemappingTest, FormatChangeRebuildsOnlyWhenDifferent) {
-    auto resources = framework::FrameResources::create(ctx());
+    auto resources = graph::FrameResources::create(ctx());
     ASSERT_TRUE(resources);
     auto pass = passes::TonemappingPass::create(ctx(), **resources, VK_FORMAT_B8G8R8A8_SRGB);
     ASSERT_TRUE(pass);
@@ -189,30 +189,30 @@ TEST_F(TonemappingTest, FormatChangeRebuildsOnlyWhenDifferent) {
 }
 
 TEST_F(TonemappingTest, DirectRecordForHostGraphs) {
-    auto resources = framework::FrameResources::create(ctx());
+    auto resources = graph::FrameResources::create(ctx());
     ASSERT_TRUE(resources);
     auto pass = passes::TonemappingPass::create(ctx(), **resources, VK_FORMAT_R8G8B8A8_SRGB);
     ASSERT_TRUE(pass);
-    Image a(8, 8, 4, 1.0f);
-    framework::ResourceState sa, st;
-    auto ga = framework::upload_image(ctx(), a, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, sa, "a");
+    HostImage a(8, 8, 4, 1.0f);
+    graph::ResourceState sa, st;
+    auto ga = graph::upload_image(ctx(), a, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, sa, "a");
     auto target = rhi::Image::create(ctx(), {8, 8, VK_FORMAT_R8G8B8A8_SRGB,
                                              VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, "t"});
     ASSERT_TRUE(ga && target);
     // The host does its own barriers; here through a graph pass without a callback of ours.
-    framework::RenderGraph graph(&ctx());
-    const framework::ImageId s = graph.import_image("src", {ga->handle(), ga->view(), ga->format(), ga->extent()}, sa);
-    const framework::ImageId t = graph.import_image("t", {target->handle(), target->view(), target->format(), target->extent()},
+    graph::RenderGraph graph(&ctx());
+    const graph::ImageId s = graph.import_image("src", {ga->handle(), ga->view(), ga->format(), ga->extent()}, sa);
+    const graph::ImageId t = graph.import_image("t", {target->handle(), target->view(), target->format(), target->extent()},
                                                     st, {false, std::nullopt});
     Status recorded;
-    graph.add_pass("host tonemap").use(s, framework::Use::kSampledFragment).use(t, framework::Use::kColorAttachmentWrite)
+    graph.add_pass("host tonemap").use(s, graph::Use::kSampledFragment).use(t, graph::Use::kColorAttachmentWrite)
         .execute([&](VkCommandBuffer cmd) {
             recorded = (*pass)->record(cmd, ga->view(), target->view(), {8, 8}, {2.0f, 0, 1});
         });
     ASSERT_TRUE(graph.compile());
     ASSERT_TRUE(rhi::one_time_submit(ctx(), [&](VkCommandBuffer cmd) { graph.execute(cmd); }));
     ASSERT_TRUE(recorded) << recorded.error().message;
-    auto bytes = framework::download_texels(ctx(), {target->handle(), target->view(), target->format(), target->extent()}, st);
+    auto bytes = graph::download_texels(ctx(), {target->handle(), target->view(), target->format(), target->extent()}, st);
     ASSERT_TRUE(bytes);
     EXPECT_NEAR(int(uint8_t((*bytes)[0])), int(reference_srgb8(reference_curve(1.0f, 2.0f, false))), 1);
     EXPECT_FALSE((*pass)->record(VK_NULL_HANDLE, ga->view(), target->view(), {8, 8}, {1.0f, 0, 7}));

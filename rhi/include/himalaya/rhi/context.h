@@ -6,7 +6,7 @@
 // Threading: create/wrap/destroy on one thread. submit(), defer_destroy() and collect() are
 // internally synchronized and may be called from any thread; everything else is read-only after
 // creation. The validation message counter is atomic.
-#include <himalaya/rhi/result.h>
+#include <himalaya/rhi/vk_result.h>
 
 #include <vk_mem_alloc.h>
 #include <vulkan/vulkan.h>

@@ -61,29 +61,4 @@ void write_combined_image(const Context& ctx, VkDescriptorSet set, uint32_t bind
                           VkSampler sampler, VkImageLayout layout, uint32_t array_element = 0);
 void write_storage_image(const Context& ctx, VkDescriptorSet set, uint32_t binding, VkImageView view);
 
-// Binding numbers of Set 2 (bindings.glsl).
-enum RenderTargetBinding : uint32_t {
-    kRtHdrColor = 0,
-    kRtDepthResolved = 1,
-    kRtNormalResolved = 2,
-    kRtAoTexture = 3,
-    kRtContactShadowMask = 4,
-    kRenderTargetBindingCount = 5,
-};
-
-// The seed's set layouts. Set 1 is a fixed-size array where descriptor indexing is missing
-// (lavapipe), else a larger partially-bound array. Every binding of Set 2 is written at creation
-// with a 1x1 placeholder so sets are always complete.
-struct SeedLayouts {
-    DescriptorSetLayout global;         // Set 0: binding 0 GlobalUBO
-    DescriptorSetLayout textures;       // Set 1: binding 0 sampler2D textures[texture_array_size]
-    DescriptorSetLayout render_targets; // Set 2: bindings 0..4 sampler2D
-    uint32_t texture_array_size = 16;
-
-    [[nodiscard]] static Result<SeedLayouts> create(Context& ctx);
-    [[nodiscard]] std::array<VkDescriptorSetLayout, 3> handles() const {
-        return {global.handle(), textures.handle(), render_targets.handle()};
-    }
-};
-
 }  // namespace himalaya::rhi

@@ -1,0 +1,35 @@
+#pragma once
+// Which OIDN weights file a request needs, chosen the way OIDN chooses its built-in weights
+// (docs/unet.md, "Weights"), and where to find it.
+#include <himalaya/denoise/denoise_backend.h>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace himalaya::denoise {
+
+// The inputs that decide the weights.
+struct UnetFeatures {
+    bool hdr = true;
+    bool albedo = false;
+    bool normal = false;
+    bool clean_aux = false;
+
+    [[nodiscard]] static UnetFeatures of(const DenoiseRequest& request);
+    // Network input channels: 3, 6 or 9.
+    [[nodiscard]] uint32_t channels() const { return normal ? 9u : albedo ? 6u : 3u; }
+    // "hdr color + albedo + normal (clean aux)", for messages.
+    [[nodiscard]] std::string describe() const;
+};
+
+// File names to try, best first, e.g. {"rt_hdr_calb_cnrm_large.tza", "rt_hdr_calb_cnrm.tza"}.
+// kInvalidArgument for normal without albedo (OIDN has no such model).
+[[nodiscard]] Result<std::vector<std::string>> unet_weight_candidates(const UnetFeatures& features,
+                                                                      DenoiseQuality quality);
+
+// The first candidate present in `folder`; kNotFound lists the folder and every name looked for.
+[[nodiscard]] Result<std::filesystem::path> find_unet_weights(const std::filesystem::path& folder,
+                                                              const UnetFeatures& features, DenoiseQuality quality);
+
+}  // namespace himalaya::denoise

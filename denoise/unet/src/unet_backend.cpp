@@ -1,0 +1,31 @@
+#include <himalaya/denoise/unet/unet_backend.h>
+
+#include <himalaya/denoise/unet/unet_denoiser.h>
+
+#include <cstdlib>
+
+namespace himalaya::denoise {
+
+Result<std::unique_ptr<DenoiseBackend>> create_unet_backend(const DenoiseBackendOptions& options) {
+    UnetDenoiserOptions unet;
+    unet.weights = options.weights;
+    if (unet.weights.empty()) {
+        const char* env = std::getenv("HIMALAYA_WEIGHTS");
+        if (env && *env) unet.weights = env;
+    }
+    if (unet.weights.empty()) {
+        return make_error(ErrorCode::kNotFound,
+                          "unet: no weights: pass --weights FILE.tza (or a folder of OIDN weights such as "
+                          "rt_hdr_alb_nrm.tza) or set HIMALAYA_WEIGHTS");
+    }
+    auto quality = parse_denoise_quality(options.quality);
+    if (!quality) return quality.error();
+    unet.quality = *quality;
+    unet.threads = options.threads;
+    unet.max_memory_mb = options.max_memory_mb;
+    auto denoiser = UnetDenoiser::create(std::move(unet));
+    if (!denoiser) return denoiser.error();
+    return std::unique_ptr<DenoiseBackend>(std::move(*denoiser));
+}
+
+}  // namespace himalaya::denoise

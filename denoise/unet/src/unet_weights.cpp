@@ -1,0 +1,56 @@
+#include <himalaya/denoise/unet/unet_weights.h>
+
+namespace himalaya::denoise {
+
+UnetFeatures UnetFeatures::of(const DenoiseRequest& request) {
+    UnetFeatures f;
+    f.hdr = request.hdr;
+    f.albedo = request.albedo.data != nullptr;
+    f.normal = request.normal.data != nullptr;
+    f.clean_aux = request.clean_aux;
+    return f;
+}
+
+std::string UnetFeatures::describe() const {
+    std::string s = hdr ? "hdr color" : "ldr color";
+    if (albedo) s += " + albedo";
+    if (normal) s += " + normal";
+    if (albedo && normal) s += clean_aux ? " (clean aux)" : " (noisy aux)";
+    return s;
+}
+
+Result<std::vector<std::string>> unet_weight_candidates(const UnetFeatures& features, DenoiseQuality quality) {
+    if (features.normal && !features.albedo) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "unet: a normal image needs an albedo image too (no model takes color + normal)");
+    }
+    // cleanAux only matters when both albedo and normal are present.
+    std::string slot = features.hdr ? "rt_hdr" : "rt_ldr";
+    if (features.albedo && features.normal) {
+        slot += features.clean_aux ? "_calb_cnrm" : "_alb_nrm";
+    } else if (features.albedo) {
+        slot += "_alb";
+    }
+    std::vector<std::string> names;
+    if (quality == DenoiseQuality::kHigh) names.push_back(slot + "_large.tza");
+    if (quality == DenoiseQuality::kFast) names.push_back(slot + "_small.tza");
+    names.push_back(slot + ".tza");
+    return names;
+}
+
+Result<std::filesystem::path> find_unet_weights(const std::filesystem::path& folder, const UnetFeatures& features,
+                                                DenoiseQuality quality) {
+    auto names = unet_weight_candidates(features, quality);
+    if (!names) return names.error();
+    std::string tried;
+    for (const std::string& name : *names) {
+        std::error_code ec;
+        const std::filesystem::path path = folder / name;
+        if (std::filesystem::is_regular_file(path, ec)) return path;
+        tried += (tried.empty() ? "" : ", ") + name;
+    }
+    return make_error(ErrorCode::kNotFound, "unet: no weights for " + features.describe() + " in " +
+                                                folder.string() + " (looked for " + tried + ")");
+}
+
+}  // namespace himalaya::denoise

@@ -1,0 +1,4 @@
+# Post-processing passes: TonemappingPass (graphics and compute paths), offscreen tonemapping.
+himalaya_module(post DIR passes/post PUBLIC himalaya::graph PRIVATE spdlog::spdlog
+  SHADERS "${PROJECT_SOURCE_DIR}/shaders/fullscreen.vert" "${PROJECT_SOURCE_DIR}/shaders/tonemapping.frag"
+          "${PROJECT_SOURCE_DIR}/shaders/tonemapping.comp")

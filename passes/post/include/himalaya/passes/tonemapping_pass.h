@@ -1,0 +1,89 @@
+#pragma once
+// TonemappingPass: one fullscreen triangle that reads Set 2 binding 0 (rt_hdr_color) 1:1, applies
+// the exposure of the GlobalUBO (.w at offset 256) and the Narkowicz 2015 ACES fit, and writes a
+// linear value to an sRGB target (or encodes sRGB in the shader for a UNORM target). Debug render
+// modes >= 4 pass the HDR value through. NaN and negatives give black, +Inf white.
+//
+// Pipeline: color format = target format, no depth, 1 sample, no vertex input, cull none, depth
+// test off, Sets 0/1/2, no push constants. Changing the source never rebuilds the pipeline; a new
+// target format does (set_target_format).
+//
+// Threading: render thread only.
+#include <himalaya/graph/frame_resources.h>
+#include <himalaya/graph/render_graph.h>
+#include <himalaya/rhi/pipeline.h>
+
+#include <memory>
+
+namespace himalaya::passes {
+
+// True when the shader must encode sRGB itself (the target format does not).
+[[nodiscard]] bool tonemapping_needs_shader_srgb(VkFormat target_format);
+
+// Graphics: a fullscreen triangle into a color attachment (swapchains, any format).
+// Compute: a compute dispatch into an R8G8B8A8_UNORM storage image, sRGB-encoded in the shader;
+// for headless targets on GPUs whose fragment path is narrow (bench tonemap compares both).
+enum class TonemapPath { kGraphics, kCompute };
+
+// Headless output: the compute path into R8G8B8A8_UNORM where the device can store to it, else
+// the graphics path into R8G8B8A8_SRGB. Either way the bytes are sRGB-encoded.
+struct OffscreenTonemapTarget {
+    TonemapPath path = TonemapPath::kGraphics;
+    VkFormat format = VK_FORMAT_R8G8B8A8_SRGB;
+};
+[[nodiscard]] OffscreenTonemapTarget preferred_offscreen_target(const rhi::Context& ctx);
+
+class TonemappingPass {
+public:
+    // `resources` provides the set layouts (and, for record(graph), the per-frame sets); it must
+    // outlive the pass.
+    // kCompute requires target_format R8G8B8A8_UNORM with storage support on the device.
+    [[nodiscard]] static Result<std::unique_ptr<TonemappingPass>> create(rhi::Context& ctx,
+                                                                         graph::FrameResources& resources,
+                                                                         VkFormat target_format,
+                                                                         TonemapPath path = TonemapPath::kGraphics);
+    [[nodiscard]] TonemapPath path() const { return path_; }
+    // Usage flags the target image needs for this pass.
+    [[nodiscard]] VkImageUsageFlags target_usage() const;
+
+    // Rebuilds the pipeline only if the format differs (e.g. a recreated swapchain); the old one is
+    // kept when the rebuild fails.
+    [[nodiscard]] Status set_target_format(VkFormat format);
+    [[nodiscard]] VkFormat target_format() const { return format_; }
+
+    // Through the render graph: points this frame's Set 2 binding 0 at frame.hdr_color (only if it
+    // changed), and adds the pass "Tonemapping" (graphics: hdr_color sampled in the fragment shader,
+    // target written as the color attachment; compute: sampled and storage-written in compute).
+    void record(graph::RenderGraph& graph, const graph::FrameContext& frame) const;
+
+    // Parameters of the plain path.
+    struct DirectParams {
+        float exposure = 1.0f;         // linear multiplier (2^EV)
+        uint32_t debug_render_mode = 0;
+        uint32_t frame_index = 0;      // host's frame-in-flight slot (< kFramesInFlight)
+    };
+    // For hosts with their own graph (graphics path only): source must be in
+    // SHADER_READ_ONLY_OPTIMAL and target in COLOR_ATTACHMENT_OPTIMAL; the host records the barriers. Uses the pass's own UBO and sets of
+    // `params.frame_index`, which must not be in use by a pending command buffer.
+    [[nodiscard]] Status record(VkCommandBuffer cmd, VkImageView source, VkImageView target, VkExtent2D extent,
+                                const DirectParams& params);
+
+private:
+    TonemappingPass() = default;
+    [[nodiscard]] Result<rhi::Pipeline> build(VkFormat format) const;
+    void draw(VkCommandBuffer cmd, VkImageView target, VkExtent2D extent, const std::array<VkDescriptorSet, 3>& sets) const;
+
+    rhi::Context* ctx_ = nullptr;
+    graph::FrameResources* resources_ = nullptr;
+    std::unique_ptr<graph::FrameResources> direct_;  // own sets for the plain path, made on first use
+    VkFormat format_ = VK_FORMAT_UNDEFINED;
+    TonemapPath path_ = TonemapPath::kGraphics;
+    rhi::Pipeline pipeline_;
+    // Compute path: Set 3 = the storage target, one set per frame in flight, rewritten on change.
+    rhi::DescriptorSetLayout target_layout_;
+    rhi::DescriptorPool target_pool_;
+    std::array<VkDescriptorSet, rhi::kFramesInFlight> target_sets_{};
+    mutable std::array<VkImageView, rhi::kFramesInFlight> target_views_{};
+};
+
+}  // namespace himalaya::passes

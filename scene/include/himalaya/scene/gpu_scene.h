@@ -1,0 +1,173 @@
+#pragma once
+// The scene as the compute-shader path tracer reads it: flat std430 arrays mirrored field by
+// field in shaders/common/scene.glsl (static_asserts below pin sizes and offsets).
+//
+// Buffers, all `layout(set = 3, binding = N, std430) readonly buffer` (set overridable with
+// HIMALAYA_SCENE_SET in GLSL):
+//   binding 0  GpuBvhNode[]             BVH, flattened depth first, root = node 0
+//   binding 1  GpuTriangle[]            positions (v0, e1, e2), material, emitter index
+//   binding 2  GpuMaterial[]            materials
+//   binding 3  GpuEmissiveTriangle[]    emitters with their selection CDF (next-event estimation)
+//   binding 4  GpuSphere[]              analytic spheres
+//   binding 5  GpuSceneHeader           counts, bounds, ray offset, environment
+//   binding 6  GpuTriangleAttributes[]  per-vertex normals, tangents, uvs (same index as binding 1)
+// Triangle data is split into binding 1 (what traversal touches) and binding 6 (read once per
+// closest hit) so the traversal loop streams 48-byte triangles.
+//
+// Units and conventions: positions in scene units, world space; triangles in BVH leaf order
+// (GpuScene::triangle_source maps back to Scene::traced_triangles()); geometric normal =
+// normalize(cross(e1, e2)); shading normals unit, not flipped towards the ray; surfaces are
+// two-sided, emitters emit on the geometric-normal side only; radiance linear RGB.
+#include <himalaya/scene/scene.h>
+#include <himalaya/base/result.h>
+
+#include <glm/glm.hpp>
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace himalaya::scene {
+
+inline constexpr uint32_t kGpuInvalidIndex = 0xffffffffu;
+
+// Descriptor set and bindings of the scene buffers (GLSL: HIMALAYA_SCENE_SET, SCENE_BINDING_*).
+inline constexpr uint32_t kGpuSceneSet = 3;
+enum class GpuSceneBinding : uint32_t {
+    kNodes = 0,
+    kTriangles = 1,
+    kMaterials = 2,
+    kEmissive = 3,
+    kSpheres = 4,
+    kHeader = 5,
+    kTriangleAttributes = 6,
+};
+
+struct alignas(16) GpuSceneHeader {
+    uint32_t node_count = 0;      // 0: no triangles, every BVH query misses
+    uint32_t triangle_count = 0;
+    uint32_t material_count = 0;
+    uint32_t emissive_count = 0;
+    uint32_t sphere_count = 0;
+    uint32_t texture_count = 0;   // Scene::textures; material texture indices are below this
+    uint32_t bvh_depth = 0;       // <= kBvhMaxDepth
+    uint32_t reserved = 0;
+    glm::vec3 bounds_min{0.0f};
+    // Suggested offset of secondary-ray origins along the geometric normal: 1e-5 × the largest
+    // absolute coordinate of the scene bounds, at least 1e-6 (scale-aware: mm or m both work).
+    float ray_epsilon = 1e-4f;
+    glm::vec3 bounds_max{0.0f};
+    float emissive_power = 0.0f;  // sum of GpuEmissiveTriangle power (0: no emitters)
+    glm::vec4 environment_radiance{0.0f};  // rgb uniform radiance, a = 0
+};
+static_assert(sizeof(GpuSceneHeader) == 80);
+static_assert(offsetof(GpuSceneHeader, bounds_min) == 32);
+static_assert(offsetof(GpuSceneHeader, ray_epsilon) == 44);
+static_assert(offsetof(GpuSceneHeader, bounds_max) == 48);
+static_assert(offsetof(GpuSceneHeader, emissive_power) == 60);
+static_assert(offsetof(GpuSceneHeader, environment_radiance) == 64);
+
+// Interior node: count = 0, left child = this index + 1, right child = first.
+// Leaf: count in 1..4 triangles starting at index first of the triangle buffers.
+struct alignas(16) GpuBvhNode {
+    glm::vec3 bounds_min{0.0f};
+    uint32_t first = 0;
+    glm::vec3 bounds_max{0.0f};
+    uint32_t count = 0;
+};
+static_assert(sizeof(GpuBvhNode) == 32);
+static_assert(offsetof(GpuBvhNode, first) == 12);
+static_assert(offsetof(GpuBvhNode, bounds_max) == 16);
+static_assert(offsetof(GpuBvhNode, count) == 28);
+
+// Vertices are v0, v0 + e1, v0 + e2 (e1 = v1 - v0, e2 = v2 - v0 computed in float on the CPU,
+// exactly as intersect_triangle() does, so CPU and GPU agree bit for bit on the edges).
+struct alignas(16) GpuTriangle {
+    glm::vec3 v0{0.0f};
+    uint32_t material = 0;                  // index into the material buffer
+    glm::vec3 e1{0.0f};
+    uint32_t emissive = kGpuInvalidIndex;   // index into the emissive buffer, or kGpuInvalidIndex
+    glm::vec3 e2{0.0f};
+    uint32_t flags = 0;                     // kGpuTriangleHasTangents
+};
+inline constexpr uint32_t kGpuTriangleHasTangents = 1u;
+static_assert(sizeof(GpuTriangle) == 48);
+static_assert(offsetof(GpuTriangle, e1) == 16);
+static_assert(offsetof(GpuTriangle, emissive) == 28);
+static_assert(offsetof(GpuTriangle, e2) == 32);
+static_assert(offsetof(GpuTriangle, flags) == 44);
+
+// Per-vertex shading data of triangle i (same index as GpuTriangle i); vertex k is v0, v1, v2.
+struct alignas(16) GpuTriangleAttributes {
+    glm::vec4 normal[3]{};   // xyz unit shading normal, w = 0
+    glm::vec4 tangent[3]{};  // xyz unit tangent, w = bitangent sign; all 0 without tangents
+    glm::vec2 uv[3]{};
+    glm::vec2 padding{0.0f};
+};
+static_assert(sizeof(GpuTriangleAttributes) == 128);
+static_assert(offsetof(GpuTriangleAttributes, tangent) == 48);
+static_assert(offsetof(GpuTriangleAttributes, uv) == 96);
+
+// Texture indices are into Scene::textures (the caller binds them in Set 1's array in that
+// order), -1 = none. Colour = base_color × texture (sRGB decoded); metallic × texture.b;
+// roughness × texture.g; emission × texture.rgb (sRGB decoded).
+struct alignas(16) GpuMaterial {
+    glm::vec3 base_color{1.0f};
+    float metallic = 0.0f;
+    glm::vec3 emission{0.0f};  // emitted radiance
+    float roughness = 1.0f;    // perceptual; GGX alpha = roughness^2
+    int32_t base_color_texture = -1;
+    int32_t metallic_roughness_texture = -1;
+    int32_t normal_texture = -1;
+    int32_t emissive_texture = -1;
+    float normal_scale = 1.0f;
+    float specular = 1.0f;     // dielectric F0 = 0.04 × specular (0: pure Lambertian)
+    uint32_t reserved[2]{};
+};
+static_assert(sizeof(GpuMaterial) == 64);
+static_assert(offsetof(GpuMaterial, specular) == 52);
+static_assert(offsetof(GpuMaterial, emission) == 16);
+static_assert(offsetof(GpuMaterial, roughness) == 28);
+static_assert(offsetof(GpuMaterial, base_color_texture) == 32);
+static_assert(offsetof(GpuMaterial, normal_scale) == 48);
+
+// An emitter for next-event estimation, chosen with probability `pdf` (∝ power) by searching the
+// inclusive `cdf` (the last entry's cdf is exactly 1); then a point uniform in area, so the area
+// density of a sampled point is pdf / area.
+struct alignas(16) GpuEmissiveTriangle {
+    uint32_t triangle = 0;  // index into the triangle buffers
+    float area = 0.0f;
+    float pdf = 0.0f;
+    float cdf = 0.0f;
+};
+static_assert(sizeof(GpuEmissiveTriangle) == 16);
+
+struct alignas(16) GpuSphere {
+    glm::vec3 center{0.0f};
+    float radius = 1.0f;
+    uint32_t material = 0;
+    uint32_t reserved[3]{};
+};
+static_assert(sizeof(GpuSphere) == 32);
+static_assert(offsetof(GpuSphere, material) == 16);
+
+// Contents of the scene buffers. Every array holds at least one element (a zeroed dummy when
+// its count is 0) so it can back a Vulkan buffer; the header holds the real counts.
+struct GpuScene {
+    GpuSceneHeader header;
+    std::vector<GpuBvhNode> nodes;
+    std::vector<GpuTriangle> triangles;
+    std::vector<GpuTriangleAttributes> attributes;
+    std::vector<GpuMaterial> materials;
+    std::vector<GpuEmissiveTriangle> emissive;
+    std::vector<GpuSphere> spheres;
+    // triangle_source[i]: index into Scene::traced_triangles() of GPU triangle i.
+    std::vector<uint32_t> triangle_source;
+};
+
+// Validates `scene`, builds its BVH (bvh.h) over the traced triangles and flattens everything.
+// Deterministic. Fails with the validation error, or kInvalidArgument if the scene has more
+// materials or triangles than 32-bit indices allow.
+[[nodiscard]] Result<GpuScene> flatten_scene(const Scene& scene, const BvhBuildOptions& options = {});
+
+}  // namespace himalaya::scene

@@ -1,0 +1,764 @@
+// The asynchronous Denoiser on lavapipe, driven through the frame protocol of denoiser.h with a
+// FrameRing and a RenderGraph: every state transition, the result actually uploaded, the races
+// (generation change, abort, resize, destroy, disable mid-flight), staleness, errors and backoff.
+// Races are made deterministic with an injected backend (DenoiserOptions::backend_factory) that
+// blocks until released or cancelled, and with frames whose submission waits on a host-signalled
+// "gate" semaphore, so the GPU work cannot finish before the test says so.
+#include <himalaya/denoise/backends.h>
+#include <himalaya/denoise/denoiser.h>
+#include <himalaya/graph/gpu_transfer.h>
+#include <himalaya/base/host_image.h>
+#include <himalaya/rhi/commands.h>
+#include <himalaya/rhi/image.h>
+
+#include "support/gpu_fixture.h"
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <functional>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+using namespace himalaya;
+using base::HostImage;
+using denoise::DenoiseState;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point start) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+// Polls `done` every millisecond for up to `timeout_s` (generous: TSan builds are slow).
+bool wait_until(const std::function<bool()>& done, double timeout_s = 20.0) {
+    const Clock::time_point start = Clock::now();
+    while (!done()) {
+        if (ms_since(start) > timeout_s * 1000.0) return false;
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    return true;
+}
+
+// Test images: values exactly representable in binary16, different per pixel and channel.
+float beauty_value(uint32_t x, uint32_t y, uint32_t c) {
+    return c == 0 ? float(x + 1) / 64.0f : c == 1 ? float(y + 1) / 64.0f : 0.25f + float((x + y) % 4) / 8.0f;
+}
+float albedo_value(uint32_t x, uint32_t y, uint32_t c) {
+    return c == 0 ? float(x % 8) / 8.0f : c == 1 ? float(y % 8) / 8.0f : 0.5f;
+}
+float normal_value(uint32_t x, uint32_t y, uint32_t c) {
+    return c == 0 ? ((x + y) % 2 ? 0.5f : -0.5f) : c == 1 ? 0.25f : 0.75f;
+}
+
+// What the tests and their injected backends share. Outlives the Denoiser and its worker.
+struct Probe {
+    std::mutex mutex;
+    std::condition_variable released_cv;
+    bool released = false;          // a blocking job returns (or finishes) once set
+    std::vector<std::string> created;  // names the factory was asked for
+
+    std::atomic<bool> block{false};            // wait for `released` (or cancel) before filtering
+    std::atomic<bool> linger_on_cancel{false}; // after seeing cancel, still wait for `released`
+    std::atomic<bool> fail{false};             // return an error instead of filtering
+    std::atomic<bool> factory_fails{false};
+    float scale = 2.0f;                        // output = scale * color
+
+    std::atomic<int> calls{0}, started{0}, cancelled{0}, completed{0}, alive{0}, aux_mismatches{0};
+
+    void release() {
+        {
+            const std::lock_guard lock(mutex);
+            released = true;
+        }
+        released_cv.notify_all();
+    }
+    // Waits for `released`; false when cancelled first (polled every millisecond).
+    bool wait_released(const denoise::DenoiseControl& control, bool honour_cancel) {
+        std::unique_lock lock(mutex);
+        while (!released) {
+            if (honour_cancel && control.cancelled()) return false;
+            released_cv.wait_for(lock, std::chrono::milliseconds(1));
+        }
+        return true;
+    }
+};
+
+class ProbeBackend final : public denoise::DenoiseBackend {
+public:
+    explicit ProbeBackend(std::shared_ptr<Probe> probe) : probe_(std::move(probe)) { ++probe_->alive; }
+    ~ProbeBackend() override { --probe_->alive; }
+    ProbeBackend(const ProbeBackend&) = delete;
+    ProbeBackend& operator=(const ProbeBackend&) = delete;
+
+    [[nodiscard]] std::string_view name() const override { return "probe"; }
+
+    [[nodiscard]] Status denoise(const denoise::DenoiseRequest& request,
+                                 const denoise::DenoiseControl& control) override {
+        ++probe_->calls;
+        HIMALAYA_TRY(denoise::validate_request(request));
+        ++probe_->started;
+        if (probe_->block && !probe_->wait_released(control, true)) return cancelled();
+        if (control.cancelled()) return cancelled();
+        if (probe_->fail) return make_error(ErrorCode::kInternal, "probe failure on request");
+        int mismatches = 0;
+        for (uint32_t y = 0; y < request.color.height; ++y) {
+            for (uint32_t x = 0; x < request.color.width; ++x) {
+                for (uint32_t c = 0; c < 3; ++c) {
+                    if (request.albedo.load(x, y, c) != albedo_value(x, y, c)) ++mismatches;
+                    if (request.normal.load(x, y, c) != normal_value(x, y, c)) ++mismatches;
+                    request.output.store(x, y, c, probe_->scale * request.color.load(x, y, c));
+                }
+            }
+        }
+        probe_->aux_mismatches += mismatches;
+        control.report(1.0f);
+        ++probe_->completed;
+        return {};
+    }
+
+private:
+    Status cancelled() {
+        ++probe_->cancelled;
+        if (probe_->linger_on_cancel) probe_->wait_released(denoise::DenoiseControl{}, false);
+        return make_error(ErrorCode::kCancelled, "probe cancelled");
+    }
+    std::shared_ptr<Probe> probe_;
+};
+
+struct FrameIds {
+    graph::ImageId beauty, albedo, normal, denoised;
+};
+
+}  // namespace
+
+class DenoiserTest : public test::GpuTest {
+protected:
+    static constexpr uint32_t kW = 37;  // odd sizes: rows are not a power of two
+    static constexpr uint32_t kH = 23;
+
+    void SetUp() override {
+        GpuTest::SetUp();
+        if (!ctx_) return;
+        probe_ = std::make_shared<Probe>();
+        base::HostImage beauty(kW, kH, 4), albedo(kW, kH, 4), normal(kW, kH, 4), sentinel(kW, kH, 4, 7.0f);
+        for (uint32_t y = 0; y < kH; ++y) {
+            for (uint32_t x = 0; x < kW; ++x) {
+                for (uint32_t c = 0; c < 3; ++c) {
+                    beauty.at(x, y, c) = beauty_value(x, y, c);
+                    albedo.at(x, y, c) = albedo_value(x, y, c);
+                    normal.at(x, y, c) = normal_value(x, y, c);
+                }
+                beauty.at(x, y, 3) = 0.5f;  // the result's alpha must become 1 anyway
+                albedo.at(x, y, 3) = normal.at(x, y, 3) = 1.0f;
+            }
+        }
+        const VkImageUsageFlags src = VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_SAMPLED_BIT;
+        ASSERT_TRUE(load(beauty_, beauty_state_, beauty, VK_FORMAT_R32G32B32A32_SFLOAT, src, "beauty"));
+        ASSERT_TRUE(load(albedo_, albedo_state_, albedo, VK_FORMAT_R16G16B16A16_SFLOAT, src, "albedo"));
+        ASSERT_TRUE(load(normal_, normal_state_, normal, VK_FORMAT_R16G16B16A16_SFLOAT, src, "normal"));
+        ASSERT_TRUE(load(denoised_, denoised_state_, sentinel, VK_FORMAT_R16G16B16A16_SFLOAT, src, "denoised"));
+        auto ring = rhi::FrameRing::create(ctx());
+        ASSERT_TRUE(ring) << ring.error().message;
+        ring_ = std::move(*ring);
+        auto gate = rhi::TimelineSemaphore::create(ctx(), 0, "test gate");
+        ASSERT_TRUE(gate) << gate.error().message;
+        gate_ = std::move(*gate);
+        graph_ = std::make_unique<graph::RenderGraph>(&ctx());
+    }
+
+    void TearDown() override {
+        if (ctx_) {
+            open_gate();
+            denoiser_.reset();
+            (void)ctx_->wait_idle();
+            graph_.reset();
+            ring_.reset();
+            gate_.reset();
+            beauty_.reset();
+            albedo_.reset();
+            normal_.reset();
+            denoised_.reset();
+        }
+        GpuTest::TearDown();
+    }
+
+    bool load(rhi::Image& out, graph::ResourceState& state, const base::HostImage& image, VkFormat format,
+              VkImageUsageFlags usage, const char* name) {
+        auto uploaded = graph::upload_image(ctx(), image, format, usage, state, name);
+        if (!uploaded) {
+            ADD_FAILURE() << uploaded.error().message;
+            return false;
+        }
+        out = std::move(*uploaded);
+        return true;
+    }
+
+    static graph::ImportedImage imported(const rhi::Image& image) {
+        return graph::ImportedImage{image.handle(), image.view(), image.format(), image.extent()};
+    }
+
+    // Options whose backend is a ProbeBackend sharing probe_.
+    denoise::DenoiserOptions probe_options() {
+        denoise::DenoiserOptions options;
+        options.backend.name = "probe";
+        options.failure_backoff_s = 0.0;
+        options.backend_factory = [probe = probe_](const denoise::DenoiseBackendOptions& backend)
+            -> Result<std::unique_ptr<denoise::DenoiseBackend>> {
+            {
+                const std::lock_guard lock(probe->mutex);
+                probe->created.push_back(backend.name);
+            }
+            if (probe->factory_fails) {
+                return make_error(ErrorCode::kNotFound, "probe factory refuses '" + backend.name + "'");
+            }
+            return std::unique_ptr<denoise::DenoiseBackend>(std::make_unique<ProbeBackend>(probe));
+        };
+        return options;
+    }
+
+    denoise::Denoiser& make(const denoise::DenoiserOptions& options) {
+        auto denoiser = denoise::Denoiser::create(ctx(), options);
+        EXPECT_TRUE(denoiser) << denoiser.error().message;
+        denoiser_ = std::move(*denoiser);
+        return *denoiser_;
+    }
+
+    // One frame: imports the four images, lets `build` add passes and signals, submits. A gated
+    // frame waits on the next gate value, so its GPU work cannot start before open_gate().
+    using Build = std::function<void(graph::RenderGraph&, const FrameIds&, std::vector<VkSemaphoreSubmitInfo>&)>;
+    uint64_t frame(const Build& build, bool gated = false) {
+        auto cmd = ring_.begin();
+        EXPECT_TRUE(cmd) << cmd.error().message;
+        if (!cmd) return 0;
+        graph::RenderGraph& graph = *graph_;
+        graph.reset();
+        FrameIds ids;
+        ids.beauty = graph.import_image("beauty", imported(beauty_), beauty_state_);
+        ids.albedo = graph.import_image("albedo", imported(albedo_), albedo_state_);
+        ids.normal = graph.import_image("normal", imported(normal_), normal_state_);
+        ids.denoised = graph.import_image("denoised", imported(denoised_), denoised_state_);
+        std::vector<VkSemaphoreSubmitInfo> signals;
+        build(graph, ids, signals);
+        const Status compiled = graph.compile();
+        EXPECT_TRUE(compiled) << compiled.error().message;
+        graph.execute(*cmd);
+        std::vector<VkSemaphoreSubmitInfo> waits;
+        if (gated) {
+            VkSemaphoreSubmitInfo wait{VK_STRUCTURE_TYPE_SEMAPHORE_SUBMIT_INFO};
+            wait.semaphore = gate_.handle();
+            wait.value = ++gate_target_;
+            wait.stageMask = VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT;
+            waits.push_back(wait);
+        }
+        auto value = ring_.submit(waits, signals);
+        EXPECT_TRUE(value) << value.error().message;
+        return value ? *value : 0;
+    }
+
+    void open_gate() {
+        if (gate_.handle() && gate_.value() < gate_target_) {
+            const Status s = gate_.signal(gate_target_);
+            EXPECT_TRUE(s) << s.error().message;
+        }
+    }
+
+    // Protocol step 1: request, readback pass, launch, signal in this frame's submit.
+    denoise::TimelineSignal start_cycle(denoise::Denoiser& d, uint32_t generation, uint32_t samples = 4,
+                                          bool gated = false) {
+        auto accepted = d.request_denoise(generation, samples, kW, kH);
+        EXPECT_TRUE(accepted && *accepted) << (accepted ? "refused" : accepted.error().message);
+        EXPECT_EQ(d.state(), DenoiseState::kReadbackPending);
+        denoise::TimelineSignal signal;
+        frame(
+            [&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>& signals) {
+                d.record_readback(graph, ids.beauty, ids.albedo, ids.normal);
+                signal = d.launch_processing();
+                EXPECT_NE(signal.semaphore, VK_NULL_HANDLE);
+                EXPECT_EQ(d.state(), DenoiseState::kProcessing);
+                if (signal.semaphore) signals.push_back(signal.submit_info());
+            },
+            gated);
+        return signal;
+    }
+
+    // Protocol step 2 (after poll_upload_ready returned true): upload pass, then complete_upload.
+    uint64_t upload_cycle(denoise::Denoiser& d, bool gated = false) {
+        const uint64_t value = frame(
+            [&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>&) {
+                d.record_upload(graph, ids.denoised);
+            },
+            gated);
+        d.complete_upload(value);
+        EXPECT_EQ(d.state(), DenoiseState::kIdle);
+        return value;
+    }
+
+    base::HostImage read_denoised() {
+        auto bytes = graph::download_texels(ctx(), imported(denoised_), denoised_state_);
+        EXPECT_TRUE(bytes) << bytes.error().message;
+        if (!bytes) return {};
+        auto image = graph::unpack_texels(bytes->data(), kW, kH, VK_FORMAT_R16G16B16A16_SFLOAT);
+        EXPECT_TRUE(image) << image.error().message;
+        return image ? std::move(*image) : base::HostImage{};
+    }
+
+    bool refused(denoise::Denoiser& d, uint32_t generation = 1) {
+        auto accepted = d.request_denoise(generation, 1, kW, kH);
+        EXPECT_TRUE(accepted) << accepted.error().message;
+        return accepted && !*accepted;
+    }
+
+    std::shared_ptr<Probe> probe_;
+    std::unique_ptr<denoise::Denoiser> denoiser_;
+    rhi::Image beauty_, albedo_, normal_, denoised_;
+    graph::ResourceState beauty_state_, albedo_state_, normal_state_, denoised_state_;
+    rhi::FrameRing ring_;
+    rhi::TimelineSemaphore gate_;
+    uint64_t gate_target_ = 0;
+    std::unique_ptr<graph::RenderGraph> graph_;
+};
+
+// The whole cycle with the weight-free default backend: a constant image (constant guides too)
+// comes back unchanged (within binary16 precision) with alpha 1; every state on the way; timings;
+// lazy staging.
+TEST_F(DenoiserTest, DenoiserAtrousRoundTripOfConstantImage) {
+    base::HostImage constant(kW, kH, 4);
+    for (uint32_t y = 0; y < kH; ++y) {
+        for (uint32_t x = 0; x < kW; ++x) {
+            constant.at(x, y, 0) = 0.25f, constant.at(x, y, 1) = 0.5f, constant.at(x, y, 2) = 0.75f;
+            constant.at(x, y, 3) = 0.3f;
+        }
+    }
+    base::HostImage grey(kW, kH, 4, 0.5f), up(kW, kH, 4, 0.0f);
+    for (uint32_t y = 0; y < kH; ++y) {
+        for (uint32_t x = 0; x < kW; ++x) up.at(x, y, 2) = up.at(x, y, 3) = grey.at(x, y, 3) = 1.0f;
+    }
+    const VkImageUsageFlags usage = VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_SAMPLED_BIT;
+    ASSERT_TRUE(load(beauty_, beauty_state_, constant, VK_FORMAT_R32G32B32A32_SFLOAT, usage, "beauty"));
+    ASSERT_TRUE(load(albedo_, albedo_state_, grey, VK_FORMAT_R16G16B16A16_SFLOAT, usage, "albedo"));
+    ASSERT_TRUE(load(normal_, normal_state_, up, VK_FORMAT_R16G16B16A16_SFLOAT, usage, "normal"));
+    denoise::DenoiserOptions real;
+    real.backend_factory = denoise::create_denoise_backend;
+    denoise::Denoiser& d = make(real);
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    EXPECT_EQ(d.memory_bytes(), 0u);  // nothing allocated before the first request
+
+    const denoise::TimelineSignal signal = start_cycle(d, 3, 9);
+    EXPECT_EQ(signal.value, 1u);
+    EXPECT_EQ(d.memory_bytes(), uint64_t(kW) * kH * 32);
+    EXPECT_EQ(d.staging_allocation_count(), 1u);
+    EXPECT_EQ(d.requested_generation(), 3u);
+    EXPECT_EQ(d.requested_sample_count(), 9u);
+    ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+    EXPECT_TRUE(refused(d, 3));  // not idle
+    ASSERT_TRUE(d.poll_upload_ready(3));
+    EXPECT_EQ(d.state(), DenoiseState::kUploadPending);  // stays until complete_upload
+    EXPECT_TRUE(d.poll_upload_ready(3));
+    const uint64_t upload = upload_cycle(d);
+    ASSERT_TRUE(ctx().wait(upload));
+
+    const base::HostImage out = read_denoised();
+    ASSERT_EQ(out.width, kW);
+    for (uint32_t y = 0; y < kH; ++y) {
+        for (uint32_t x = 0; x < kW; ++x) {
+            for (uint32_t c = 0; c < 3; ++c) EXPECT_NEAR(out.at(x, y, c), constant.at(x, y, c), 1e-3f) << x << "," << y;
+            EXPECT_EQ(out.at(x, y, 3), 1.0f);
+        }
+    }
+    const denoise::DenoiseTimings t = d.last_timings();
+    EXPECT_EQ(t.width, kW);
+    EXPECT_EQ(t.height, kH);
+    EXPECT_EQ(t.sample_count, 9u);
+    EXPECT_GT(t.filter_ms, 0.0);
+    EXPECT_GE(t.readback_wait_ms, 0.0);
+    EXPECT_GE(t.upload_ms, 0.0);
+    EXPECT_GE(t.total_ms + 1e-6, t.readback_wait_ms + t.filter_ms + t.upload_ms);
+    EXPECT_EQ(d.progress(), 1.0f);
+    EXPECT_EQ(d.error_count(), 0u);
+    EXPECT_EQ(d.last_error(), "");
+
+    // A second cycle reuses the staging and the timeline counts up.
+    EXPECT_EQ(start_cycle(d, 3, 12).value, 2u);
+    EXPECT_EQ(d.staging_allocation_count(), 1u);
+    ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+    ASSERT_TRUE(d.poll_upload_ready(3));
+    upload_cycle(d);
+    EXPECT_EQ(d.last_timings().sample_count, 12u);
+}
+
+// The backend sees exactly the three images read back (strides, formats) and what it writes is
+// what the denoised image receives, pixel by pixel (checks the in-place RGBA32F -> RGBA16F step).
+TEST_F(DenoiserTest, DenoiserUploadsExactlyTheBackendOutput) {
+    denoise::Denoiser& d = make(probe_options());
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+    ASSERT_TRUE(d.poll_upload_ready(1));
+    ASSERT_TRUE(ctx().wait(upload_cycle(d)));
+    EXPECT_EQ(probe_->calls, 1);
+    EXPECT_EQ(probe_->aux_mismatches, 0);
+    const base::HostImage out = read_denoised();
+    ASSERT_EQ(out.width, kW);
+    int wrong = 0;
+    for (uint32_t y = 0; y < kH; ++y) {
+        for (uint32_t x = 0; x < kW; ++x) {
+            for (uint32_t c = 0; c < 3; ++c) wrong += out.at(x, y, c) != 2.0f * beauty_value(x, y, c);
+            wrong += out.at(x, y, 3) != 1.0f;
+        }
+    }
+    EXPECT_EQ(wrong, 0);
+    const std::lock_guard lock(probe_->mutex);
+    EXPECT_EQ(probe_->created, std::vector<std::string>{"probe"});  // created once, lazily
+}
+
+// Calls made in the wrong state change nothing (and never hang or crash).
+TEST_F(DenoiserTest, DenoiserIgnoresCallsInTheWrongState) {
+    denoise::Denoiser& d = make(probe_options());
+    EXPECT_EQ(d.launch_processing().semaphore, VK_NULL_HANDLE);
+    EXPECT_FALSE(d.poll_upload_ready(0));
+    d.complete_upload(1);
+    frame([&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>&) {
+        const size_t passes = graph.pass_count();
+        d.record_readback(graph, ids.beauty, ids.albedo, ids.normal);
+        d.record_upload(graph, ids.denoised);
+        EXPECT_EQ(graph.pass_count(), passes);
+    });
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    EXPECT_FALSE(d.request_denoise(1, 1, 0, kH).has_value());  // empty extent: an error
+
+    // Launch without a recorded readback drops the cycle.
+    ASSERT_TRUE(*d.request_denoise(1, 1, kW, kH));
+    EXPECT_EQ(d.launch_processing().semaphore, VK_NULL_HANDLE);
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+
+    // Readback images of the wrong size: reported, cycle dropped, no pass.
+    ASSERT_TRUE(*d.request_denoise(1, 1, kW + 1, kH));
+    frame([&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>&) {
+        const size_t passes = graph.pass_count();
+        d.record_readback(graph, ids.beauty, ids.albedo, ids.normal);
+        EXPECT_EQ(graph.pass_count(), passes);
+    });
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    EXPECT_EQ(d.error_count(), 1u);
+    EXPECT_NE(d.last_error().find("38x23"), std::string::npos) << d.last_error();
+
+    // A ready result that was not polled cannot be uploaded.
+    start_cycle(d, 2);
+    ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+    frame([&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>&) {
+        const size_t passes = graph.pass_count();
+        d.record_upload(graph, ids.denoised);
+        EXPECT_EQ(graph.pass_count(), passes);
+    });
+    d.complete_upload(1);  // nothing recorded: ignored
+    EXPECT_EQ(d.state(), DenoiseState::kUploadPending);
+    EXPECT_TRUE(d.poll_upload_ready(2));
+    upload_cycle(d);
+}
+
+// The staging may be reused only once the upload frame has completed on the Context timeline.
+TEST_F(DenoiserTest, DenoiserRefusesRequestsUntilTheUploadFrameCompletes) {
+    denoise::Denoiser& d = make(probe_options());
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+    ASSERT_TRUE(d.poll_upload_ready(1));
+    const uint64_t upload = upload_cycle(d, /*gated=*/true);
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    EXPECT_LT(ctx().completed_value(), upload);
+    EXPECT_TRUE(refused(d));
+    EXPECT_TRUE(refused(d));
+    open_gate();
+    ASSERT_TRUE(ctx().wait(upload));
+    auto accepted = d.request_denoise(1, 1, kW, kH);
+    ASSERT_TRUE(accepted);
+    EXPECT_TRUE(*accepted);
+}
+
+// A generation change while the backend runs cancels it at once; its result is never uploaded.
+TEST_F(DenoiserTest, DenoiserGenerationChangeMidFlightCancelsTheWork) {
+    probe_->block = true;
+    denoise::Denoiser& d = make(probe_options());
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return probe_->started == 1; }));
+    d.cancel_stale(1);  // same generation: nothing happens
+    EXPECT_EQ(d.state(), DenoiseState::kProcessing);
+    d.cancel_stale(2);
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    ASSERT_TRUE(wait_until([&] { return !d.worker_running(); }));
+    EXPECT_EQ(probe_->cancelled, 1);
+    EXPECT_EQ(probe_->completed, 0);
+    EXPECT_FALSE(d.poll_upload_ready(2));
+    EXPECT_EQ(d.error_count(), 0u);  // a cancellation is not an error
+
+    // poll_upload_ready with a new generation cancels a running job too.
+    start_cycle(d, 2);
+    ASSERT_TRUE(wait_until([&] { return probe_->started == 2; }));
+    EXPECT_FALSE(d.poll_upload_ready(3));
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    ASSERT_TRUE(wait_until([&] { return !d.worker_running(); }));
+    EXPECT_EQ(probe_->cancelled, 2);
+    EXPECT_EQ(probe_->completed, 0);
+    EXPECT_EQ(d.error_count(), 0u);
+}
+
+// A finished result of an old generation is discarded at the poll: never uploaded.
+TEST_F(DenoiserTest, DenoiserDiscardsAStaleResult) {
+    denoise::Denoiser& d = make(probe_options());
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+    EXPECT_FALSE(d.poll_upload_ready(2));
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    frame([&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>&) {
+        const size_t passes = graph.pass_count();
+        d.record_upload(graph, ids.denoised);  // refused: the result is gone
+        EXPECT_EQ(graph.pass_count(), passes);
+    });
+    ASSERT_TRUE(ctx().wait_idle());
+    const base::HostImage out = read_denoised();
+    ASSERT_EQ(out.width, kW);
+    EXPECT_EQ(out.at(0, 0, 0), 7.0f);  // still the sentinel
+    EXPECT_EQ(out.at(kW - 1, kH - 1, 2), 7.0f);
+    EXPECT_EQ(probe_->completed, 1);
+}
+
+// Cancelling after the upload was recorded (before complete_upload): the staging stays reserved
+// until the submission holding that upload has completed. abort() in UploadPending goes to Idle.
+TEST_F(DenoiserTest, DenoiserCancelAfterRecordedUploadKeepsTheStagingReserved) {
+    denoise::Denoiser& d = make(probe_options());
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+    ASSERT_TRUE(d.poll_upload_ready(1));
+    const uint64_t upload = frame(
+        [&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>&) {
+            d.record_upload(graph, ids.denoised);
+            d.abort();  // e.g. a scene switch between recording and submitting
+            EXPECT_EQ(d.state(), DenoiseState::kIdle);
+        },
+        /*gated=*/true);
+    d.complete_upload(upload);  // too late: ignored
+    EXPECT_LT(ctx().completed_value(), upload);
+    EXPECT_TRUE(refused(d));
+    open_gate();
+    ASSERT_TRUE(ctx().wait(upload));
+    start_cycle(d, 2);
+    ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+    d.abort();
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    EXPECT_FALSE(d.poll_upload_ready(2));
+    EXPECT_TRUE(*d.request_denoise(3, 1, kW, kH));  // nothing was recorded: free at once
+}
+
+// abort() never waits, even for a backend slow to notice; new work waits until the old worker ends.
+TEST_F(DenoiserTest, DenoiserAbortWhileProcessingReturnsAtOnce) {
+    probe_->block = true;
+    probe_->linger_on_cancel = true;
+    denoise::Denoiser& d = make(probe_options());
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return probe_->started == 1; }));
+    const Clock::time_point start = Clock::now();
+    d.abort();
+    EXPECT_LT(ms_since(start), 100.0);
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    ASSERT_TRUE(wait_until([&] { return probe_->cancelled == 1; }));
+    EXPECT_TRUE(d.worker_running());  // the backend lingers until released
+    EXPECT_TRUE(refused(d));
+    probe_->release();
+    ASSERT_TRUE(wait_until([&] { return !d.worker_running(); }));
+    EXPECT_EQ(d.error_count(), 0u);
+    start_cycle(d, 1);  // released: the next job runs to completion
+    ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+    EXPECT_TRUE(d.poll_upload_ready(1));
+    upload_cycle(d);
+    EXPECT_EQ(probe_->completed, 1);
+}
+
+// on_resize cancels only on a real extent change; staging is reallocated only then (on request).
+TEST_F(DenoiserTest, DenoiserResizeCancelsAndReallocatesOnlyOnRealChange) {
+    probe_->block = true;
+    denoise::Denoiser& d = make(probe_options());
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return probe_->started == 1; }));
+    d.on_resize(kW, kH);  // e.g. a present-mode change: same extent
+    EXPECT_EQ(d.state(), DenoiseState::kProcessing);
+    d.on_resize(2 * kW, kH);
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    ASSERT_TRUE(wait_until([&] { return !d.worker_running(); }));
+    EXPECT_EQ(probe_->cancelled, 1);
+    EXPECT_EQ(d.memory_bytes(), uint64_t(kW) * kH * 32);  // released on the next request, not here
+    EXPECT_EQ(d.staging_allocation_count(), 1u);
+
+    ASSERT_TRUE(*d.request_denoise(2, 1, 2 * kW, kH));
+    EXPECT_EQ(d.staging_allocation_count(), 2u);
+    EXPECT_EQ(d.memory_bytes(), uint64_t(2 * kW) * kH * 32);
+    d.abort();
+    ASSERT_TRUE(*d.request_denoise(3, 1, 2 * kW, kH));
+    EXPECT_EQ(d.staging_allocation_count(), 2u);
+    d.abort();
+    d.on_resize(kW, kH);
+    start_cycle(d, 4);  // back at the first extent: a third allocation, and the cycle works
+    EXPECT_EQ(d.staging_allocation_count(), 3u);
+    probe_->release();
+    ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+    EXPECT_TRUE(d.poll_upload_ready(4));
+    upload_cycle(d);
+}
+
+// destroy() while a backend runs returns promptly, joins the worker and frees everything.
+TEST_F(DenoiserTest, DenoiserDestroyWhileProcessingDoesNotHangOrLeak) {
+    probe_->block = true;
+    {
+        denoise::Denoiser& d = make(probe_options());
+        start_cycle(d, 1);
+        ASSERT_TRUE(wait_until([&] { return probe_->started == 1; }));
+        EXPECT_EQ(probe_->alive, 1);
+        const Clock::time_point start = Clock::now();
+        d.destroy();
+        EXPECT_LT(ms_since(start), 500.0);
+        EXPECT_EQ(probe_->alive, 0);  // the backend is gone, so the worker let go of it
+        EXPECT_EQ(probe_->cancelled, 1);
+        EXPECT_EQ(d.state(), DenoiseState::kIdle);
+        EXPECT_EQ(d.memory_bytes(), 0u);
+        EXPECT_FALSE(d.worker_running());
+        d.destroy();  // idempotent
+        EXPECT_FALSE(d.request_denoise(1, 1, kW, kH).has_value());
+    }
+    // The destructor does the same.
+    denoise::Denoiser& d = make(probe_options());
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return probe_->started == 2; }));
+    const Clock::time_point start = Clock::now();
+    denoiser_.reset();
+    EXPECT_LT(ms_since(start), 500.0);
+    EXPECT_EQ(probe_->alive, 0);
+}
+
+// The worker waits in short slices: destroy() returns even if the readback frame never runs.
+TEST_F(DenoiserTest, DenoiserDestroyWhileWaitingOnASemaphoreNeverSignalled) {
+    denoise::Denoiser& d = make(probe_options());
+    ASSERT_TRUE(*d.request_denoise(1, 1, kW, kH));
+    graph::RenderGraph graph(&ctx());  // recorded but never submitted
+    const graph::ImageId b = graph.import_image("beauty", imported(beauty_), beauty_state_);
+    const graph::ImageId a = graph.import_image("albedo", imported(albedo_), albedo_state_);
+    const graph::ImageId n = graph.import_image("normal", imported(normal_), normal_state_);
+    d.record_readback(graph, b, a, n);
+    EXPECT_NE(d.launch_processing().semaphore, VK_NULL_HANDLE);
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    EXPECT_EQ(d.state(), DenoiseState::kProcessing);
+    EXPECT_TRUE(d.worker_running());
+    const Clock::time_point start = Clock::now();
+    d.destroy();
+    EXPECT_LT(ms_since(start), 500.0);
+    EXPECT_EQ(probe_->calls, 0);
+}
+
+// Denoising switched off while the GPU readback is still pending (= abort): the worker leaves its
+// semaphore wait without the GPU ever finishing, and the backend never runs.
+TEST_F(DenoiserTest, DenoiserDisabledDuringTheReadbackWait) {
+    denoise::Denoiser& d = make(probe_options());
+    start_cycle(d, 1, 4, /*gated=*/true);
+    EXPECT_EQ(d.state(), DenoiseState::kProcessing);
+    d.abort();
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    ASSERT_TRUE(wait_until([&] { return !d.worker_running(); }));  // the GPU is still blocked here
+    EXPECT_EQ(probe_->calls, 0);
+    open_gate();
+    ASSERT_TRUE(ctx().wait_idle());
+    EXPECT_FALSE(d.poll_upload_ready(1));
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    EXPECT_EQ(d.error_count(), 0u);
+}
+
+// A failing backend: the error is reported once at the next poll, requests are refused while
+// backing off, the backoff doubles per consecutive failure and resets on success.
+TEST_F(DenoiserTest, DenoiserBackendErrorIsReportedOnceAndBacksOff) {
+    probe_->fail = true;
+    denoise::DenoiserOptions options = probe_options();
+    options.failure_backoff_s = 0.25;
+    denoise::Denoiser& d = make(options);
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return !d.worker_running(); }));
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    EXPECT_EQ(d.error_count(), 0u);  // not yet reported: that happens at the next poll
+    EXPECT_FALSE(d.poll_upload_ready(1));
+    EXPECT_EQ(d.error_count(), 1u);
+    EXPECT_NE(d.last_error().find("probe failure"), std::string::npos) << d.last_error();
+    EXPECT_FALSE(d.poll_upload_ready(1));
+    EXPECT_EQ(d.error_count(), 1u);  // once
+    EXPECT_DOUBLE_EQ(d.backoff_s(), 0.25);
+    EXPECT_TRUE(refused(d));
+
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return !d.worker_running(); }));
+    EXPECT_FALSE(d.poll_upload_ready(1));
+    EXPECT_EQ(d.error_count(), 2u);
+    EXPECT_DOUBLE_EQ(d.backoff_s(), 0.5);
+    EXPECT_TRUE(refused(d));
+
+    probe_->fail = false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(550));
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+    EXPECT_TRUE(d.poll_upload_ready(1));
+    EXPECT_EQ(d.backoff_s(), 0.0);
+    EXPECT_EQ(d.last_error(), "");
+    EXPECT_EQ(d.error_count(), 2u);
+    upload_cycle(d);
+}
+
+// Backend creation happens on the worker; failing to create one is a worker error. set_backend
+// cancels the job in flight, resets the backoff, and the next job uses the new backend.
+TEST_F(DenoiserTest, DenoiserBackendCreationFailureAndSetBackend) {
+    {
+        denoise::DenoiserOptions options;
+        options.backend_factory = denoise::create_denoise_backend;
+        options.backend.name = "no-such-denoiser";
+        denoise::Denoiser& d = make(options);
+        start_cycle(d, 1);
+        ASSERT_TRUE(wait_until([&] { return !d.worker_running(); }));
+        EXPECT_FALSE(d.poll_upload_ready(1));
+        EXPECT_EQ(d.error_count(), 1u);
+        EXPECT_NE(d.last_error().find("unknown denoiser"), std::string::npos) << d.last_error();
+        EXPECT_TRUE(refused(d));  // default backoff: 1 s
+        EXPECT_DOUBLE_EQ(d.backoff_s(), 1.0);
+    }
+    probe_->factory_fails = true;
+    denoise::DenoiserOptions options = probe_options();
+    options.failure_backoff_s = 5.0;
+    denoise::Denoiser& d = make(options);
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return !d.worker_running(); }));
+    EXPECT_FALSE(d.poll_upload_ready(1));
+    EXPECT_EQ(d.error_count(), 1u);
+    EXPECT_NE(d.last_error().find("probe factory refuses"), std::string::npos) << d.last_error();
+    EXPECT_TRUE(refused(d));
+
+    probe_->factory_fails = false;
+    probe_->block = true;
+    denoise::DenoiseBackendOptions other;
+    other.name = "probe-b";
+    d.set_backend(other);  // resets the backoff
+    EXPECT_EQ(d.backoff_s(), 0.0);
+    EXPECT_EQ(d.options().backend.name, "probe-b");
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return probe_->started == 1; }));
+    denoise::DenoiseBackendOptions third;
+    third.name = "probe-c";
+    d.set_backend(third);  // cancels the running job
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    ASSERT_TRUE(wait_until([&] { return !d.worker_running(); }));
+    EXPECT_EQ(probe_->cancelled, 1);
+    probe_->release();
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+    EXPECT_TRUE(d.poll_upload_ready(1));
+    upload_cycle(d);
+    EXPECT_EQ(d.error_count(), 1u);
+    const std::lock_guard lock(probe_->mutex);
+    EXPECT_EQ(probe_->created, (std::vector<std::string>{"probe", "probe-b", "probe-c"}));
+}

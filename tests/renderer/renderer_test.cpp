@@ -1,0 +1,214 @@
+// The renderer's frame logic on lavapipe: accumulation generation and reset semantics, the final
+// denoise at the target, manual requests with auto on, show/enable toggles, staleness.
+#include <himalaya/renderer/renderer.h>
+
+#include <himalaya/scene/builtin_scenes.h>
+#include <himalaya/rhi/commands.h>
+
+#include "support/gpu_fixture.h"
+
+#include <chrono>
+#include <functional>
+#include <thread>
+
+using namespace himalaya;
+using base::HostImage;
+using renderer::Renderer;
+using renderer::RenderSettings;
+
+class RendererTest : public test::GpuTest {
+protected:
+    std::unique_ptr<renderer::Renderer> make(renderer::RenderSettings settings, VkExtent2D extent = {24, 24}) {
+        auto r = renderer::Renderer::create(ctx(), scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB, extent, settings);
+        EXPECT_TRUE(r) << (r ? "" : r.error().message);
+        auto ring = rhi::FrameRing::create(ctx());
+        EXPECT_TRUE(ring);
+        ring_ = std::move(*ring);
+        graph_ = std::make_unique<graph::RenderGraph>(&ctx());
+        return r ? std::move(*r) : nullptr;
+    }
+    void frame(renderer::Renderer& r) {
+        auto cmd = ring_.begin();
+        ASSERT_TRUE(cmd);
+        graph_->reset();
+        auto info = r.record(*graph_, ring_.frame_index(), std::nullopt);
+        ASSERT_TRUE(info) << info.error().message;
+        ASSERT_TRUE(graph_->compile());
+        graph_->execute(*cmd);
+        auto value = ring_.submit({}, info->signals);
+        ASSERT_TRUE(value);
+        r.after_submit(*value);
+    }
+    // Runs frames until `done` (at most `limit`), letting the denoiser's worker run in between.
+    bool run_until(renderer::Renderer& r, const std::function<bool()>& done, int limit = 400) {
+        for (int i = 0; i < limit; ++i) {
+            if (done()) return true;
+            frame(r);
+            std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        }
+        return done();
+    }
+    static renderer::RenderSettings base_settings(uint32_t target, bool denoise) {
+        renderer::RenderSettings s;
+        s.target_samples = target;
+        s.denoise_enabled = denoise;
+        s.path_tracing.max_bounces = 2;
+        return s;
+    }
+
+    void TearDown() override {
+        ring_.reset();  // command pools go before the device
+        graph_.reset();
+        test::GpuTest::TearDown();
+    }
+
+    rhi::FrameRing ring_;
+    std::unique_ptr<graph::RenderGraph> graph_;
+};
+
+TEST_F(RendererTest, GenerationCountsResetsAndOnlyResets) {
+    auto r = make(base_settings(4, false));
+    ASSERT_TRUE(r);
+    frame(*r);
+    EXPECT_EQ(r->stats().generation, 1u);
+    EXPECT_EQ(r->stats().sample_count, 1u);
+    frame(*r);
+    EXPECT_EQ(r->stats().sample_count, 2u);
+
+    scene::Camera cam = r->camera();
+    r->set_camera(cam);  // unchanged: no reset
+    frame(*r);
+    EXPECT_EQ(r->stats().generation, 1u);
+    EXPECT_EQ(r->stats().sample_count, 3u);
+
+    renderer::RenderSettings s = r->settings();
+    s.ev = 2.0f;  // exposure is applied after accumulation: no reset
+    s.debug_render_mode = 4;
+    r->set_settings(s);
+    frame(*r);
+    EXPECT_EQ(r->stats().generation, 1u);
+    EXPECT_EQ(r->stats().sample_count, 4u);
+    frame(*r);
+    EXPECT_EQ(r->stats().sample_count, 4u) << "stops at the target";
+    EXPECT_TRUE(r->converged());
+
+    cam.position.x += 10.0f;
+    r->set_camera(cam);
+    frame(*r);
+    EXPECT_EQ(r->stats().generation, 2u);
+    EXPECT_EQ(r->stats().sample_count, 1u);
+
+    ASSERT_TRUE(r->resize({24, 24}));  // same size (e.g. a present-mode change): nothing resets
+    frame(*r);
+    EXPECT_EQ(r->stats().generation, 2u);
+    ASSERT_TRUE(r->resize({20, 16}));
+    frame(*r);
+    EXPECT_EQ(r->stats().generation, 3u);
+    EXPECT_EQ(r->stats().sample_count, 1u);
+
+    s = r->settings();
+    s.path_tracing.seed = 9;
+    r->set_settings(s);
+    frame(*r);
+    EXPECT_EQ(r->stats().generation, 4u);
+
+    r->reset_accumulation();
+    frame(*r);
+    EXPECT_EQ(r->stats().generation, 5u);
+    EXPECT_EQ(r->stats().sample_count, 1u);
+}
+
+TEST_F(RendererTest, FinalDenoiseAtTargetEvenWhenNotAMultipleOfTheInterval) {
+    renderer::RenderSettings s = base_settings(5, true);
+    s.auto_denoise_interval = 64;  // larger than the target: the original never denoised here
+    auto r = make(s);
+    ASSERT_TRUE(r);
+    ASSERT_TRUE(run_until(*r, [&] { return r->finished(); }));
+    const renderer::RendererStats st = r->stats();
+    EXPECT_EQ(st.sample_count, 5u);
+    EXPECT_EQ(st.denoised_sample_count, 5u);
+    EXPECT_EQ(st.last_trigger_sample_count, 5u) << "records the sample count actually read back";
+    frame(*r);
+    EXPECT_EQ(r->stats().source, renderer::DisplaySource::kDenoised);
+    EXPECT_GT(st.denoise_timings.filter_ms, 0.0);
+    EXPECT_GT(st.denoise_memory_bytes, 0u);
+}
+
+TEST_F(RendererTest, AutoDenoiseEveryIntervalAndManualRequestWithAutoOn) {
+    renderer::RenderSettings s = base_settings(0, true);  // unlimited accumulation
+    s.auto_denoise_interval = 3;
+    auto r = make(s);
+    ASSERT_TRUE(r);
+    ASSERT_TRUE(run_until(*r, [&] { return r->stats().denoised_sample_count >= 3; }));
+    s.auto_denoise_interval = 100000;
+    r->set_settings(s);
+    ASSERT_TRUE(run_until(*r, [&] { return r->stats().denoise_state == denoise::DenoiseState::kIdle; }));
+    const uint32_t before = r->stats().last_trigger_sample_count;
+    r->request_manual_denoise();
+    EXPECT_TRUE(run_until(*r, [&] { return r->stats().last_trigger_sample_count > before; }, 50))
+        << "manual request honoured with auto on";
+}
+
+TEST_F(RendererTest, ShowDenoisedOffStillDenoisesAndTogglesInstantly) {
+    renderer::RenderSettings s = base_settings(3, true);
+    s.show_denoised = false;
+    auto r = make(s);
+    ASSERT_TRUE(r);
+    ASSERT_TRUE(run_until(*r, [&] { return r->finished(); }));
+    frame(*r);
+    EXPECT_EQ(r->stats().source, renderer::DisplaySource::kAccumulation);
+    EXPECT_EQ(r->stats().denoised_sample_count, 3u);
+    s.show_denoised = true;
+    r->set_settings(s);
+    frame(*r);
+    EXPECT_EQ(r->stats().source, renderer::DisplaySource::kDenoised);
+}
+
+TEST_F(RendererTest, DisablingDenoiseCancelsAndShowsTheAccumulation) {
+    renderer::RenderSettings s = base_settings(0, true);
+    s.auto_denoise_interval = 1;
+    auto r = make(s);
+    ASSERT_TRUE(r);
+    frame(*r);  // sample 1: triggers
+    EXPECT_NE(r->stats().denoise_state, denoise::DenoiseState::kIdle);
+    s.denoise_enabled = false;
+    r->set_settings(s);
+    frame(*r);
+    EXPECT_EQ(r->stats().source, renderer::DisplaySource::kAccumulation);
+    ASSERT_TRUE(run_until(*r, [&] { return r->stats().denoise_state == denoise::DenoiseState::kIdle; }, 50));
+}
+
+TEST_F(RendererTest, StaleResultIsNeverShown) {
+    renderer::RenderSettings s = base_settings(0, true);
+    s.auto_denoise_interval = 2;
+    auto r = make(s);
+    ASSERT_TRUE(r);
+    frame(*r);
+    frame(*r);  // sample 2 of generation 1: a denoise is in flight
+    scene::Camera cam = r->camera();
+    cam.position.y += 5.0f;
+    r->set_camera(cam);
+    for (int i = 0; i < 30; ++i) {
+        frame(*r);
+        const renderer::RendererStats st = r->stats();
+        EXPECT_EQ(st.generation, 2u);
+        if (st.source == renderer::DisplaySource::kDenoised) {
+            // Only a result of generation 2 may be shown (denoised_sample_count is 0 for other ones).
+            EXPECT_GT(st.denoised_sample_count, 0u);
+            EXPECT_LE(st.denoised_sample_count, st.sample_count);
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+}
+
+TEST_F(RendererTest, RasterModeShowsTheForwardHdr) {
+    renderer::RenderSettings s = base_settings(4, true);
+    s.mode = renderer::RenderMode::kRaster;
+    auto r = make(s);
+    ASSERT_TRUE(r);
+    frame(*r);
+    EXPECT_EQ(r->stats().source, renderer::DisplaySource::kRaster);
+    auto hdr = r->read_display_hdr();
+    ASSERT_TRUE(hdr) << hdr.error().message;
+    EXPECT_EQ(hdr->width, 24u);
+}
