@@ -3,6 +3,7 @@
 // Prints numbers; asserts nothing.
 #include "commands.h"
 #include <himalaya/denoise/backends.h>
+#include <himalaya/renderer/frame_loop.h>
 #include <himalaya/renderer/renderer.h>
 
 #include <himalaya/scene/builtin_scenes.h>
@@ -203,32 +204,28 @@ Status bench_frame(rhi::Context& ctx, const BenchArgs& args) {
             graph::ResourceState ts;
             auto timer = rhi::GpuTimer::create(ctx, 2);
             if (!timer) return timer.error();
-            auto ring = rhi::FrameRing::create(ctx);
-            if (!ring) return ring.error();
-            graph::RenderGraph graph(&ctx);
+            auto loop = renderer::FrameLoop::create(ctx);
+            if (!loop) return loop.error();
             const uint32_t frames = args.frames ? args.frames : (mode == renderer::RenderMode::kPathTracing ? 16 : 30);
             std::vector<double> gpu_ms;
-            for (uint32_t f = 0; f < frames + 2; ++f) {
-                auto cmd = ring->begin();
-                if (!cmd) return cmd.error();
-                graph.reset();
-                const graph::ImageId t = graph.import_image("target", {target->handle(), target->view(),
-                                                                           target->format(), size},
-                                                                ts, {false, std::nullopt});
+            renderer::FrameHooks hooks;
+            hooks.before = [&](graph::RenderGraph& graph) {
                 graph.add_pass("t0").execute([&](VkCommandBuffer c) {
                     timer->begin(c);
                     timer->write(c, 0, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
                 });
-                auto info = (*renderer)->record(graph, ring->frame_index(), t);
-                if (!info) return info.error();
-                graph.add_pass("t1").execute([&](VkCommandBuffer c) {
-                    timer->write(c, 1, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
-                });
-                HIMALAYA_TRY(graph.compile());
-                graph.execute(*cmd);
-                auto value = ring->submit({}, info->signals);
+            };
+            hooks.target = [&](graph::RenderGraph& graph) -> std::optional<graph::ImageId> {
+                return graph.import_image("target", {target->handle(), target->view(), target->format(), size}, ts,
+                                          {false, std::nullopt});
+            };
+            hooks.after = [&](graph::RenderGraph& graph, std::optional<graph::ImageId>) {
+                graph.add_pass("t1").execute(
+                    [&](VkCommandBuffer c) { timer->write(c, 1, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT); });
+            };
+            for (uint32_t f = 0; f < frames + 2; ++f) {
+                auto value = (*loop)->run(**renderer, hooks);
                 if (!value) return value.error();
-                (*renderer)->after_submit(*value);
                 HIMALAYA_TRY(ctx.wait(*value));  // one timer: read each frame before reuse
                 auto ticks = timer->read(2);
                 if (!ticks) return ticks.error();
@@ -252,23 +249,13 @@ Status bench_frame(rhi::Context& ctx, const BenchArgs& args) {
             settings.auto_denoise_interval = 16;
             auto renderer = renderer::Renderer::create(ctx, scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB, size, settings);
             if (!renderer) return renderer.error();
-            auto ring = rhi::FrameRing::create(ctx);
-            if (!ring) return ring.error();
-            graph::RenderGraph graph(&ctx);
+            auto loop = renderer::FrameLoop::create(ctx);
+            if (!loop) return loop.error();
             std::vector<double> busy, idle;
             const uint32_t frames = args.frames ? args.frames * 4 : 240;
             for (uint32_t f = 0; f < frames; ++f) {
                 const auto t0 = std::chrono::steady_clock::now();
-                auto cmd = ring->begin();
-                if (!cmd) return cmd.error();
-                graph.reset();
-                auto info = (*renderer)->record(graph, ring->frame_index(), std::nullopt);
-                if (!info) return info.error();
-                HIMALAYA_TRY(graph.compile());
-                graph.execute(*cmd);
-                auto value = ring->submit({}, info->signals);
-                if (!value) return value.error();
-                (*renderer)->after_submit(*value);
+                HIMALAYA_TRY((*loop)->run(**renderer));
                 const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
                 const auto state = (*renderer)->stats().denoise_state;
                 if (f >= 4) (state == denoise::DenoiseState::kProcessing ? busy : idle).push_back(ms);
@@ -340,31 +327,20 @@ Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
             settings.denoiser = options;
             auto renderer = renderer::Renderer::create(ctx, scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB, size, settings);
             if (!renderer) return renderer.error();
-            auto ring = rhi::FrameRing::create(ctx);
-            if (!ring) return ring.error();
-            graph::RenderGraph graph(&ctx);
+            auto loop = renderer::FrameLoop::create(ctx);
+            if (!loop) return loop.error();
             std::vector<double> total, readback, filter, upload;
             const uint32_t runs = 3;
             uint32_t done_runs = 0;
             bool pending = false;
             for (uint32_t f = 0; done_runs < runs && f < 100000; ++f) {
-                auto cmd = ring->begin();
-                if (!cmd) return cmd.error();
-                graph.reset();
                 const auto before = (*renderer)->stats();
                 if (!pending && before.converged && before.denoise_state == denoise::DenoiseState::kIdle) {
                     (*renderer)->request_manual_denoise();
                     pending = true;
                 }
-                auto info = (*renderer)->record(graph, ring->frame_index(), std::nullopt);
-                if (!info) return info.error();
-                HIMALAYA_TRY(graph.compile());
-                graph.execute(*cmd);
-                auto value = ring->submit({}, info->signals);
-                if (!value) return value.error();
-                const bool had_upload = (*renderer)->stats().denoise_state == denoise::DenoiseState::kUploadPending;
-                (*renderer)->after_submit(*value);
-                if (had_upload) {
+                HIMALAYA_TRY((*loop)->run(**renderer));
+                if ((*renderer)->stats().uploads_shown != before.uploads_shown) {
                     const auto t = (*renderer)->stats().denoise_timings;
                     total.push_back(t.total_ms);
                     readback.push_back(t.readback_wait_ms);

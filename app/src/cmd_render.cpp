@@ -2,6 +2,7 @@
 // accumulation and denoising, or the raster path) and writes PNG (tonemapped) or EXR/PFM (linear HDR).
 #include "commands.h"
 #include "render_args.h"
+#include <himalaya/renderer/frame_loop.h>
 #include <himalaya/renderer/renderer.h>
 
 #include <himalaya/scene/builtin_scenes.h>
@@ -84,9 +85,8 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
                                          target_usage | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, "LDR target"});
     if (!target) return target.error();
     graph::ResourceState target_state;
-    auto ring = rhi::FrameRing::create(c);
-    if (!ring) return ring.error();
-    graph::RenderGraph graph(&c);
+    auto loop = renderer::FrameLoop::create(c);
+    if (!loop) return loop.error();
 
     const bool path_tracing = settings.mode == renderer::RenderMode::kPathTracing;
     Progress progress(path_tracing ? "rendering" : "rasterizing", path_tracing ? args.common.spp : 1, "spp");
@@ -94,21 +94,14 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
     bool done = false;
     for (uint64_t frame = 0; !done; ++frame) {
         const bool last = (*renderer)->finished();
-        auto cmd = ring->begin();
-        if (!cmd) return cmd.error();
-        graph.reset();
-        std::optional<graph::ImageId> target_id;
+        renderer::FrameHooks hooks;
         if (last && want_png) {
-            target_id = graph.import_image("LDR target", {target->handle(), target->view(), target->format(), extent},
-                                           target_state, {false, std::nullopt});
+            hooks.target = [&](graph::RenderGraph& graph) -> std::optional<graph::ImageId> {
+                return graph.import_image("LDR target", {target->handle(), target->view(), target->format(), extent},
+                                          target_state, {false, std::nullopt});
+            };
         }
-        auto submit_info = (*renderer)->record(graph, ring->frame_index(), target_id);
-        if (!submit_info) return submit_info.error();
-        HIMALAYA_TRY(graph.compile());
-        graph.execute(*cmd);
-        auto value = ring->submit({}, submit_info->signals);
-        if (!value) return value.error();
-        (*renderer)->after_submit(*value);
+        HIMALAYA_TRY((*loop)->run(**renderer, hooks));
         progress.update((*renderer)->stats().sample_count);
         if (last) done = true;
         if (!last && (*renderer)->converged()) {

@@ -186,8 +186,7 @@ private:
     Window window_;
     std::unique_ptr<rhi::Swapchain> swapchain_;
     std::unique_ptr<renderer::Renderer> renderer_;
-    rhi::FrameRing ring_;
-    graph::RenderGraph graph_{&ctx_};
+    std::unique_ptr<renderer::FrameLoop> loop_;
     std::vector<graph::ResourceState> image_states_;
     rhi::Image shot_target_;
     graph::ResourceState shot_state_;
@@ -237,7 +236,7 @@ Viewer::~Viewer() {
     if (descriptor_pool_) vkDestroyDescriptorPool(ctx_.device(), descriptor_pool_, nullptr);
     renderer_.reset();
     shot_target_.reset();
-    ring_.reset();
+    loop_.reset();
     swapchain_.reset();
     ctx_.collect();
 }
@@ -274,9 +273,9 @@ Status Viewer::init(scene::Scene scene) {
     if (!renderer) return renderer.error();
     renderer_ = std::move(*renderer);
     camera_ = renderer_->camera();
-    auto ring = rhi::FrameRing::create(ctx_);
-    if (!ring) return ring.error();
-    ring_ = std::move(*ring);
+    auto loop = renderer::FrameLoop::create(ctx_);
+    if (!loop) return loop.error();
+    loop_ = std::move(*loop);
 
     const std::string& weights = options_.settings.denoiser.weights;
     std::copy_n(weights.begin(), std::min(weights.size(), weights_buf_.size() - 1), weights_buf_.begin());
@@ -337,7 +336,7 @@ Status Viewer::init_imgui() {
     info.Subpass = 0;
     info.MinImageCount = 2;
     // Vertex buffers rotate per draw; one more than the frames in flight is never still in use.
-    info.ImageCount = rhi::kFramesInFlight + 1;
+    info.ImageCount = ctx_.frames_in_flight() + 1;
     info.MSAASamples = VK_SAMPLE_COUNT_1_BIT;
     info.CheckVkResultFn = &on_imgui_vk_result;
     if (!ImGui_ImplVulkan_Init(&info, render_pass_)) {
@@ -620,9 +619,9 @@ void Viewer::build_panel() {
 }
 
 Status Viewer::render_frame() {
-    const uint32_t slot = ring_.frame_index();
+    const uint32_t slot = loop_->next_slot();
     // The slot's acquire semaphore may be reused only once its previous submission completed.
-    if (ring_.slot_value(slot) != 0) HIMALAYA_TRY(ctx_.wait(ring_.slot_value(slot)));
+    HIMALAYA_TRY(loop_->wait_for_next_slot());
     auto acquired = swapchain_->acquire(slot);
     if (!acquired) return acquired.error();
     if (!acquired->has_value()) {
@@ -630,22 +629,19 @@ Status Viewer::render_frame() {
         return {};
     }
     const rhi::AcquiredImage image = **acquired;
-    auto cmd = ring_.begin();
-    if (!cmd) return cmd.error();
-    graph_.reset();
     graph::ResourceState& state = image_states_.at(image.index);
     state = graph::swapchain_acquire_state();
     const VkExtent2D extent = swapchain_->extent();
-    const graph::ImageId target =
-        graph_.import_image("swapchain", {image.image, image.view, swapchain_->format(), extent}, state,
-                            {false, VK_IMAGE_LAYOUT_PRESENT_SRC_KHR});
-    auto submit_info = renderer_->record(graph_, slot, target);
-    if (!submit_info) return submit_info.error();
-    if (imgui_) {
+    renderer::FrameHooks hooks;
+    hooks.target = [&](graph::RenderGraph& graph) -> std::optional<graph::ImageId> {
+        return graph.import_image("swapchain", {image.image, image.view, swapchain_->format(), extent}, state,
+                                  {false, VK_IMAGE_LAYOUT_PRESENT_SRC_KHR});
+    };
+    if (imgui_) hooks.after = [&](graph::RenderGraph& graph, std::optional<graph::ImageId> target) {
         VkFramebuffer fb = framebuffers_.at(image.index);
         VkRenderPass rp = render_pass_;
-        graph_.add_pass("Dear ImGui")
-            .use(target, graph::Use::kColorAttachmentReadWrite)
+        graph.add_pass("Dear ImGui")
+            .use(*target, graph::Use::kColorAttachmentReadWrite)
             .execute([fb, rp, extent](VkCommandBuffer c) {
                 VkRenderPassBeginInfo begin{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};
                 begin.renderPass = rp;
@@ -655,20 +651,16 @@ Status Viewer::render_frame() {
                 ImGui_ImplVulkan_RenderDrawData(ImGui::GetDrawData(), c);
                 vkCmdEndRenderPass(c);
             });
-    }
-    HIMALAYA_TRY(graph_.compile());
-    graph_.execute(*cmd);
+    };
     VkSemaphoreSubmitInfo wait{VK_STRUCTURE_TYPE_SEMAPHORE_SUBMIT_INFO};
     wait.semaphore = image.acquired;
     wait.stageMask = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;
-    std::vector<VkSemaphoreSubmitInfo> signals = submit_info->signals;
+    hooks.waits.push_back(wait);
     VkSemaphoreSubmitInfo present{VK_STRUCTURE_TYPE_SEMAPHORE_SUBMIT_INFO};
     present.semaphore = image.present;
     present.stageMask = VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT;
-    signals.push_back(present);
-    auto value = ring_.submit({&wait, 1}, signals);
-    if (!value) return value.error();
-    renderer_->after_submit(*value);
+    hooks.signals.push_back(present);
+    HIMALAYA_TRY(loop_->run(*renderer_, hooks));
     auto presented = swapchain_->present(image);
     if (!presented) return presented.error();
     if (!*presented) swapchain_dirty_ = true;
@@ -690,19 +682,13 @@ Status Viewer::save_screenshot(const std::filesystem::path& path) {
         shot_target_ = std::move(*image);
         shot_state_ = {};
     }
-    const uint32_t slot = ring_.frame_index();
-    auto cmd = ring_.begin();
-    if (!cmd) return cmd.error();
-    graph_.reset();
     const graph::ImportedImage imported{shot_target_.handle(), shot_target_.view(), format, extent};
-    const graph::ImageId target = graph_.import_image("screenshot", imported, shot_state_, {false, std::nullopt});
-    auto submit_info = renderer_->record(graph_, slot, target);
-    if (!submit_info) return submit_info.error();
-    HIMALAYA_TRY(graph_.compile());
-    graph_.execute(*cmd);
-    auto value = ring_.submit({}, submit_info->signals);
+    renderer::FrameHooks hooks;
+    hooks.target = [&](graph::RenderGraph& graph) -> std::optional<graph::ImageId> {
+        return graph.import_image("screenshot", imported, shot_state_, {false, std::nullopt});
+    };
+    auto value = loop_->run(*renderer_, hooks);
     if (!value) return value.error();
-    renderer_->after_submit(*value);
     HIMALAYA_TRY(ctx_.wait(*value));
     auto bytes = graph::download_texels(ctx_, imported, shot_state_);
     if (!bytes) return bytes.error();

@@ -329,7 +329,7 @@ void Denoiser::cancel_job(const char* why) {
     if (upload_recorded_) {
         // The upload was recorded but complete_upload() never came: assume the frame holding it is
         // the next submission (or an earlier one), and keep the staging until that completes.
-        upload_release_value_ = std::max(upload_release_value_, ctx_->last_submitted_value() + 1);
+        upload_release_ = ctx_->recording_point();
     }
     const DenoiseState previous = state_.exchange(DenoiseState::kIdle, std::memory_order_acq_rel);
     readback_recorded_ = upload_ready_ = upload_recorded_ = false;
@@ -383,7 +383,7 @@ Result<bool> Denoiser::request_denoise(uint32_t generation, uint32_t sample_coun
         reap_worker();
         if (state() != DenoiseState::kIdle || worker_running()) return false;
         if (backoff_until_s_ > 0.0 && now_s() < backoff_until_s_) return false;
-        if (ctx_->completed_value() < upload_release_value_) return false;
+        if (!ctx_->reached(upload_release_)) return false;
         HIMALAYA_TRY(ensure_staging(width, height));
         generation_ = generation;
         sample_count_ = sample_count;
@@ -399,11 +399,12 @@ Result<bool> Denoiser::request_denoise(uint32_t generation, uint32_t sample_coun
     }
 }
 
-void Denoiser::record_readback(graph::RenderGraph& graph, graph::ImageId beauty, graph::ImageId albedo, graph::ImageId normal) {
+Status Denoiser::record_readback(graph::RenderGraph& graph, graph::ImageId beauty, graph::ImageId albedo,
+                                 graph::ImageId normal) {
     if (state() != DenoiseState::kReadbackPending || !staging_ || readback_recorded_) {
-        spdlog::error("denoiser: record_readback in state {}{} ignored", denoise_state_name(state()),
-                      readback_recorded_ ? " (already recorded)" : "");
-        return;
+        return make_error(ErrorCode::kInvalidOperation,
+                          std::string("record_readback in state ") + denoise_state_name(state()) +
+                              (readback_recorded_ ? " (already recorded)" : " (call request_denoise first)"));
     }
     try {
         const graph::ImportedImage& b = graph.image(beauty);
@@ -420,9 +421,10 @@ void Denoiser::record_readback(graph::RenderGraph& graph, graph::ImageId beauty,
                       " (beauty " + std::to_string(b.extent.width) + "x" + std::to_string(b.extent.height) + ")";
         }
         if (!problem.empty()) {
-            report_error(make_error(ErrorCode::kInvalidArgument, "record_readback: " + problem), false);
+            Error error = make_error(ErrorCode::kInvalidArgument, "record_readback: " + problem);
+            report_error(error, false);
             cancel_job("bad readback images");
-            return;
+            return error;
         }
         const graph::BufferId bb = graph.import_buffer("Denoise Staging Beauty", staging_->beauty.handle(),
                                                 staging_->beauty.size(), beauty_state_);
@@ -454,18 +456,47 @@ void Denoiser::record_readback(graph::RenderGraph& graph, graph::ImageId beauty,
             .use(ab, graph::Use::kHostRead)
             .use(nb, graph::Use::kHostRead);
         readback_recorded_ = true;
+        return {};
     } catch (const std::exception& e) {
-        report_error(internal_error("record_readback", &e), false);
+        Error error = internal_error("record_readback", &e);
+        report_error(error, false);
         cancel_job("record_readback failed");
+        return error;
     }
 }
 
-TimelineSignal Denoiser::launch_processing() {
+Status Denoiser::record_readback(VkCommandBuffer cmd, VkImage beauty, VkImage albedo, VkImage normal) {
+    if (state() != DenoiseState::kReadbackPending || !staging_ || readback_recorded_) {
+        return record_readback(*direct_graph(), graph::ImageId{}, graph::ImageId{}, graph::ImageId{});
+    }
+    graph::RenderGraph& g = *direct_graph();
+    const VkExtent2D extent{width_, height_};
+    graph::ResourceState states[3] = {graph::ready_for(graph::Use::kTransferSrc), graph::ready_for(graph::Use::kTransferSrc),
+                                      graph::ready_for(graph::Use::kTransferSrc)};
+    const graph::ImageId b = g.import_image("Host Beauty", {beauty, VK_NULL_HANDLE, VK_FORMAT_R32G32B32A32_SFLOAT, extent}, states[0]);
+    const graph::ImageId a = g.import_image("Host Albedo", {albedo, VK_NULL_HANDLE, VK_FORMAT_R16G16B16A16_SFLOAT, extent}, states[1]);
+    const graph::ImageId n = g.import_image("Host Normal", {normal, VK_NULL_HANDLE, VK_FORMAT_R16G16B16A16_SFLOAT, extent}, states[2]);
+    HIMALAYA_TRY(record_readback(g, b, a, n));
+    return execute_direct(cmd);
+}
+
+graph::RenderGraph* Denoiser::direct_graph() {
+    if (!direct_graph_) direct_graph_ = std::make_unique<graph::RenderGraph>(ctx_);
+    direct_graph_->reset();
+    return direct_graph_.get();
+}
+
+Status Denoiser::execute_direct(VkCommandBuffer cmd) {
+    HIMALAYA_TRY(direct_graph_->compile());
+    direct_graph_->execute(cmd);
+    return {};
+}
+
+Result<TimelineSignal> Denoiser::launch_processing() {
     if (state() != DenoiseState::kReadbackPending || !readback_recorded_) {
-        spdlog::error("denoiser: launch_processing in state {}{} ignored", denoise_state_name(state()),
-                      state() == DenoiseState::kReadbackPending ? " without a recorded readback" : "");
-        if (state() == DenoiseState::kReadbackPending) cancel_job("launch without readback");
-        return {};
+        return make_error(ErrorCode::kInvalidOperation,
+                          std::string("launch_processing in state ") + denoise_state_name(state()) +
+                              (state() == DenoiseState::kReadbackPending ? " without a recorded readback" : ""));
     }
     try {
         if (worker_.joinable()) worker_.join();  // finished (request_denoise checked); returns at once
@@ -482,10 +513,11 @@ TimelineSignal Denoiser::launch_processing() {
         worker_ = std::jthread([job, this](const std::stop_token& stop) { job->run(stop, *this); });
         return TimelineSignal{timeline_.handle(), job->wait_value};
     } catch (const std::exception& e) {
-        report_error(internal_error("launch_processing", &e), false);
+        Error error = internal_error("launch_processing", &e);
+        report_error(error, false);
         job_.reset();
         cancel_job("launch failed");
-        return {};
+        return error;
     }
 }
 
@@ -511,23 +543,23 @@ bool Denoiser::poll_upload_ready(uint32_t current_generation) {
     }
 }
 
-void Denoiser::record_upload(graph::RenderGraph& graph, graph::ImageId denoised) {
+Status Denoiser::record_upload(graph::RenderGraph& graph, graph::ImageId denoised) {
     if (state() != DenoiseState::kUploadPending || !upload_ready_ || upload_recorded_ || !staging_) {
-        spdlog::error("denoiser: record_upload in state {} without a ready result ignored",
-                      denoise_state_name(state()));
-        return;
+        return make_error(ErrorCode::kInvalidOperation, std::string("record_upload in state ") +
+                                                            denoise_state_name(state()) +
+                                                            " without a ready result (poll_upload_ready first)");
     }
     try {
         const graph::ImportedImage& image = graph.image(denoised);
         const uint32_t w = staging_->width;
         const uint32_t h = staging_->height;
         if (image.format != VK_FORMAT_R16G16B16A16_SFLOAT || !same_extent(image, w, h)) {
-            report_error(make_error(ErrorCode::kInvalidArgument,
-                                    "record_upload: the denoised image must be R16G16B16A16_SFLOAT and " +
-                                        std::to_string(w) + "x" + std::to_string(h)),
-                         false);
+            Error error = make_error(ErrorCode::kInvalidArgument,
+                                     "record_upload: the denoised image must be R16G16B16A16_SFLOAT and " +
+                                         std::to_string(w) + "x" + std::to_string(h));
+            report_error(error, false);
             cancel_job("bad upload image");
-            return;
+            return error;
         }
         const graph::BufferId buffer = graph.import_buffer("Denoise Staging Beauty", staging_->beauty.handle(),
                                                     staging_->beauty.size(), beauty_state_);
@@ -542,22 +574,35 @@ void Denoiser::record_upload(graph::RenderGraph& graph, graph::ImageId denoised)
                 vkCmdCopyBufferToImage(cmd, src, dst, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
             });
         upload_recorded_ = true;
+        return {};
     } catch (const std::exception& e) {
-        report_error(internal_error("record_upload", &e), false);
+        Error error = internal_error("record_upload", &e);
+        report_error(error, false);
         cancel_job("record_upload failed");
+        return error;
     }
 }
 
-void Denoiser::complete_upload(uint64_t frame_value) {
+Status Denoiser::record_upload(VkCommandBuffer cmd, VkImage denoised) {
+    graph::RenderGraph& g = *direct_graph();
+    graph::ResourceState state = graph::ready_for(graph::Use::kTransferDst);
+    const graph::ImageId d = g.import_image(
+        "Host Denoised", {denoised, VK_NULL_HANDLE, VK_FORMAT_R16G16B16A16_SFLOAT, VkExtent2D{width_, height_}}, state);
+    HIMALAYA_TRY(record_upload(g, d));
+    return execute_direct(cmd);
+}
+
+Status Denoiser::complete_upload() {
     if (state() != DenoiseState::kUploadPending || !upload_recorded_) {
-        spdlog::error("denoiser: complete_upload in state {} without a recorded upload ignored",
-                      denoise_state_name(state()));
-        return;
+        return make_error(ErrorCode::kInvalidOperation, std::string("complete_upload in state ") +
+                                                            denoise_state_name(state()) + " without a recorded upload");
     }
-    upload_release_value_ = std::max(upload_release_value_, frame_value);
+    upload_release_ = ctx_->submitted_point();
     readback_recorded_ = upload_ready_ = upload_recorded_ = false;
     state_.store(DenoiseState::kIdle, std::memory_order_release);
-    spdlog::debug("denoiser: upload of generation {} submitted (timeline value {})", generation_, frame_value);
+    spdlog::debug("denoiser: upload of generation {} submitted (timeline {} / host {})", generation_,
+                  upload_release_.own, upload_release_.host);
+    return {};
 }
 
 void Denoiser::abort() { cancel_job("abort"); }
@@ -610,7 +655,7 @@ void Denoiser::destroy() {
     backend_.reset();
     timeline_.reset();
     memory_bytes_.store(0);
-    upload_release_value_ = 0;
+    upload_release_ = {};
 }
 
 }  // namespace himalaya::denoise

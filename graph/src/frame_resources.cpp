@@ -14,7 +14,7 @@ Result<std::unique_ptr<FrameResources>> FrameResources::create(rhi::Context& ctx
     if (!layouts) return layouts.error();
     fr->layouts_ = std::move(*layouts);
     const rhi::DescriptorSetLayout* all[] = {&fr->layouts_.global, &fr->layouts_.textures, &fr->layouts_.render_targets};
-    auto pool = rhi::DescriptorPool::create(ctx, all, rhi::kFramesInFlight);
+    auto pool = rhi::DescriptorPool::create(ctx, all, ctx.frames_in_flight());
     if (!pool) return pool.error();
     fr->pool_ = std::move(*pool);
     auto nearest = rhi::Sampler::create_nearest_clamp(ctx);
@@ -39,7 +39,7 @@ Result<std::unique_ptr<FrameResources>> FrameResources::create(rhi::Context& ctx
         rhi::write_combined_image(ctx, fr->texture_set_, 0, fr->placeholder_.view(), fr->linear_.handle(),
                                   VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, i);
     }
-    for (uint32_t slot = 0; slot < rhi::kFramesInFlight; ++slot) {
+    for (uint32_t slot = 0; slot < ctx.frames_in_flight(); ++slot) {
         auto ubo = rhi::Buffer::create(ctx, {sizeof(GlobalUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
                                              rhi::MemoryUsage::kCpuToGpu, "GlobalUBO"});
         if (!ubo) return ubo.error();

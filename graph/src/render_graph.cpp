@@ -158,6 +158,12 @@ const char* use_name(Use use) {
     return "?";
 }
 
+ResourceState ready_for(Use use) {
+    ResourceState state;
+    state.layout = use_info(use).layout;
+    return state;
+}
+
 ResourceState swapchain_acquire_state() {
     ResourceState s;
     s.read_stages = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;

@@ -243,10 +243,12 @@ Result<FrameSubmitInfo> Renderer::record(graph::RenderGraph& graph, uint32_t slo
         if (denoiser_ && settings_.denoise_enabled) {
             if (denoiser_->poll_upload_ready(generation_)) {  // the Denoiser logs worker errors once
                 den = graph.import_image("denoised", imported(denoised_), denoised_state_, {false, std::nullopt});
-                denoiser_->record_upload(graph, den);
-                uploading = true;
-                upload_recorded_ = true;
-                upload_samples_ = denoiser_->requested_sample_count();
+                // A refused upload was reported and dropped by the Denoiser (last_error()).
+                if (denoiser_->record_upload(graph, den)) {
+                    uploading = true;
+                    upload_recorded_ = true;
+                    upload_samples_ = denoiser_->requested_sample_count();
+                }
             }
         }
 
@@ -269,9 +271,9 @@ Result<FrameSubmitInfo> Renderer::record(graph::RenderGraph& graph, uint32_t slo
                 auto accepted = denoiser_->request_denoise(generation_, sample_count_, extent_.width, extent_.height);
                 if (!accepted) return accepted.error();
                 if (*accepted) {
-                    denoiser_->record_readback(graph, acc, alb, nrm);
-                    const denoise::TimelineSignal signal = denoiser_->launch_processing();
-                    if (signal.semaphore != VK_NULL_HANDLE) submit.signals.push_back(signal.submit_info());
+                    if (denoiser_->record_readback(graph, acc, alb, nrm)) {
+                        if (auto signal = denoiser_->launch_processing()) submit.signals.push_back(signal->submit_info());
+                    }
                     last_trigger_samples_ = sample_count_;
                     manual_denoise_ = false;
                 }
@@ -297,9 +299,9 @@ Result<FrameSubmitInfo> Renderer::record(graph::RenderGraph& graph, uint32_t slo
     return submit;
 }
 
-void Renderer::after_submit(uint64_t frame_value) {
-    if (upload_recorded_ && denoiser_) {
-        denoiser_->complete_upload(frame_value);
+void Renderer::after_submit() {
+    if (upload_recorded_ && denoiser_ && denoiser_->complete_upload()) {
+        ++uploads_shown_;
         denoised_generation_ = generation_;
         denoised_samples_ = upload_samples_;
         upload_recorded_ = false;
@@ -313,6 +315,7 @@ RendererStats Renderer::stats() const {
     s.converged = converged();
     s.source = last_source_;
     s.last_trigger_sample_count = last_trigger_samples_;
+    s.uploads_shown = uploads_shown_;
     s.denoised_sample_count = denoised_generation_ == generation_ ? denoised_samples_ : 0;
     if (denoiser_) {
         s.denoise_state = denoiser_->state();

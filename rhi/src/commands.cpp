@@ -89,7 +89,7 @@ Status one_time_submit(Context& ctx, const std::function<void(VkCommandBuffer)>&
 Result<FrameRing> FrameRing::create(Context& ctx) {
     FrameRing ring;
     ring.ctx_ = &ctx;
-    for (uint32_t i = 0; i < kFramesInFlight; ++i) {
+    for (uint32_t i = 0; i < ctx.frames_in_flight(); ++i) {
         VkCommandPoolCreateInfo pool_info{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
         pool_info.flags = VK_COMMAND_POOL_CREATE_TRANSIENT_BIT;
         pool_info.queueFamilyIndex = ctx.queue_family();
@@ -119,7 +119,7 @@ FrameRing& FrameRing::operator=(FrameRing&& other) noexcept {
 
 void FrameRing::reset() {
     if (!ctx_) return;
-    for (uint32_t i = 0; i < kFramesInFlight; ++i) {
+    for (uint32_t i = 0; i < ctx_->frames_in_flight(); ++i) {
         if (pools_[i]) {
             VkDevice device = ctx_->device();
             VkCommandPool pool = pools_[i];
@@ -153,7 +153,7 @@ Result<uint64_t> FrameRing::submit(std::span<const VkSemaphoreSubmitInfo> waits,
     auto value = ctx_->submit({&cmd_info, 1}, waits, signals);
     if (!value) return value.error();
     values_[slot_] = *value;
-    slot_ = (slot_ + 1) % kFramesInFlight;
+    slot_ = (slot_ + 1) % ctx_->frames_in_flight();
     ++frame_number_;
     return *value;
 }

@@ -218,7 +218,12 @@ Result<std::vector<DeviceInfo>> enumerate_devices(const ContextOptions& options)
 }
 
 Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) {
+    if (options.frames_in_flight < 1 || options.frames_in_flight > kMaxFramesInFlight) {
+        return make_error(ErrorCode::kInvalidArgument, "frames_in_flight must be 1.." + std::to_string(kMaxFramesInFlight) +
+                                                           ", got " + std::to_string(options.frames_in_flight));
+    }
     std::unique_ptr<Context> ctx(new Context());
+    ctx->frames_in_flight_ = options.frames_in_flight;
 
     VkDebugUtilsMessengerCreateInfoEXT messenger_info{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
     messenger_info.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT |
@@ -350,6 +355,12 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
     device_info.ppEnabledExtensionNames = extensions.data();
     HIMALAYA_VK(vkCreateDevice(ctx->physical_device_, &device_info, nullptr, &ctx->device_));
     ctx->owns_device_ = true;
+    // From here on, features mean "enabled on this device" (see DeviceFeatures).
+    ctx->info_.features.swapchain = !extensions.empty();
+    ctx->info_.features.cooperative_matrix = false;  // extension not enabled (no shader uses it yet)
+    ctx->info_.features.ray_query = false;
+    ctx->info_.features.shader_float16 = use12.shaderFloat16 == VK_TRUE;
+    ctx->info_.features.storage_16bit = use11.storageBuffer16BitAccess == VK_TRUE;
     vkGetDeviceQueue(ctx->device_, ctx->queue_family_, 0, &ctx->queue_);
     HIMALAYA_TRY(ctx->init_common());
     spdlog::debug("Vulkan device: {} ({})", info.name, device_type_name(info.type));
@@ -360,7 +371,12 @@ Result<std::unique_ptr<Context>> Context::wrap(const ExternalHandles& handles) {
     if (!handles.instance || !handles.physical_device || !handles.device || !handles.queue) {
         return make_error(ErrorCode::kInvalidArgument, "Context::wrap needs instance, physical device, device and queue");
     }
+    if (handles.frames_in_flight < 1 || handles.frames_in_flight > kMaxFramesInFlight) {
+        return make_error(ErrorCode::kInvalidArgument, "frames_in_flight must be 1.." + std::to_string(kMaxFramesInFlight) +
+                                                           ", got " + std::to_string(handles.frames_in_flight));
+    }
     std::unique_ptr<Context> ctx(new Context());
+    ctx->frames_in_flight_ = handles.frames_in_flight;
     ctx->instance_ = handles.instance;
     ctx->physical_device_ = handles.physical_device;
     ctx->device_ = handles.device;
@@ -368,6 +384,9 @@ Result<std::unique_ptr<Context>> Context::wrap(const ExternalHandles& handles) {
     ctx->queue_family_ = handles.queue_family;
     ctx->allocator_ = handles.allocator;
     ctx->info_ = describe(handles.physical_device, 0);
+    const bool timestamps = ctx->info_.features.timestamps;
+    ctx->info_.features = handles.enabled;  // what the host enabled, nothing guessed
+    ctx->info_.features.timestamps = timestamps;
     ctx->debug_utils_ = vkGetInstanceProcAddr(handles.instance, "vkSetDebugUtilsObjectNameEXT") != nullptr;
     HIMALAYA_TRY(ctx->init_common());
     return ctx;
@@ -405,7 +424,7 @@ Status Context::init_common() {
 Context::~Context() {
     if (device_) {
         vkDeviceWaitIdle(device_);
-        std::vector<std::pair<uint64_t, std::function<void()>>> pending;
+        std::vector<std::pair<SubmissionPoint, std::function<void()>>> pending;
         {
             std::lock_guard lock(deferred_mutex_);
             pending.swap(deferred_);
@@ -480,18 +499,49 @@ Status Context::wait_idle() {
     return {};
 }
 
+void Context::begin_host_submission(uint64_t value) { host_pending_.store(std::max(value, host_pending_.load())); }
+
+void Context::set_host_timeline(VkSemaphore timeline) { host_timeline_.store(timeline); }
+
+void Context::host_completed(uint64_t value) { host_reported_.store(std::max(value, host_reported_.load())); }
+
+uint64_t Context::host_completed_value() const {
+    uint64_t value = host_reported_.load();
+    if (VkSemaphore timeline = host_timeline_.load()) {
+        uint64_t counter = 0;
+        if (vkGetSemaphoreCounterValue(device_, timeline, &counter) == VK_SUCCESS) value = std::max(value, counter);
+    }
+    return value;
+}
+
+SubmissionPoint Context::recording_point() const {
+    const uint64_t host = host_pending_.load();
+    // Without host frames, the frame being recorded is the next own submission.
+    return {host ? submitted_.load() : submitted_.load() + 1, host};
+}
+
+SubmissionPoint Context::submitted_point() const { return {submitted_.load(), host_pending_.load()}; }
+
+bool Context::reached(const SubmissionPoint& point) const {
+    if (point.own > 0 && completed_value() < point.own) return false;
+    return point.host == 0 || host_completed_value() >= point.host;
+}
+
 void Context::defer_destroy(std::function<void()> destroy) {
+    const SubmissionPoint point = recording_point();
     std::lock_guard lock(deferred_mutex_);
-    deferred_.emplace_back(submitted_.load(), std::move(destroy));
+    deferred_.emplace_back(point, std::move(destroy));
 }
 
 void Context::collect() {
     const uint64_t done = completed_value();
+    const uint64_t host_done = host_completed_value();
     std::vector<std::function<void()>> due;
     {
         std::lock_guard lock(deferred_mutex_);
-        auto it = std::stable_partition(deferred_.begin(), deferred_.end(),
-                                        [&](const auto& entry) { return entry.first > done; });
+        auto it = std::stable_partition(deferred_.begin(), deferred_.end(), [&](const auto& entry) {
+            return entry.first.own > done || (entry.first.host != 0 && entry.first.host > host_done);
+        });
         for (auto i = it; i != deferred_.end(); ++i) due.push_back(std::move(i->second));
         deferred_.erase(it, deferred_.end());
     }

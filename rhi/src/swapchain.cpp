@@ -118,7 +118,7 @@ Status Swapchain::build(VkExtent2D extent, VkPresentModeKHR present_mode) {
     if (extent.width == 0 || extent.height == 0) {
         return make_error(ErrorCode::kInvalidArgument, "Swapchain: the window has no area (minimized)");
     }
-    uint32_t image_count = std::max(caps.minImageCount + 1, kFramesInFlight);
+    uint32_t image_count = std::max(caps.minImageCount + 1, ctx_->frames_in_flight());
     if (caps.maxImageCount != 0) image_count = std::min(image_count, caps.maxImageCount);
     const VkImageUsageFlags usage = VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | (extra_usage_ & caps.supportedUsageFlags);
 
@@ -181,7 +181,7 @@ Status Swapchain::build(VkExtent2D extent, VkPresentModeKHR present_mode) {
 }
 
 Result<std::optional<AcquiredImage>> Swapchain::acquire(uint32_t slot) {
-    VkSemaphore acquired = acquire_semaphores_.at(slot % kFramesInFlight);
+    VkSemaphore acquired = acquire_semaphores_.at(slot % ctx_->frames_in_flight());
     uint32_t index = 0;
     const VkResult r = vkAcquireNextImageKHR(ctx_->device(), swapchain_, UINT64_MAX, acquired, VK_NULL_HANDLE, &index);
     if (r == VK_ERROR_OUT_OF_DATE_KHR) return std::optional<AcquiredImage>{};

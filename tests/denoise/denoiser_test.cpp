@@ -26,6 +26,7 @@
 using namespace himalaya;
 using base::HostImage;
 using denoise::DenoiseState;
+using himalaya::ErrorCode;
 
 namespace {
 
@@ -277,8 +278,10 @@ protected:
         denoise::TimelineSignal signal;
         frame(
             [&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>& signals) {
-                d.record_readback(graph, ids.beauty, ids.albedo, ids.normal);
-                signal = d.launch_processing();
+                EXPECT_TRUE(d.record_readback(graph, ids.beauty, ids.albedo, ids.normal));
+                auto launched = d.launch_processing();
+                EXPECT_TRUE(launched) << launched.error().message;
+                if (launched) signal = *launched;
                 EXPECT_NE(signal.semaphore, VK_NULL_HANDLE);
                 EXPECT_EQ(d.state(), DenoiseState::kProcessing);
                 if (signal.semaphore) signals.push_back(signal.submit_info());
@@ -291,10 +294,10 @@ protected:
     uint64_t upload_cycle(denoise::Denoiser& d, bool gated = false) {
         const uint64_t value = frame(
             [&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>&) {
-                d.record_upload(graph, ids.denoised);
+                EXPECT_TRUE(d.record_upload(graph, ids.denoised));
             },
             gated);
-        d.complete_upload(value);
+        EXPECT_TRUE(d.complete_upload());
         EXPECT_EQ(d.state(), DenoiseState::kIdle);
         return value;
     }
@@ -419,28 +422,30 @@ TEST_F(DenoiserTest, DenoiserUploadsExactlyTheBackendOutput) {
 // Calls made in the wrong state change nothing (and never hang or crash).
 TEST_F(DenoiserTest, DenoiserIgnoresCallsInTheWrongState) {
     denoise::Denoiser& d = make(probe_options());
-    EXPECT_EQ(d.launch_processing().semaphore, VK_NULL_HANDLE);
+    EXPECT_EQ(d.launch_processing().error().code, ErrorCode::kInvalidOperation);
     EXPECT_FALSE(d.poll_upload_ready(0));
-    d.complete_upload(1);
+    EXPECT_EQ(d.complete_upload().error().code, ErrorCode::kInvalidOperation);
     frame([&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>&) {
         const size_t passes = graph.pass_count();
-        d.record_readback(graph, ids.beauty, ids.albedo, ids.normal);
-        d.record_upload(graph, ids.denoised);
+        EXPECT_EQ(d.record_readback(graph, ids.beauty, ids.albedo, ids.normal).error().code, ErrorCode::kInvalidOperation);
+        EXPECT_EQ(d.record_upload(graph, ids.denoised).error().code, ErrorCode::kInvalidOperation);
         EXPECT_EQ(graph.pass_count(), passes);
     });
     EXPECT_EQ(d.state(), DenoiseState::kIdle);
     EXPECT_FALSE(d.request_denoise(1, 1, 0, kH).has_value());  // empty extent: an error
 
-    // Launch without a recorded readback drops the cycle.
+    // Launch without a recorded readback is refused; the cycle waits for its readback (abort ends it).
     ASSERT_TRUE(*d.request_denoise(1, 1, kW, kH));
-    EXPECT_EQ(d.launch_processing().semaphore, VK_NULL_HANDLE);
+    EXPECT_EQ(d.launch_processing().error().code, ErrorCode::kInvalidOperation);
+    EXPECT_EQ(d.state(), DenoiseState::kReadbackPending);
+    d.abort();
     EXPECT_EQ(d.state(), DenoiseState::kIdle);
 
     // Readback images of the wrong size: reported, cycle dropped, no pass.
     ASSERT_TRUE(*d.request_denoise(1, 1, kW + 1, kH));
     frame([&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>&) {
         const size_t passes = graph.pass_count();
-        d.record_readback(graph, ids.beauty, ids.albedo, ids.normal);
+        EXPECT_EQ(d.record_readback(graph, ids.beauty, ids.albedo, ids.normal).error().code, ErrorCode::kInvalidArgument);
         EXPECT_EQ(graph.pass_count(), passes);
     });
     EXPECT_EQ(d.state(), DenoiseState::kIdle);
@@ -452,10 +457,10 @@ TEST_F(DenoiserTest, DenoiserIgnoresCallsInTheWrongState) {
     ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
     frame([&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>&) {
         const size_t passes = graph.pass_count();
-        d.record_upload(graph, ids.denoised);
+        EXPECT_EQ(d.record_upload(graph, ids.denoised).error().code, ErrorCode::kInvalidOperation);
         EXPECT_EQ(graph.pass_count(), passes);
     });
-    d.complete_upload(1);  // nothing recorded: ignored
+    EXPECT_EQ(d.complete_upload().error().code, ErrorCode::kInvalidOperation);  // nothing recorded
     EXPECT_EQ(d.state(), DenoiseState::kUploadPending);
     EXPECT_TRUE(d.poll_upload_ready(2));
     upload_cycle(d);
@@ -515,7 +520,7 @@ TEST_F(DenoiserTest, DenoiserDiscardsAStaleResult) {
     EXPECT_EQ(d.state(), DenoiseState::kIdle);
     frame([&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>&) {
         const size_t passes = graph.pass_count();
-        d.record_upload(graph, ids.denoised);  // refused: the result is gone
+        EXPECT_EQ(d.record_upload(graph, ids.denoised).error().code, ErrorCode::kInvalidOperation);  // the result is gone
         EXPECT_EQ(graph.pass_count(), passes);
     });
     ASSERT_TRUE(ctx().wait_idle());
@@ -535,12 +540,12 @@ TEST_F(DenoiserTest, DenoiserCancelAfterRecordedUploadKeepsTheStagingReserved) {
     ASSERT_TRUE(d.poll_upload_ready(1));
     const uint64_t upload = frame(
         [&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>&) {
-            d.record_upload(graph, ids.denoised);
+            EXPECT_TRUE(d.record_upload(graph, ids.denoised));
             d.abort();  // e.g. a scene switch between recording and submitting
             EXPECT_EQ(d.state(), DenoiseState::kIdle);
         },
         /*gated=*/true);
-    d.complete_upload(upload);  // too late: ignored
+    EXPECT_EQ(d.complete_upload().error().code, ErrorCode::kInvalidOperation);  // too late
     EXPECT_LT(ctx().completed_value(), upload);
     EXPECT_TRUE(refused(d));
     open_gate();
@@ -645,8 +650,8 @@ TEST_F(DenoiserTest, DenoiserDestroyWhileWaitingOnASemaphoreNeverSignalled) {
     const graph::ImageId b = graph.import_image("beauty", imported(beauty_), beauty_state_);
     const graph::ImageId a = graph.import_image("albedo", imported(albedo_), albedo_state_);
     const graph::ImageId n = graph.import_image("normal", imported(normal_), normal_state_);
-    d.record_readback(graph, b, a, n);
-    EXPECT_NE(d.launch_processing().semaphore, VK_NULL_HANDLE);
+    EXPECT_TRUE(d.record_readback(graph, b, a, n));
+    EXPECT_TRUE(d.launch_processing());
     std::this_thread::sleep_for(std::chrono::milliseconds(30));
     EXPECT_EQ(d.state(), DenoiseState::kProcessing);
     EXPECT_TRUE(d.worker_running());

@@ -570,7 +570,7 @@ TEST_F(ForwardPassTest, RecordingAcrossBothFrameSlotsIsSilentAndStable) {
     auto ring = rhi::FrameRing::create(ctx());
     ASSERT_TRUE(ring) << ring.error().message;
     graph::RenderGraph graph(&ctx());
-    std::array<bool, rhi::kFramesInFlight> seen{};
+    std::array<bool, rhi::kMaxFramesInFlight> seen{};
     for (int frame = 0; frame < 4; ++frame) {
         auto cmd = ring->begin();
         ASSERT_TRUE(cmd) << cmd.error().message;
@@ -582,7 +582,7 @@ TEST_F(ForwardPassTest, RecordingAcrossBothFrameSlotsIsSilentAndStable) {
         graph.execute(*cmd);
         ASSERT_TRUE(ring->submit());
     }
-    EXPECT_TRUE(std::all_of(seen.begin(), seen.end(), [](bool b) { return b; }));
+    EXPECT_TRUE(std::all_of(seen.begin(), seen.begin() + ctx().frames_in_flight(), [](bool b) { return b; }));
     ASSERT_TRUE(ctx().wait_idle());
     const HostImage last = download();
     ASSERT_EQ(last.pixels.size(), once.pixels.size());

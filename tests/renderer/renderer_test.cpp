@@ -1,5 +1,6 @@
 // The renderer's frame logic on lavapipe: accumulation generation and reset semantics, the final
 // denoise at the target, manual requests with auto on, show/enable toggles, staleness.
+#include <himalaya/renderer/frame_loop.h>
 #include <himalaya/renderer/renderer.h>
 
 #include <himalaya/scene/builtin_scenes.h>
@@ -21,23 +22,14 @@ protected:
     std::unique_ptr<renderer::Renderer> make(renderer::RenderSettings settings, VkExtent2D extent = {24, 24}) {
         auto r = renderer::Renderer::create(ctx(), scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB, extent, settings);
         EXPECT_TRUE(r) << (r ? "" : r.error().message);
-        auto ring = rhi::FrameRing::create(ctx());
-        EXPECT_TRUE(ring);
-        ring_ = std::move(*ring);
-        graph_ = std::make_unique<graph::RenderGraph>(&ctx());
+        auto loop = renderer::FrameLoop::create(ctx());
+        EXPECT_TRUE(loop);
+        loop_ = std::move(*loop);
         return r ? std::move(*r) : nullptr;
     }
     void frame(renderer::Renderer& r) {
-        auto cmd = ring_.begin();
-        ASSERT_TRUE(cmd);
-        graph_->reset();
-        auto info = r.record(*graph_, ring_.frame_index(), std::nullopt);
-        ASSERT_TRUE(info) << info.error().message;
-        ASSERT_TRUE(graph_->compile());
-        graph_->execute(*cmd);
-        auto value = ring_.submit({}, info->signals);
-        ASSERT_TRUE(value);
-        r.after_submit(*value);
+        auto value = loop_->run(r);
+        ASSERT_TRUE(value) << value.error().message;
     }
     // Runs frames until `done` (at most `limit`), letting the denoiser's worker run in between.
     bool run_until(renderer::Renderer& r, const std::function<bool()>& done, int limit = 400) {
@@ -57,13 +49,11 @@ protected:
     }
 
     void TearDown() override {
-        ring_.reset();  // command pools go before the device
-        graph_.reset();
+        loop_.reset();  // command pools go before the device
         test::GpuTest::TearDown();
     }
 
-    rhi::FrameRing ring_;
-    std::unique_ptr<graph::RenderGraph> graph_;
+    std::unique_ptr<renderer::FrameLoop> loop_;
 };
 
 TEST_F(RendererTest, GenerationCountsResetsAndOnlyResets) {

@@ -96,19 +96,53 @@ TEST_F(ContextTest, DeferredDestructionWaitsForTheGpu) {
     auto ring = rhi::FrameRing::create(ctx());
     ASSERT_TRUE(ring);
     ASSERT_TRUE(ring->begin());
+    // Requested while the frame is being recorded: it may still use the object.
+    bool destroyed = false;
+    ctx().defer_destroy([&] { destroyed = true; });
     VkSemaphoreSubmitInfo wait{VK_STRUCTURE_TYPE_SEMAPHORE_SUBMIT_INFO};
     wait.semaphore = gate->handle();
     wait.value = 1;
     wait.stageMask = VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT;
     ASSERT_TRUE(ring->submit({&wait, 1}));
-    bool destroyed = false;
-    ctx().defer_destroy([&] { destroyed = true; });
     ctx().collect();
-    EXPECT_FALSE(destroyed) << "ran while the submission before it was still pending";
+    EXPECT_FALSE(destroyed) << "ran while the submission recorded with it was still pending";
     ASSERT_TRUE(gate->signal(1));
     ASSERT_TRUE(ctx().wait(ctx().last_submitted_value()));
     ctx().collect();
     EXPECT_TRUE(destroyed);
+}
+
+// Host-driven frames: destruction requested during host frame N waits until the host timeline
+// reaches N, whether we read the host's semaphore or the host reports completion itself.
+TEST_F(ContextTest, DeferredDestructionFollowsTheHostTimeline) {
+    auto host = rhi::TimelineSemaphore::create(ctx(), 0, "host timeline");
+    ASSERT_TRUE(host);
+    ctx().set_host_timeline(host->handle());
+    ctx().begin_host_submission(5);
+    bool first = false;
+    ctx().defer_destroy([&] { first = true; });
+    EXPECT_EQ(ctx().recording_point().host, 5u);
+    ctx().collect();
+    EXPECT_FALSE(first);
+    ASSERT_TRUE(host->signal(4));
+    ctx().collect();
+    EXPECT_FALSE(first) << "ran before the host frame that may use it completed";
+    ASSERT_TRUE(host->signal(5));
+    ctx().collect();
+    EXPECT_TRUE(first);
+
+    ctx().set_host_timeline(VK_NULL_HANDLE);
+    ctx().begin_host_submission(7);
+    bool second = false;
+    ctx().defer_destroy([&] { second = true; });
+    ctx().host_completed(6);
+    ctx().collect();
+    EXPECT_FALSE(second);
+    EXPECT_FALSE(ctx().reached(ctx().submitted_point()));
+    ctx().host_completed(7);
+    ctx().collect();
+    EXPECT_TRUE(second);
+    EXPECT_TRUE(ctx().reached(ctx().submitted_point()));
 }
 
 TEST_F(ContextTest, TimelineSemaphoreWaitInSlicesFromAnotherThread) {
@@ -137,7 +171,7 @@ TEST_F(ContextTest, FrameRingAlternatesSlots) {
     auto ring = rhi::FrameRing::create(ctx());
     ASSERT_TRUE(ring);
     for (uint32_t i = 0; i < 5; ++i) {
-        EXPECT_EQ(ring->frame_index(), i % rhi::kFramesInFlight);
+        EXPECT_EQ(ring->frame_index(), i % ctx().frames_in_flight());
         ASSERT_TRUE(ring->begin());
         ASSERT_TRUE(ring->submit());
     }
@@ -206,4 +240,37 @@ TEST_F(ContextTest, WrapsHostHandlesWithoutOwningThem) {
     auto missing = rhi::Context::wrap({});
     ASSERT_FALSE(missing);
     EXPECT_EQ(missing.error().code, ErrorCode::kInvalidArgument);
+}
+
+// wrap() reports what the host says it enabled, never what the device merely supports; the frame
+// count is the host's choice.
+TEST_F(ContextTest, WrapTakesTheEnabledFeaturesAndFrameCount) {
+    rhi::ExternalHandles host{ctx().instance(), ctx().physical_device(), ctx().device(), ctx().queue(),
+                              ctx().queue_family(), ctx().allocator()};
+    host.enabled.shader_float16 = false;
+    host.enabled.descriptor_indexing = false;
+    host.enabled.cooperative_matrix = true;  // a host that enabled it (we trust it, we do not probe)
+    host.frames_in_flight = 3;
+    auto wrapped = rhi::Context::wrap(host);
+    ASSERT_TRUE(wrapped) << wrapped.error().message;
+    EXPECT_FALSE((*wrapped)->info().features.shader_float16);
+    EXPECT_FALSE((*wrapped)->info().features.descriptor_indexing);
+    EXPECT_TRUE((*wrapped)->info().features.cooperative_matrix);
+    EXPECT_EQ((*wrapped)->info().features.timestamps, ctx().info().features.timestamps);  // a limit, read
+    EXPECT_EQ((*wrapped)->frames_in_flight(), 3u);
+    auto ring = rhi::FrameRing::create(**wrapped);
+    ASSERT_TRUE(ring);
+    for (uint32_t i = 0; i < 4; ++i) {
+        ASSERT_TRUE(ring->begin());
+        EXPECT_EQ(ring->frame_index(), i % 3);
+        ASSERT_TRUE(ring->submit());
+    }
+    ASSERT_TRUE((*wrapped)->wait_idle());
+    ring->reset();
+    host.frames_in_flight = 0;
+    auto bad = rhi::Context::wrap(host);
+    ASSERT_FALSE(bad);
+    EXPECT_EQ(bad.error().code, ErrorCode::kInvalidArgument);
+    host.frames_in_flight = rhi::kMaxFramesInFlight + 1;
+    EXPECT_FALSE(rhi::Context::wrap(host));
 }

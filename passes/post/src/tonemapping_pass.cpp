@@ -34,14 +34,19 @@ Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& c
         if (!layout) return layout.error();
         pass->target_layout_ = std::move(*layout);
         const rhi::DescriptorSetLayout* layouts[] = {&pass->target_layout_};
-        auto pool = rhi::DescriptorPool::create(ctx, layouts, rhi::kFramesInFlight);
+        auto pool = rhi::DescriptorPool::create(ctx, layouts, ctx.frames_in_flight());
         if (!pool) return pool.error();
         pass->target_pool_ = std::move(*pool);
-        for (auto& set : pass->target_sets_) {
+        for (uint32_t slot = 0; slot < ctx.frames_in_flight(); ++slot) {
             auto s = pass->target_pool_.allocate(pass->target_layout_);
             if (!s) return s.error();
-            set = *s;
+            pass->target_sets_[slot] = *s;
         }
+    } else {
+        // Own sets for the plain path (record(cmd, ...)), made here so that record() never submits.
+        auto direct = graph::FrameResources::create(ctx);
+        if (!direct) return direct.error();
+        pass->direct_ = std::move(*direct);
     }
     auto pipeline = pass->build(target_format);
     if (!pipeline) return pipeline.error();
@@ -146,14 +151,12 @@ Status TonemappingPass::record(VkCommandBuffer cmd, VkImageView source, VkImageV
     if (path_ == TonemapPath::kCompute) {
         return make_error(ErrorCode::kUnsupported, "direct recording uses the graphics path; create the pass with kGraphics");
     }
-    if (params.frame_index >= rhi::kFramesInFlight) {
+    if (params.frame_index >= ctx_->frames_in_flight()) {
         return make_error(ErrorCode::kInvalidArgument, "frame_index " + std::to_string(params.frame_index) +
                                                            " is not a frame-in-flight slot");
     }
     if (!direct_) {
-        auto resources = graph::FrameResources::create(*ctx_);
-        if (!resources) return resources.error();
-        direct_ = std::move(*resources);
+        return make_error(ErrorCode::kInvalidOperation, "the pass was created without its plain-path resources");
     }
     graph::GlobalUniforms globals;
     globals.camera_position_and_exposure.w = params.exposure;

@@ -61,16 +61,16 @@ Result<std::unique_ptr<PathTracerPass>> PathTracerPass::create(rhi::Context& ctx
     if (!output_layout) return output_layout.error();
     pass->output_layout_ = std::move(*output_layout);
     const rhi::DescriptorSetLayout* layouts[] = {&pass->scene_layout_, &pass->output_layout_};
-    auto pool = rhi::DescriptorPool::create(ctx, layouts, rhi::kFramesInFlight);
+    auto pool = rhi::DescriptorPool::create(ctx, layouts, ctx.frames_in_flight());
     if (!pool) return pool.error();
     pass->pool_ = std::move(*pool);
     auto scene_set = pass->pool_.allocate(pass->scene_layout_);
     if (!scene_set) return scene_set.error();
     pass->scene_set_ = *scene_set;
-    for (auto& set : pass->output_sets_) {
+    for (uint32_t slot = 0; slot < ctx.frames_in_flight(); ++slot) {
         auto s = pass->pool_.allocate(pass->output_layout_);
         if (!s) return s.error();
-        set = *s;
+        pass->output_sets_[slot] = *s;
     }
 
     rhi::ComputePipelineDesc desc;

@@ -10,13 +10,25 @@
 //
 // Frame protocol (main thread):
 //   1. if want && state()==Idle: request_denoise(generation, samples); record the readback pass
-//      (record_readback) into this frame's graph; signal = launch_processing(); if signal.semaphore,
-//      add signal.submit_info() to this frame's vkQueueSubmit2 signal list (stage ALL_COMMANDS).
+//      (record_readback) into this frame's graph or command buffer; signal = launch_processing();
+//      add signal->submit_info() to this frame's vkQueueSubmit2 signal list (stage ALL_COMMANDS).
 //   2. each frame: if poll_upload_ready(current_generation): record the upload pass
 //      (record_upload) whose copy fills the denoised image; after submitting that frame, call
-//      complete_upload(upload_frame_value) — the result counts as shown once that submission is
-//      recorded; the denoiser keeps the upload buffer untouched until `upload_frame_value`
-//      completes on the Context timeline.
+//      complete_upload() — the result counts as shown once that submission is made; the denoiser
+//      keeps the staging memory untouched until that frame's Context::submitted_point() is reached
+//      (the Context timeline for frames submitted with Context::submit, the host timeline for
+//      host frames announced with Context::begin_host_submission).
+//   Calls out of this order change nothing and return ErrorCode::kInvalidOperation.
+//
+// Recording into a host command buffer (no render graph): record_readback(cmd, ...) needs the three
+// images in VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL with the host's writes made visible to
+// VK_PIPELINE_STAGE_2_ALL_TRANSFER_BIT / VK_ACCESS_2_TRANSFER_READ_BIT by a barrier the host
+// records before; they stay in that layout (a later write by the host needs an execution
+// dependency on ALL_TRANSFER). record_upload(cmd, image) needs the denoised image in
+// VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL with earlier accesses finished (host barrier before), and
+// leaves it there written by ALL_TRANSFER / TRANSFER_WRITE: the host's barrier after makes it
+// visible to its reads (e.g. FRAGMENT_SHADER / SHADER_SAMPLED_READ, SHADER_READ_ONLY_OPTIMAL).
+// The barriers on the staging buffers (transfer -> host read, host write -> transfer) are ours.
 //
 // Staging memory (VMA, persistently mapped, GpuToCpu): beauty RGBA32F (16 B/px) and albedo/normal
 // RGBA16F (8 B/px each) readback buffers: 32 B/px, ≈ 63 MiB at 1920x1080 (253 MiB at 3840x2160).
@@ -108,15 +120,18 @@ public:
     [[nodiscard]] Result<bool> request_denoise(uint32_t generation, uint32_t sample_count, uint32_t width, uint32_t height);
 
     // Records the readback pass "Denoise Readback" (copies of the three images into the staging
-    // buffers, then the host-read barrier). Pre: kReadbackPending. The images must be the
-    // width x height given to request_denoise, formats RGBA32F / RGBA16F / RGBA16F.
-    void record_readback(graph::RenderGraph& graph, graph::ImageId beauty, graph::ImageId albedo, graph::ImageId normal);
+    // buffers, then the host-read barrier). Pre: kReadbackPending (else kInvalidOperation). The
+    // images must be the width x height given to request_denoise, formats RGBA32F / RGBA16F /
+    // RGBA16F (else kInvalidArgument and the cycle is dropped).
+    [[nodiscard]] Status record_readback(graph::RenderGraph& graph, graph::ImageId beauty, graph::ImageId albedo,
+                                         graph::ImageId normal);
+    // The same into a host command buffer (layouts and barriers: see the header comment).
+    [[nodiscard]] Status record_readback(VkCommandBuffer cmd, VkImage beauty, VkImage albedo, VkImage normal);
 
-    // Pre: kReadbackPending and the readback recorded in the frame about to be submitted. Starts the
-    // worker, which waits (in short slices) for the returned signal. State → kProcessing.
-    // On a broken precondition or a failure to start the thread: the cycle is dropped (→ kIdle) and
-    // the signal is empty (semaphore == VK_NULL_HANDLE): add it to the submit only when non-null.
-    [[nodiscard]] TimelineSignal launch_processing();
+    // Pre: kReadbackPending and the readback recorded in the frame about to be submitted (else
+    // kInvalidOperation). Starts the worker, which waits (in short slices) for the returned
+    // signal. State → kProcessing. A failure to start the thread drops the cycle (→ kIdle).
+    [[nodiscard]] Result<TimelineSignal> launch_processing();
 
     // True when a result for `current_generation` is ready to upload (state stays kUploadPending).
     // A result of another generation is discarded (→ kIdle), a job of another generation still
@@ -125,13 +140,16 @@ public:
 
     // Records the upload pass "Denoise Upload" (host-write → copy of the result in the beauty
     // staging buffer into `denoised`, an R16G16B16A16_SFLOAT image with TRANSFER_DST usage, same
-    // extent). Pre: poll_upload_ready returned true.
-    void record_upload(graph::RenderGraph& graph, graph::ImageId denoised);
+    // extent). Pre: poll_upload_ready returned true (else kInvalidOperation).
+    [[nodiscard]] Status record_upload(graph::RenderGraph& graph, graph::ImageId denoised);
+    // The same into a host command buffer (layouts and barriers: see the header comment).
+    [[nodiscard]] Status record_upload(VkCommandBuffer cmd, VkImage denoised);
 
-    // After submitting the upload frame: the staging buffers may be reused once `frame_value` (the
-    // Context timeline value of that submission) completes; request_denoise returns false until
-    // then. State → kIdle.
-    void complete_upload(uint64_t frame_value);
+    // After submitting the upload frame (Context::submit, or the host's submit of a frame announced
+    // with Context::begin_host_submission): the staging buffers may be reused once that frame's
+    // Context::submitted_point() is reached; request_denoise returns false until then.
+    // State → kIdle. Pre: the upload was recorded (else kInvalidOperation).
+    [[nodiscard]] Status complete_upload();
 
     // Cancel the job in flight (if any) and return to kIdle; never blocks on a running filter
     // (the worker is told to stop and winds down on its own; see worker_running()).
@@ -175,6 +193,9 @@ public:
 private:
     explicit Denoiser(rhi::Context& ctx, const DenoiserOptions& options) : ctx_(&ctx), options_(options) {}
     [[nodiscard]] Status ensure_staging(uint32_t width, uint32_t height);
+    // The graph the command-buffer overloads record through (reset on each call), and its execution.
+    [[nodiscard]] graph::RenderGraph* direct_graph();
+    [[nodiscard]] Status execute_direct(VkCommandBuffer cmd);
     void stop_worker();
     // Cancels the job in flight without waiting and returns to kIdle.
     void cancel_job(const char* why);
@@ -193,6 +214,7 @@ private:
     std::shared_ptr<Staging> staging_;   // kept across cycles; replaced on a real extent change
     std::shared_ptr<BackendSlot> backend_;
     std::jthread worker_;
+    std::unique_ptr<graph::RenderGraph> direct_graph_;
     uint32_t generation_ = 0;
     uint32_t sample_count_ = 0;
     uint32_t width_ = 0;
@@ -205,7 +227,7 @@ private:
     std::string last_error_;
     double backoff_until_s_ = 0.0;
     double backoff_s_ = 0.0;
-    uint64_t upload_release_value_ = 0;  // Context timeline value after which the staging is free
+    rhi::SubmissionPoint upload_release_;  // reached: the staging memory is free again
     uint32_t consecutive_failures_ = 0;
     uint32_t staging_allocations_ = 0;
     bool readback_recorded_ = false;     // record_readback ran in this cycle

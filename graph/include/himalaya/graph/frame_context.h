@@ -41,7 +41,7 @@ inline constexpr uint32_t kDebugModePassthroughStart = 4;
 
 // What a pass needs to record one frame.
 struct FrameContext {
-    uint32_t frame_index = 0;          // frame-in-flight slot, 0..kFramesInFlight-1
+    uint32_t frame_index = 0;          // frame-in-flight slot, 0..Context::frames_in_flight()-1
     VkDescriptorSet global_set = VK_NULL_HANDLE;   // Set 0 of this slot
     VkDescriptorSet texture_set = VK_NULL_HANDLE;  // Set 1
     VkDescriptorSet render_target_set = VK_NULL_HANDLE;  // Set 2 of this slot

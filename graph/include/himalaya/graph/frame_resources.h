@@ -59,11 +59,11 @@ private:
     rhi::Sampler nearest_;
     rhi::Sampler linear_;
     rhi::Image placeholder_;
-    std::array<rhi::Buffer, rhi::kFramesInFlight> globals_;
-    std::array<VkDescriptorSet, rhi::kFramesInFlight> global_sets_{};
-    std::array<VkDescriptorSet, rhi::kFramesInFlight> rt_sets_{};
+    std::array<rhi::Buffer, rhi::kMaxFramesInFlight> globals_;
+    std::array<VkDescriptorSet, rhi::kMaxFramesInFlight> global_sets_{};
+    std::array<VkDescriptorSet, rhi::kMaxFramesInFlight> rt_sets_{};
     VkDescriptorSet texture_set_ = VK_NULL_HANDLE;
-    std::array<std::array<VkImageView, graph::kRenderTargetBindingCount>, rhi::kFramesInFlight> rt_views_{};
+    std::array<std::array<VkImageView, graph::kRenderTargetBindingCount>, rhi::kMaxFramesInFlight> rt_views_{};
     uint64_t rt_writes_ = 0;
     std::vector<rhi::Image> textures_;
     uint64_t textures_key_ = 0;

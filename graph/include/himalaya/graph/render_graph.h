@@ -60,6 +60,9 @@ struct ResourceState {
 // State of a swapchain image just acquired with a semaphore waited at COLOR_ATTACHMENT_OUTPUT:
 // the first transition is chained to that wait.
 [[nodiscard]] ResourceState swapchain_acquire_state();
+// State of a resource the host has made ready for `use` itself (its layout is use's layout and its
+// earlier accesses are already visible to that use): the graph adds no barrier before such a use.
+[[nodiscard]] ResourceState ready_for(Use use);
 
 struct ImageId {
     uint32_t index = UINT32_MAX;

@@ -53,6 +53,7 @@ struct RendererStats {
     denoise::DenoiseTimings denoise_timings;
     std::string denoise_error;
     uint64_t denoise_memory_bytes = 0;
+    uint64_t uploads_shown = 0;              // denoised results uploaded so far (all generations)
 };
 
 class Renderer {
@@ -67,8 +68,9 @@ public:
     // target, the tonemapping pass writes it; without, only accumulation/denoising run.
     [[nodiscard]] Result<FrameSubmitInfo> record(graph::RenderGraph& graph, uint32_t slot,
                                                  std::optional<graph::ImageId> target);
-    // After the frame's submission: `frame_value` is its Context timeline value.
-    void after_submit(uint64_t frame_value);
+    // After the frame's submission (Context::submit, or the host's submit of a frame announced
+    // with Context::begin_host_submission).
+    void after_submit();
 
     // Controls. Each change that alters the traced image bumps the accumulation generation.
     void set_settings(const RenderSettings& settings);
@@ -130,6 +132,7 @@ private:
     uint32_t denoised_samples_ = 0;
     bool upload_recorded_ = false;
     uint32_t upload_samples_ = 0;
+    uint64_t uploads_shown_ = 0;
     DisplaySource last_source_ = DisplaySource::kAccumulation;
 };
 

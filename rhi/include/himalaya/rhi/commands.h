@@ -1,5 +1,5 @@
 #pragma once
-// Command recording: per-frame-in-flight command pools (2 frames in flight), one-time submits, and
+// Command recording: per-frame-in-flight command pools (Context::frames_in_flight()), one-time submits, and
 // a RAII timeline semaphore.
 //
 // Threading: a FrameRing and its command buffers belong to one thread (the render thread).
@@ -10,8 +10,6 @@
 #include <functional>
 
 namespace himalaya::rhi {
-
-inline constexpr uint32_t kFramesInFlight = 2;
 
 class TimelineSemaphore {
 public:
@@ -39,7 +37,7 @@ private:
 // Records `record` into a fresh command buffer, submits it and waits for it to finish.
 [[nodiscard]] Status one_time_submit(Context& ctx, const std::function<void(VkCommandBuffer)>& record);
 
-// Command pools and buffers for kFramesInFlight frames. begin() waits until the slot's previous
+// Command pools and buffers for Context::frames_in_flight() frames. begin() waits until the slot's previous
 // submission finished, resets its pool and begins its command buffer; submit() ends and submits it.
 class FrameRing {
 public:
@@ -62,9 +60,9 @@ public:
 
 private:
     Context* ctx_ = nullptr;
-    std::array<VkCommandPool, kFramesInFlight> pools_{};
-    std::array<VkCommandBuffer, kFramesInFlight> buffers_{};
-    std::array<uint64_t, kFramesInFlight> values_{};
+    std::array<VkCommandPool, kMaxFramesInFlight> pools_{};
+    std::array<VkCommandBuffer, kMaxFramesInFlight> buffers_{};
+    std::array<uint64_t, kMaxFramesInFlight> values_{};
     uint32_t slot_ = 0;
     uint64_t frame_number_ = 0;
     bool recording_ = false;

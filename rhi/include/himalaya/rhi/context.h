@@ -22,7 +22,9 @@
 
 namespace himalaya::rhi {
 
-// Optional capabilities, detected at creation and reported by `himalaya devices`.
+// Optional capabilities. In DeviceInfo from enumerate_devices(): what the device supports. In
+// Context::info(): what is enabled on the context's device, which is what every module decides on
+// (Context::create enables what it uses; Context::wrap takes what the host enabled, never guesses).
 struct DeviceFeatures {
     bool descriptor_indexing = false;  // runtime arrays + partially bound + update-after-bind
     bool cooperative_matrix = false;   // VK_KHR_cooperative_matrix or VK_NV_cooperative_matrix
@@ -32,6 +34,9 @@ struct DeviceFeatures {
     bool ray_query = false;            // VK_KHR_ray_query (not used yet)
     bool swapchain = false;            // VK_KHR_swapchain
 };
+
+// Most frames in flight a context supports (ContextOptions / ExternalHandles::frames_in_flight).
+inline constexpr uint32_t kMaxFramesInFlight = 8;
 
 struct DeviceInfo {
     uint32_t index = 0;
@@ -58,9 +63,13 @@ struct ContextOptions {
     // Extra instance extensions (e.g. GLFW's surface extensions) and whether a swapchain is needed.
     std::vector<std::string> instance_extensions;
     bool require_swapchain = false;
+    // Frames the CPU may record ahead of the GPU (1..kMaxFramesInFlight): the size of every
+    // per-frame ring (command pools, uniform buffers, descriptor sets).
+    uint32_t frames_in_flight = 2;
 };
 
-// Handles owned by a host application; wrap() never destroys them.
+// Handles owned by a host application; wrap() never destroys them. The device must be Vulkan 1.3
+// with dynamicRendering, synchronization2 and timelineSemaphore enabled.
 struct ExternalHandles {
     VkInstance instance = VK_NULL_HANDLE;
     VkPhysicalDevice physical_device = VK_NULL_HANDLE;
@@ -68,6 +77,20 @@ struct ExternalHandles {
     VkQueue queue = VK_NULL_HANDLE;    // graphics + compute + transfer capable
     uint32_t queue_family = 0;
     VmaAllocator allocator = VK_NULL_HANDLE;  // optional: created (and owned) by us when null
+    // What the host ENABLED on `device` (features and extensions), not what the device supports:
+    // e.g. descriptor_indexing only if the host enabled descriptorIndexing, runtimeDescriptorArray,
+    // descriptorBindingPartiallyBound, shaderSampledImageArrayNonUniformIndexing and
+    // descriptorBindingSampledImageUpdateAfterBind. `timestamps` is a device limit and is read
+    // from the device whatever is given here.
+    DeviceFeatures enabled;
+    uint32_t frames_in_flight = 2;  // 1..kMaxFramesInFlight
+};
+
+// A point on the two timelines work can be submitted on: the context's own (Context::submit) and
+// the host's (Context::begin_host_submission). Reached when both values have completed.
+struct SubmissionPoint {
+    uint64_t own = 0;
+    uint64_t host = 0;
 };
 
 // Lists the Vulkan devices visible to the loader with their features.
@@ -91,6 +114,7 @@ public:
     [[nodiscard]] const DeviceInfo& info() const { return info_; }
     [[nodiscard]] bool validation_enabled() const { return validation_; }
     [[nodiscard]] bool owns_device() const { return owns_device_; }
+    [[nodiscard]] uint32_t frames_in_flight() const { return frames_in_flight_; }
 
     // Validation messages (warnings and errors) seen so far; tests require zero.
     [[nodiscard]] uint32_t validation_message_count() const { return validation_messages_.load(); }
@@ -107,8 +131,28 @@ public:
     [[nodiscard]] uint64_t last_submitted_value() const { return submitted_.load(); }
     [[nodiscard]] Status wait_idle();
 
-    // Runs `destroy` once every submission made so far has completed (never while the GPU may use
-    // the object). collect() runs what is due; the destructor runs everything after waiting idle.
+    // Host-driven frames (wrapped contexts whose host submits its own command buffers). Before
+    // recording a frame, the host says which value its submission of that frame will signal on
+    // its own timeline (values increase; the first is >= 1). From then on every deferred
+    // destruction and staging reuse also waits for the host timeline to reach the value of the
+    // frame in which it was requested. The host either gives us its timeline semaphore (we read
+    // its counter) or reports completed values itself (host_completed), e.g. after a fence wait.
+    void begin_host_submission(uint64_t value);
+    void set_host_timeline(VkSemaphore timeline);
+    void host_completed(uint64_t value);
+    [[nodiscard]] uint64_t host_completed_value() const;
+
+    // The point after which everything recorded so far (own submits made, the frame being
+    // recorded) has finished: own = the next own submission when frames are submitted through
+    // submit(), else the last one; host = the host frame being recorded (0 without host frames).
+    [[nodiscard]] SubmissionPoint recording_point() const;
+    // The point of the frame just submitted (after submit() or the host's vkQueueSubmit2).
+    [[nodiscard]] SubmissionPoint submitted_point() const;
+    [[nodiscard]] bool reached(const SubmissionPoint& point) const;
+
+    // Runs `destroy` once recording_point() at the time of the call has been reached (never while
+    // the GPU may use the object, including a command buffer still being recorded). collect()
+    // runs what is due; the destructor runs everything after waiting idle.
     void defer_destroy(std::function<void()> destroy);
     void collect();
 
@@ -146,7 +190,11 @@ private:
     std::mutex submit_mutex_;
     std::atomic<uint64_t> submitted_{0};
     std::mutex deferred_mutex_;
-    std::vector<std::pair<uint64_t, std::function<void()>>> deferred_;
+    std::vector<std::pair<SubmissionPoint, std::function<void()>>> deferred_;
+    uint32_t frames_in_flight_ = 2;
+    std::atomic<uint64_t> host_pending_{0};    // value of the host frame being recorded / last submitted
+    std::atomic<uint64_t> host_reported_{0};   // host_completed()
+    std::atomic<VkSemaphore> host_timeline_{VK_NULL_HANDLE};
 
     PFN_vkSetDebugUtilsObjectNameEXT set_name_fn_ = nullptr;
     PFN_vkCmdBeginDebugUtilsLabelEXT begin_label_fn_ = nullptr;

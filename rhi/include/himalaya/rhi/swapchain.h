@@ -80,7 +80,7 @@ private:
     std::vector<VkImage> images_;
     std::vector<VkImageView> views_;
     std::vector<VkSemaphore> present_semaphores_;                 // one per image
-    std::array<VkSemaphore, kFramesInFlight> acquire_semaphores_{};  // one per frame in flight
+    std::array<VkSemaphore, kMaxFramesInFlight> acquire_semaphores_{};  // one per frame in flight
 };
 
 [[nodiscard]] const char* present_mode_name(VkPresentModeKHR mode);

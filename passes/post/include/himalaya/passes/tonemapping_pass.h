@@ -60,7 +60,7 @@ public:
     struct DirectParams {
         float exposure = 1.0f;         // linear multiplier (2^EV)
         uint32_t debug_render_mode = 0;
-        uint32_t frame_index = 0;      // host's frame-in-flight slot (< kFramesInFlight)
+        uint32_t frame_index = 0;      // host's frame-in-flight slot (< Context::frames_in_flight())
     };
     // For hosts with their own graph (graphics path only): source must be in
     // SHADER_READ_ONLY_OPTIMAL and target in COLOR_ATTACHMENT_OPTIMAL; the host records the barriers. Uses the pass's own UBO and sets of
@@ -82,8 +82,8 @@ private:
     // Compute path: Set 3 = the storage target, one set per frame in flight, rewritten on change.
     rhi::DescriptorSetLayout target_layout_;
     rhi::DescriptorPool target_pool_;
-    std::array<VkDescriptorSet, rhi::kFramesInFlight> target_sets_{};
-    mutable std::array<VkImageView, rhi::kFramesInFlight> target_views_{};
+    std::array<VkDescriptorSet, rhi::kMaxFramesInFlight> target_sets_{};
+    mutable std::array<VkImageView, rhi::kMaxFramesInFlight> target_views_{};
 };
 
 }  // namespace himalaya::passes

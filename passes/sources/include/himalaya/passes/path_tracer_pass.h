@@ -53,8 +53,8 @@ private:
     rhi::DescriptorSetLayout output_layout_;
     rhi::DescriptorPool pool_;
     VkDescriptorSet scene_set_ = VK_NULL_HANDLE;
-    std::array<VkDescriptorSet, rhi::kFramesInFlight> output_sets_{};
-    std::array<std::array<VkImageView, 3>, rhi::kFramesInFlight> output_views_{};
+    std::array<VkDescriptorSet, rhi::kMaxFramesInFlight> output_sets_{};
+    std::array<std::array<VkImageView, 3>, rhi::kMaxFramesInFlight> output_views_{};
     rhi::Pipeline pipeline_;
     std::vector<rhi::Buffer> buffers_;
     scene::GpuSceneHeader header_;
