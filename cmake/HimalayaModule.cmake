@@ -16,7 +16,8 @@ function(himalaya_module name)
   add_library(himalaya::${name} ALIAS ${tgt})
   set_target_properties(${tgt} PROPERTIES
     EXPORT_NAME ${name} OUTPUT_NAME himalaya_${name}
-    VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+    VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR}
+    INSTALL_RPATH "$ORIGIN")  # shared builds: modules find each other in a relocated prefix
   target_include_directories(${tgt} PUBLIC
     $<BUILD_INTERFACE:${dir}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_compile_features(${tgt} PUBLIC cxx_std_20)

@@ -6,7 +6,6 @@
 
 layout(constant_id = 0) const bool kEncodeSrgb = false;
 
-layout(location = 0) in vec2 in_uv;
 layout(location = 0) out vec4 out_color;
 
 void main() {

@@ -14,6 +14,7 @@ int exit_code_for(const Error& error) {
         case ErrorCode::kIoError:
         case ErrorCode::kFormatError: return kExitBadInput;
         case ErrorCode::kUnsupported: return kExitNoDevice;
+        case ErrorCode::kThresholdExceeded: return kExitThresholdExceeded;
         default: return kExitFailure;
     }
 }
@@ -30,7 +31,14 @@ Result<std::unique_ptr<rhi::Context>> make_context(const CommonOptions& options,
     ctx_options.device = options.device;
     ctx_options.validation = options.validation;
     ctx_options.require_swapchain = swapchain;
-    return rhi::Context::create(ctx_options);
+    auto ctx = rhi::Context::create(ctx_options);
+    if (!ctx) {
+        // No usable device (none, none matching --device, no validation layer asked for): exit 3.
+        Error error = ctx.error();
+        if (error.code == ErrorCode::kNotFound || error.code == ErrorCode::kInvalidArgument) error.code = ErrorCode::kUnsupported;
+        return error;
+    }
+    return ctx;
 }
 
 std::string extension_of(const std::filesystem::path& path) {

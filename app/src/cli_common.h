@@ -14,6 +14,7 @@ namespace himalaya::app {
 inline constexpr int kExitFailure = 1;
 inline constexpr int kExitBadInput = 2;
 inline constexpr int kExitNoDevice = 3;
+inline constexpr int kExitThresholdExceeded = 4;  // e.g. denoise --maxerror
 
 // Prints "himalaya: <message>" on stderr (one line) and returns the exit code for `error`.
 int report(const Error& error);

@@ -182,7 +182,7 @@ Status run_denoise(const DenoiseArgs& args) {
         std::printf("input:    PSNR %.2f dB  SSIM %.4f  relMSE %.6f\n", in_q.psnr, in_q.ssim, in_q.relative_mse);
         std::printf("denoised: PSNR %.2f dB  SSIM %.4f  relMSE %.6f\n", out_q.psnr, out_q.ssim, out_q.relative_mse);
         if (args.max_error >= 0.0 && out_q.relative_mse > args.max_error) {
-            return make_error(ErrorCode::kInternal, "relative MSE " + std::to_string(out_q.relative_mse) +
+            return make_error(ErrorCode::kThresholdExceeded, "relative MSE " + std::to_string(out_q.relative_mse) +
                                                         " exceeds --maxerror " + std::to_string(args.max_error));
         }
     }

@@ -1,5 +1,8 @@
 #include <himalaya/base/result.h>
 
+#include <new>
+#include <stdexcept>
+
 namespace himalaya {
 
 const char* error_code_name(ErrorCode code) {
@@ -18,6 +21,13 @@ const char* error_code_name(ErrorCode code) {
         case ErrorCode::kInternal: return "internal error";
     }
     return "unknown error";
+}
+
+Error exception_error(const std::string& where, const std::exception* e) {
+    if (dynamic_cast<const std::bad_alloc*>(e) != nullptr || dynamic_cast<const std::length_error*>(e) != nullptr) {
+        return make_error(ErrorCode::kOutOfMemory, where + ": out of memory (" + e->what() + ")");
+    }
+    return make_error(ErrorCode::kInternal, where + ": " + (e ? e->what() : "unknown exception"));
 }
 
 }  // namespace himalaya

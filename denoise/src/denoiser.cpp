@@ -34,8 +34,7 @@ double now_s() { return std::chrono::duration<double>(Clock::now().time_since_ep
 Error cancelled_error() { return make_error(ErrorCode::kCancelled, "denoise job cancelled"); }
 
 Error internal_error(const char* where, const std::exception* e) {
-    return make_error(ErrorCode::kInternal,
-                      std::string("denoiser: ") + where + ": " + (e ? e->what() : "unknown exception"));
+    return exception_error(std::string("denoiser: ") + where, e);
 }
 
 // NaN becomes 0 and magnitudes beyond binary16 clamp to its largest finite value, so the denoised

@@ -210,8 +210,18 @@ TEST(Cli, DenoiseBeatsNoisyInputOnPathTracedCornell) {
     // --maxerror turns the comparison into a pass/fail check.
     const CommandResult strict = run_himalaya("denoise --color " + aov + "/color.pfm --ref " + (dir / "ref.exr").string() +
                                 " --maxerror 0.0000001 -o " + (dir / "strict.exr").string());
-    EXPECT_NE(strict.code, 0);
+    EXPECT_EQ(strict.code, 4) << strict.output;  // threshold exceeded, not "internal error"
     EXPECT_NE(strict.output.find("exceeds --maxerror"), std::string::npos) << strict.output;
+    EXPECT_EQ(strict.output.find("internal"), std::string::npos) << strict.output;
+}
+
+// README: exit code 3 when there is no usable device, e.g. --device names none.
+TEST(Cli, NoUsableDeviceExitsWith3) {
+    const CommandResult r = run_himalaya("render --device 99 --spp 1 --width 8 --height 8 -o " +
+                                         (output_dir() / "nodevice.png").string());
+    EXPECT_EQ(r.code, 3) << r.output;
+    EXPECT_NE(r.output.find("99"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(output_dir() / "nodevice.png"));
 }
 
 TEST(Cli, DenoiseBadInputs) {

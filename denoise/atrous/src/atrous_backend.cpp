@@ -655,7 +655,7 @@ Status AtrousBackend::denoise(const DenoiseRequest& request, const DenoiseContro
                                                     std::to_string(request.color.width) + "x" +
                                                     std::to_string(request.color.height) + " image");
     } catch (const std::exception& e) {
-        return make_error(ErrorCode::kInternal, std::string("atrous: ") + e.what());
+        return exception_error("atrous", &e);
     }
 }
 

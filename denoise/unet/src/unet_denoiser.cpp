@@ -87,7 +87,7 @@ Status UnetDenoiser::denoise(const DenoiseRequest& request, const DenoiseControl
     } catch (const std::bad_alloc&) {
         return make_error(ErrorCode::kInternal, "unet: out of memory; set a lower max_memory_mb");
     } catch (const std::exception& e) {
-        return make_error(ErrorCode::kInternal, std::string("unet: ") + e.what());
+        return exception_error("unet", &e);
     }
 }
 

@@ -2,6 +2,7 @@
 // Error values used at every public boundary of Himalaya (no exception escapes the library).
 #include <cstdint>
 #include <cstdlib>
+#include <exception>
 #include <optional>
 #include <string>
 #include <utility>
@@ -77,6 +78,10 @@ private:
 inline Error make_error(ErrorCode code, std::string message, int32_t vk_result = 0) {
     return Error{code, std::move(message), vk_result};
 }
+
+// The Error of an exception caught at a public boundary: std::bad_alloc (and std::length_error
+// from a container) become kOutOfMemory, anything else kInternal. `where` names the call.
+[[nodiscard]] Error exception_error(const std::string& where, const std::exception* e);
 
 }  // namespace himalaya
 
