@@ -8,7 +8,8 @@ target_compile_options(himalaya_warnings INTERFACE
   $<$<BOOL:${HIMALAYA_WERROR}>:-Werror>)
 
 if(HIMALAYA_ENABLE_ASAN)
-  target_compile_options(himalaya_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_compile_options(himalaya_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
+                                                     -fno-sanitize-recover=undefined)
   target_link_options(himalaya_warnings INTERFACE -fsanitize=address,undefined)
 endif()
 if(HIMALAYA_ENABLE_TSAN)

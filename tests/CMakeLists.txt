@@ -14,7 +14,8 @@ target_compile_definitions(himalaya_test_support PUBLIC
   HIMALAYA_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/output"
   HIMALAYA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   HIMALAYA_LVP_ICD="${HIMALAYA_LVP_ICD}"
-  HIMALAYA_TSAN_SUPPRESSIONS="${CMAKE_CURRENT_SOURCE_DIR}/tsan.supp")
+  HIMALAYA_TSAN_SUPPRESSIONS="${CMAKE_CURRENT_SOURCE_DIR}/tsan.supp"
+  HIMALAYA_LSAN_SUPPRESSIONS="${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp")
 if(TARGET himalaya)
   target_compile_definitions(himalaya_test_support PUBLIC HIMALAYA_BINARY="$<TARGET_FILE:himalaya>")
 endif()

@@ -1,9 +1,9 @@
 #include "cli_common.h"
 
+#include <unistd.h>
 #include <algorithm>
 #include <cctype>
 #include <cstdio>
-#include <unistd.h>
 
 namespace himalaya::app {
 
@@ -12,10 +12,14 @@ int exit_code_for(const Error& error) {
         case ErrorCode::kInvalidArgument:
         case ErrorCode::kNotFound:
         case ErrorCode::kIoError:
-        case ErrorCode::kFormatError: return kExitBadInput;
-        case ErrorCode::kUnsupported: return kExitNoDevice;
-        case ErrorCode::kThresholdExceeded: return kExitThresholdExceeded;
-        default: return kExitFailure;
+        case ErrorCode::kFormatError:
+            return kExitBadInput;
+        case ErrorCode::kUnsupported:
+            return kExitNoDevice;
+        case ErrorCode::kThresholdExceeded:
+            return kExitThresholdExceeded;
+        default:
+            return kExitFailure;
     }
 }
 
@@ -35,7 +39,8 @@ Result<std::unique_ptr<rhi::Context>> make_context(const CommonOptions& options,
     if (!ctx) {
         // No usable device (none, none matching --device, no validation layer asked for): exit 3.
         Error error = ctx.error();
-        if (error.code == ErrorCode::kNotFound || error.code == ErrorCode::kInvalidArgument) error.code = ErrorCode::kUnsupported;
+        if (error.code == ErrorCode::kNotFound || error.code == ErrorCode::kInvalidArgument)
+            error.code = ErrorCode::kUnsupported;
         return error;
     }
     return ctx;
@@ -49,8 +54,12 @@ std::string extension_of(const std::filesystem::path& path) {
 }
 
 Progress::Progress(std::string label, uint64_t total, std::string unit)
-    : label_(std::move(label)), total_(total), unit_(std::move(unit)), tty_(isatty(STDERR_FILENO) == 1),
-      start_(std::chrono::steady_clock::now()), last_(start_) {}
+    : label_(std::move(label)),
+      total_(total),
+      unit_(std::move(unit)),
+      tty_(isatty(STDERR_FILENO) == 1),
+      start_(std::chrono::steady_clock::now()),
+      last_(start_) {}
 
 void Progress::update(uint64_t done) {
     if (!tty_ || total_ == 0) return;

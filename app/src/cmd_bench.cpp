@@ -1,21 +1,21 @@
 // himalaya bench: GPU timings from Vulkan timestamp queries (tonemapping against the measured
 // memory-bandwidth floor, path-tracing and raster frames) and end-to-end denoise latency.
 // Prints numbers; asserts nothing.
-#include "commands.h"
 #include <himalaya/denoise/backends.h>
 #include <himalaya/renderer/frame_loop.h>
 #include <himalaya/renderer/renderer.h>
+#include "commands.h"
 
-#include <himalaya/scene/builtin_scenes.h>
+#include <himalaya/denoise/unet/unet_synthetic.h>
 #include <himalaya/graph/frame_resources.h>
 #include <himalaya/graph/gpu_transfer.h>
-#include <himalaya/denoise/unet/unet_synthetic.h>
 #include <himalaya/passes/tonemapping_pass.h>
 #include <himalaya/rhi/commands.h>
-#include <himalaya/rhi/timestamps.h>
-#include <himalaya/shaders_app.h>
 #include <himalaya/rhi/descriptors.h>
 #include <himalaya/rhi/pipeline.h>
+#include <himalaya/rhi/timestamps.h>
+#include <himalaya/scene/builtin_scenes.h>
+#include <himalaya/shaders_app.h>
 
 #include <algorithm>
 #include <chrono>
@@ -31,7 +31,7 @@ namespace himalaya::app {
 namespace {
 
 struct BenchArgs {
-    uint32_t width = 0;   // 0: the default sizes of each benchmark
+    uint32_t width = 0;  // 0: the default sizes of each benchmark
     uint32_t height = 0;
     uint32_t iterations = 20;
     uint32_t frames = 0;  // frame bench: PT samples / raster frames (0 = default)
@@ -97,11 +97,14 @@ Result<double> copy_bandwidth(rhi::Context& ctx, VkDeviceSize bytes, uint32_t it
         vkCmdFillBuffer(cmd, a->handle(), 0, VK_WHOLE_SIZE, 0x3f800000u);
     });
     for (uint32_t i = 0; i < iterations; ++i) {
-        graph.add_pass("copy").use(src, graph::Use::kStorageReadCompute).use(dst, graph::Use::kStorageWriteCompute)
+        graph.add_pass("copy")
+            .use(src, graph::Use::kStorageReadCompute)
+            .use(dst, graph::Use::kStorageWriteCompute)
             .execute([&, i](VkCommandBuffer cmd) {
                 timer->write(cmd, 2 * i, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
                 vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline->handle());
-                vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline->layout(), 0, 1, &*set, 0, nullptr);
+                vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline->layout(), 0, 1, &*set, 0,
+                                        nullptr);
                 vkCmdPushConstants(cmd, pipeline->layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(uint32_t), &words);
                 vkCmdDispatch(cmd, (words + 255) / 256, 1, 1);
                 timer->write(cmd, 2 * i + 1, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
@@ -124,64 +127,68 @@ Status bench_tonemap(rhi::Context& ctx, const BenchArgs& args) {
     if (!resources) return resources.error();
     auto bandwidth = copy_bandwidth(ctx, 256ull << 20, args.iterations);
     if (!bandwidth) return bandwidth.error();
-    std::printf("device: %s\nshader copy bandwidth (read+write): %.1f GB/s\n", ctx.info().name.c_str(), *bandwidth * 1e-9);
+    std::printf("device: %s\nshader copy bandwidth (read+write): %.1f GB/s\n", ctx.info().name.c_str(),
+                *bandwidth * 1e-9);
     std::printf("%-10s %-20s %-9s %10s %10s %8s\n", "size", "source format", "path", "GPU ms", "floor ms", "ratio");
     const passes::OffscreenTonemapTarget compute = passes::preferred_offscreen_target(ctx);
     std::vector<passes::OffscreenTonemapTarget> variants = {{passes::TonemapPath::kGraphics, VK_FORMAT_R8G8B8A8_SRGB}};
     if (compute.path == passes::TonemapPath::kCompute) variants.push_back(compute);
     for (const VkExtent2D size : sizes_of(args, {{1920, 1080}, {3840, 2160}})) {
         for (const VkFormat format : {VK_FORMAT_R16G16B16A16_SFLOAT, VK_FORMAT_R32G32B32A32_SFLOAT}) {
-          for (const passes::OffscreenTonemapTarget& variant : variants) {
-            auto pass = passes::TonemappingPass::create(ctx, **resources, variant.format, variant.path);
-            if (!pass) return pass.error();
-            auto src = rhi::Image::create(ctx, {size.width, size.height, format,
-                                                VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT, "bench source"});
-            auto dst = rhi::Image::create(ctx, {size.width, size.height, variant.format, (*pass)->target_usage(),
-                                                "bench target"});
-            if (!src) return src.error();
-            if (!dst) return dst.error();
-            auto timer = rhi::GpuTimer::create(ctx, 2 * args.iterations);
-            if (!timer) return timer.error();
-            graph::ResourceState ss, ds;
-            graph::RenderGraph graph(&ctx);
-            graph::FrameContext frame;
-            (*resources)->fill(frame, 0);
-            frame.hdr_color = graph.import_image("src", {src->handle(), src->view(), format, size}, ss);
-            frame.target = graph.import_image("dst", {dst->handle(), dst->view(), dst->format(), size}, ds,
-                                              {false, std::nullopt});
-            graph.add_pass("clear").use(frame.hdr_color, graph::Use::kTransferDst).execute([&](VkCommandBuffer cmd) {
-                const VkClearColorValue value{{0.5f, 1.0f, 2.0f, 1.0f}};
-                const VkImageSubresourceRange range{VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
-                vkCmdClearColorImage(cmd, src->handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &value, 1, &range);
-            });
-            for (uint32_t i = 0; i < args.iterations; ++i) {
-                graph.add_pass("t0").execute([&, i](VkCommandBuffer cmd) {
-                    timer->write(cmd, 2 * i, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
-                });
-                (*pass)->record(graph, frame);
-                graph.add_pass("t1").execute([&, i](VkCommandBuffer cmd) {
-                    timer->write(cmd, 2 * i + 1, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
-                });
+            for (const passes::OffscreenTonemapTarget& variant : variants) {
+                auto pass = passes::TonemappingPass::create(ctx, **resources, variant.format, variant.path);
+                if (!pass) return pass.error();
+                auto src = rhi::Image::create(
+                    ctx, {size.width, size.height, format, VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT,
+                          "bench source"});
+                auto dst = rhi::Image::create(
+                    ctx, {size.width, size.height, variant.format, (*pass)->target_usage(), "bench target"});
+                if (!src) return src.error();
+                if (!dst) return dst.error();
+                auto timer = rhi::GpuTimer::create(ctx, 2 * args.iterations);
+                if (!timer) return timer.error();
+                graph::ResourceState ss, ds;
+                graph::RenderGraph graph(&ctx);
+                graph::FrameContext frame;
+                (*resources)->fill(frame, 0);
+                frame.hdr_color = graph.import_image("src", {src->handle(), src->view(), format, size}, ss);
+                frame.target = graph.import_image("dst", {dst->handle(), dst->view(), dst->format(), size}, ds,
+                                                  {false, std::nullopt});
+                graph.add_pass("clear")
+                    .use(frame.hdr_color, graph::Use::kTransferDst)
+                    .execute([&](VkCommandBuffer cmd) {
+                        const VkClearColorValue value{{0.5f, 1.0f, 2.0f, 1.0f}};
+                        const VkImageSubresourceRange range{VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+                        vkCmdClearColorImage(cmd, src->handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &value, 1,
+                                             &range);
+                    });
+                for (uint32_t i = 0; i < args.iterations; ++i) {
+                    graph.add_pass("t0").execute(
+                        [&, i](VkCommandBuffer cmd) { timer->write(cmd, 2 * i, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT); });
+                    (*pass)->record(graph, frame);
+                    graph.add_pass("t1").execute([&, i](VkCommandBuffer cmd) {
+                        timer->write(cmd, 2 * i + 1, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
+                    });
+                }
+                HIMALAYA_TRY(graph.compile());
+                HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) {
+                    timer->begin(cmd);
+                    graph.execute(cmd);
+                }));
+                auto ticks = timer->read(2 * args.iterations);
+                if (!ticks) return ticks.error();
+                std::vector<double> ms;
+                for (uint32_t i = 1; i < args.iterations; ++i) {
+                    ms.push_back(timer->ticks_to_ms((*ticks)[2 * i + 1] - (*ticks)[2 * i]));
+                }
+                const double gpu = median(ms);
+                const double bytes = double(size.width) * size.height * (rhi::format_texel_size(format) + 4.0);
+                const double floor_ms = bytes / *bandwidth * 1e3;
+                std::printf("%4ux%-5u %-20s %-9s %10.4f %10.4f %7.2fx\n", size.width, size.height,
+                            format == VK_FORMAT_R16G16B16A16_SFLOAT ? "R16G16B16A16_SFLOAT" : "R32G32B32A32_SFLOAT",
+                            variant.path == passes::TonemapPath::kCompute ? "compute" : "graphics", gpu, floor_ms,
+                            gpu / floor_ms);
             }
-            HIMALAYA_TRY(graph.compile());
-            HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) {
-                timer->begin(cmd);
-                graph.execute(cmd);
-            }));
-            auto ticks = timer->read(2 * args.iterations);
-            if (!ticks) return ticks.error();
-            std::vector<double> ms;
-            for (uint32_t i = 1; i < args.iterations; ++i) {
-                ms.push_back(timer->ticks_to_ms((*ticks)[2 * i + 1] - (*ticks)[2 * i]));
-            }
-            const double gpu = median(ms);
-            const double bytes = double(size.width) * size.height * (rhi::format_texel_size(format) + 4.0);
-            const double floor_ms = bytes / *bandwidth * 1e3;
-            std::printf("%4ux%-5u %-20s %-9s %10.4f %10.4f %7.2fx\n", size.width, size.height,
-                        format == VK_FORMAT_R16G16B16A16_SFLOAT ? "R16G16B16A16_SFLOAT" : "R32G32B32A32_SFLOAT",
-                        variant.path == passes::TonemapPath::kCompute ? "compute" : "graphics", gpu, floor_ms,
-                        gpu / floor_ms);
-          }
         }
     }
     return {};
@@ -196,7 +203,8 @@ Status bench_frame(rhi::Context& ctx, const BenchArgs& args) {
             settings.mode = mode;
             settings.target_samples = 0;
             settings.denoise_enabled = false;
-            auto renderer = renderer::Renderer::create(ctx, scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB, size, settings);
+            auto renderer = renderer::Renderer::create(ctx, scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB,
+                                                       size, settings);
             if (!renderer) return renderer.error();
             auto target = rhi::Image::create(ctx, {size.width, size.height, VK_FORMAT_R8G8B8A8_SRGB,
                                                    VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT, "bench target"});
@@ -247,7 +255,8 @@ Status bench_frame(rhi::Context& ctx, const BenchArgs& args) {
             settings.target_samples = 0;
             settings.auto_denoise = true;
             settings.auto_denoise_interval = 16;
-            auto renderer = renderer::Renderer::create(ctx, scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB, size, settings);
+            auto renderer = renderer::Renderer::create(ctx, scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB,
+                                                       size, settings);
             if (!renderer) return renderer.error();
             auto loop = renderer::FrameLoop::create(ctx);
             if (!loop) return loop.error();
@@ -256,15 +265,17 @@ Status bench_frame(rhi::Context& ctx, const BenchArgs& args) {
             for (uint32_t f = 0; f < frames; ++f) {
                 const auto t0 = std::chrono::steady_clock::now();
                 HIMALAYA_TRY((*loop)->run(**renderer));
-                const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+                const double ms =
+                    std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
                 const auto state = (*renderer)->stats().denoise_state;
                 if (f >= 4) (state == denoise::DenoiseState::kProcessing ? busy : idle).push_back(ms);
             }
             HIMALAYA_TRY(ctx.wait_idle());
-            std::printf("main thread %ux%u: no denoise in flight p50 %.3f / p99 %.3f ms (%zu frames); "
-                        "denoise in flight p50 %.3f / p99 %.3f ms (%zu frames)\n",
-                        size.width, size.height, percentile(idle, 0.5), percentile(idle, 0.99), idle.size(),
-                        percentile(busy, 0.5), percentile(busy, 0.99), busy.size());
+            std::printf(
+                "main thread %ux%u: no denoise in flight p50 %.3f / p99 %.3f ms (%zu frames); "
+                "denoise in flight p50 %.3f / p99 %.3f ms (%zu frames)\n",
+                size.width, size.height, percentile(idle, 0.5), percentile(idle, 0.99), idle.size(),
+                percentile(busy, 0.5), percentile(busy, 0.99), busy.size());
             const auto stats = (*renderer)->stats();
             std::printf("denoiser staging memory at %ux%u: %.1f MiB\n", size.width, size.height,
                         double(stats.denoise_memory_bytes) / (1024.0 * 1024.0));
@@ -296,15 +307,17 @@ Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
         } else {
             std::error_code ec;
             const std::filesystem::path dir = std::filesystem::temp_directory_path(ec);
-            if (ec) return make_error(ErrorCode::kIoError, "no temporary folder for synthetic weights: " + ec.message());
+            if (ec)
+                return make_error(ErrorCode::kIoError, "no temporary folder for synthetic weights: " + ec.message());
             const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
             const std::filesystem::path path =
                 dir / ("himalaya_synthetic_" + args.synthetic_weights + "_" + std::to_string(stamp) + ".tza");
             HIMALAYA_TRY(denoise::write_synthetic_unet_weights(path, args.synthetic_weights, 9, 1));
             synthetic.path = path;
-            std::printf("unet weights: synthetic %s, 9 inputs, random (%s): timings measure speed only, not "
-                        "quality\n",
-                        args.synthetic_weights.c_str(), path.string().c_str());
+            std::printf(
+                "unet weights: synthetic %s, 9 inputs, random (%s): timings measure speed only, not "
+                "quality\n",
+                args.synthetic_weights.c_str(), path.string().c_str());
         }
     }
     std::printf("%-8s %-10s %12s %12s %12s %12s %10s %12s %10s\n", "backend", "size", "total ms", "readback ms",
@@ -325,7 +338,8 @@ Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
             settings.target_samples = 2;
             settings.auto_denoise = false;
             settings.denoiser = options;
-            auto renderer = renderer::Renderer::create(ctx, scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB, size, settings);
+            auto renderer = renderer::Renderer::create(ctx, scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB,
+                                                       size, settings);
             if (!renderer) return renderer.error();
             auto loop = renderer::FrameLoop::create(ctx);
             if (!loop) return loop.error();

@@ -3,9 +3,9 @@
 // relative MSE) and a pass/fail threshold for regression scripts.
 #include "commands.h"
 
+#include <himalaya/base/image_metrics.h>
 #include <himalaya/denoise/backends.h>
 #include <himalaya/io/image_io.h>
-#include <himalaya/base/image_metrics.h>
 
 #include <chrono>
 #include <cmath>
@@ -68,12 +68,14 @@ Status run_denoise(const DenoiseArgs& args) {
     if (!args.normal.empty() && args.albedo.empty() && args.input.empty()) {
         return make_error(ErrorCode::kInvalidArgument, "--normal needs --albedo (as in OIDN)");
     }
-    if (args.clean_aux && args.noisy_aux) return make_error(ErrorCode::kInvalidArgument, "--clean-aux and --noisy-aux exclude each other");
+    if (args.clean_aux && args.noisy_aux)
+        return make_error(ErrorCode::kInvalidArgument, "--clean-aux and --noisy-aux exclude each other");
     const std::string out_ext = extension_of(args.output);
     if (out_ext != "exr" && out_ext != "pfm" && out_ext != "png") {
         return make_error(ErrorCode::kInvalidArgument, "output '" + args.output + "': use .exr, .pfm or .png");
     }
-    if (args.max_error >= 0.0 && args.ref.empty()) return make_error(ErrorCode::kInvalidArgument, "--maxerror needs --ref");
+    if (args.max_error >= 0.0 && args.ref.empty())
+        return make_error(ErrorCode::kInvalidArgument, "--maxerror needs --ref");
 
     io::DenoiseInputs inputs;
     std::string color_name = args.input.empty() ? args.color : args.input;
@@ -164,18 +166,20 @@ Status run_denoise(const DenoiseArgs& args) {
         std::vector<uint8_t> rgba(display.pixel_count() * 4);
         for (size_t i = 0; i < display.pixel_count(); ++i) {
             for (int c = 0; c < 3; ++c) {
-                rgba[i * 4 + c] = uint8_t(std::lround(std::fmin(std::fmax(display.pixels[i * 3 + c], 0.0f), 1.0f) * 255.0f));
+                rgba[i * 4 + c] =
+                    uint8_t(std::lround(std::fmin(std::fmax(display.pixels[i * 3 + c], 0.0f), 1.0f) * 255.0f));
             }
             rgba[i * 4 + 3] = 255;
         }
-        HIMALAYA_TRY(io::write_png_rgba8(args.output, output.width, output.height, rgba.data(), size_t(output.width) * 4));
+        HIMALAYA_TRY(
+            io::write_png_rgba8(args.output, output.width, output.height, rgba.data(), size_t(output.width) * 4));
     } else {
         HIMALAYA_TRY(io::write_image(args.output, output));
     }
     std::fprintf(stderr, "himalaya: denoised %s (%ux%u, %s%s) in %.3f s -> %s\n", color_name.c_str(), color->width,
                  color->height, std::string((*backend)->name()).c_str(),
-                 normal.empty() ? (albedo.empty() ? ", color only" : ", color+albedo") : ", color+albedo+normal", seconds,
-                 args.output.c_str());
+                 normal.empty() ? (albedo.empty() ? ", color only" : ", color+albedo") : ", color+albedo+normal",
+                 seconds, args.output.c_str());
     if (!reference.empty()) {
         const base::ImageQuality& in_q = in_quality;
         const base::ImageQuality out_q = base::measure_quality(output, reference, exposure);
@@ -183,7 +187,8 @@ Status run_denoise(const DenoiseArgs& args) {
         std::printf("denoised: PSNR %.2f dB  SSIM %.4f  relMSE %.6f\n", out_q.psnr, out_q.ssim, out_q.relative_mse);
         if (args.max_error >= 0.0 && out_q.relative_mse > args.max_error) {
             return make_error(ErrorCode::kThresholdExceeded, "relative MSE " + std::to_string(out_q.relative_mse) +
-                                                        " exceeds --maxerror " + std::to_string(args.max_error));
+                                                                 " exceeds --maxerror " +
+                                                                 std::to_string(args.max_error));
         }
     }
     return {};
@@ -194,7 +199,8 @@ Status run_denoise(const DenoiseArgs& args) {
 void add_denoise_command(CLI::App& app, CommonOptions& /*common*/, int* exit_code) {
     auto args = std::make_shared<DenoiseArgs>();
     auto* cmd = app.add_subcommand("denoise", "denoise EXR/PFM images (Blender multilayer EXR or separate files)");
-    cmd->add_option("--input,-i", args->input, "multilayer EXR (Combined / Denoising Albedo / Denoising Normal) or RGB EXR");
+    cmd->add_option("--input,-i", args->input,
+                    "multilayer EXR (Combined / Denoising Albedo / Denoising Normal) or RGB EXR");
     cmd->add_option("--color,-c", args->color, "noisy color (.exr or .pfm)");
     cmd->add_option("--albedo,-a", args->albedo, "albedo (.exr or .pfm)");
     cmd->add_option("--normal,-n", args->normal, "normal (.exr or .pfm), needs --albedo");

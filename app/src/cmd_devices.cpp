@@ -24,12 +24,14 @@ void add_devices_command(CLI::App& app, CommonOptions& common, int* exit_code) {
                         VK_API_VERSION_MAJOR(d.api_version), VK_API_VERSION_MINOR(d.api_version),
                         VK_API_VERSION_PATCH(d.api_version));
             std::printf("   driver: %s\n", d.driver.c_str());
-            std::printf("   device-local memory: %.1f GiB\n", double(d.device_local_bytes) / (1024.0 * 1024.0 * 1024.0));
+            std::printf("   device-local memory: %.1f GiB\n",
+                        double(d.device_local_bytes) / (1024.0 * 1024.0 * 1024.0));
             std::printf("   descriptor indexing: %s   cooperative matrix: %s   float16: %s   16-bit storage: %s\n",
                         yes(d.features.descriptor_indexing), yes(d.features.cooperative_matrix),
                         yes(d.features.shader_float16), yes(d.features.storage_16bit));
-            std::printf("   timestamps: %s (%.3f ns/tick)   swapchain: %s   ray query: %s\n", yes(d.features.timestamps),
-                        double(d.timestamp_period_ns), yes(d.features.swapchain), yes(d.features.ray_query));
+            std::printf("   timestamps: %s (%.3f ns/tick)   swapchain: %s   ray query: %s\n",
+                        yes(d.features.timestamps), double(d.timestamp_period_ns), yes(d.features.swapchain),
+                        yes(d.features.ray_query));
         }
         if (common.validation) {
             // Creating a context runs device creation under the validation layer too.

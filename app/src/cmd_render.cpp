@@ -1,14 +1,14 @@
 // himalaya render: the main job. Renders a scene through the whole pipeline (path tracing with
 // accumulation and denoising, or the raster path) and writes PNG (tonemapped) or EXR/PFM (linear HDR).
-#include "commands.h"
-#include "render_args.h"
 #include <himalaya/renderer/frame_loop.h>
 #include <himalaya/renderer/renderer.h>
+#include "commands.h"
+#include "render_args.h"
 
-#include <himalaya/scene/builtin_scenes.h>
 #include <himalaya/graph/gpu_transfer.h>
 #include <himalaya/io/image_io.h>
 #include <himalaya/rhi/commands.h>
+#include <himalaya/scene/builtin_scenes.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -120,10 +120,12 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
     }
 
     if (want_png) {
-        auto bytes = graph::download_texels(c, {target->handle(), target->view(), target->format(), extent}, target_state);
+        auto bytes =
+            graph::download_texels(c, {target->handle(), target->view(), target->format(), extent}, target_state);
         if (!bytes) return bytes.error();
         HIMALAYA_TRY(io::write_png_rgba8(output, args.common.width, args.common.height,
-                                                reinterpret_cast<const uint8_t*>(bytes->data()), size_t(args.common.width) * 4));
+                                         reinterpret_cast<const uint8_t*>(bytes->data()),
+                                         size_t(args.common.width) * 4));
     } else {
         auto hdr = (*renderer)->read_display_hdr();
         if (!hdr) return hdr.error();
@@ -131,8 +133,9 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
     }
     if (!args.aov_dir.empty()) {
         if (!path_tracing) return make_error(ErrorCode::kInvalidArgument, "--aov needs --mode pt");
-        const std::pair<const char*, renderer::Renderer::Aov> aovs[] = {
-            {"color", renderer::Renderer::Aov::kColor}, {"albedo", renderer::Renderer::Aov::kAlbedo}, {"normal", renderer::Renderer::Aov::kNormal}};
+        const std::pair<const char*, renderer::Renderer::Aov> aovs[] = {{"color", renderer::Renderer::Aov::kColor},
+                                                                        {"albedo", renderer::Renderer::Aov::kAlbedo},
+                                                                        {"normal", renderer::Renderer::Aov::kNormal}};
         for (const auto& [name, aov] : aovs) {
             auto img = (*renderer)->read_aov(aov);
             if (!img) return img.error();
@@ -154,7 +157,8 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
 
 void add_render_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     auto args = std::make_shared<RenderCommandArgs>();
-    auto* cmd = app.add_subcommand("render", "render a scene through the whole pipeline to PNG (tonemapped) or EXR/PFM (HDR)");
+    auto* cmd =
+        app.add_subcommand("render", "render a scene through the whole pipeline to PNG (tonemapped) or EXR/PFM (HDR)");
     add_render_options(cmd, args->common, "samples per pixel (path tracing)");
     cmd->add_option("--output,-o", args->output, "output file: .png, .exr or .pfm")->capture_default_str();
     cmd->add_option("--aov", args->aov_dir, "also write color/albedo/normal (.exr and .pfm) into this folder");

@@ -40,7 +40,7 @@ Status run_tonemap(const TonemapArgs& args, const CommonOptions& common) {
     if (!pass) return pass.error();
     graph::ResourceState state;
     auto gpu = graph::upload_image(**ctx, *image, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, state,
-                                       "tonemap input");
+                                   "tonemap input");
     if (!gpu) return gpu.error();
     auto ldr = passes::tonemap_offscreen(**ctx, **resources, **pass,
                                          {gpu->handle(), gpu->view(), gpu->format(), gpu->extent()}, state,

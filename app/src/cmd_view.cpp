@@ -64,7 +64,8 @@ Status run_view(const ViewArgs& args, const CommonOptions& common) {
     if (!args.screenshot.empty()) {
         const std::filesystem::path path(args.screenshot);
         if (extension_of(path) != "png") {
-            return make_error(ErrorCode::kInvalidArgument, "--screenshot '" + args.screenshot + "': must be a .png file");
+            return make_error(ErrorCode::kInvalidArgument,
+                              "--screenshot '" + args.screenshot + "': must be a .png file");
         }
         const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
         if (!std::filesystem::is_directory(dir)) {
@@ -96,7 +97,8 @@ Status run_view(const ViewArgs&, const CommonOptions&) {
 
 void add_view_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     auto args = std::make_shared<ViewArgs>();
-    auto* cmd = app.add_subcommand("view", "interactive viewer: window, camera controls and a panel for every parameter");
+    auto* cmd =
+        app.add_subcommand("view", "interactive viewer: window, camera controls and a panel for every parameter");
     add_render_options(cmd, args->common, "target samples per pixel (0 = unlimited)");
     cmd->add_option("--frames", args->frames,
                     "render N frames, save --screenshot (if given) and exit; 0 = until the image is final");

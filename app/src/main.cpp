@@ -12,13 +12,15 @@ int main(int argc, char** argv) {
     spdlog::set_pattern("himalaya [%l] %v");
     if (const char* level = std::getenv("HIMALAYA_LOG")) spdlog::set_level(spdlog::level::from_str(level));
 
-    CLI::App app{"himalaya: HDR post-processing (ACES tonemapping, asynchronous denoising) for path tracers and "
-                 "rasterizers, on Vulkan"};
+    CLI::App app{
+        "himalaya: HDR post-processing (ACES tonemapping, asynchronous denoising) for path tracers and "
+        "rasterizers, on Vulkan"};
     app.require_subcommand(1);
     app.fallthrough();  // --device and --validation also work after the subcommand
     CommonOptions common;
-    app.add_option("--device", common.device, "Vulkan device: index or name substring (default: HIMALAYA_DEVICE, "
-                                              "else the first discrete GPU)");
+    app.add_option("--device", common.device,
+                   "Vulkan device: index or name substring (default: HIMALAYA_DEVICE, "
+                   "else the first discrete GPU)");
     app.add_flag("--validation", common.validation, "enable the Khronos validation layer (also HIMALAYA_VALIDATION=1)");
     int exit_code = 0;
     add_devices_command(app, common, &exit_code);

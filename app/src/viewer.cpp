@@ -99,9 +99,14 @@ scene::Camera CameraController::focus(const scene::Camera& camera, const scene::
 
 namespace {
 
-constexpr const char* kDebugModes[] = {"0 full PBR", "1 diffuse only", "2 specular only", "3 indirect only",
-                                       "4 normal (passthrough)", "5 metallic (passthrough)",
-                                       "6 roughness (passthrough)", "7 AO (passthrough)"};
+constexpr const char* kDebugModes[] = {"0 full PBR",
+                                       "1 diffuse only",
+                                       "2 specular only",
+                                       "3 indirect only",
+                                       "4 normal (passthrough)",
+                                       "5 metallic (passthrough)",
+                                       "6 roughness (passthrough)",
+                                       "7 AO (passthrough)"};
 constexpr const char* kBackends[] = {"atrous", "unet", "oidn"};
 constexpr VkPresentModeKHR kPresentModes[] = {VK_PRESENT_MODE_FIFO_KHR, VK_PRESENT_MODE_MAILBOX_KHR,
                                               VK_PRESENT_MODE_IMMEDIATE_KHR};
@@ -118,8 +123,8 @@ void on_imgui_vk_result(VkResult result) {
 }
 
 Error no_display(const std::string& why) {
-    return make_error(ErrorCode::kUnsupported, "no display for the viewer (" + why +
-                                                   "); use `himalaya render` to render to a file instead");
+    return make_error(ErrorCode::kUnsupported,
+                      "no display for the viewer (" + why + "); use `himalaya render` to render to a file instead");
 }
 
 std::string default_screenshot_name() {
@@ -262,14 +267,16 @@ Status Viewer::init(scene::Scene scene) {
     if (!swapchain) return swapchain.error();
     swapchain_ = std::move(*swapchain);
     if (swapchain_->present_mode() != present_mode_) {
-        set_message(std::string("present mode ") + rhi::present_mode_name(present_mode_) + " is not supported; using fifo",
-                    false);
+        set_message(
+            std::string("present mode ") + rhi::present_mode_name(present_mode_) + " is not supported; using fifo",
+            false);
         present_mode_ = swapchain_->present_mode();
     }
     image_states_.resize(swapchain_->image_count());
 
     // A UNORM swapchain makes the tonemapping pass encode sRGB itself.
-    auto renderer = renderer::Renderer::create(ctx_, std::move(scene), swapchain_->format(), swapchain_->extent(), options_.settings);
+    auto renderer = renderer::Renderer::create(ctx_, std::move(scene), swapchain_->format(), swapchain_->extent(),
+                                               options_.settings);
     if (!renderer) return renderer.error();
     renderer_ = std::move(*renderer);
     camera_ = renderer_->camera();
@@ -547,13 +554,16 @@ void Viewer::build_panel() {
             ImGui::Checkbox("show denoised", &s.show_denoised);
             ImGui::Checkbox("auto denoise", &s.auto_denoise);
             int interval = int(s.auto_denoise_interval);
-            if (ImGui::InputInt("every N samples", &interval, 8, 64)) s.auto_denoise_interval = uint32_t(std::max(interval, 1));
+            if (ImGui::InputInt("every N samples", &interval, 8, 64))
+                s.auto_denoise_interval = uint32_t(std::max(interval, 1));
             int backend = 0;
             for (int i = 0; i < 3; ++i) {
                 if (s.denoiser.name == kBackends[i]) backend = i;
             }
-            if (ImGui::Combo("backend", &backend, kBackends, IM_ARRAYSIZE(kBackends))) s.denoiser.name = kBackends[backend];
-            if (ImGui::InputText("weights", weights_buf_.data(), weights_buf_.size(), ImGuiInputTextFlags_EnterReturnsTrue)) {
+            if (ImGui::Combo("backend", &backend, kBackends, IM_ARRAYSIZE(kBackends)))
+                s.denoiser.name = kBackends[backend];
+            if (ImGui::InputText("weights", weights_buf_.data(), weights_buf_.size(),
+                                 ImGuiInputTextFlags_EnterReturnsTrue)) {
                 s.denoiser.weights = weights_buf_.data();
             }
             ImGui::TextDisabled(".tza file or folder (unet); Enter applies");
@@ -573,14 +583,16 @@ void Viewer::build_panel() {
         }
         if (ImGui::CollapsingHeader("Statistics", ImGuiTreeNodeFlags_DefaultOpen)) {
             if (s.mode == renderer::RenderMode::kPathTracing) {
-                ImGui::Text("samples: %u / %u%s", stats.sample_count, s.target_samples, stats.converged ? " (converged)" : "");
+                ImGui::Text("samples: %u / %u%s", stats.sample_count, s.target_samples,
+                            stats.converged ? " (converged)" : "");
                 ImGui::Text("samples/s: %.1f", samples_per_second_);
             }
             float sum = 0.0f;
             for (float v : frame_ms_) sum += v;
             const float avg = sum / float(kFrameHistory);
             char overlay[48];
-            std::snprintf(overlay, sizeof overlay, "avg %.2f ms (%.0f fps)", double(avg), avg > 0.0f ? 1000.0 / double(avg) : 0.0);
+            std::snprintf(overlay, sizeof overlay, "avg %.2f ms (%.0f fps)", double(avg),
+                          avg > 0.0f ? 1000.0 / double(avg) : 0.0);
             ImGui::PlotLines("frame time", frame_ms_.data(), int(kFrameHistory), int(frame_cursor_), overlay, 0.0f,
                              FLT_MAX, ImVec2(0, 50));
             ImGui::Text("size: %ux%u, %s", swapchain_->extent().width, swapchain_->extent().height,
@@ -637,21 +649,22 @@ Status Viewer::render_frame() {
         return graph.import_image("swapchain", {image.image, image.view, swapchain_->format(), extent}, state,
                                   {false, VK_IMAGE_LAYOUT_PRESENT_SRC_KHR});
     };
-    if (imgui_) hooks.after = [&](graph::RenderGraph& graph, std::optional<graph::ImageId> target) {
-        VkFramebuffer fb = framebuffers_.at(image.index);
-        VkRenderPass rp = render_pass_;
-        graph.add_pass("Dear ImGui")
-            .use(*target, graph::Use::kColorAttachmentReadWrite)
-            .execute([fb, rp, extent](VkCommandBuffer c) {
-                VkRenderPassBeginInfo begin{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};
-                begin.renderPass = rp;
-                begin.framebuffer = fb;
-                begin.renderArea = {{0, 0}, extent};
-                vkCmdBeginRenderPass(c, &begin, VK_SUBPASS_CONTENTS_INLINE);
-                ImGui_ImplVulkan_RenderDrawData(ImGui::GetDrawData(), c);
-                vkCmdEndRenderPass(c);
-            });
-    };
+    if (imgui_)
+        hooks.after = [&](graph::RenderGraph& graph, std::optional<graph::ImageId> target) {
+            VkFramebuffer fb = framebuffers_.at(image.index);
+            VkRenderPass rp = render_pass_;
+            graph.add_pass("Dear ImGui")
+                .use(*target, graph::Use::kColorAttachmentReadWrite)
+                .execute([fb, rp, extent](VkCommandBuffer c) {
+                    VkRenderPassBeginInfo begin{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};
+                    begin.renderPass = rp;
+                    begin.framebuffer = fb;
+                    begin.renderArea = {{0, 0}, extent};
+                    vkCmdBeginRenderPass(c, &begin, VK_SUBPASS_CONTENTS_INLINE);
+                    ImGui_ImplVulkan_RenderDrawData(ImGui::GetDrawData(), c);
+                    vkCmdEndRenderPass(c);
+                });
+        };
     VkSemaphoreSubmitInfo wait{VK_STRUCTURE_TYPE_SEMAPHORE_SUBMIT_INFO};
     wait.semaphore = image.acquired;
     wait.stageMask = VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT;
@@ -675,9 +688,9 @@ Status Viewer::save_screenshot(const std::filesystem::path& path) {
     const VkFormat format = swapchain_->format();
     if (!shot_target_.valid() || shot_target_.extent().width != extent.width ||
         shot_target_.extent().height != extent.height) {
-        auto image = rhi::Image::create(ctx_, {extent.width, extent.height, format,
-                                               VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
-                                               "screenshot"});
+        auto image = rhi::Image::create(
+            ctx_, {extent.width, extent.height, format,
+                   VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, "screenshot"});
         if (!image) return image.error();
         shot_target_ = std::move(*image);
         shot_state_ = {};
@@ -710,9 +723,9 @@ Status Viewer::apply_test_resize() {
         glfwGetFramebufferSize(window_.window, &w, &h);
         if (uint32_t(w) == r.width && uint32_t(h) == r.height) return {};
     }
-    return make_error(ErrorCode::kInternal, "--test-resize: the window is " + std::to_string(w) + "x" + std::to_string(h) +
-                                                " after asking for " + std::to_string(r.width) + "x" +
-                                                std::to_string(r.height));
+    return make_error(ErrorCode::kInternal, "--test-resize: the window is " + std::to_string(w) + "x" +
+                                                std::to_string(h) + " after asking for " + std::to_string(r.width) +
+                                                "x" + std::to_string(r.height));
 }
 
 Status Viewer::run() {
@@ -750,8 +763,7 @@ Status Viewer::run() {
         if (imgui_) build_panel();
 
         const bool scripted_done =
-            options_.frames && resized &&
-            (*options_.frames > 0 ? frames_ >= *options_.frames : renderer_->finished());
+            options_.frames && resized && (*options_.frames > 0 ? frames_ >= *options_.frames : renderer_->finished());
         if (scripted_done) {
             if (!options_.screenshot.empty()) HIMALAYA_TRY(save_screenshot(options_.screenshot));
             break;
@@ -767,7 +779,8 @@ Status Viewer::run() {
         update_stats(now, dt);
         if (renderer_->finished() && !options_.frames) {
             // Nothing changes until the user acts: do not spin the CPU the denoiser may need.
-            std::this_thread::sleep_for(std::chrono::milliseconds(options_.present_mode == VK_PRESENT_MODE_FIFO_KHR ? 0 : 4));
+            std::this_thread::sleep_for(
+                std::chrono::milliseconds(options_.present_mode == VK_PRESENT_MODE_FIFO_KHR ? 0 : 4));
         } else if (renderer_->converged()) {
             std::this_thread::sleep_for(std::chrono::milliseconds(2));  // waiting for the final denoise
         }
@@ -793,7 +806,8 @@ Status run_viewer(const ViewerOptions& options, const CommonOptions& common) {
     if (!glfwInit()) return no_display("GLFW cannot open it: " + g_glfw_error);
     GlfwSession glfw_guard;
     if (!glfwVulkanSupported()) {
-        return make_error(ErrorCode::kUnsupported, "GLFW finds no Vulkan loader for windows; use `himalaya render` instead");
+        return make_error(ErrorCode::kUnsupported,
+                          "GLFW finds no Vulkan loader for windows; use `himalaya render` instead");
     }
     uint32_t count = 0;
     const char** names = glfwGetRequiredInstanceExtensions(&count);

@@ -5,9 +5,9 @@
 //
 // Threading: everything runs on the calling (main) thread, which GLFW requires; the Denoiser's
 // worker stays inside the Renderer.
-#include "cli_common.h"
 #include <himalaya/renderer/frame_loop.h>
 #include <himalaya/renderer/renderer.h>
+#include "cli_common.h"
 
 #include <optional>
 #include <string>

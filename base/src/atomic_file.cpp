@@ -15,8 +15,8 @@ namespace {
 std::filesystem::path temp_path_for(const std::filesystem::path& dest) {
     static std::atomic<uint64_t> counter{0};
     const uint64_t n = counter.fetch_add(1, std::memory_order_relaxed);
-    const std::string name = "." + dest.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
-                             std::to_string(n);
+    const std::string name =
+        "." + dest.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(n);
     return dest.parent_path() / name;
 }
 

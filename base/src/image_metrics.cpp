@@ -39,8 +39,8 @@ HostImage display_transform(const HostImage& hdr, float exposure) {
     for (size_t p = 0; p < hdr.pixel_count(); ++p) {
         for (uint32_t c = 0; c < hdr.channels; ++c) {
             const float v = hdr.pixels[p * hdr.channels + c];
-            out.pixels[p * hdr.channels + c] =
-                c < colour ? srgb_encode(aces_narkowicz(v, exposure)) : (std::isnan(v) ? 0.0f : std::clamp(v, 0.0f, 1.0f));
+            out.pixels[p * hdr.channels + c] = c < colour ? srgb_encode(aces_narkowicz(v, exposure))
+                                                          : (std::isnan(v) ? 0.0f : std::clamp(v, 0.0f, 1.0f));
         }
     }
     return out;
@@ -111,8 +111,8 @@ double ssim(const HostImage& a, const HostImage& b) {
                 }
                 const double mx = m[0], my = m[1];
                 const double vx = m[2] - mx * mx, vy = m[3] - my * my, cxy = m[4] - mx * my;
-                channel_sum += ((2.0 * mx * my + kC1) * (2.0 * cxy + kC2)) /
-                               ((mx * mx + my * my + kC1) * (vx + vy + kC2));
+                channel_sum +=
+                    ((2.0 * mx * my + kC1) * (2.0 * cxy + kC2)) / ((mx * mx + my * my + kC1) * (vx + vy + kC2));
             }
         }
         total += channel_sum / double(vw * vh);

@@ -1,7 +1,7 @@
 // The asynchronous Denoiser: state machine, staging buffers, worker thread, cancellation, backoff.
 // See denoiser.h for the contract and docs/denoiser.md for the frame protocol and the reasons.
-#include <himalaya/denoise/denoiser.h>
 #include <himalaya/base/half.h>
+#include <himalaya/denoise/denoiser.h>
 
 #include <spdlog/spdlog.h>
 
@@ -21,17 +21,21 @@ using Clock = std::chrono::steady_clock;
 
 constexpr uint64_t kWaitSliceNs = 5'000'000;  // semaphore wait slice: bounds destroy() latency
 constexpr double kMaxBackoffS = 30.0;
-constexpr float kHalfMax = 65504.0f;           // largest finite binary16
-constexpr VkDeviceSize kBeautyTexel = 16;      // RGBA32F
-constexpr VkDeviceSize kAuxTexel = 8;          // RGBA16F
+constexpr float kHalfMax = 65504.0f;       // largest finite binary16
+constexpr VkDeviceSize kBeautyTexel = 16;  // RGBA32F
+constexpr VkDeviceSize kAuxTexel = 8;      // RGBA16F
 
 double ms_between(Clock::time_point a, Clock::time_point b) {
     return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
-double now_s() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
+double now_s() {
+    return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+}
 
-Error cancelled_error() { return make_error(ErrorCode::kCancelled, "denoise job cancelled"); }
+Error cancelled_error() {
+    return make_error(ErrorCode::kCancelled, "denoise job cancelled");
+}
 
 Error internal_error(const char* where, const std::exception* e) {
     return exception_error(std::string("denoiser: ") + where, e);
@@ -71,10 +75,14 @@ bool same_extent(const graph::ImportedImage& image, uint32_t width, uint32_t hei
 
 const char* denoise_state_name(DenoiseState state) {
     switch (state) {
-        case DenoiseState::kIdle: return "idle";
-        case DenoiseState::kReadbackPending: return "readback pending";
-        case DenoiseState::kProcessing: return "processing";
-        case DenoiseState::kUploadPending: return "upload pending";
+        case DenoiseState::kIdle:
+            return "idle";
+        case DenoiseState::kReadbackPending:
+            return "readback pending";
+        case DenoiseState::kProcessing:
+            return "processing";
+        case DenoiseState::kUploadPending:
+            return "upload pending";
     }
     return "unknown";
 }
@@ -262,7 +270,9 @@ Result<std::unique_ptr<Denoiser>> Denoiser::create(rhi::Context& ctx, const Deno
     }
 }
 
-Denoiser::~Denoiser() { destroy(); }
+Denoiser::~Denoiser() {
+    destroy();
+}
 
 bool Denoiser::worker_running() const {
     return worker_.joinable() && job_ && !job_->finished.load(std::memory_order_acquire);
@@ -348,9 +358,9 @@ Status Denoiser::ensure_staging(uint32_t width, uint32_t height) {
     staging->width = width;
     staging->height = height;
     const VkDeviceSize pixels = staging->pixels();
-    auto beauty = rhi::Buffer::create(*ctx_, {pixels * kBeautyTexel,
-                                              VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
-                                              rhi::MemoryUsage::kGpuToCpu, "Denoise Staging Beauty"});
+    auto beauty = rhi::Buffer::create(
+        *ctx_, {pixels * kBeautyTexel, VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
+                rhi::MemoryUsage::kGpuToCpu, "Denoise Staging Beauty"});
     if (!beauty) return beauty.error();
     auto albedo = rhi::Buffer::create(*ctx_, {pixels * kAuxTexel, VK_BUFFER_USAGE_TRANSFER_DST_BIT,
                                               rhi::MemoryUsage::kGpuToCpu, "Denoise Staging Albedo"});
@@ -412,12 +422,15 @@ Status Denoiser::record_readback(graph::RenderGraph& graph, graph::ImageId beaut
         const uint32_t w = staging_->width;
         const uint32_t h = staging_->height;
         std::string problem;
-        if (b.format != VK_FORMAT_R32G32B32A32_SFLOAT) problem = "the beauty image is not R32G32B32A32_SFLOAT";
-        else if (a.format != VK_FORMAT_R16G16B16A16_SFLOAT) problem = "the albedo image is not R16G16B16A16_SFLOAT";
-        else if (n.format != VK_FORMAT_R16G16B16A16_SFLOAT) problem = "the normal image is not R16G16B16A16_SFLOAT";
+        if (b.format != VK_FORMAT_R32G32B32A32_SFLOAT)
+            problem = "the beauty image is not R32G32B32A32_SFLOAT";
+        else if (a.format != VK_FORMAT_R16G16B16A16_SFLOAT)
+            problem = "the albedo image is not R16G16B16A16_SFLOAT";
+        else if (n.format != VK_FORMAT_R16G16B16A16_SFLOAT)
+            problem = "the normal image is not R16G16B16A16_SFLOAT";
         else if (!same_extent(b, w, h) || !same_extent(a, w, h) || !same_extent(n, w, h)) {
-            problem = "the readback images must all be " + std::to_string(w) + "x" + std::to_string(h) +
-                      " (beauty " + std::to_string(b.extent.width) + "x" + std::to_string(b.extent.height) + ")";
+            problem = "the readback images must all be " + std::to_string(w) + "x" + std::to_string(h) + " (beauty " +
+                      std::to_string(b.extent.width) + "x" + std::to_string(b.extent.height) + ")";
         }
         if (!problem.empty()) {
             Error error = make_error(ErrorCode::kInvalidArgument, "record_readback: " + problem);
@@ -426,11 +439,11 @@ Status Denoiser::record_readback(graph::RenderGraph& graph, graph::ImageId beaut
             return error;
         }
         const graph::BufferId bb = graph.import_buffer("Denoise Staging Beauty", staging_->beauty.handle(),
-                                                staging_->beauty.size(), beauty_state_);
+                                                       staging_->beauty.size(), beauty_state_);
         const graph::BufferId ab = graph.import_buffer("Denoise Staging Albedo", staging_->albedo.handle(),
-                                                staging_->albedo.size(), albedo_state_);
+                                                       staging_->albedo.size(), albedo_state_);
         const graph::BufferId nb = graph.import_buffer("Denoise Staging Normal", staging_->normal.handle(),
-                                                staging_->normal.size(), normal_state_);
+                                                       staging_->normal.size(), normal_state_);
         const VkImage images[3] = {b.image, a.image, n.image};
         const VkBuffer buffers[3] = {staging_->beauty.handle(), staging_->albedo.handle(), staging_->normal.handle()};
         graph.add_pass("Denoise Readback")
@@ -470,11 +483,15 @@ Status Denoiser::record_readback(VkCommandBuffer cmd, VkImage beauty, VkImage al
     }
     graph::RenderGraph& g = *direct_graph();
     const VkExtent2D extent{width_, height_};
-    graph::ResourceState states[3] = {graph::ready_for(graph::Use::kTransferSrc), graph::ready_for(graph::Use::kTransferSrc),
+    graph::ResourceState states[3] = {graph::ready_for(graph::Use::kTransferSrc),
+                                      graph::ready_for(graph::Use::kTransferSrc),
                                       graph::ready_for(graph::Use::kTransferSrc)};
-    const graph::ImageId b = g.import_image("Host Beauty", {beauty, VK_NULL_HANDLE, VK_FORMAT_R32G32B32A32_SFLOAT, extent}, states[0]);
-    const graph::ImageId a = g.import_image("Host Albedo", {albedo, VK_NULL_HANDLE, VK_FORMAT_R16G16B16A16_SFLOAT, extent}, states[1]);
-    const graph::ImageId n = g.import_image("Host Normal", {normal, VK_NULL_HANDLE, VK_FORMAT_R16G16B16A16_SFLOAT, extent}, states[2]);
+    const graph::ImageId b =
+        g.import_image("Host Beauty", {beauty, VK_NULL_HANDLE, VK_FORMAT_R32G32B32A32_SFLOAT, extent}, states[0]);
+    const graph::ImageId a =
+        g.import_image("Host Albedo", {albedo, VK_NULL_HANDLE, VK_FORMAT_R16G16B16A16_SFLOAT, extent}, states[1]);
+    const graph::ImageId n =
+        g.import_image("Host Normal", {normal, VK_NULL_HANDLE, VK_FORMAT_R16G16B16A16_SFLOAT, extent}, states[2]);
     HIMALAYA_TRY(record_readback(g, b, a, n));
     return execute_direct(cmd);
 }
@@ -561,7 +578,7 @@ Status Denoiser::record_upload(graph::RenderGraph& graph, graph::ImageId denoise
             return error;
         }
         const graph::BufferId buffer = graph.import_buffer("Denoise Staging Beauty", staging_->beauty.handle(),
-                                                    staging_->beauty.size(), beauty_state_);
+                                                           staging_->beauty.size(), beauty_state_);
         graph.add_pass("Denoise Upload Host Write").use(buffer, graph::Use::kHostWrite);
         graph.add_pass("Denoise Upload")
             .use(buffer, graph::Use::kTransferSrc)
@@ -604,7 +621,9 @@ Status Denoiser::complete_upload() {
     return {};
 }
 
-void Denoiser::abort() { cancel_job("abort"); }
+void Denoiser::abort() {
+    cancel_job("abort");
+}
 
 void Denoiser::cancel_stale(uint32_t current_generation) {
     if (state() != DenoiseState::kIdle && generation_ != current_generation) cancel_job("generation changed");

@@ -41,13 +41,13 @@ VKAPI_ATTR VkBool32 VKAPI_CALL on_message(VkDebugUtilsMessageSeverityFlagBitsEXT
     return VK_FALSE;
 }
 
-#define CHECK_VK(call)                                                                 \
-    do {                                                                               \
-        const VkResult r_ = (call);                                                    \
-        if (r_ != VK_SUCCESS) {                                                        \
-            std::fprintf(stderr, "embed: %s failed (%d)\n", #call, int(r_));           \
-            std::exit(1);                                                              \
-        }                                                                              \
+#define CHECK_VK(call)                                                       \
+    do {                                                                     \
+        const VkResult r_ = (call);                                          \
+        if (r_ != VK_SUCCESS) {                                              \
+            std::fprintf(stderr, "embed: %s failed (%d)\n", #call, int(r_)); \
+            std::exit(1);                                                    \
+        }                                                                    \
     } while (false)
 
 template <typename T>
@@ -101,7 +101,8 @@ Host make_host() {
     VkDebugUtilsMessengerCreateInfoEXT messenger{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
     messenger.messageSeverity =
         VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
-    messenger.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
+    messenger.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT |
+                            VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
                             VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
     messenger.pfnUserCallback = on_message;
     VkValidationFeaturesEXT features{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT, &messenger};
@@ -254,11 +255,13 @@ uint16_t to_half(float f) {
 Inputs make_inputs(const Host& h, VkExtent2D e, VkFormat target_format, uint32_t seed) {
     Inputs in;
     in.extent = e;
-    const VkImageUsageFlags src = VK_IMAGE_USAGE_TRANSFER_DST_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_SAMPLED_BIT;
+    const VkImageUsageFlags src =
+        VK_IMAGE_USAGE_TRANSFER_DST_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_SAMPLED_BIT;
     in.beauty = make_image(h, VK_FORMAT_R32G32B32A32_SFLOAT, e, src);
     in.albedo = make_image(h, VK_FORMAT_R16G16B16A16_SFLOAT, e, src);
     in.normal = make_image(h, VK_FORMAT_R16G16B16A16_SFLOAT, e, src);
-    in.denoised = make_image(h, VK_FORMAT_R16G16B16A16_SFLOAT, e, VK_IMAGE_USAGE_TRANSFER_DST_BIT | VK_IMAGE_USAGE_SAMPLED_BIT);
+    in.denoised =
+        make_image(h, VK_FORMAT_R16G16B16A16_SFLOAT, e, VK_IMAGE_USAGE_TRANSFER_DST_BIT | VK_IMAGE_USAGE_SAMPLED_BIT);
     in.target = make_image(h, target_format, e, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT);
     const size_t px = size_t(e.width) * e.height;
     in.staging = make_buffer(h, px * (16 + 8 + 8), VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT);
@@ -274,7 +277,7 @@ Inputs make_inputs(const Host& h, VkExtent2D e, VkFormat target_format, uint32_t
             const float n = noise(rng);
             for (int c = 0; c < 3; ++c) beauty[i * 4 + c] = base[c] * n;
             beauty[i * 4 + 3] = 1.0f;
-            for (int c = 0; c < 3; ++c) aux[i * 4 + c] = to_half(base[c]);            // albedo: clean
+            for (int c = 0; c < 3; ++c) aux[i * 4 + c] = to_half(base[c]);  // albedo: clean
             aux[i * 4 + 3] = to_half(1.0f);
             const float normal[4] = {0.0f, 0.0f, 1.0f, 1.0f};
             for (int c = 0; c < 4; ++c) aux[px * 4 + i * 4 + c] = to_half(normal[c]);  // normal: facing the camera
@@ -403,11 +406,12 @@ int main(int argc, char** argv) {
             barrier(cmd, in.denoised, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, kFragment, 0, kTransfer,
                     VK_ACCESS_2_TRANSFER_WRITE_BIT);
             check(denoiser->record_upload(cmd, in.denoised.image), "record_upload");
-            barrier(cmd, in.denoised, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, kTransfer, VK_ACCESS_2_TRANSFER_WRITE_BIT,
-                    kFragment, VK_ACCESS_2_SHADER_SAMPLED_READ_BIT);
+            barrier(cmd, in.denoised, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, kTransfer,
+                    VK_ACCESS_2_TRANSFER_WRITE_BIT, kFragment, VK_ACCESS_2_SHADER_SAMPLED_READ_BIT);
             upload_recorded = true;
         } else if (shown_generation != generation && denoiser->state() == hm::denoise::DenoiseState::kIdle) {
-            auto accepted = check(denoiser->request_denoise(generation, 1, in.extent.width, in.extent.height), "request");
+            auto accepted =
+                check(denoiser->request_denoise(generation, 1, in.extent.width, in.extent.height), "request");
             if (accepted) {
                 for (HostImage* img : {&in.beauty, &in.albedo, &in.normal}) {
                     barrier(cmd, *img, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, kFragment | kTransfer, 0, kTransfer,
@@ -429,16 +433,18 @@ int main(int argc, char** argv) {
         hm::passes::TonemappingPass::DirectParams params;
         params.exposure = 1.0f;
         params.frame_index = slot;
-        check(tonemap->record(cmd, show_denoised ? in.denoised.view : in.beauty.view, in.target.view, in.extent, params),
-              "tonemap");
+        check(
+            tonemap->record(cmd, show_denoised ? in.denoised.view : in.beauty.view, in.target.view, in.extent, params),
+            "tonemap");
         const bool last = show_denoised && generation == 3 && frame > 24;
         if (last) {  // read the final frame back through the host's staging buffer
-            barrier(cmd, in.target, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, kColor, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
-                    kTransfer, VK_ACCESS_2_TRANSFER_READ_BIT);
+            barrier(cmd, in.target, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, kColor,
+                    VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT, kTransfer, VK_ACCESS_2_TRANSFER_READ_BIT);
             VkBufferImageCopy region{};
             region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
             region.imageExtent = {in.extent.width, in.extent.height, 1};
-            vkCmdCopyImageToBuffer(cmd, in.target.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, in.staging.buffer, 1, &region);
+            vkCmdCopyImageToBuffer(cmd, in.target.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, in.staging.buffer, 1,
+                                   &region);
             VkMemoryBarrier2 host{VK_STRUCTURE_TYPE_MEMORY_BARRIER_2};
             host.srcStageMask = kTransfer;
             host.srcAccessMask = VK_ACCESS_2_TRANSFER_WRITE_BIT;

@@ -13,7 +13,8 @@ Result<std::unique_ptr<FrameResources>> FrameResources::create(rhi::Context& ctx
     auto layouts = graph::SeedLayouts::create(ctx);
     if (!layouts) return layouts.error();
     fr->layouts_ = std::move(*layouts);
-    const rhi::DescriptorSetLayout* all[] = {&fr->layouts_.global, &fr->layouts_.textures, &fr->layouts_.render_targets};
+    const rhi::DescriptorSetLayout* all[] = {&fr->layouts_.global, &fr->layouts_.textures,
+                                             &fr->layouts_.render_targets};
     auto pool = rhi::DescriptorPool::create(ctx, all, ctx.frames_in_flight());
     if (!pool) return pool.error();
     fr->pool_ = std::move(*pool);
@@ -27,8 +28,9 @@ Result<std::unique_ptr<FrameResources>> FrameResources::create(rhi::Context& ctx
     // A 1x1 transparent black texture every unused binding points at, uploaded (and made visible to
     // all shader stages) through the render graph like any other texture.
     ResourceState placeholder_state;
-    auto placeholder = upload_image(ctx, base::HostImage(1, 1, 4, 0.0f), VK_FORMAT_R8G8B8A8_UNORM, VK_IMAGE_USAGE_SAMPLED_BIT,
-                                    placeholder_state, "placeholder", Use::kSampledAllShaders);
+    auto placeholder =
+        upload_image(ctx, base::HostImage(1, 1, 4, 0.0f), VK_FORMAT_R8G8B8A8_UNORM, VK_IMAGE_USAGE_SAMPLED_BIT,
+                     placeholder_state, "placeholder", Use::kSampledAllShaders);
     if (!placeholder) return placeholder.error();
     fr->placeholder_ = std::move(*placeholder);
 

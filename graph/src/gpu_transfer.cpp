@@ -16,18 +16,23 @@ Result<std::vector<std::byte>> pack_texels(const base::HostImage& image, VkForma
         return make_error(ErrorCode::kUnsupported, "pack_texels: unsupported format");
     }
     if (image.channels != 1 && image.channels != 3 && image.channels != 4) {
-        return make_error(ErrorCode::kInvalidArgument, "pack_texels: image has " + std::to_string(image.channels) + " channels");
+        return make_error(ErrorCode::kInvalidArgument,
+                          "pack_texels: image has " + std::to_string(image.channels) + " channels");
     }
     std::vector<std::byte> out(image.pixel_count() * size);
     for (size_t i = 0; i < image.pixel_count(); ++i) {
         float rgba[4] = {0.0f, 0.0f, 0.0f, 1.0f};
         for (uint32_t c = 0; c < 4; ++c) {
-            if (c < 3) rgba[c] = image.pixels[i * image.channels + (image.channels == 1 ? 0 : c)];
-            else if (image.channels == 4) rgba[c] = image.pixels[i * 4 + 3];
+            if (c < 3)
+                rgba[c] = image.pixels[i * image.channels + (image.channels == 1 ? 0 : c)];
+            else if (image.channels == 4)
+                rgba[c] = image.pixels[i * 4 + 3];
         }
         std::byte* dst = out.data() + i * size;
         switch (format) {
-            case VK_FORMAT_R32G32B32A32_SFLOAT: std::memcpy(dst, rgba, 16); break;
+            case VK_FORMAT_R32G32B32A32_SFLOAT:
+                std::memcpy(dst, rgba, 16);
+                break;
             case VK_FORMAT_R16G16B16A16_SFLOAT:
                 for (int c = 0; c < 4; ++c) {
                     const uint16_t h = base::float_to_half(rgba[c]);
@@ -69,8 +74,8 @@ Result<base::HostImage> unpack_texels(const std::byte* data, uint32_t width, uin
 
 Status upload_texels(rhi::Context& ctx, const ImportedImage& image, std::span<const std::byte> texels,
                      ResourceState& state, std::optional<Use> first_use) {
-    auto staging = rhi::Buffer::create(ctx, {texels.size(), VK_BUFFER_USAGE_TRANSFER_SRC_BIT, rhi::MemoryUsage::kCpuToGpu,
-                                             "upload staging"});
+    auto staging = rhi::Buffer::create(
+        ctx, {texels.size(), VK_BUFFER_USAGE_TRANSFER_SRC_BIT, rhi::MemoryUsage::kCpuToGpu, "upload staging"});
     if (!staging) return staging.error();
     std::memcpy(staging->mapped(), texels.data(), texels.size());
     HIMALAYA_TRY(staging->flush());
@@ -91,11 +96,13 @@ Status upload_texels(rhi::Context& ctx, const ImportedImage& image, std::span<co
     return rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) { graph.execute(cmd); });
 }
 
-Result<rhi::Image> upload_image(rhi::Context& ctx, const base::HostImage& image, VkFormat format, VkImageUsageFlags usage,
-                                ResourceState& state, const char* name, std::optional<Use> first_use) {
+Result<rhi::Image> upload_image(rhi::Context& ctx, const base::HostImage& image, VkFormat format,
+                                VkImageUsageFlags usage, ResourceState& state, const char* name,
+                                std::optional<Use> first_use) {
     auto texels = pack_texels(image, format);
     if (!texels) return texels.error();
-    auto gpu = rhi::Image::create(ctx, {image.width, image.height, format, usage | VK_IMAGE_USAGE_TRANSFER_DST_BIT, name});
+    auto gpu =
+        rhi::Image::create(ctx, {image.width, image.height, format, usage | VK_IMAGE_USAGE_TRANSFER_DST_BIT, name});
     if (!gpu) return gpu.error();
     state = ResourceState{};
     HIMALAYA_TRY(upload_texels(ctx, {gpu->handle(), gpu->view(), format, gpu->extent()}, *texels, state, first_use));
@@ -105,12 +112,13 @@ Result<rhi::Image> upload_image(rhi::Context& ctx, const base::HostImage& image,
 Result<rhi::Buffer> upload_buffer(rhi::Context& ctx, std::span<const std::byte> data, VkBufferUsageFlags usage,
                                   Use first_use, ResourceState& state, const char* name) {
     if (data.empty()) return make_error(ErrorCode::kInvalidArgument, std::string("upload_buffer: no data for ") + name);
-    auto staging = rhi::Buffer::create(ctx, {data.size(), VK_BUFFER_USAGE_TRANSFER_SRC_BIT, rhi::MemoryUsage::kCpuToGpu,
-                                             "buffer upload staging"});
+    auto staging = rhi::Buffer::create(
+        ctx, {data.size(), VK_BUFFER_USAGE_TRANSFER_SRC_BIT, rhi::MemoryUsage::kCpuToGpu, "buffer upload staging"});
     if (!staging) return staging.error();
     std::memcpy(staging->mapped(), data.data(), data.size());
     HIMALAYA_TRY(staging->flush());
-    auto gpu = rhi::Buffer::create(ctx, {data.size(), usage | VK_BUFFER_USAGE_TRANSFER_DST_BIT, rhi::MemoryUsage::kGpuOnly, name});
+    auto gpu = rhi::Buffer::create(
+        ctx, {data.size(), usage | VK_BUFFER_USAGE_TRANSFER_DST_BIT, rhi::MemoryUsage::kGpuOnly, name});
     if (!gpu) return gpu.error();
     state = ResourceState{};
     ResourceState staging_state;
@@ -132,22 +140,26 @@ Result<rhi::Buffer> upload_buffer(rhi::Context& ctx, std::span<const std::byte> 
 }
 
 Result<std::vector<std::byte>> download_texels(rhi::Context& ctx, const ImportedImage& image, ResourceState& state) {
-    const VkDeviceSize bytes = VkDeviceSize(image.extent.width) * image.extent.height * rhi::format_texel_size(image.format);
+    const VkDeviceSize bytes =
+        VkDeviceSize(image.extent.width) * image.extent.height * rhi::format_texel_size(image.format);
     if (bytes == 0) return make_error(ErrorCode::kUnsupported, "download_texels: unsupported format");
-    auto staging = rhi::Buffer::create(ctx, {bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT, rhi::MemoryUsage::kGpuToCpu,
-                                             "readback staging"});
+    auto staging = rhi::Buffer::create(
+        ctx, {bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT, rhi::MemoryUsage::kGpuToCpu, "readback staging"});
     if (!staging) return staging.error();
     RenderGraph graph(&ctx);
     ResourceState staging_state;
     const ImageId src = graph.import_image("readback source", image, state);
     const BufferId dst = graph.import_buffer("readback staging", staging->handle(), bytes, staging_state);
     const VkBuffer dst_buffer = staging->handle();
-    graph.add_pass("readback").use(src, Use::kTransferSrc).use(dst, Use::kTransferDst).execute([&](VkCommandBuffer cmd) {
-        VkBufferImageCopy region{};
-        region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-        region.imageExtent = {image.extent.width, image.extent.height, 1};
-        vkCmdCopyImageToBuffer(cmd, image.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, dst_buffer, 1, &region);
-    });
+    graph.add_pass("readback")
+        .use(src, Use::kTransferSrc)
+        .use(dst, Use::kTransferDst)
+        .execute([&](VkCommandBuffer cmd) {
+            VkBufferImageCopy region{};
+            region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+            region.imageExtent = {image.extent.width, image.extent.height, 1};
+            vkCmdCopyImageToBuffer(cmd, image.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, dst_buffer, 1, &region);
+        });
     graph.add_pass("host read").use(dst, Use::kHostRead);
     HIMALAYA_TRY(graph.compile());
     HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) { graph.execute(cmd); }));

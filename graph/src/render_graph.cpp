@@ -32,7 +32,8 @@ std::optional<Transition> plan_access(ResourceState& s, const UseInfo& u, bool i
     if (u.write || layout_change) {
         const VkPipelineStageFlags2 src = s.write_stage | s.read_stages;
         if (layout_change || src != VK_PIPELINE_STAGE_2_NONE) {
-            t = Transition{src, s.write_access, u.stage, u.access, old_layout, is_image ? u.layout : VK_IMAGE_LAYOUT_UNDEFINED};
+            t = Transition{src,      s.write_access, u.stage,
+                           u.access, old_layout,     is_image ? u.layout : VK_IMAGE_LAYOUT_UNDEFINED};
         }
         s.layout = is_image ? u.layout : VK_IMAGE_LAYOUT_UNDEFINED;
         s.write_stage = u.stage;
@@ -95,11 +96,11 @@ UseInfo use_info(Use use) {
                         VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT,
                     VK_ACCESS_2_SHADER_SAMPLED_READ_BIT, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, false};
         case Use::kStorageReadCompute:
-            return {VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT, VK_IMAGE_LAYOUT_GENERAL,
-                    false};
+            return {VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT,
+                    VK_IMAGE_LAYOUT_GENERAL, false};
         case Use::kStorageWriteCompute:
-            return {VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT, VK_IMAGE_LAYOUT_GENERAL,
-                    true};
+            return {VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
+                    VK_IMAGE_LAYOUT_GENERAL, true};
         case Use::kStorageReadWriteCompute:
             return {VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT,
                     VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT, VK_IMAGE_LAYOUT_GENERAL,
@@ -116,11 +117,11 @@ UseInfo use_info(Use use) {
                     VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_READ_BIT | VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
                     VK_IMAGE_LAYOUT_DEPTH_ATTACHMENT_OPTIMAL, true};
         case Use::kTransferSrc:
-            return {VK_PIPELINE_STAGE_2_ALL_TRANSFER_BIT, VK_ACCESS_2_TRANSFER_READ_BIT, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
-                    false};
+            return {VK_PIPELINE_STAGE_2_ALL_TRANSFER_BIT, VK_ACCESS_2_TRANSFER_READ_BIT,
+                    VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, false};
         case Use::kTransferDst:
-            return {VK_PIPELINE_STAGE_2_ALL_TRANSFER_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
-                    true};
+            return {VK_PIPELINE_STAGE_2_ALL_TRANSFER_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT,
+                    VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, true};
         case Use::kUniformRead:
             return {VK_PIPELINE_STAGE_2_VERTEX_SHADER_BIT | VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT |
                         VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT,
@@ -139,21 +140,36 @@ UseInfo use_info(Use use) {
 
 const char* use_name(Use use) {
     switch (use) {
-        case Use::kSampledFragment: return "sampled (fragment)";
-        case Use::kSampledCompute: return "sampled (compute)";
-        case Use::kSampledAllShaders: return "sampled (all shaders)";
-        case Use::kStorageReadCompute: return "storage read (compute)";
-        case Use::kStorageWriteCompute: return "storage write (compute)";
-        case Use::kStorageReadWriteCompute: return "storage read/write (compute)";
-        case Use::kColorAttachmentWrite: return "color attachment write";
-        case Use::kColorAttachmentReadWrite: return "color attachment read/write";
-        case Use::kDepthAttachment: return "depth attachment";
-        case Use::kTransferSrc: return "transfer source";
-        case Use::kTransferDst: return "transfer destination";
-        case Use::kUniformRead: return "uniform read";
-        case Use::kVertexIndexRead: return "vertex/index read";
-        case Use::kHostRead: return "host read";
-        case Use::kHostWrite: return "host write";
+        case Use::kSampledFragment:
+            return "sampled (fragment)";
+        case Use::kSampledCompute:
+            return "sampled (compute)";
+        case Use::kSampledAllShaders:
+            return "sampled (all shaders)";
+        case Use::kStorageReadCompute:
+            return "storage read (compute)";
+        case Use::kStorageWriteCompute:
+            return "storage write (compute)";
+        case Use::kStorageReadWriteCompute:
+            return "storage read/write (compute)";
+        case Use::kColorAttachmentWrite:
+            return "color attachment write";
+        case Use::kColorAttachmentReadWrite:
+            return "color attachment read/write";
+        case Use::kDepthAttachment:
+            return "depth attachment";
+        case Use::kTransferSrc:
+            return "transfer source";
+        case Use::kTransferDst:
+            return "transfer destination";
+        case Use::kUniformRead:
+            return "uniform read";
+        case Use::kVertexIndexRead:
+            return "vertex/index read";
+        case Use::kHostRead:
+            return "host read";
+        case Use::kHostWrite:
+            return "host write";
     }
     return "?";
 }
@@ -221,8 +237,8 @@ Result<ImageId> RenderGraph::create_image(std::string name, uint32_t width, uint
             transient_in_use_[i] = true;
             ImportOptions options;
             options.preserve = false;
-            return import_image(std::move(name), {img.handle(), img.view(), format, img.extent()}, transients_[i]->state,
-                                options);
+            return import_image(std::move(name), {img.handle(), img.view(), format, img.extent()},
+                                transients_[i]->state, options);
         }
     }
     auto img = rhi::Image::create(*ctx_, {width, height, format, usage, name.c_str()});
@@ -277,8 +293,8 @@ Status RenderGraph::compile() {
                 return make_error(ErrorCode::kInvalidArgument, "pass '" + pass.name + "' uses an unknown buffer");
             }
             if (how == Use::kSampledFragment || how == Use::kSampledCompute || how == Use::kSampledAllShaders ||
-                how == Use::kColorAttachmentWrite ||
-                how == Use::kColorAttachmentReadWrite || how == Use::kDepthAttachment) {
+                how == Use::kColorAttachmentWrite || how == Use::kColorAttachmentReadWrite ||
+                how == Use::kDepthAttachment) {
                 return make_error(ErrorCode::kInvalidArgument, "pass '" + pass.name + "' uses buffer '" +
                                                                    buffers_[id.index].name + "' as " + use_name(how) +
                                                                    ", which is an image use");
@@ -307,9 +323,12 @@ Status RenderGraph::compile() {
         // Presentation is ordered by the semaphore signalled after the submission; any other final
         // layout is a transition later frames must chain on, so its second scope is ALL_COMMANDS.
         const bool present = *e.options.final_layout == VK_IMAGE_LAYOUT_PRESENT_SRC_KHR;
-        Transition t{e.working.write_stage | e.working.read_stages, e.working.write_access,
-                     present ? VK_PIPELINE_STAGE_2_NONE : VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_NONE,
-                     e.working.layout, *e.options.final_layout};
+        Transition t{e.working.write_stage | e.working.read_stages,
+                     e.working.write_access,
+                     present ? VK_PIPELINE_STAGE_2_NONE : VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT,
+                     VK_ACCESS_2_NONE,
+                     e.working.layout,
+                     *e.options.final_layout};
         final_image_barriers_.push_back(image_barrier(t, e.image));
         final_records_.push_back(to_record(e.name, true, t));
         // After the final transition (a write to the layout), later frames wait for it.

@@ -4,7 +4,8 @@ namespace himalaya::graph {
 
 Result<SeedLayouts> SeedLayouts::create(rhi::Context& ctx) {
     SeedLayouts s;
-    const VkShaderStageFlags all = VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT | VK_SHADER_STAGE_COMPUTE_BIT;
+    const VkShaderStageFlags all =
+        VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT | VK_SHADER_STAGE_COMPUTE_BIT;
     const VkDescriptorSetLayoutBinding global{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, all, nullptr};
     auto g = rhi::DescriptorSetLayout::create(ctx, {&global, 1}, "Set 0 GlobalUBO");
     if (!g) return g.error();
@@ -16,7 +17,8 @@ Result<SeedLayouts> SeedLayouts::create(rhi::Context& ctx) {
     const VkDescriptorSetLayoutBinding textures{0, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, s.texture_array_size,
                                                 VK_SHADER_STAGE_FRAGMENT_BIT | VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
     const VkDescriptorBindingFlags partially_bound = VK_DESCRIPTOR_BINDING_PARTIALLY_BOUND_BIT;
-    VkDescriptorSetLayoutBindingFlagsCreateInfo flags{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_BINDING_FLAGS_CREATE_INFO};
+    VkDescriptorSetLayoutBindingFlagsCreateInfo flags{
+        VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_BINDING_FLAGS_CREATE_INFO};
     flags.bindingCount = 1;
     flags.pBindingFlags = &partially_bound;
     auto t = rhi::DescriptorSetLayout::create(ctx, {&textures, 1}, "Set 1 textures", bindless ? &flags : nullptr);

@@ -3,6 +3,7 @@
 #include <himalaya/base/atomic_file.h>
 #include <himalaya/base/half.h>
 
+#include <Iex.h>
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
@@ -11,7 +12,6 @@
 #include <ImfOutputFile.h>
 #include <ImfPartType.h>
 #include <ImfStdIO.h>
-#include <Iex.h>
 #include <png.h>
 
 #include <algorithm>
@@ -30,8 +30,8 @@
 #include <memory>
 #include <new>
 #include <optional>
-#include <utility>
 #include <system_error>
+#include <utility>
 
 namespace himalaya::io {
 
@@ -47,7 +47,9 @@ constexpr uint64_t kMaxPixels = uint64_t(1) << 28;
 // Shared helpers
 // ---------------------------------------------------------------------------------------------
 
-std::string quoted(const fs::path& path) { return "'" + path.string() + "'"; }
+std::string quoted(const fs::path& path) {
+    return "'" + path.string() + "'";
+}
 
 Error read_error(ErrorCode code, const fs::path& path, const std::string& what) {
     return make_error(code, "cannot read " + quoted(path) + ": " + what);
@@ -57,7 +59,9 @@ Error write_error(ErrorCode code, const fs::path& path, const std::string& what)
     return make_error(code, "cannot write " + quoted(path) + ": " + what);
 }
 
-std::string errno_text(int error) { return std::error_code(error, std::generic_category()).message(); }
+std::string errno_text(int error) {
+    return std::error_code(error, std::generic_category()).message();
+}
 
 std::string dims_text(uint64_t width, uint64_t height) {
     return std::to_string(width) + "x" + std::to_string(height);
@@ -71,8 +75,7 @@ std::optional<Error> check_dimensions(const fs::path& path, uint64_t width, uint
     if (width > kMaxDimension || height > kMaxDimension || width * height > kMaxPixels) {
         return read_error(ErrorCode::kFormatError, path,
                           "image size " + dims_text(width, height) + " exceeds the supported maximum (" +
-                              std::to_string(kMaxDimension) + " a side, " + std::to_string(kMaxPixels) +
-                              " pixels)");
+                              std::to_string(kMaxDimension) + " a side, " + std::to_string(kMaxPixels) + " pixels)");
     }
     return std::nullopt;
 }
@@ -133,8 +136,7 @@ Result<Format> format_of(const fs::path& path, bool writing) {
     if (ext == ".png") return Format::kPng;
     const std::string what = ext.empty() ? std::string("no file extension") : "unsupported extension '" + ext + "'";
     return make_error(ErrorCode::kInvalidArgument, std::string(writing ? "cannot write " : "cannot read ") +
-                                                        quoted(path) + ": " + what +
-                                                        " (expected .exr, .pfm or .png)");
+                                                       quoted(path) + ": " + what + " (expected .exr, .pfm or .png)");
 }
 
 // kInvalidArgument unless the image is non-empty, has 1/3/4 channels and a matching pixel vector.
@@ -151,8 +153,8 @@ Status check_writable(const fs::path& path, const base::HostImage& image) {
     if (image.pixels.size() != expected) {
         return write_error(ErrorCode::kInvalidArgument, path,
                            "the image holds " + std::to_string(image.pixels.size()) + " floats but " +
-                               dims_text(image.width, image.height) + "x" + std::to_string(image.channels) +
-                               " needs " + std::to_string(expected));
+                               dims_text(image.width, image.height) + "x" + std::to_string(image.channels) + " needs " +
+                               std::to_string(expected));
     }
     return {};
 }
@@ -188,7 +190,9 @@ Result<T> guarded(ErrorCode code, const std::string& prefix, Body&& body) {
 // PFM
 // ---------------------------------------------------------------------------------------------
 
-bool is_pfm_space(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; }
+bool is_pfm_space(char c) {
+    return c == ' ' || c == '\t' || c == '\n' || c == '\r';
+}
 
 // Parses one whitespace-delimited header token starting at `pos` (after skipping whitespace).
 std::string_view next_token(std::string_view text, size_t& pos) {
@@ -458,8 +462,8 @@ struct PngWriteGuard {
 };
 
 // Writes 8-bit rows of 1, 3 or 4 channels to `temp`; messages name `shown`.
-Status write_png_bytes(const fs::path& temp, const fs::path& shown, uint32_t width, uint32_t height,
-                       uint32_t channels, const uint8_t* data, size_t row_stride) {
+Status write_png_bytes(const fs::path& temp, const fs::path& shown, uint32_t width, uint32_t height, uint32_t channels,
+                       const uint8_t* data, size_t row_stride) {
     auto opened = open_for_write(temp, shown);
     if (!opened) return opened.error();
     PngContext context;
@@ -516,7 +520,9 @@ std::string_view short_name(std::string_view full) {
     return dot == std::string_view::npos ? full : full.substr(dot + 1);
 }
 
-std::string layer_label(const std::string& name) { return name.empty() ? "(unnamed)" : "'" + name + "'"; }
+std::string layer_label(const std::string& name) {
+    return name.empty() ? "(unnamed)" : "'" + name + "'";
+}
 
 // "'ViewLayer.Combined' (R, G, B, A), (unnamed) (Y)": what a file holds, for error messages.
 std::string describe_layers(const ExrInfo& info) {
@@ -647,7 +653,7 @@ Result<size_t> main_layer(const ExrInfo& info, const fs::path& path) {
 }
 
 Result<base::HostImage> read_scanned_layer(Imf::MultiPartInputFile& file, const ExrScan& scan, size_t layer_index,
-                                 const fs::path& path) {
+                                           const fs::path& path) {
     const ExrLayer& layer = scan.info.layers[layer_index];
     const std::vector<size_t> picked = pick_channels(layer);
     if (picked.empty()) {
@@ -663,8 +669,8 @@ Result<base::HostImage> read_scanned_layer(Imf::MultiPartInputFile& file, const 
     const int64_t width = int64_t(window.max.x) - window.min.x + 1;
     const int64_t height = int64_t(window.max.y) - window.min.y + 1;
     if (width <= 0 || height <= 0) {
-        return read_error(ErrorCode::kFormatError, path, "the data window of layer " + layer_label(layer.name) +
-                                                             " is empty");
+        return read_error(ErrorCode::kFormatError, path,
+                          "the data window of layer " + layer_label(layer.name) + " is empty");
     }
     if (auto error = check_dimensions(path, uint64_t(width), uint64_t(height))) return *error;
     for (size_t index : picked) {
@@ -724,14 +730,16 @@ Result<T> with_exr(const fs::path& path, Body&& body) {
 }
 
 Result<base::HostImage> read_exr(const fs::path& path) {
-    return with_exr<base::HostImage>(path, [&](Imf::MultiPartInputFile& file, const ExrScan& scan) -> Result<base::HostImage> {
-        auto layer = main_layer(scan.info, path);
-        if (!layer) return layer.error();
-        return read_scanned_layer(file, scan, *layer, path);
-    });
+    return with_exr<base::HostImage>(
+        path, [&](Imf::MultiPartInputFile& file, const ExrScan& scan) -> Result<base::HostImage> {
+            auto layer = main_layer(scan.info, path);
+            if (!layer) return layer.error();
+            return read_scanned_layer(file, scan, *layer, path);
+        });
 }
 
-Status write_exr(const fs::path& temp, const fs::path& shown, const base::HostImage& image, const WriteOptions& options) {
+Status write_exr(const fs::path& temp, const fs::path& shown, const base::HostImage& image,
+                 const WriteOptions& options) {
     static constexpr std::array<const char*, 1> kGray{"Y"};
     static constexpr std::array<const char*, 3> kRgb{"R", "G", "B"};
     static constexpr std::array<const char*, 4> kRgba{"R", "G", "B", "A"};
@@ -784,9 +792,12 @@ Result<base::HostImage> read_image(const fs::path& path) {
     auto format = format_of(path, false);
     if (!format) return format.error();
     switch (*format) {
-        case Format::kExr: return read_exr(path);
-        case Format::kPfm: return read_pfm(path);
-        case Format::kPng: return read_png(path);
+        case Format::kExr:
+            return read_exr(path);
+        case Format::kPfm:
+            return read_pfm(path);
+        case Format::kPng:
+            return read_png(path);
     }
     return make_error(ErrorCode::kInternal, "unreachable");
 }
@@ -804,7 +815,8 @@ Status write_image(const fs::path& path, const base::HostImage& image, const Wri
                 return write_error(ErrorCode::kInvalidArgument, path,
                                    "PFM stores 1 or 3 channels, the image has 4 (drop alpha first)");
             }
-            return base::write_file_atomically(path, [&](const fs::path& temp) { return write_pfm(temp, path, image); });
+            return base::write_file_atomically(path,
+                                               [&](const fs::path& temp) { return write_pfm(temp, path, image); });
         case Format::kPng:
             return base::write_file_atomically(
                 path, [&](const fs::path& temp) { return write_png_image(temp, path, image); });
@@ -812,8 +824,7 @@ Status write_image(const fs::path& path, const base::HostImage& image, const Wri
     return make_error(ErrorCode::kInternal, "unreachable");
 }
 
-Status write_png_rgba8(const fs::path& path, uint32_t width, uint32_t height, const uint8_t* rgba,
-                       size_t row_stride) {
+Status write_png_rgba8(const fs::path& path, uint32_t width, uint32_t height, const uint8_t* rgba, size_t row_stride) {
     if (width == 0 || height == 0 || !rgba) {
         return write_error(ErrorCode::kInvalidArgument, path,
                            "no pixels (" + dims_text(width, height) + (rgba ? ")" : ", null data)"));
@@ -823,89 +834,88 @@ Status write_png_rgba8(const fs::path& path, uint32_t width, uint32_t height, co
                            "row stride " + std::to_string(row_stride) + " is below 4 x width (" +
                                std::to_string(size_t(width) * 4) + ")");
     }
-    return base::write_file_atomically(path, [&](const fs::path& temp) {
-        return write_png_bytes(temp, path, width, height, 4, rgba, row_stride);
-    });
+    return base::write_file_atomically(
+        path, [&](const fs::path& temp) { return write_png_bytes(temp, path, width, height, 4, rgba, row_stride); });
 }
 
 Result<ExrInfo> read_exr_info(const fs::path& path) {
-    return with_exr<ExrInfo>(path, [](Imf::MultiPartInputFile&, const ExrScan& scan) -> Result<ExrInfo> {
-        return scan.info;
-    });
+    return with_exr<ExrInfo>(
+        path, [](Imf::MultiPartInputFile&, const ExrScan& scan) -> Result<ExrInfo> { return scan.info; });
 }
 
 Result<base::HostImage> read_exr_layer(const fs::path& path, std::string_view layer) {
-    return with_exr<base::HostImage>(path, [&](Imf::MultiPartInputFile& file, const ExrScan& scan) -> Result<base::HostImage> {
-        const auto index = find_layer(scan.info, layer);
-        if (!index) {
-            return read_error(ErrorCode::kNotFound, path,
-                              "no layer " + layer_label(std::string(layer)) + "; the file has " +
-                                  describe_layers(scan.info));
-        }
-        return read_scanned_layer(file, scan, *index, path);
-    });
+    return with_exr<base::HostImage>(
+        path, [&](Imf::MultiPartInputFile& file, const ExrScan& scan) -> Result<base::HostImage> {
+            const auto index = find_layer(scan.info, layer);
+            if (!index) {
+                return read_error(
+                    ErrorCode::kNotFound, path,
+                    "no layer " + layer_label(std::string(layer)) + "; the file has " + describe_layers(scan.info));
+            }
+            return read_scanned_layer(file, scan, *index, path);
+        });
 }
 
 Result<DenoiseInputs> read_denoise_inputs(const fs::path& path, std::string_view view_layer) {
-    return with_exr<DenoiseInputs>(path, [&](Imf::MultiPartInputFile& file,
-                                             const ExrScan& scan) -> Result<DenoiseInputs> {
-        const ExrInfo& info = scan.info;
-        std::optional<std::string> prefix;  // "<view>." of the chosen Blender view layer
-        if (!view_layer.empty()) {
-            prefix = std::string(view_layer) + ".";
-            if (!find_layer(info, *prefix + "Combined") && !find_layer(info, *prefix + "Noisy Image")) {
-                return read_error(ErrorCode::kNotFound, path,
-                                  "no view layer '" + std::string(view_layer) + "' (no layer '" + *prefix +
-                                      "Combined'); the file has " + describe_layers(info));
-            }
-        } else {
-            std::vector<std::string> views;
-            for (const ExrLayer& layer : info.layers) {
-                if (is_combined(layer.name)) views.push_back(layer.name.substr(0, layer.name.size() - 8));
-            }
-            if (views.size() > 1) {
-                std::string names;
-                for (const std::string& view : views) {
-                    names += (names.empty() ? "'" : ", '") + view.substr(0, view.size() - 1) + "'";
+    return with_exr<DenoiseInputs>(
+        path, [&](Imf::MultiPartInputFile& file, const ExrScan& scan) -> Result<DenoiseInputs> {
+            const ExrInfo& info = scan.info;
+            std::optional<std::string> prefix;  // "<view>." of the chosen Blender view layer
+            if (!view_layer.empty()) {
+                prefix = std::string(view_layer) + ".";
+                if (!find_layer(info, *prefix + "Combined") && !find_layer(info, *prefix + "Noisy Image")) {
+                    return read_error(ErrorCode::kNotFound, path,
+                                      "no view layer '" + std::string(view_layer) + "' (no layer '" + *prefix +
+                                          "Combined'); the file has " + describe_layers(info));
                 }
-                return read_error(ErrorCode::kInvalidArgument, path,
-                                  "it holds several view layers (" + names + "); choose one");
+            } else {
+                std::vector<std::string> views;
+                for (const ExrLayer& layer : info.layers) {
+                    if (is_combined(layer.name)) views.push_back(layer.name.substr(0, layer.name.size() - 8));
+                }
+                if (views.size() > 1) {
+                    std::string names;
+                    for (const std::string& view : views) {
+                        names += (names.empty() ? "'" : ", '") + view.substr(0, view.size() - 1) + "'";
+                    }
+                    return read_error(ErrorCode::kInvalidArgument, path,
+                                      "it holds several view layers (" + names + "); choose one");
+                }
+                if (views.size() == 1) prefix = views[0];
             }
-            if (views.size() == 1) prefix = views[0];
-        }
 
-        DenoiseInputs inputs;
-        if (!prefix) {  // a plain RGB(A) file
-            auto layer = main_layer(info, path);
-            if (!layer) return layer.error();
-            auto color = read_scanned_layer(file, scan, *layer, path);
+            DenoiseInputs inputs;
+            if (!prefix) {  // a plain RGB(A) file
+                auto layer = main_layer(info, path);
+                if (!layer) return layer.error();
+                auto color = read_scanned_layer(file, scan, *layer, path);
+                if (!color) return color.error();
+                inputs.color = std::move(*color);
+                return inputs;
+            }
+            auto color_layer = find_layer(info, *prefix + "Noisy Image");
+            if (!color_layer) color_layer = find_layer(info, *prefix + "Combined");
+            auto color = read_scanned_layer(file, scan, *color_layer, path);
             if (!color) return color.error();
             inputs.color = std::move(*color);
-            return inputs;
-        }
-        auto color_layer = find_layer(info, *prefix + "Noisy Image");
-        if (!color_layer) color_layer = find_layer(info, *prefix + "Combined");
-        auto color = read_scanned_layer(file, scan, *color_layer, path);
-        if (!color) return color.error();
-        inputs.color = std::move(*color);
 
-        const auto read_aux = [&](const char* pass, base::HostImage& out) -> Status {
-            const auto index = find_layer(info, *prefix + pass);
-            if (!index) return {};
-            auto aux = read_scanned_layer(file, scan, *index, path);
-            if (!aux) return aux.error();
-            if (aux->width != inputs.color.width || aux->height != inputs.color.height) {
-                return read_error(ErrorCode::kFormatError, path,
-                                  "layer '" + *prefix + pass + "' is " + dims_text(aux->width, aux->height) +
-                                      " but the colour is " + dims_text(inputs.color.width, inputs.color.height));
-            }
-            out = std::move(*aux);
-            return {};
-        };
-        HIMALAYA_TRY(read_aux("Denoising Albedo", inputs.albedo));
-        HIMALAYA_TRY(read_aux("Denoising Normal", inputs.normal));
-        return inputs;
-    });
+            const auto read_aux = [&](const char* pass, base::HostImage& out) -> Status {
+                const auto index = find_layer(info, *prefix + pass);
+                if (!index) return {};
+                auto aux = read_scanned_layer(file, scan, *index, path);
+                if (!aux) return aux.error();
+                if (aux->width != inputs.color.width || aux->height != inputs.color.height) {
+                    return read_error(ErrorCode::kFormatError, path,
+                                      "layer '" + *prefix + pass + "' is " + dims_text(aux->width, aux->height) +
+                                          " but the colour is " + dims_text(inputs.color.width, inputs.color.height));
+                }
+                out = std::move(*aux);
+                return {};
+            };
+            HIMALAYA_TRY(read_aux("Denoising Albedo", inputs.albedo));
+            HIMALAYA_TRY(read_aux("Denoising Normal", inputs.normal));
+            return inputs;
+        });
 }
 
 }  // namespace himalaya::io

@@ -4,10 +4,9 @@
 
 #include <himalaya/graph/gpu_transfer.h>
 
-
 #include <algorithm>
-#include <thread>
 #include <glm/gtc/matrix_inverse.hpp>
+#include <thread>
 
 namespace himalaya::renderer {
 
@@ -33,9 +32,12 @@ bool same_camera(const scene::Camera& a, const scene::Camera& b) {
 
 const char* display_source_name(DisplaySource source) {
     switch (source) {
-        case DisplaySource::kRaster: return "raster HDR";
-        case DisplaySource::kAccumulation: return "accumulation";
-        case DisplaySource::kDenoised: return "denoised";
+        case DisplaySource::kRaster:
+            return "raster HDR";
+        case DisplaySource::kAccumulation:
+            return "accumulation";
+        case DisplaySource::kDenoised:
+            return "denoised";
     }
     return "?";
 }
@@ -90,17 +92,21 @@ Status Renderer::ensure_pt_images() {
         accumulation_.extent().height == extent_.height) {
         return {};
     }
-    const VkImageUsageFlags storage = VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
-    auto acc = rhi::Image::create(*ctx_, {extent_.width, extent_.height, VK_FORMAT_R32G32B32A32_SFLOAT, storage, "PT accumulation"});
+    const VkImageUsageFlags storage =
+        VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+    auto acc = rhi::Image::create(
+        *ctx_, {extent_.width, extent_.height, VK_FORMAT_R32G32B32A32_SFLOAT, storage, "PT accumulation"});
     if (!acc) return acc.error();
-    auto alb = rhi::Image::create(*ctx_, {extent_.width, extent_.height, VK_FORMAT_R16G16B16A16_SFLOAT, storage, "PT albedo"});
+    auto alb =
+        rhi::Image::create(*ctx_, {extent_.width, extent_.height, VK_FORMAT_R16G16B16A16_SFLOAT, storage, "PT albedo"});
     if (!alb) return alb.error();
-    auto nrm = rhi::Image::create(*ctx_, {extent_.width, extent_.height, VK_FORMAT_R16G16B16A16_SFLOAT, storage, "PT normal"});
+    auto nrm =
+        rhi::Image::create(*ctx_, {extent_.width, extent_.height, VK_FORMAT_R16G16B16A16_SFLOAT, storage, "PT normal"});
     if (!nrm) return nrm.error();
-    auto den = rhi::Image::create(*ctx_, {extent_.width, extent_.height, VK_FORMAT_R16G16B16A16_SFLOAT,
-                                          VK_IMAGE_USAGE_TRANSFER_DST_BIT | VK_IMAGE_USAGE_SAMPLED_BIT |
-                                              VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
-                                          "denoised"});
+    auto den = rhi::Image::create(
+        *ctx_,
+        {extent_.width, extent_.height, VK_FORMAT_R16G16B16A16_SFLOAT,
+         VK_IMAGE_USAGE_TRANSFER_DST_BIT | VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, "denoised"});
     if (!den) return den.error();
     accumulation_ = std::move(*acc);
     albedo_ = std::move(*alb);
@@ -118,13 +124,14 @@ Status Renderer::ensure_raster_images() {
         if (!pass) return pass.error();
         forward_ = std::move(*pass);
     }
-    if (hdr_color_.valid() && hdr_color_.extent().width == extent_.width && hdr_color_.extent().height == extent_.height) {
+    if (hdr_color_.valid() && hdr_color_.extent().width == extent_.width &&
+        hdr_color_.extent().height == extent_.height) {
         return {};
     }
-    auto hdr = rhi::Image::create(*ctx_, {extent_.width, extent_.height, VK_FORMAT_R16G16B16A16_SFLOAT,
-                                          VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_SAMPLED_BIT |
-                                              VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
-                                          "raster HDR"});
+    auto hdr = rhi::Image::create(
+        *ctx_, {extent_.width, extent_.height, VK_FORMAT_R16G16B16A16_SFLOAT,
+                VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
+                "raster HDR"});
     if (!hdr) return hdr.error();
     auto depth = rhi::Image::create(*ctx_, {extent_.width, extent_.height, VK_FORMAT_D32_SFLOAT,
                                             VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT, "raster depth"});
@@ -148,7 +155,9 @@ graph::GlobalUniforms Renderer::make_globals() const {
     return g;
 }
 
-void Renderer::reset_accumulation() { reset_pending_ = true; }
+void Renderer::reset_accumulation() {
+    reset_pending_ = true;
+}
 
 void Renderer::set_settings(const RenderSettings& settings) {
     RenderSettings next = settings;
@@ -172,7 +181,7 @@ void Renderer::set_camera(const scene::Camera& camera) {
 }
 
 Status Renderer::resize(VkExtent2D extent) {
-    if (extent.width == 0 || extent.height == 0) return {};  // minimized: keep everything
+    if (extent.width == 0 || extent.height == 0) return {};                           // minimized: keep everything
     if (extent.width == extent_.width && extent.height == extent_.height) return {};  // e.g. present-mode change
     extent_ = extent;
     if (denoiser_) denoiser_->on_resize(extent.width, extent.height);
@@ -219,8 +228,8 @@ Result<FrameSubmitInfo> Renderer::record(graph::RenderGraph& graph, uint32_t slo
     if (settings_.mode == RenderMode::kRaster) {
         HIMALAYA_TRY(ensure_raster_images());
         frame.hdr_color = graph.import_image("hdr_color", imported(hdr_color_), hdr_state_, {false, std::nullopt});
-        const graph::ImageId depth =
-            graph.import_image("depth", imported(depth_, VK_IMAGE_ASPECT_DEPTH_BIT), depth_state_, {false, std::nullopt});
+        const graph::ImageId depth = graph.import_image("depth", imported(depth_, VK_IMAGE_ASPECT_DEPTH_BIT),
+                                                        depth_state_, {false, std::nullopt});
         forward_->record(graph, frame, frame.hdr_color, depth);
         last_source_ = DisplaySource::kRaster;
     } else {
@@ -263,7 +272,8 @@ Result<FrameSubmitInfo> Renderer::record(graph::RenderGraph& graph, uint32_t slo
         //    and manual requests (also with auto on). The count recorded is the one read back.
         if (denoiser_ && settings_.denoise_enabled && !uploading && sample_count_ > 0 &&
             denoiser_->state() == denoise::DenoiseState::kIdle) {
-            const bool final_missing = converged() && (denoised_generation_ != generation_ || denoised_samples_ != sample_count_) &&
+            const bool final_missing = converged() &&
+                                       (denoised_generation_ != generation_ || denoised_samples_ != sample_count_) &&
                                        last_trigger_samples_ != sample_count_;
             const bool interval_due = sample_count_ - last_trigger_samples_ >= settings_.auto_denoise_interval;
             const bool want = manual_denoise_ || (settings_.auto_denoise && (interval_due || final_missing));
@@ -272,7 +282,8 @@ Result<FrameSubmitInfo> Renderer::record(graph::RenderGraph& graph, uint32_t slo
                 if (!accepted) return accepted.error();
                 if (*accepted) {
                     if (denoiser_->record_readback(graph, acc, alb, nrm)) {
-                        if (auto signal = denoiser_->launch_processing()) submit.signals.push_back(signal->submit_info());
+                        if (auto signal = denoiser_->launch_processing())
+                            submit.signals.push_back(signal->submit_info());
                     }
                     last_trigger_samples_ = sample_count_;
                     manual_denoise_ = false;
@@ -281,8 +292,8 @@ Result<FrameSubmitInfo> Renderer::record(graph::RenderGraph& graph, uint32_t slo
         }
 
         // 4. Tonemapping source: the denoised image when wanted and current (or uploaded this frame).
-        const bool use_denoised = settings_.show_denoised && settings_.denoise_enabled &&
-                                  (uploading || denoised_generation_ == generation_);
+        const bool use_denoised =
+            settings_.show_denoised && settings_.denoise_enabled && (uploading || denoised_generation_ == generation_);
         if (use_denoised) {
             if (!den.valid()) den = graph.import_image("denoised", imported(denoised_), denoised_state_);
             frame.hdr_color = den;
@@ -335,9 +346,12 @@ Result<base::HostImage> Renderer::read(const rhi::Image& image, graph::ResourceS
 Result<base::HostImage> Renderer::read_display_hdr() {
     HIMALAYA_TRY(ctx_->wait_idle());
     switch (last_source_) {
-        case DisplaySource::kRaster: return read(hdr_color_, hdr_state_);
-        case DisplaySource::kDenoised: return read(denoised_, denoised_state_);
-        case DisplaySource::kAccumulation: break;
+        case DisplaySource::kRaster:
+            return read(hdr_color_, hdr_state_);
+        case DisplaySource::kDenoised:
+            return read(denoised_, denoised_state_);
+        case DisplaySource::kAccumulation:
+            break;
     }
     return read(accumulation_, accumulation_state_);
 }
@@ -346,9 +360,12 @@ Result<base::HostImage> Renderer::read_aov(Aov aov) {
     if (!accumulation_.valid()) return make_error(ErrorCode::kInvalidArgument, "AOVs exist only in path-tracing mode");
     HIMALAYA_TRY(ctx_->wait_idle());
     switch (aov) {
-        case Aov::kColor: return read(accumulation_, accumulation_state_);
-        case Aov::kAlbedo: return read(albedo_, albedo_state_);
-        case Aov::kNormal: return read(normal_, normal_state_);
+        case Aov::kColor:
+            return read(accumulation_, accumulation_state_);
+        case Aov::kAlbedo:
+            return read(albedo_, albedo_state_);
+        case Aov::kNormal:
+            return read(normal_, normal_state_);
     }
     return make_error(ErrorCode::kInternal, "unknown AOV");
 }

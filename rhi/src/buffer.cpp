@@ -13,7 +13,8 @@ Result<Buffer> Buffer::create(Context& ctx, const BufferDesc& desc) {
     VmaAllocationCreateInfo alloc{};
     alloc.usage = VMA_MEMORY_USAGE_AUTO;
     switch (desc.memory) {
-        case MemoryUsage::kGpuOnly: break;
+        case MemoryUsage::kGpuOnly:
+            break;
         case MemoryUsage::kCpuToGpu:
             alloc.flags = VMA_ALLOCATION_CREATE_HOST_ACCESS_SEQUENTIAL_WRITE_BIT | VMA_ALLOCATION_CREATE_MAPPED_BIT;
             break;

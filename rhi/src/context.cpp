@@ -52,23 +52,23 @@ DeviceInfo describe(VkPhysicalDevice pd, uint32_t index) {
     VkPhysicalDeviceVulkan12Features f12{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES, &f11};
     VkPhysicalDeviceFeatures2 features{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2, &f12};
     vkGetPhysicalDeviceFeatures2(pd, &features);
-    info.features.descriptor_indexing = f12.descriptorIndexing && f12.runtimeDescriptorArray &&
-                                        f12.descriptorBindingPartiallyBound &&
-                                        f12.shaderSampledImageArrayNonUniformIndexing &&
-                                        f12.descriptorBindingSampledImageUpdateAfterBind;
+    info.features.descriptor_indexing =
+        f12.descriptorIndexing && f12.runtimeDescriptorArray && f12.descriptorBindingPartiallyBound &&
+        f12.shaderSampledImageArrayNonUniformIndexing && f12.descriptorBindingSampledImageUpdateAfterBind;
     info.features.shader_float16 = f12.shaderFloat16 == VK_TRUE;
     info.features.storage_16bit = f11.storageBuffer16BitAccess == VK_TRUE;
 
     const auto exts = device_extensions(pd);
-    info.features.cooperative_matrix = has_extension(exts, "VK_KHR_cooperative_matrix") ||
-                                       has_extension(exts, "VK_NV_cooperative_matrix");
+    info.features.cooperative_matrix =
+        has_extension(exts, "VK_KHR_cooperative_matrix") || has_extension(exts, "VK_NV_cooperative_matrix");
     info.features.ray_query = has_extension(exts, "VK_KHR_ray_query");
     info.features.swapchain = has_extension(exts, VK_KHR_SWAPCHAIN_EXTENSION_NAME);
 
     VkPhysicalDeviceMemoryProperties mem;
     vkGetPhysicalDeviceMemoryProperties(pd, &mem);
     for (uint32_t i = 0; i < mem.memoryHeapCount; ++i) {
-        if (mem.memoryHeaps[i].flags & VK_MEMORY_HEAP_DEVICE_LOCAL_BIT) info.device_local_bytes += mem.memoryHeaps[i].size;
+        if (mem.memoryHeaps[i].flags & VK_MEMORY_HEAP_DEVICE_LOCAL_BIT)
+            info.device_local_bytes += mem.memoryHeaps[i].size;
     }
     return info;
 }
@@ -161,11 +161,16 @@ Result<std::vector<VkPhysicalDevice>> physical_devices(VkInstance instance) {
 
 int type_rank(VkPhysicalDeviceType type) {
     switch (type) {
-        case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: return 0;
-        case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: return 1;
-        case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: return 2;
-        case VK_PHYSICAL_DEVICE_TYPE_CPU: return 3;
-        default: return 4;
+        case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU:
+            return 0;
+        case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU:
+            return 1;
+        case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU:
+            return 2;
+        case VK_PHYSICAL_DEVICE_TYPE_CPU:
+            return 3;
+        default:
+            return 4;
     }
 }
 
@@ -193,11 +198,16 @@ VKAPI_ATTR VkBool32 VKAPI_CALL debug_callback(VkDebugUtilsMessageSeverityFlagBit
 
 const char* device_type_name(VkPhysicalDeviceType type) {
     switch (type) {
-        case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: return "discrete GPU";
-        case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: return "integrated GPU";
-        case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: return "virtual GPU";
-        case VK_PHYSICAL_DEVICE_TYPE_CPU: return "CPU";
-        default: return "other";
+        case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU:
+            return "discrete GPU";
+        case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU:
+            return "integrated GPU";
+        case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU:
+            return "virtual GPU";
+        case VK_PHYSICAL_DEVICE_TYPE_CPU:
+            return "CPU";
+        default:
+            return "other";
     }
 }
 
@@ -219,15 +229,16 @@ Result<std::vector<DeviceInfo>> enumerate_devices(const ContextOptions& options)
 
 Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) {
     if (options.frames_in_flight < 1 || options.frames_in_flight > kMaxFramesInFlight) {
-        return make_error(ErrorCode::kInvalidArgument, "frames_in_flight must be 1.." + std::to_string(kMaxFramesInFlight) +
-                                                           ", got " + std::to_string(options.frames_in_flight));
+        return make_error(ErrorCode::kInvalidArgument, "frames_in_flight must be 1.." +
+                                                           std::to_string(kMaxFramesInFlight) + ", got " +
+                                                           std::to_string(options.frames_in_flight));
     }
     std::unique_ptr<Context> ctx(new Context());
     ctx->frames_in_flight_ = options.frames_in_flight;
 
     VkDebugUtilsMessengerCreateInfoEXT messenger_info{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
-    messenger_info.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT |
-                                     VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+    messenger_info.messageSeverity =
+        VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
     messenger_info.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT |
                                  VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
                                  VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
@@ -261,7 +272,8 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
     }
     int chosen = -1;
     if (!selector.empty()) {
-        const bool numeric = std::all_of(selector.begin(), selector.end(), [](unsigned char c) { return std::isdigit(c); });
+        const bool numeric =
+            std::all_of(selector.begin(), selector.end(), [](unsigned char c) { return std::isdigit(c); });
         if (numeric) {
             const unsigned long idx = std::strtoul(selector.c_str(), nullptr, 10);
             if (idx < infos.size()) chosen = int(idx);
@@ -276,7 +288,8 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
         if (chosen < 0) {
             std::string names;
             for (const auto& d : infos) names += (names.empty() ? "" : ", ") + std::to_string(d.index) + ": " + d.name;
-            return make_error(ErrorCode::kNotFound, "no Vulkan device matches '" + selector + "' (available: " + names + ")");
+            return make_error(ErrorCode::kNotFound,
+                              "no Vulkan device matches '" + selector + "' (available: " + names + ")");
         }
     } else {
         for (const auto& d : infos) {
@@ -305,7 +318,8 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
             break;
         }
     }
-    if (family < 0) return make_error(ErrorCode::kUnsupported, "device '" + info.name + "' has no graphics+compute queue");
+    if (family < 0)
+        return make_error(ErrorCode::kUnsupported, "device '" + info.name + "' has no graphics+compute queue");
     ctx->queue_family_ = uint32_t(family);
 
     // Features: required core 1.3 set, optional ones where present.
@@ -315,8 +329,9 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
     VkPhysicalDeviceFeatures2 have{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2, &have13};
     vkGetPhysicalDeviceFeatures2(ctx->physical_device_, &have);
     if (!have13.dynamicRendering || !have13.synchronization2 || !have12.timelineSemaphore) {
-        return make_error(ErrorCode::kUnsupported, "device '" + info.name +
-                                                       "' lacks dynamic rendering, synchronization2 or timeline semaphores");
+        return make_error(
+            ErrorCode::kUnsupported,
+            "device '" + info.name + "' lacks dynamic rendering, synchronization2 or timeline semaphores");
     }
     VkPhysicalDeviceVulkan11Features use11{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_1_FEATURES};
     VkPhysicalDeviceVulkan12Features use12{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES, &use11};
@@ -369,11 +384,13 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
 
 Result<std::unique_ptr<Context>> Context::wrap(const ExternalHandles& handles) {
     if (!handles.instance || !handles.physical_device || !handles.device || !handles.queue) {
-        return make_error(ErrorCode::kInvalidArgument, "Context::wrap needs instance, physical device, device and queue");
+        return make_error(ErrorCode::kInvalidArgument,
+                          "Context::wrap needs instance, physical device, device and queue");
     }
     if (handles.frames_in_flight < 1 || handles.frames_in_flight > kMaxFramesInFlight) {
-        return make_error(ErrorCode::kInvalidArgument, "frames_in_flight must be 1.." + std::to_string(kMaxFramesInFlight) +
-                                                           ", got " + std::to_string(handles.frames_in_flight));
+        return make_error(ErrorCode::kInvalidArgument, "frames_in_flight must be 1.." +
+                                                           std::to_string(kMaxFramesInFlight) + ", got " +
+                                                           std::to_string(handles.frames_in_flight));
     }
     std::unique_ptr<Context> ctx(new Context());
     ctx->frames_in_flight_ = handles.frames_in_flight;
@@ -499,11 +516,17 @@ Status Context::wait_idle() {
     return {};
 }
 
-void Context::begin_host_submission(uint64_t value) { host_pending_.store(std::max(value, host_pending_.load())); }
+void Context::begin_host_submission(uint64_t value) {
+    host_pending_.store(std::max(value, host_pending_.load()));
+}
 
-void Context::set_host_timeline(VkSemaphore timeline) { host_timeline_.store(timeline); }
+void Context::set_host_timeline(VkSemaphore timeline) {
+    host_timeline_.store(timeline);
+}
 
-void Context::host_completed(uint64_t value) { host_reported_.store(std::max(value, host_reported_.load())); }
+void Context::host_completed(uint64_t value) {
+    host_reported_.store(std::max(value, host_reported_.load()));
+}
 
 uint64_t Context::host_completed_value() const {
     uint64_t value = host_reported_.load();
@@ -520,7 +543,9 @@ SubmissionPoint Context::recording_point() const {
     return {host ? submitted_.load() : submitted_.load() + 1, host};
 }
 
-SubmissionPoint Context::submitted_point() const { return {submitted_.load(), host_pending_.load()}; }
+SubmissionPoint Context::submitted_point() const {
+    return {submitted_.load(), host_pending_.load()};
+}
 
 bool Context::reached(const SubmissionPoint& point) const {
     if (point.own > 0 && completed_value() < point.own) return false;

@@ -5,7 +5,8 @@
 
 namespace himalaya::rhi {
 
-Result<DescriptorSetLayout> DescriptorSetLayout::create(Context& ctx, std::span<const VkDescriptorSetLayoutBinding> bindings,
+Result<DescriptorSetLayout> DescriptorSetLayout::create(Context& ctx,
+                                                        std::span<const VkDescriptorSetLayoutBinding> bindings,
                                                         const char* name, const void* next) {
     VkDescriptorSetLayoutCreateInfo info{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO, next};
     info.bindingCount = uint32_t(bindings.size());

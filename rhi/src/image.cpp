@@ -12,21 +12,26 @@ uint32_t format_texel_size(VkFormat format) {
         case VK_FORMAT_B8G8R8A8_SRGB:
         case VK_FORMAT_R32_SFLOAT:
         case VK_FORMAT_R32_UINT:
-        case VK_FORMAT_D32_SFLOAT: return 4;
-        case VK_FORMAT_R16G16B16A16_SFLOAT: return 8;
-        case VK_FORMAT_R32G32B32A32_SFLOAT: return 16;
-        default: return 0;
+        case VK_FORMAT_D32_SFLOAT:
+            return 4;
+        case VK_FORMAT_R16G16B16A16_SFLOAT:
+            return 8;
+        case VK_FORMAT_R32G32B32A32_SFLOAT:
+            return 16;
+        default:
+            return 0;
     }
 }
 
 bool format_is_srgb(VkFormat format) {
-    return format == VK_FORMAT_R8G8B8A8_SRGB || format == VK_FORMAT_B8G8R8A8_SRGB || format == VK_FORMAT_A8B8G8R8_SRGB_PACK32;
+    return format == VK_FORMAT_R8G8B8A8_SRGB || format == VK_FORMAT_B8G8R8A8_SRGB ||
+           format == VK_FORMAT_A8B8G8R8_SRGB_PACK32;
 }
 
 Result<Image> Image::create(Context& ctx, const ImageDesc& desc) {
     if (desc.width == 0 || desc.height == 0) {
-        return make_error(ErrorCode::kInvalidArgument, "image size " + std::to_string(desc.width) + "x" +
-                                                           std::to_string(desc.height) + " is empty");
+        return make_error(ErrorCode::kInvalidArgument,
+                          "image size " + std::to_string(desc.width) + "x" + std::to_string(desc.height) + " is empty");
     }
     VkImageCreateInfo info{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
     info.imageType = VK_IMAGE_TYPE_2D;
@@ -50,9 +55,9 @@ Result<Image> Image::create(Context& ctx, const ImageDesc& desc) {
         return vk_error(std::string("creating image '") + (desc.name ? desc.name : "") + "'", r);
     }
     // A view is only valid for usages that read or write through one (transfer-only images get none).
-    const VkImageUsageFlags view_usages = VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_STORAGE_BIT |
-                                          VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT |
-                                          VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT | VK_IMAGE_USAGE_INPUT_ATTACHMENT_BIT;
+    const VkImageUsageFlags view_usages =
+        VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT |
+        VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT | VK_IMAGE_USAGE_INPUT_ATTACHMENT_BIT;
     if ((desc.usage & view_usages) == 0) {
         if (desc.name) ctx.set_name(VK_OBJECT_TYPE_IMAGE, uint64_t(img.image_), desc.name);
         return img;
@@ -63,7 +68,8 @@ Result<Image> Image::create(Context& ctx, const ImageDesc& desc) {
     view.image = img.image_;
     view.viewType = VK_IMAGE_VIEW_TYPE_2D;
     view.format = desc.format;
-    view.subresourceRange = {VkImageAspectFlags(depth ? VK_IMAGE_ASPECT_DEPTH_BIT : VK_IMAGE_ASPECT_COLOR_BIT), 0, 1, 0, 1};
+    view.subresourceRange = {VkImageAspectFlags(depth ? VK_IMAGE_ASPECT_DEPTH_BIT : VK_IMAGE_ASPECT_COLOR_BIT), 0, 1, 0,
+                             1};
     r = vkCreateImageView(ctx.device(), &view, nullptr, &img.view_);
     if (r != VK_SUCCESS) return vk_error("vkCreateImageView", r);
     if (desc.name) {

@@ -66,10 +66,20 @@ Result<Pipeline> Pipeline::create_graphics(Context& ctx, const GraphicsPipelineD
 
     Specialization vs_spec, fs_spec;
     VkPipelineShaderStageCreateInfo stages[2]{};
-    stages[0] = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_VERTEX_BIT,
-                 vs.module, "main", vs_spec.build(desc.vertex.constants)};
-    stages[1] = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_FRAGMENT_BIT,
-                 fs.module, "main", fs_spec.build(desc.fragment.constants)};
+    stages[0] = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO,
+                 nullptr,
+                 0,
+                 VK_SHADER_STAGE_VERTEX_BIT,
+                 vs.module,
+                 "main",
+                 vs_spec.build(desc.vertex.constants)};
+    stages[1] = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO,
+                 nullptr,
+                 0,
+                 VK_SHADER_STAGE_FRAGMENT_BIT,
+                 fs.module,
+                 "main",
+                 fs_spec.build(desc.fragment.constants)};
 
     VkPipelineVertexInputStateCreateInfo vertex_input{VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
     vertex_input.vertexBindingDescriptionCount = uint32_t(desc.vertex_bindings.size());
@@ -94,8 +104,8 @@ Result<Pipeline> Pipeline::create_graphics(Context& ctx, const GraphicsPipelineD
     depth.depthCompareOp = desc.depth_compare;
     std::vector<VkPipelineColorBlendAttachmentState> blend(desc.color_formats.size());
     for (auto& b : blend) {
-        b.colorWriteMask = VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT | VK_COLOR_COMPONENT_B_BIT |
-                           VK_COLOR_COMPONENT_A_BIT;
+        b.colorWriteMask =
+            VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT | VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT;
     }
     VkPipelineColorBlendStateCreateInfo blend_state{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
     blend_state.attachmentCount = uint32_t(blend.size());
@@ -135,8 +145,13 @@ Result<Pipeline> Pipeline::create_compute(Context& ctx, const ComputePipelineDes
     HIMALAYA_TRY(make_layout(ctx.device(), desc.set_layouts, desc.push_constants, &p.layout_));
     Specialization spec;
     VkComputePipelineCreateInfo info{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
-    info.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_COMPUTE_BIT,
-                  cs.module, "main", spec.build(desc.shader.constants)};
+    info.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO,
+                  nullptr,
+                  0,
+                  VK_SHADER_STAGE_COMPUTE_BIT,
+                  cs.module,
+                  "main",
+                  spec.build(desc.shader.constants)};
     info.layout = p.layout_;
     HIMALAYA_VK(vkCreateComputePipelines(ctx.device(), ctx.pipeline_cache(), 1, &info, nullptr, &p.pipeline_));
     if (desc.name) ctx.set_name(VK_OBJECT_TYPE_PIPELINE, uint64_t(p.pipeline_), desc.name);

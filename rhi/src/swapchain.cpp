@@ -8,7 +8,8 @@ namespace himalaya::rhi {
 namespace {
 
 bool is_srgb_format(VkFormat format) {
-    return format == VK_FORMAT_B8G8R8A8_SRGB || format == VK_FORMAT_R8G8B8A8_SRGB || format == VK_FORMAT_A8B8G8R8_SRGB_PACK32;
+    return format == VK_FORMAT_B8G8R8A8_SRGB || format == VK_FORMAT_R8G8B8A8_SRGB ||
+           format == VK_FORMAT_A8B8G8R8_SRGB_PACK32;
 }
 
 // sRGB 8-bit formats first, then their UNORM twins (the shader then encodes sRGB), then anything.
@@ -27,21 +28,27 @@ VkSurfaceFormatKHR choose_format(const std::vector<VkSurfaceFormatKHR>& formats)
 
 const char* present_mode_name(VkPresentModeKHR mode) {
     switch (mode) {
-        case VK_PRESENT_MODE_FIFO_KHR: return "fifo";
-        case VK_PRESENT_MODE_FIFO_RELAXED_KHR: return "fifo-relaxed";
-        case VK_PRESENT_MODE_MAILBOX_KHR: return "mailbox";
-        case VK_PRESENT_MODE_IMMEDIATE_KHR: return "immediate";
-        default: return "other";
+        case VK_PRESENT_MODE_FIFO_KHR:
+            return "fifo";
+        case VK_PRESENT_MODE_FIFO_RELAXED_KHR:
+            return "fifo-relaxed";
+        case VK_PRESENT_MODE_MAILBOX_KHR:
+            return "mailbox";
+        case VK_PRESENT_MODE_IMMEDIATE_KHR:
+            return "immediate";
+        default:
+            return "other";
     }
 }
 
 Result<std::unique_ptr<Swapchain>> Swapchain::create(Context& ctx, const SwapchainOptions& options) {
     if (options.surface == VK_NULL_HANDLE) return make_error(ErrorCode::kInvalidArgument, "Swapchain: no surface");
     VkBool32 supported = VK_FALSE;
-    HIMALAYA_VK(vkGetPhysicalDeviceSurfaceSupportKHR(ctx.physical_device(), ctx.queue_family(), options.surface, &supported));
+    HIMALAYA_VK(
+        vkGetPhysicalDeviceSurfaceSupportKHR(ctx.physical_device(), ctx.queue_family(), options.surface, &supported));
     if (!supported) {
-        return make_error(ErrorCode::kUnsupported,
-                          "device '" + ctx.info().name + "' cannot present to this window (pick another with --device)");
+        return make_error(ErrorCode::kUnsupported, "device '" + ctx.info().name +
+                                                       "' cannot present to this window (pick another with --device)");
     }
     std::unique_ptr<Swapchain> s(new Swapchain());
     s->ctx_ = &ctx;
@@ -59,7 +66,8 @@ Result<std::unique_ptr<Swapchain>> Swapchain::create(Context& ctx, const Swapcha
 
     HIMALAYA_VK(vkGetPhysicalDeviceSurfacePresentModesKHR(ctx.physical_device(), options.surface, &count, nullptr));
     s->modes_.resize(count);
-    HIMALAYA_VK(vkGetPhysicalDeviceSurfacePresentModesKHR(ctx.physical_device(), options.surface, &count, s->modes_.data()));
+    HIMALAYA_VK(
+        vkGetPhysicalDeviceSurfacePresentModesKHR(ctx.physical_device(), options.surface, &count, s->modes_.data()));
 
     VkSemaphoreCreateInfo sem_info{VK_STRUCTURE_TYPE_SEMAPHORE_CREATE_INFO};
     for (auto& sem : s->acquire_semaphores_) {
@@ -84,7 +92,9 @@ bool Swapchain::supports(VkPresentModeKHR mode) const {
     return std::find(modes_.begin(), modes_.end(), mode) != modes_.end();
 }
 
-bool Swapchain::needs_shader_srgb() const { return !is_srgb_format(format_); }
+bool Swapchain::needs_shader_srgb() const {
+    return !is_srgb_format(format_);
+}
 
 void Swapchain::destroy_images() {
     VkDevice device = ctx_->device();
@@ -187,7 +197,8 @@ Result<std::optional<AcquiredImage>> Swapchain::acquire(uint32_t slot) {
     if (r == VK_ERROR_OUT_OF_DATE_KHR) return std::optional<AcquiredImage>{};
     // SUBOPTIMAL still signals the semaphore: render this frame, present() then asks for a rebuild.
     if (r != VK_SUCCESS && r != VK_SUBOPTIMAL_KHR) return vk_error("vkAcquireNextImageKHR", r);
-    return std::optional<AcquiredImage>{AcquiredImage{index, images_[index], views_[index], acquired, present_semaphores_[index]}};
+    return std::optional<AcquiredImage>{
+        AcquiredImage{index, images_[index], views_[index], acquired, present_semaphores_[index]}};
 }
 
 Result<bool> Swapchain::present(const AcquiredImage& image) {

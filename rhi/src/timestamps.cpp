@@ -47,7 +47,9 @@ void GpuTimer::reset() {
     pool_ = VK_NULL_HANDLE;
 }
 
-void GpuTimer::begin(VkCommandBuffer cmd) const { vkCmdResetQueryPool(cmd, pool_, 0, count_); }
+void GpuTimer::begin(VkCommandBuffer cmd) const {
+    vkCmdResetQueryPool(cmd, pool_, 0, count_);
+}
 
 void GpuTimer::write(VkCommandBuffer cmd, uint32_t index, VkPipelineStageFlags2 stage) const {
     vkCmdWriteTimestamp2(cmd, stage, pool_, index);

@@ -4,7 +4,9 @@ namespace himalaya {
 
 const char* vk_result_name(VkResult result) {
     switch (result) {
-#define HIMALAYA_CASE(x) case x: return #x;
+#define HIMALAYA_CASE(x) \
+    case x:              \
+        return #x;
         HIMALAYA_CASE(VK_SUCCESS)
         HIMALAYA_CASE(VK_NOT_READY)
         HIMALAYA_CASE(VK_TIMEOUT)
@@ -33,13 +35,15 @@ const char* vk_result_name(VkResult result) {
         HIMALAYA_CASE(VK_ERROR_OUT_OF_DATE_KHR)
         HIMALAYA_CASE(VK_ERROR_VALIDATION_FAILED_EXT)
 #undef HIMALAYA_CASE
-        default: return "VK_ERROR_(unrecognised)";
+        default:
+            return "VK_ERROR_(unrecognised)";
     }
 }
 
 Error vk_error(const std::string& what, VkResult result) {
     ErrorCode code = ErrorCode::kVulkanError;
-    if (result == VK_ERROR_OUT_OF_HOST_MEMORY || result == VK_ERROR_OUT_OF_DEVICE_MEMORY) code = ErrorCode::kOutOfMemory;
+    if (result == VK_ERROR_OUT_OF_HOST_MEMORY || result == VK_ERROR_OUT_OF_DEVICE_MEMORY)
+        code = ErrorCode::kOutOfMemory;
     if (result == VK_ERROR_DEVICE_LOST) code = ErrorCode::kDeviceLost;
     return Error{code, what + " failed: " + vk_result_name(result), int32_t(result)};
 }

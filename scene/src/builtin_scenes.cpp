@@ -85,20 +85,21 @@ Scene make_cornell_box_scene() {
     // Measured geometry (mm) of the Cornell University data set.
     add_quad(white, {{{552.8f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 559.2f}, {549.6f, 0.0f, 559.2f}}},
              room_center);  // floor
-    add_quad(white,
-             {{{556.0f, 548.8f, 0.0f}, {556.0f, 548.8f, 559.2f}, {0.0f, 548.8f, 559.2f}, {0.0f, 548.8f, 0.0f}}},
+    add_quad(white, {{{556.0f, 548.8f, 0.0f}, {556.0f, 548.8f, 559.2f}, {0.0f, 548.8f, 559.2f}, {0.0f, 548.8f, 0.0f}}},
              room_center);  // ceiling
-    add_quad(white,
-             {{{549.6f, 0.0f, 559.2f}, {0.0f, 0.0f, 559.2f}, {0.0f, 548.8f, 559.2f}, {556.0f, 548.8f, 559.2f}}},
+    add_quad(white, {{{549.6f, 0.0f, 559.2f}, {0.0f, 0.0f, 559.2f}, {0.0f, 548.8f, 559.2f}, {556.0f, 548.8f, 559.2f}}},
              room_center);  // back wall
-    add_quad(red,
-             {{{552.8f, 0.0f, 0.0f}, {549.6f, 0.0f, 559.2f}, {556.0f, 548.8f, 559.2f}, {556.0f, 548.8f, 0.0f}}},
+    add_quad(red, {{{552.8f, 0.0f, 0.0f}, {549.6f, 0.0f, 559.2f}, {556.0f, 548.8f, 559.2f}, {556.0f, 548.8f, 0.0f}}},
              room_center);  // left wall, as the camera sees it
     add_quad(green, {{{0.0f, 0.0f, 559.2f}, {0.0f, 0.0f, 0.0f}, {0.0f, 548.8f, 0.0f}, {0.0f, 548.8f, 559.2f}}},
              room_center);  // right wall
-    add_block(white, {{{130.0f, 165.0f, 65.0f}, {82.0f, 165.0f, 225.0f}, {240.0f, 165.0f, 272.0f},
+    add_block(white, {{{130.0f, 165.0f, 65.0f},
+                       {82.0f, 165.0f, 225.0f},
+                       {240.0f, 165.0f, 272.0f},
                        {290.0f, 165.0f, 114.0f}}});  // short block
-    add_block(white, {{{423.0f, 330.0f, 247.0f}, {265.0f, 330.0f, 296.0f}, {314.0f, 330.0f, 456.0f},
+    add_block(white, {{{423.0f, 330.0f, 247.0f},
+                       {265.0f, 330.0f, 296.0f},
+                       {314.0f, 330.0f, 456.0f},
                        {472.0f, 330.0f, 406.0f}}});  // tall block
     // The light sits 0.1 mm below the ceiling so the two never coincide.
     add_quad(light,
@@ -142,8 +143,8 @@ Mesh tessellate_sphere(const Sphere& sphere, int32_t sphere_index, uint32_t ring
     for (uint32_t i = 0; i < rings; ++i) {
         for (uint32_t j = 0; j < segments; ++j) {
             const uint32_t a = at(i, j), b = at(i + 1, j), c = at(i + 1, j + 1), d = at(i, j + 1);
-            const glm::vec3 outward = mesh.vertices[a].normal + mesh.vertices[b].normal +
-                                      mesh.vertices[c].normal + mesh.vertices[d].normal;
+            const glm::vec3 outward =
+                mesh.vertices[a].normal + mesh.vertices[b].normal + mesh.vertices[c].normal + mesh.vertices[d].normal;
             if (i != 0) push_facing(mesh, a, b, d, outward);          // the top ring's is degenerate
             if (i + 1 != rings) push_facing(mesh, b, c, d, outward);  // the bottom ring's too
         }
@@ -171,7 +172,9 @@ Scene make_furnace_scene() {
     return scene;
 }
 
-std::span<const std::string_view> builtin_scene_names() { return kBuiltinNames; }
+std::span<const std::string_view> builtin_scene_names() {
+    return kBuiltinNames;
+}
 
 Result<Scene> make_builtin_scene(std::string_view name) {
     if (name == "cornell") return make_cornell_box_scene();

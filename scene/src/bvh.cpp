@@ -26,8 +26,8 @@ glm::vec3 safe_inverse(glm::vec3 d) {
 }
 
 // Slab test; on a hit `t_enter` is where the ray enters the box (clamped to t_min).
-bool intersect_box(const Aabb& box, const glm::vec3& origin, const glm::vec3& inv_direction,
-                   float t_min, float t_max, float& t_enter) {
+bool intersect_box(const Aabb& box, const glm::vec3& origin, const glm::vec3& inv_direction, float t_min, float t_max,
+                   float& t_enter) {
     const glm::vec3 t0 = (box.min - origin) * inv_direction;
     const glm::vec3 t1 = (box.max - origin) * inv_direction;
     const glm::vec3 near = glm::min(t0, t1);
@@ -63,8 +63,8 @@ struct Bin {
 };
 
 struct Split {
-    int axis = -1;       // -1: none found
-    uint32_t bin = 0;    // left side = bins [0, bin)
+    int axis = -1;     // -1: none found
+    uint32_t bin = 0;  // left side = bins [0, bin)
     float cost = std::numeric_limits<float>::infinity();
     uint32_t left_count = 0;
 };
@@ -72,8 +72,7 @@ struct Split {
 class Builder {
 public:
     Builder(std::span<const Triangle> triangles, const BvhBuildOptions& options)
-        : order(triangles.size()), options_(options), prim_bounds_(triangles.size()),
-          centroids_(triangles.size()) {
+        : order(triangles.size()), options_(options), prim_bounds_(triangles.size()), centroids_(triangles.size()) {
         for (size_t i = 0; i < triangles.size(); ++i) {
             Aabb b;
             b.extend(triangles[i].v0);
@@ -142,8 +141,8 @@ private:
 
         const bool fits_depth =
             split.axis >= 0 &&
-            task.depth + median_levels(std::max(split.left_count, count - split.left_count),
-                                       options_.max_leaf_size) <= kBvhMaxDepth;
+            task.depth + median_levels(std::max(split.left_count, count - split.left_count), options_.max_leaf_size) <=
+                kBvhMaxDepth;
         if (count <= options_.max_leaf_size && !(fits_depth && split.cost < leaf_cost)) return task.begin;
         if (fits_depth) {
             const glm::vec3 extent = centroid_bounds.extent();
@@ -190,8 +189,8 @@ private:
                 acc.extend(bins[b - 1].bounds);
                 n += bins[b - 1].count;
                 if (n == 0 || right_count[b] == 0) continue;
-                const float cost = options_.traversal_cost * area + acc.half_area() * float(n) +
-                                   right_area[b] * float(right_count[b]);
+                const float cost =
+                    options_.traversal_cost * area + acc.half_area() * float(n) + right_area[b] * float(right_count[b]);
                 if (cost < best.cost) {
                     best = Split{axis, b, cost, n};
                 }
@@ -223,7 +222,9 @@ private:
     std::vector<glm::vec3> centroids_;
 };
 
-bool finite(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+bool finite(const glm::vec3& v) {
+    return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
 
 }  // namespace
 
@@ -251,8 +252,8 @@ Result<Bvh> Bvh::build(std::span<const Triangle> triangles, const BvhBuildOption
                           "BVH bin count must be in 2..256, got " + std::to_string(options.bin_count));
     }
     if (options.max_leaf_size < 1 || options.max_leaf_size > 16) {
-        return make_error(ErrorCode::kInvalidArgument, "BVH leaf size must be in 1..16, got " +
-                                                           std::to_string(options.max_leaf_size));
+        return make_error(ErrorCode::kInvalidArgument,
+                          "BVH leaf size must be in 1..16, got " + std::to_string(options.max_leaf_size));
     }
     if (!(options.traversal_cost >= 0.0f) || !std::isfinite(options.traversal_cost)) {
         return make_error(ErrorCode::kInvalidArgument, "BVH traversal cost must be finite and >= 0");
@@ -313,10 +314,10 @@ std::optional<BvhHit> Bvh::traverse(const Ray& ray) const {
             uint32_t far_node = n.first;
             float t_near = 0.0f;
             float t_far = 0.0f;
-            const bool hit_near = intersect_box(nodes_[near_node].bounds, ray.origin, inv_direction,
-                                                ray.t_min, closest, t_near);
-            const bool hit_far = intersect_box(nodes_[far_node].bounds, ray.origin, inv_direction,
-                                               ray.t_min, closest, t_far);
+            const bool hit_near =
+                intersect_box(nodes_[near_node].bounds, ray.origin, inv_direction, ray.t_min, closest, t_near);
+            const bool hit_far =
+                intersect_box(nodes_[far_node].bounds, ray.origin, inv_direction, ray.t_min, closest, t_far);
             if (hit_near && hit_far) {
                 if (t_far < t_near) {
                     std::swap(near_node, far_node);
@@ -348,8 +349,12 @@ std::optional<BvhHit> Bvh::traverse(const Ray& ray) const {
     return best;
 }
 
-std::optional<BvhHit> Bvh::intersect(const Ray& ray) const { return traverse<false>(ray); }
+std::optional<BvhHit> Bvh::intersect(const Ray& ray) const {
+    return traverse<false>(ray);
+}
 
-bool Bvh::occluded(const Ray& ray) const { return traverse<true>(ray).has_value(); }
+bool Bvh::occluded(const Ray& ray) const {
+    return traverse<true>(ray).has_value();
+}
 
 }  // namespace himalaya::scene

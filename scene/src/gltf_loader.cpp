@@ -40,15 +40,19 @@ namespace {
 
 namespace fs = std::filesystem;
 
-bool finite(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+bool finite(const glm::vec3& v) {
+    return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
 
 // tinygltf's messages as one printable line (a parse error may quote raw bytes of the file).
 std::string one_line(std::string s) {
     while (!s.empty() && (s.back() == '\n' || s.back() == '\r' || s.back() == ' ')) s.pop_back();
     for (char& c : s) {
         const auto u = static_cast<unsigned char>(c);
-        if (c == '\n') c = ';';
-        else if (u < 0x20 || u >= 0x7f) c = '?';
+        if (c == '\n')
+            c = ';';
+        else if (u < 0x20 || u >= 0x7f)
+            c = '?';
     }
     return s;
 }
@@ -94,11 +98,16 @@ Result<std::vector<unsigned char>> read_file(const fs::path& path, const std::st
 
 const char* mode_name(int mode) {
     switch (mode) {
-        case TINYGLTF_MODE_POINTS: return "POINTS";
-        case TINYGLTF_MODE_LINE: return "LINES";
-        case TINYGLTF_MODE_LINE_LOOP: return "LINE_LOOP";
-        case TINYGLTF_MODE_LINE_STRIP: return "LINE_STRIP";
-        default: return "unknown";
+        case TINYGLTF_MODE_POINTS:
+            return "POINTS";
+        case TINYGLTF_MODE_LINE:
+            return "LINES";
+        case TINYGLTF_MODE_LINE_LOOP:
+            return "LINE_LOOP";
+        case TINYGLTF_MODE_LINE_STRIP:
+            return "LINE_STRIP";
+        default:
+            return "unknown";
     }
 }
 
@@ -144,14 +153,16 @@ struct AccessorView {
                 std::memcpy(&v, p + 4 * c, 4);
                 return float(v);
             }
-            default: return 0.0f;
+            default:
+                return 0.0f;
         }
     }
     [[nodiscard]] uint32_t index(size_t element) const {
         if (data == nullptr) return 0;
         const unsigned char* p = data + element * stride;
         switch (component_type) {
-            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return p[0];
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+                return p[0];
             case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
                 uint16_t v;
                 std::memcpy(&v, p, 2);
@@ -196,8 +207,10 @@ public:
         scene_.name = path_.stem().string();
         scene_.environment.radiance = glm::vec3(1.0f);
         scene_.update_derived();
-        if (!have_camera_) frame_camera();
-        else fit_camera_planes();
+        if (!have_camera_)
+            frame_camera();
+        else
+            fit_camera_planes();
         if (!have_light_) {
             scene_.light.direction = glm::normalize(glm::vec3(0.3f, 1.0f, 0.5f));
             scene_.light.color = glm::vec3(1.0f);
@@ -271,8 +284,8 @@ private:
     Result<AccessorView> view_accessor(int index, const std::string& what, std::initializer_list<int> types) const {
         if (index < 0 || size_t(index) >= model_.accessors.size()) {
             return fail(ErrorCode::kFormatError, what + " refers to accessor " + std::to_string(index) +
-                                                     ", but the file has " +
-                                                     std::to_string(model_.accessors.size()) + " accessors");
+                                                     ", but the file has " + std::to_string(model_.accessors.size()) +
+                                                     " accessors");
         }
         const tinygltf::Accessor& acc = model_.accessors[size_t(index)];
         const std::string name = what + " (accessor " + std::to_string(index) + ")";
@@ -298,8 +311,7 @@ private:
 
         if (size_t(acc.bufferView) >= model_.bufferViews.size()) {
             return fail(ErrorCode::kFormatError, name + " refers to buffer view " + std::to_string(acc.bufferView) +
-                                                     ", but the file has " +
-                                                     std::to_string(model_.bufferViews.size()));
+                                                     ", but the file has " + std::to_string(model_.bufferViews.size()));
         }
         const tinygltf::BufferView& bv = model_.bufferViews[size_t(acc.bufferView)];
         const std::string bv_name = "buffer view " + std::to_string(acc.bufferView);
@@ -309,11 +321,11 @@ private:
         }
         const tinygltf::Buffer& buffer = model_.buffers[size_t(bv.buffer)];
         if (bv.byteLength > buffer.data.size() || bv.byteOffset > buffer.data.size() - bv.byteLength) {
-            return fail(ErrorCode::kFormatError,
-                        bv_name + " (bytes " + std::to_string(bv.byteOffset) + " + " + std::to_string(bv.byteLength) +
-                            ") runs past the end of buffer " + std::to_string(bv.buffer) + " (" +
-                            std::to_string(buffer.data.size()) + " bytes" +
-                            (buffer.data.empty() ? ", missing or empty" : "") + ")");
+            return fail(ErrorCode::kFormatError, bv_name + " (bytes " + std::to_string(bv.byteOffset) + " + " +
+                                                     std::to_string(bv.byteLength) + ") runs past the end of buffer " +
+                                                     std::to_string(bv.buffer) + " (" +
+                                                     std::to_string(buffer.data.size()) + " bytes" +
+                                                     (buffer.data.empty() ? ", missing or empty" : "") + ")");
         }
         view.stride = bv.byteStride != 0 ? bv.byteStride : element_size;
         if (view.stride < element_size) {
@@ -325,10 +337,9 @@ private:
             const bool fits = acc.byteOffset <= bv.byteLength && acc.count <= bv.byteLength &&
                               (acc.count - 1) * view.stride + element_size <= bv.byteLength - acc.byteOffset;
             if (!fits) {
-                return fail(ErrorCode::kFormatError,
-                            name + ": " + std::to_string(acc.count) + " elements at offset " +
-                                std::to_string(acc.byteOffset) + " run past the end of " + bv_name + " (" +
-                                std::to_string(bv.byteLength) + " bytes)");
+                return fail(ErrorCode::kFormatError, name + ": " + std::to_string(acc.count) + " elements at offset " +
+                                                         std::to_string(acc.byteOffset) + " run past the end of " +
+                                                         bv_name + " (" + std::to_string(bv.byteLength) + " bytes)");
             }
         }
         view.data = buffer.data.data() + bv.byteOffset + acc.byteOffset;
@@ -363,9 +374,9 @@ private:
                                                      std::to_string(model_.images.size()) + " images");
         }
         const tinygltf::Image& img = model_.images[size_t(index)];
-        const std::string name = "image " + std::to_string(index) + (img.uri.empty() || img.uri.rfind("data:", 0) == 0
-                                                                           ? std::string()
-                                                                           : " ('" + img.uri + "')");
+        const std::string name =
+            "image " + std::to_string(index) +
+            (img.uri.empty() || img.uri.rfind("data:", 0) == 0 ? std::string() : " ('" + img.uri + "')");
         const unsigned char* bytes = nullptr;
         size_t size = 0;
         std::vector<unsigned char> file_bytes;
@@ -379,8 +390,8 @@ private:
             if (bv.buffer < 0 || size_t(bv.buffer) >= model_.buffers.size() ||
                 bv.byteLength > model_.buffers[size_t(bv.buffer)].data.size() ||
                 bv.byteOffset > model_.buffers[size_t(bv.buffer)].data.size() - bv.byteLength) {
-                return fail(ErrorCode::kFormatError, name + ": buffer view " + std::to_string(img.bufferView) +
-                                                         " lies outside its buffer");
+                return fail(ErrorCode::kFormatError,
+                            name + ": buffer view " + std::to_string(img.bufferView) + " lies outside its buffer");
             }
             bytes = model_.buffers[size_t(bv.buffer)].data.data() + bv.byteOffset;
             size = bv.byteLength;
@@ -418,9 +429,12 @@ private:
 
     static TextureWrap wrap(int mode) {
         switch (mode) {
-            case TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE: return TextureWrap::kClampToEdge;
-            case TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT: return TextureWrap::kMirroredRepeat;
-            default: return TextureWrap::kRepeat;
+            case TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE:
+                return TextureWrap::kClampToEdge;
+            case TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT:
+                return TextureWrap::kMirroredRepeat;
+            default:
+                return TextureWrap::kRepeat;
         }
     }
 
@@ -468,7 +482,8 @@ private:
     Status read_materials() {
         for (size_t m = 0; m < model_.materials.size(); ++m) {
             const tinygltf::Material& src = model_.materials[m];
-            const std::string what = "material " + std::to_string(m) + (src.name.empty() ? "" : " ('" + src.name + "')");
+            const std::string what =
+                "material " + std::to_string(m) + (src.name.empty() ? "" : " ('" + src.name + "')");
             const auto& pbr = src.pbrMetallicRoughness;
             Material dst;
             dst.name = src.name;
@@ -534,9 +549,9 @@ private:
     Result<glm::mat4> local_transform(const tinygltf::Node& node, const std::string& what) const {
         glm::mat4 m(1.0f);
         if (!node.matrix.empty()) {
-            if (node.matrix.size() != 16) return fail(ErrorCode::kFormatError, what + " has a matrix of " +
-                                                                                  std::to_string(node.matrix.size()) +
-                                                                                  " numbers, not 16");
+            if (node.matrix.size() != 16)
+                return fail(ErrorCode::kFormatError,
+                            what + " has a matrix of " + std::to_string(node.matrix.size()) + " numbers, not 16");
             for (int i = 0; i < 16; ++i) glm::value_ptr(m)[i] = float(node.matrix[size_t(i)]);
         } else {
             glm::vec3 t(0.0f);
@@ -641,15 +656,15 @@ private:
         const auto& p = cam.perspective;
         if (!(p.yfov > 0.0 && p.yfov < 3.14159) || !(p.znear > 0.0) || !std::isfinite(p.znear) ||
             !(p.zfar == 0.0 || (p.zfar > p.znear && std::isfinite(p.zfar)))) {
-            return fail(ErrorCode::kFormatError, "camera " + std::to_string(index) +
-                                                     " needs 0 < yfov < pi and 0 < znear < zfar");
+            return fail(ErrorCode::kFormatError,
+                        "camera " + std::to_string(index) + " needs 0 < yfov < pi and 0 < znear < zfar");
         }
         const glm::vec3 position(world * glm::vec4(0.0f, 0.0f, 0.0f, 1.0f));
         const glm::vec3 forward(world * glm::vec4(0.0f, 0.0f, -1.0f, 0.0f));
         const glm::vec3 up(world * glm::vec4(0.0f, 1.0f, 0.0f, 0.0f));
         if (!finite(position) || !(glm::length(forward) > 0.0f) || !(glm::length(glm::cross(forward, up)) > 0.0f)) {
-            return fail(ErrorCode::kFormatError, what + " places camera " + std::to_string(index) +
-                                                     " with a degenerate transform");
+            return fail(ErrorCode::kFormatError,
+                        what + " places camera " + std::to_string(index) + " with a degenerate transform");
         }
         scene_.camera.position = position;
         scene_.camera.target = position + glm::normalize(forward);
@@ -694,8 +709,9 @@ private:
         }
         const tinygltf::Mesh& mesh = model_.meshes[size_t(index)];
         for (size_t p = 0; p < mesh.primitives.size(); ++p) {
-            const std::string what = "mesh " + std::to_string(index) + (mesh.name.empty() ? "" : " ('" + mesh.name + "')") +
-                                     " primitive " + std::to_string(p);
+            const std::string what = "mesh " + std::to_string(index) +
+                                     (mesh.name.empty() ? "" : " ('" + mesh.name + "')") + " primitive " +
+                                     std::to_string(p);
             HIMALAYA_TRY(add_primitive(mesh.primitives[p], world, what));
         }
         return {};
@@ -730,14 +746,16 @@ private:
         const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
         if (mode == TINYGLTF_MODE_TRIANGLES) {
             if (raw.size() % 3 != 0) {
-                return fail(ErrorCode::kFormatError, what + " has " + std::to_string(raw.size()) +
-                                                         " vertices or indices, not a multiple of 3");
+                return fail(ErrorCode::kFormatError,
+                            what + " has " + std::to_string(raw.size()) + " vertices or indices, not a multiple of 3");
             }
             out = std::move(raw);
         } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
             for (size_t i = 2; i < raw.size(); ++i) {
-                if (i % 2 == 0) out.insert(out.end(), {raw[i - 2], raw[i - 1], raw[i]});
-                else out.insert(out.end(), {raw[i - 1], raw[i - 2], raw[i]});
+                if (i % 2 == 0)
+                    out.insert(out.end(), {raw[i - 2], raw[i - 1], raw[i]});
+                else
+                    out.insert(out.end(), {raw[i - 1], raw[i - 2], raw[i]});
             }
         } else if (mode == TINYGLTF_MODE_TRIANGLE_FAN) {
             for (size_t i = 2; i < raw.size(); ++i) out.insert(out.end(), {raw[i - 1], raw[i], raw[0]});
@@ -807,8 +825,10 @@ private:
         for (glm::vec3& n : data.normals) {
             n = normal_matrix * n;
             const float len = glm::length(n);
-            if (!(len > 1e-20f) || !std::isfinite(len)) normals_ok = false;
-            else n /= len;
+            if (!(len > 1e-20f) || !std::isfinite(len))
+                normals_ok = false;
+            else
+                n /= len;
         }
         for (glm::vec4& t : data.tangents) {
             glm::vec3 v = linear * glm::vec3(t);

@@ -73,7 +73,8 @@ Result<GpuScene> flatten_scene(const Scene& scene, const BvhBuildOptions& option
             const Vertex& v = mesh.vertices[index[k]];
             a.normal[k] = glm::vec4(unit_or(v.normal, geometric), 0.0f);
             if (mesh.has_tangents) {
-                a.tangent[k] = glm::vec4(unit_or(glm::vec3(v.tangent), glm::vec3(0.0f)), v.tangent.w < 0.0f ? -1.0f : 1.0f);
+                a.tangent[k] =
+                    glm::vec4(unit_or(glm::vec3(v.tangent), glm::vec3(0.0f)), v.tangent.w < 0.0f ? -1.0f : 1.0f);
             }
             a.uv[k] = v.uv;
         }

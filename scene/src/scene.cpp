@@ -15,9 +15,13 @@ namespace himalaya::scene {
 
 namespace {
 
-bool finite(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+bool finite(const glm::vec3& v) {
+    return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
 
-float srgb_to_linear(uint8_t value) { return base::linear_from_srgb(float(value) / 255.0f); }
+float srgb_to_linear(uint8_t value) {
+    return base::linear_from_srgb(float(value) / 255.0f);
+}
 
 // Mean linear RGB of a texture (decoded from sRGB when flagged); (1, 1, 1) for an empty one.
 glm::vec3 mean_color(const Texture& texture) {
@@ -43,13 +47,21 @@ std::string lower(std::string_view s) {
 
 }  // namespace
 
-glm::vec3 Camera::forward() const { return glm::normalize(target - position); }
+glm::vec3 Camera::forward() const {
+    return glm::normalize(target - position);
+}
 
-glm::vec3 Camera::right() const { return glm::normalize(glm::cross(forward(), up)); }
+glm::vec3 Camera::right() const {
+    return glm::normalize(glm::cross(forward(), up));
+}
 
-glm::vec3 Camera::image_up() const { return glm::cross(right(), forward()); }
+glm::vec3 Camera::image_up() const {
+    return glm::cross(right(), forward());
+}
 
-glm::mat4 Camera::view_matrix() const { return glm::lookAtRH(position, target, up); }
+glm::mat4 Camera::view_matrix() const {
+    return glm::lookAtRH(position, target, up);
+}
 
 glm::mat4 Camera::projection_matrix(float aspect) const {
     glm::mat4 p = glm::perspectiveRH_ZO(glm::radians(vertical_fov_degrees), aspect, near_plane, far_plane);
@@ -59,8 +71,7 @@ glm::mat4 Camera::projection_matrix(float aspect) const {
 
 glm::vec3 Camera::ray_direction(glm::vec2 screen, float aspect) const {
     const float tan_half = std::tan(glm::radians(vertical_fov_degrees) * 0.5f);
-    return glm::normalize(forward() + screen.x * tan_half * aspect * right() +
-                          screen.y * tan_half * image_up());
+    return glm::normalize(forward() + screen.x * tan_half * aspect * right() + screen.y * tan_half * image_up());
 }
 
 void Scene::update_derived() {
@@ -87,8 +98,7 @@ void Scene::update_derived() {
     uint32_t traced = 0;
     for (const Mesh& mesh : meshes) {
         if (mesh.analytic_sphere >= 0) continue;
-        const bool emissive = mesh.material < materials.size() &&
-                              luminance(material_radiance[mesh.material]) > 0.0f;
+        const bool emissive = mesh.material < materials.size() && luminance(material_radiance[mesh.material]) > 0.0f;
         for (uint32_t t = 0; t < mesh.triangle_count(); ++t, ++traced) {
             if (!emissive) continue;
             const Triangle tri = triangle(TriangleRef{uint32_t(&mesh - meshes.data()), t});
@@ -109,8 +119,7 @@ Status Scene::validate() const {
         const Mesh& mesh = meshes[m];
         const std::string where = "mesh " + std::to_string(m) + " ('" + mesh.name + "')";
         if (mesh.indices.size() % 3 != 0) {
-            return fail(where + " has " + std::to_string(mesh.indices.size()) +
-                        " indices, not a multiple of 3");
+            return fail(where + " has " + std::to_string(mesh.indices.size()) + " indices, not a multiple of 3");
         }
         if (mesh.material >= materials.size()) {
             return fail(where + " uses material " + std::to_string(mesh.material) + " but the scene has " +
@@ -137,8 +146,8 @@ Status Scene::validate() const {
     for (size_t m = 0; m < materials.size(); ++m) {
         const Material& material = materials[m];
         const std::string where = "material " + std::to_string(m) + " ('" + material.name + "')";
-        for (int32_t t : {material.base_color_texture, material.metallic_roughness_texture,
-                          material.normal_texture, material.emissive_texture}) {
+        for (int32_t t : {material.base_color_texture, material.metallic_roughness_texture, material.normal_texture,
+                          material.emissive_texture}) {
             if (t < -1 || t >= int32_t(textures.size())) {
                 return fail(where + " uses texture " + std::to_string(t) + " but the scene has " +
                             std::to_string(textures.size()));
@@ -177,10 +186,11 @@ Status Scene::validate() const {
         }
     }
     const glm::vec3 view = camera.target - camera.position;
-    if (!finite(camera.position) || !finite(camera.target) || !finite(camera.up) ||
-        !(glm::length(view) > 0.0f) || !(glm::length(glm::cross(glm::normalize(view), camera.up)) > 1e-6f)) {
-        return fail("the camera needs distinct finite position and target and an up vector not "
-                    "parallel to the view direction");
+    if (!finite(camera.position) || !finite(camera.target) || !finite(camera.up) || !(glm::length(view) > 0.0f) ||
+        !(glm::length(glm::cross(glm::normalize(view), camera.up)) > 1e-6f)) {
+        return fail(
+            "the camera needs distinct finite position and target and an up vector not "
+            "parallel to the view direction");
     }
     if (!(camera.vertical_fov_degrees > 0.0f && camera.vertical_fov_degrees < 180.0f)) {
         return fail("the camera's vertical field of view must be in (0, 180) degrees, got " +
@@ -236,8 +246,7 @@ Result<Scene> load_scene(std::string_view name_or_path) {
                               "' (expected .gltf or .glb, or a built-in scene: " + builtins + ")");
     }
     return make_error(ErrorCode::kNotFound, "unknown scene '" + std::string(name_or_path) +
-                                                "': expected a built-in scene (" + builtins +
-                                                ") or a .gltf/.glb file");
+                                                "': expected a built-in scene (" + builtins + ") or a .gltf/.glb file");
 }
 
 }  // namespace himalaya::scene

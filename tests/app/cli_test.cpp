@@ -1,7 +1,7 @@
 // End-to-end tests of the real `himalaya` binary: the commands users run, their outputs and every
 // bad-input case they handle (one clear line, non-zero exit, no output file).
-#include <himalaya/io/image_io.h>
 #include <himalaya/base/image_metrics.h>
+#include <himalaya/io/image_io.h>
 
 #include "support/test_paths.h"
 
@@ -90,7 +90,8 @@ TEST(Cli, RenderCornellPngThroughTheWholePipeline) {
 
 TEST(Cli, RenderFurnaceExrIsEnergyConserving) {
     const fs::path exr = output_dir() / "furnace.exr";
-    const CommandResult r = run_himalaya("render --scene furnace --width 48 --height 48 --spp 4 --denoise off -o " + exr.string());
+    const CommandResult r =
+        run_himalaya("render --scene furnace --width 48 --height 48 --spp 4 --denoise off -o " + exr.string());
     ASSERT_EQ(r.code, 0) << r.output;
     auto img = himalaya::io::read_image(exr);
     ASSERT_TRUE(img) << img.error().message;
@@ -100,13 +101,14 @@ TEST(Cli, RenderFurnaceExrIsEnergyConserving) {
 
 TEST(Cli, RenderRasterAndAovs) {
     const fs::path dir = output_dir();
-    const CommandResult raster = run_himalaya("render --mode raster --width 64 --height 48 -o " + (dir / "raster.png").string());
+    const CommandResult raster =
+        run_himalaya("render --mode raster --width 64 --height 48 -o " + (dir / "raster.png").string());
     ASSERT_EQ(raster.code, 0) << raster.output;
     EXPECT_TRUE(fs::exists(dir / "raster.png"));
     const fs::path aov = dir / "aov";
     fs::create_directories(aov);
-    const CommandResult pt = run_himalaya("render --width 40 --height 30 --spp 2 --denoise off --aov " + aov.string() + " -o " +
-                            (dir / "pt.pfm").string());
+    const CommandResult pt = run_himalaya("render --width 40 --height 30 --spp 2 --denoise off --aov " + aov.string() +
+                                          " -o " + (dir / "pt.pfm").string());
     ASSERT_EQ(pt.code, 0) << pt.output;
     for (const char* name : {"color", "albedo", "normal"}) {
         for (const char* ext : {".exr", ".pfm"}) {
@@ -130,13 +132,15 @@ TEST(Cli, RenderBadInputs) {
     expect_bad_input(run_himalaya("render --mode magic -o " + (dir / "a.png").string()), "--mode", dir / "a.png");
     expect_bad_input(run_himalaya("render --denoiser nope -o " + (dir / "a.png").string()), "nope", dir / "a.png");
     expect_bad_input(run_himalaya("render --denoiser unet --weights " + (dir / "none.tza").string() + " -o " +
-                              (dir / "a.png").string()),
+                                  (dir / "a.png").string()),
                      "none.tza", dir / "a.png");
-    expect_bad_input(run_himalaya("render --device no-such-gpu -o " + (dir / "a.png").string()), "no-such-gpu", dir / "a.png");
+    expect_bad_input(run_himalaya("render --device no-such-gpu -o " + (dir / "a.png").string()), "no-such-gpu",
+                     dir / "a.png");
     std::ofstream(dir / "broken.gltf") << "{ \"asset\": {\"version\": \"2.0\"}, \"meshes\": [{\"primitives\": "
                                           "[{\"attributes\": {\"POSITION\": 7}}]}] }";
-    expect_bad_input(run_himalaya("render --scene " + (dir / "broken.gltf").string() + " -o " + (dir / "a.png").string()),
-                     "broken.gltf", dir / "a.png");
+    expect_bad_input(
+        run_himalaya("render --scene " + (dir / "broken.gltf").string() + " -o " + (dir / "a.png").string()),
+        "broken.gltf", dir / "a.png");
     expect_bad_input(run_himalaya("render --bogus-flag"), "bogus");
 }
 
@@ -146,7 +150,8 @@ TEST(Cli, TonemapMatchesTheCpuReference) {
     const float values[] = {0.0f, 0.01f, 0.18f, 1.0f, 4.0f, 100.0f, 1e4f, -1.0f};
     for (size_t i = 0; i < hdr.pixels.size(); ++i) hdr.pixels[i] = values[i % 8] * float(1 + i % 3);
     ASSERT_TRUE(himalaya::io::write_image(dir / "in.exr", hdr));
-    const CommandResult r = run_himalaya("tonemap " + (dir / "in.exr").string() + " --ev 1 -o " + (dir / "out.png").string());
+    const CommandResult r =
+        run_himalaya("tonemap " + (dir / "in.exr").string() + " --ev 1 -o " + (dir / "out.png").string());
     ASSERT_EQ(r.code, 0) << r.output;
     auto png = himalaya::io::read_image(dir / "out.png");
     ASSERT_TRUE(png);
@@ -163,15 +168,16 @@ TEST(Cli, TonemapMatchesTheCpuReference) {
 
 TEST(Cli, TonemapBadInputs) {
     const fs::path dir = output_dir();
-    expect_bad_input(run_himalaya("tonemap " + (dir / "none.exr").string() + " -o " + (dir / "o.png").string()), "none.exr",
-                     dir / "o.png");
+    expect_bad_input(run_himalaya("tonemap " + (dir / "none.exr").string() + " -o " + (dir / "o.png").string()),
+                     "none.exr", dir / "o.png");
     std::ofstream(dir / "text.exr") << "this is not an EXR file";
-    expect_bad_input(run_himalaya("tonemap " + (dir / "text.exr").string() + " -o " + (dir / "o.png").string()), "text.exr",
-                     dir / "o.png");
+    expect_bad_input(run_himalaya("tonemap " + (dir / "text.exr").string() + " -o " + (dir / "o.png").string()),
+                     "text.exr", dir / "o.png");
     std::ofstream(dir / "trunc.pfm") << "PF\n4 4\n-1.0\n1234";
     expect_bad_input(run_himalaya("tonemap " + (dir / "trunc.pfm").string() + " -o " + (dir / "o.png").string()),
                      "trunc.pfm", dir / "o.png");
-    expect_bad_input(run_himalaya("tonemap " + (dir / "in.png").string() + " -o " + (dir / "o.png").string()), ".exr or .pfm");
+    expect_bad_input(run_himalaya("tonemap " + (dir / "in.png").string() + " -o " + (dir / "o.png").string()),
+                     ".exr or .pfm");
     himalaya::base::HostImage hdr(4, 4, 3, 1.0f);
     ASSERT_TRUE(himalaya::io::write_image(dir / "ok.exr", hdr));
     expect_bad_input(run_himalaya("tonemap " + (dir / "ok.exr").string() + " -o " + (dir / "o.jpg").string()), ".png",
@@ -186,12 +192,14 @@ TEST(Cli, DenoiseBeatsNoisyInputOnPathTracedCornell) {
     const std::string size = "--width 96 --height 96 ";
     ASSERT_EQ(run_himalaya("render " + size + "--spp 256 --denoise off -q -o " + (dir / "ref.exr").string()).code, 0);
     fs::create_directories(dir / "aov");
-    ASSERT_EQ(run_himalaya("render " + size + "--spp 8 --seed 3 --denoise off -q --aov " + (dir / "aov").string() + " -o " +
-                       (dir / "noisy.exr").string()).code,
+    ASSERT_EQ(run_himalaya("render " + size + "--spp 8 --seed 3 --denoise off -q --aov " + (dir / "aov").string() +
+                           " -o " + (dir / "noisy.exr").string())
+                  .code,
               0);
     const std::string aov = (dir / "aov").string();
-    const CommandResult r = run_himalaya("denoise --color " + aov + "/color.pfm --albedo " + aov + "/albedo.exr --normal " + aov +
-                           "/normal.exr --ref " + (dir / "ref.exr").string() + " -o " + (dir / "den.exr").string());
+    const CommandResult r =
+        run_himalaya("denoise --color " + aov + "/color.pfm --albedo " + aov + "/albedo.exr --normal " + aov +
+                     "/normal.exr --ref " + (dir / "ref.exr").string() + " -o " + (dir / "den.exr").string());
     ASSERT_EQ(r.code, 0) << r.output;
     const double in_psnr = psnr_from(r.output, "input"), out_psnr = psnr_from(r.output, "denoised");
     const double in_ssim = ssim_from(r.output, "input"), out_ssim = ssim_from(r.output, "denoised");
@@ -208,8 +216,9 @@ TEST(Cli, DenoiseBeatsNoisyInputOnPathTracedCornell) {
     ASSERT_EQ(on_q.code, 0) << on_q.output;
     EXPECT_GT(psnr_from(on_q.output, "input"), in_psnr + 4.0) << on_q.output;
     // --maxerror turns the comparison into a pass/fail check.
-    const CommandResult strict = run_himalaya("denoise --color " + aov + "/color.pfm --ref " + (dir / "ref.exr").string() +
-                                " --maxerror 0.0000001 -o " + (dir / "strict.exr").string());
+    const CommandResult strict =
+        run_himalaya("denoise --color " + aov + "/color.pfm --ref " + (dir / "ref.exr").string() +
+                     " --maxerror 0.0000001 -o " + (dir / "strict.exr").string());
     EXPECT_EQ(strict.code, 4) << strict.output;  // threshold exceeded, not "internal error"
     EXPECT_NE(strict.output.find("exceeds --maxerror"), std::string::npos) << strict.output;
     EXPECT_EQ(strict.output.find("internal"), std::string::npos) << strict.output;
@@ -217,8 +226,8 @@ TEST(Cli, DenoiseBeatsNoisyInputOnPathTracedCornell) {
 
 // README: exit code 3 when there is no usable device, e.g. --device names none.
 TEST(Cli, NoUsableDeviceExitsWith3) {
-    const CommandResult r = run_himalaya("render --device 99 --spp 1 --width 8 --height 8 -o " +
-                                         (output_dir() / "nodevice.png").string());
+    const CommandResult r =
+        run_himalaya("render --device 99 --spp 1 --width 8 --height 8 -o " + (output_dir() / "nodevice.png").string());
     EXPECT_EQ(r.code, 3) << r.output;
     EXPECT_NE(r.output.find("99"), std::string::npos) << r.output;
     EXPECT_FALSE(fs::exists(output_dir() / "nodevice.png"));
@@ -230,20 +239,21 @@ TEST(Cli, DenoiseBadInputs) {
     ASSERT_TRUE(himalaya::io::write_image(dir / "a.exr", a));
     ASSERT_TRUE(himalaya::io::write_image(dir / "b.pfm", b));
     const std::string out = (dir / "o.exr").string();
-    expect_bad_input(run_himalaya("denoise --color " + (dir / "a.exr").string() + " --albedo " + (dir / "b.pfm").string() +
-                              " -o " + out),
+    expect_bad_input(run_himalaya("denoise --color " + (dir / "a.exr").string() + " --albedo " +
+                                  (dir / "b.pfm").string() + " -o " + out),
                      "is 4x8 but color is 8x8", out);
-    expect_bad_input(run_himalaya("denoise --color " + (dir / "a.exr").string() + " --normal " + (dir / "a.exr").string() +
-                              " -o " + out),
+    expect_bad_input(run_himalaya("denoise --color " + (dir / "a.exr").string() + " --normal " +
+                                  (dir / "a.exr").string() + " -o " + out),
                      "--albedo", out);
     expect_bad_input(run_himalaya("denoise --color " + (dir / "none.exr").string() + " -o " + out), "none.exr", out);
-    expect_bad_input(run_himalaya("denoise --color " + (dir / "a.exr").string() + " --denoiser nope -o " + out), "nope", out);
+    expect_bad_input(run_himalaya("denoise --color " + (dir / "a.exr").string() + " --denoiser nope -o " + out), "nope",
+                     out);
     std::ofstream(dir / "bad.tza") << "not a tza file at all";
     expect_bad_input(run_himalaya("denoise --color " + (dir / "a.exr").string() + " --denoiser unet --weights " +
-                              (dir / "bad.tza").string() + " -o " + out),
+                                  (dir / "bad.tza").string() + " -o " + out),
                      "bad.tza", out);
-    expect_bad_input(run_himalaya("denoise --input " + (dir / "a.exr").string() + " --color " + (dir / "a.exr").string() +
-                              " -o " + out),
+    expect_bad_input(run_himalaya("denoise --input " + (dir / "a.exr").string() + " --color " +
+                                  (dir / "a.exr").string() + " -o " + out),
                      "either", out);
     expect_bad_input(run_himalaya("denoise --color " + (dir / "a.exr").string() + " -o " + (dir / "o.tif").string()),
                      ".exr, .pfm or .png", dir / "o.tif");

@@ -7,13 +7,13 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <fstream>
 #include <thread>
-#include <unistd.h>
 
 namespace himalaya::test {
 namespace {
@@ -64,7 +64,9 @@ private:
     std::string why_not_;
 };
 
-std::string binary() { return "'" + himalaya_binary().string() + "'"; }
+std::string binary() {
+    return "'" + himalaya_binary().string() + "'";
+}
 
 // Runs the viewer on the test's X server.
 int run_view(const std::string& args, std::string* output) {

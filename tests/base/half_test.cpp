@@ -26,6 +26,6 @@ TEST(Half, KnownValuesAndRounding) {
     EXPECT_EQ(float_to_half(std::numeric_limits<float>::infinity()), 0x7c00);
     EXPECT_EQ(float_to_half(-0.0f), 0x8000);
     EXPECT_EQ(float_to_half(1.0f + 1.0f / 2048.0f), 0x3c00);  // tie to even
-    EXPECT_EQ(float_to_half(5.9604645e-8f), 0x0001);           // smallest subnormal
+    EXPECT_EQ(float_to_half(5.9604645e-8f), 0x0001);          // smallest subnormal
     EXPECT_FLOAT_EQ(half_to_float(0x3555), 0.333251953125f);
 }

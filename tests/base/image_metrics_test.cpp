@@ -12,14 +12,16 @@ namespace {
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
-HostImage constant_image(uint32_t w, uint32_t h, uint32_t c, float v) { return HostImage(w, h, c, v); }
+HostImage constant_image(uint32_t w, uint32_t h, uint32_t c, float v) {
+    return HostImage(w, h, c, v);
+}
 
 TEST(ImageMetricsDisplay, AcesNarkowiczKnownValues) {
     EXPECT_EQ(aces_narkowicz(0.0f), 0.0f);
     EXPECT_NEAR(aces_narkowicz(1.0f), 2.54f / 3.16f, 1e-6f);  // (2.51 + 0.03) / (2.43 + 0.59 + 0.14)
     EXPECT_NEAR(aces_narkowicz(0.18f), 0.2668989f, 1e-6f);
     EXPECT_NEAR(aces_narkowicz(0.5f, 2.0f), aces_narkowicz(1.0f), 1e-7f);  // exposure multiplies
-    EXPECT_EQ(aces_narkowicz(1e6f), 1.0f);  // the curve tends to 2.51/2.43 > 1: clamped
+    EXPECT_EQ(aces_narkowicz(1e6f), 1.0f);                                 // the curve tends to 2.51/2.43 > 1: clamped
     EXPECT_EQ(aces_narkowicz(kInf), 1.0f);
     EXPECT_EQ(aces_narkowicz(kNaN), 0.0f);
     EXPECT_EQ(aces_narkowicz(-3.0f), 0.0f);

@@ -21,10 +21,10 @@ TEST(Result, ExceptionsMapToCodes) {
 }
 
 TEST(Result, EveryCodeHasAName) {
-    for (ErrorCode c : {ErrorCode::kInvalidArgument, ErrorCode::kNotFound, ErrorCode::kIoError, ErrorCode::kFormatError,
-                        ErrorCode::kUnsupported, ErrorCode::kVulkanError, ErrorCode::kCancelled, ErrorCode::kOutOfMemory,
-                        ErrorCode::kInvalidOperation, ErrorCode::kThresholdExceeded, ErrorCode::kDeviceLost,
-                        ErrorCode::kInternal}) {
+    for (ErrorCode c :
+         {ErrorCode::kInvalidArgument, ErrorCode::kNotFound, ErrorCode::kIoError, ErrorCode::kFormatError,
+          ErrorCode::kUnsupported, ErrorCode::kVulkanError, ErrorCode::kCancelled, ErrorCode::kOutOfMemory,
+          ErrorCode::kInvalidOperation, ErrorCode::kThresholdExceeded, ErrorCode::kDeviceLost, ErrorCode::kInternal}) {
         EXPECT_STRNE(himalaya::error_code_name(c), "unknown error");
     }
     EXPECT_STREQ(himalaya::error_code_name(ErrorCode::kInvalidOperation), "invalid operation");

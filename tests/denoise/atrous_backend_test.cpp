@@ -1,8 +1,8 @@
 // The atrous backend on a synthetic Monte-Carlo-like scene: quality gain, edge preservation,
 // NaN/Inf sanitising, determinism over thread counts, cancellation, aliasing and view formats.
-#include <himalaya/denoise/atrous_backend.h>
 #include <himalaya/base/half.h>
 #include <himalaya/base/image_metrics.h>
+#include <himalaya/denoise/atrous_backend.h>
 
 #include <gtest/gtest.h>
 
@@ -60,8 +60,8 @@ Scene make_scene(uint64_t seed = 7) {
             // The light is brighter left of the material edge (a shadow boundary along it), so
             // blur across the edge would show even after albedo demodulation. It varies smoothly
             // along y only: a ramp across the edge would bias any one-sided kernel there.
-            const float irradiance = (floor ? 0.6f : 1.0f) * (x < kEdgeX ? 1.5f : 0.6f) *
-                                     (0.5f + 1.0f * float(y) / kHeight);
+            const float irradiance =
+                (floor ? 0.6f : 1.0f) * (x < kEdgeX ? 1.5f : 0.6f) * (0.5f + 1.0f * float(y) / kHeight);
             float factor = 0.0f;
             for (int i = 0; i < 4; ++i) factor += -std::log(1.0f - rng.uniform());
             factor *= 0.25f;
@@ -110,8 +110,8 @@ TEST(AtrousBackend, BeatsTheNoisyInputByAWideMargin) {
     for (const auto& c : cases) {
         const HostImage filtered = run_atrous(s, c.aux);
         const ImageQuality q = measure_quality(filtered, s.clean);
-        std::printf("[atrous] %-20s PSNR %.2f -> %.2f dB, SSIM %.4f -> %.4f, relMSE %.4f -> %.4f\n", c.name,
-                    noisy.psnr, q.psnr, noisy.ssim, q.ssim, noisy.relative_mse, q.relative_mse);
+        std::printf("[atrous] %-20s PSNR %.2f -> %.2f dB, SSIM %.4f -> %.4f, relMSE %.4f -> %.4f\n", c.name, noisy.psnr,
+                    q.psnr, noisy.ssim, q.ssim, noisy.relative_mse, q.relative_mse);
         EXPECT_GT(q.psnr, noisy.psnr + c.min_gain_db) << c.name;
         EXPECT_GT(q.ssim, noisy.ssim + 0.2) << c.name;
         EXPECT_LT(q.relative_mse, noisy.relative_mse * 0.25) << c.name;
@@ -279,7 +279,7 @@ TEST(AtrousBackend, ReadsAndWritesEveryViewFormat) {
     auto albedo = pack(s.albedo, PixelFormat::kHalf4, 0, &r.albedo);    // RGBA16F, 8 B pixels
     auto normal = pack(s.normal, PixelFormat::kFloat3, 20, &r.normal);  // RGB32F, padded rows
     HostImage zero(kWidth, kHeight, 3);
-    auto output = pack(zero, PixelFormat::kHalf4, 16, &r.output);       // RGBA16F, padded rows
+    auto output = pack(zero, PixelFormat::kHalf4, 16, &r.output);  // RGBA16F, padded rows
     AtrousBackend backend;
     const Status st = backend.denoise(r, {});
     ASSERT_TRUE(st) << st.error().message;

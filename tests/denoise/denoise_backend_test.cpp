@@ -1,7 +1,7 @@
 // HostImageView load/store over every format and stride, request validation and the factory.
+#include <himalaya/base/half.h>
 #include <himalaya/denoise/backends.h>
 #include <himalaya/denoise/denoise_backend.h>
-#include <himalaya/base/half.h>
 #include <himalaya/denoise/oidn_backend.h>
 
 #include <gtest/gtest.h>
@@ -36,14 +36,16 @@ uint16_t read_half(const std::vector<unsigned char>& bytes, size_t offset) {
 }
 
 // Values exactly representable in binary16, distinct per pixel and channel.
-float test_value(uint32_t x, uint32_t y, uint32_t c) { return float(x) * 0.5f - float(y) * 2.0f + float(c) * 0.25f; }
+float test_value(uint32_t x, uint32_t y, uint32_t c) {
+    return float(x) * 0.5f - float(y) * 2.0f + float(c) * 0.25f;
+}
 
 TEST(DenoiseBackendView, LoadStoreEveryFormatAndStride) {
     const uint32_t w = 5, h = 3;
     const Layout layouts[] = {
-        {PixelFormat::kFloat3, 0, 0},  {PixelFormat::kFloat3, 16, 0},  {PixelFormat::kFloat3, 0, 72},
-        {PixelFormat::kFloat4, 0, 0},  {PixelFormat::kFloat4, 20, 112}, {PixelFormat::kHalf3, 0, 0},
-        {PixelFormat::kHalf3, 8, 48},  {PixelFormat::kHalf4, 0, 0},    {PixelFormat::kHalf4, 0, 48},
+        {PixelFormat::kFloat3, 0, 0}, {PixelFormat::kFloat3, 16, 0},   {PixelFormat::kFloat3, 0, 72},
+        {PixelFormat::kFloat4, 0, 0}, {PixelFormat::kFloat4, 20, 112}, {PixelFormat::kHalf3, 0, 0},
+        {PixelFormat::kHalf3, 8, 48}, {PixelFormat::kHalf4, 0, 0},     {PixelFormat::kHalf4, 0, 48},
     };
     for (const Layout& layout : layouts) {
         HostImageView view;

@@ -4,10 +4,10 @@
 // Races are made deterministic with an injected backend (DenoiserOptions::backend_factory) that
 // blocks until released or cancelled, and with frames whose submission waits on a host-signalled
 // "gate" semaphore, so the GPU work cannot finish before the test says so.
+#include <himalaya/base/host_image.h>
 #include <himalaya/denoise/backends.h>
 #include <himalaya/denoise/denoiser.h>
 #include <himalaya/graph/gpu_transfer.h>
-#include <himalaya/base/host_image.h>
 #include <himalaya/rhi/commands.h>
 #include <himalaya/rhi/image.h>
 
@@ -61,14 +61,14 @@ float normal_value(uint32_t x, uint32_t y, uint32_t c) {
 struct Probe {
     std::mutex mutex;
     std::condition_variable released_cv;
-    bool released = false;          // a blocking job returns (or finishes) once set
+    bool released = false;             // a blocking job returns (or finishes) once set
     std::vector<std::string> created;  // names the factory was asked for
 
-    std::atomic<bool> block{false};            // wait for `released` (or cancel) before filtering
-    std::atomic<bool> linger_on_cancel{false}; // after seeing cancel, still wait for `released`
-    std::atomic<bool> fail{false};             // return an error instead of filtering
+    std::atomic<bool> block{false};             // wait for `released` (or cancel) before filtering
+    std::atomic<bool> linger_on_cancel{false};  // after seeing cancel, still wait for `released`
+    std::atomic<bool> fail{false};              // return an error instead of filtering
     std::atomic<bool> factory_fails{false};
-    float scale = 2.0f;                        // output = scale * color
+    float scale = 2.0f;  // output = scale * color
 
     std::atomic<int> calls{0}, started{0}, cancelled{0}, completed{0}, alive{0}, aux_mismatches{0};
 
@@ -209,8 +209,9 @@ protected:
         denoise::DenoiserOptions options;
         options.backend.name = "probe";
         options.failure_backoff_s = 0.0;
-        options.backend_factory = [probe = probe_](const denoise::DenoiseBackendOptions& backend)
-            -> Result<std::unique_ptr<denoise::DenoiseBackend>> {
+        options.backend_factory =
+            [probe = probe_](
+                const denoise::DenoiseBackendOptions& backend) -> Result<std::unique_ptr<denoise::DenoiseBackend>> {
             {
                 const std::lock_guard lock(probe->mutex);
                 probe->created.push_back(backend.name);
@@ -271,7 +272,7 @@ protected:
 
     // Protocol step 1: request, readback pass, launch, signal in this frame's submit.
     denoise::TimelineSignal start_cycle(denoise::Denoiser& d, uint32_t generation, uint32_t samples = 4,
-                                          bool gated = false) {
+                                        bool gated = false) {
         auto accepted = d.request_denoise(generation, samples, kW, kH);
         EXPECT_TRUE(accepted && *accepted) << (accepted ? "refused" : accepted.error().message);
         EXPECT_EQ(d.state(), DenoiseState::kReadbackPending);
@@ -292,11 +293,10 @@ protected:
 
     // Protocol step 2 (after poll_upload_ready returned true): upload pass, then complete_upload.
     uint64_t upload_cycle(denoise::Denoiser& d, bool gated = false) {
-        const uint64_t value = frame(
-            [&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>&) {
-                EXPECT_TRUE(d.record_upload(graph, ids.denoised));
-            },
-            gated);
+        const uint64_t value =
+            frame([&](graph::RenderGraph& graph, const FrameIds& ids,
+                      std::vector<VkSemaphoreSubmitInfo>&) { EXPECT_TRUE(d.record_upload(graph, ids.denoised)); },
+                  gated);
         EXPECT_TRUE(d.complete_upload());
         EXPECT_EQ(d.state(), DenoiseState::kIdle);
         return value;
@@ -427,7 +427,8 @@ TEST_F(DenoiserTest, DenoiserIgnoresCallsInTheWrongState) {
     EXPECT_EQ(d.complete_upload().error().code, ErrorCode::kInvalidOperation);
     frame([&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>&) {
         const size_t passes = graph.pass_count();
-        EXPECT_EQ(d.record_readback(graph, ids.beauty, ids.albedo, ids.normal).error().code, ErrorCode::kInvalidOperation);
+        EXPECT_EQ(d.record_readback(graph, ids.beauty, ids.albedo, ids.normal).error().code,
+                  ErrorCode::kInvalidOperation);
         EXPECT_EQ(d.record_upload(graph, ids.denoised).error().code, ErrorCode::kInvalidOperation);
         EXPECT_EQ(graph.pass_count(), passes);
     });
@@ -445,7 +446,8 @@ TEST_F(DenoiserTest, DenoiserIgnoresCallsInTheWrongState) {
     ASSERT_TRUE(*d.request_denoise(1, 1, kW + 1, kH));
     frame([&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>&) {
         const size_t passes = graph.pass_count();
-        EXPECT_EQ(d.record_readback(graph, ids.beauty, ids.albedo, ids.normal).error().code, ErrorCode::kInvalidArgument);
+        EXPECT_EQ(d.record_readback(graph, ids.beauty, ids.albedo, ids.normal).error().code,
+                  ErrorCode::kInvalidArgument);
         EXPECT_EQ(graph.pass_count(), passes);
     });
     EXPECT_EQ(d.state(), DenoiseState::kIdle);
@@ -520,7 +522,8 @@ TEST_F(DenoiserTest, DenoiserDiscardsAStaleResult) {
     EXPECT_EQ(d.state(), DenoiseState::kIdle);
     frame([&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>&) {
         const size_t passes = graph.pass_count();
-        EXPECT_EQ(d.record_upload(graph, ids.denoised).error().code, ErrorCode::kInvalidOperation);  // the result is gone
+        EXPECT_EQ(d.record_upload(graph, ids.denoised).error().code,
+                  ErrorCode::kInvalidOperation);  // the result is gone
         EXPECT_EQ(graph.pass_count(), passes);
     });
     ASSERT_TRUE(ctx().wait_idle());

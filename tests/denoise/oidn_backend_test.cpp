@@ -72,7 +72,8 @@ protected:
         for (const std::string& line : lines) {
             const size_t found = log.find(line + "\n", at);
             if (found == std::string::npos) {
-                return ::testing::AssertionFailure() << "'" << line << "' missing after offset " << at << " in:\n" << log;
+                return ::testing::AssertionFailure() << "'" << line << "' missing after offset " << at << " in:\n"
+                                                     << log;
             }
             at = found + line.size();
         }
@@ -105,29 +106,30 @@ TEST_F(OidnBackendTest, CallOrderLayoutsAndParameters) {
     control.progress = [&](float f) { progress.push_back(f); };
     const Status st = backend->denoise(request_, control);
     ASSERT_TRUE(st) << st.error().message;
-    EXPECT_TRUE(in_order(log(), {
-                                    "oidnNewDevice type=0",
-                                    "oidnSetDeviceInt numThreads=3",
-                                    "oidnCommitDevice",
-                                    "oidnGetDeviceError -> 0",
-                                    "oidnNewFilter RT",
-                                    "oidnSetSharedFilterImage color format=3 size=8x6 offset=0 pixelStride=16 rowStride=128",
-                                    "oidnSetSharedFilterImage albedo format=259 size=8x6 offset=0 pixelStride=8 rowStride=64",
-                                    "oidnSetSharedFilterImage normal format=259 size=8x6 offset=0 pixelStride=8 rowStride=64",
-                                    "oidnSetSharedFilterImage output format=3 size=8x6 offset=0 pixelStride=16 rowStride=128",
-                                    "oidnSetFilterBool hdr=1",
-                                    "oidnSetFilterBool srgb=0",
-                                    "oidnSetFilterBool cleanAux=1",
-                                    "oidnSetFilterInt quality=5",
-                                    "oidnSetFilterFloat inputScale=2.5",
-                                    "oidnSetFilterInt maxMemoryMB=512",
-                                    "oidnSetFilterProgressMonitorFunction set",
-                                    "oidnCommitFilter",
-                                    "oidnGetDeviceError -> 0",
-                                    "oidnExecuteFilter",
-                                    "oidnGetDeviceError -> 0",
-                                    "oidnSetFilterProgressMonitorFunction cleared",
-                                }));
+    EXPECT_TRUE(
+        in_order(log(), {
+                            "oidnNewDevice type=0",
+                            "oidnSetDeviceInt numThreads=3",
+                            "oidnCommitDevice",
+                            "oidnGetDeviceError -> 0",
+                            "oidnNewFilter RT",
+                            "oidnSetSharedFilterImage color format=3 size=8x6 offset=0 pixelStride=16 rowStride=128",
+                            "oidnSetSharedFilterImage albedo format=259 size=8x6 offset=0 pixelStride=8 rowStride=64",
+                            "oidnSetSharedFilterImage normal format=259 size=8x6 offset=0 pixelStride=8 rowStride=64",
+                            "oidnSetSharedFilterImage output format=3 size=8x6 offset=0 pixelStride=16 rowStride=128",
+                            "oidnSetFilterBool hdr=1",
+                            "oidnSetFilterBool srgb=0",
+                            "oidnSetFilterBool cleanAux=1",
+                            "oidnSetFilterInt quality=5",
+                            "oidnSetFilterFloat inputScale=2.5",
+                            "oidnSetFilterInt maxMemoryMB=512",
+                            "oidnSetFilterProgressMonitorFunction set",
+                            "oidnCommitFilter",
+                            "oidnGetDeviceError -> 0",
+                            "oidnExecuteFilter",
+                            "oidnGetDeviceError -> 0",
+                            "oidnSetFilterProgressMonitorFunction cleared",
+                        }));
     // The stub writes 0.5 x color in place of a denoised image; alpha is set to 1.
     for (size_t p = 0; p < size_t(kW) * kH; ++p) {
         for (size_t c = 0; c < 3; ++c) EXPECT_EQ(output_[p * 4 + c], 0.5f * color_[p * 4 + c]);
@@ -149,10 +151,11 @@ TEST_F(OidnBackendTest, CallOrderLayoutsAndParameters) {
     request_.clean_aux = false;
     request_.input_scale = std::numeric_limits<float>::quiet_NaN();
     ASSERT_TRUE(backend->denoise(request_, {}));
-    EXPECT_TRUE(in_order(log(), {"oidnReleaseFilter", "oidnNewFilter RT",
-                                 "oidnSetSharedFilterImage color format=3 size=8x6 offset=0 pixelStride=16 rowStride=128",
-                                 "oidnSetFilterBool hdr=0", "oidnSetFilterBool srgb=1", "oidnSetFilterBool cleanAux=0",
-                                 "oidnSetFilterFloat inputScale=nan"}));
+    EXPECT_TRUE(
+        in_order(log(), {"oidnReleaseFilter", "oidnNewFilter RT",
+                         "oidnSetSharedFilterImage color format=3 size=8x6 offset=0 pixelStride=16 rowStride=128",
+                         "oidnSetFilterBool hdr=0", "oidnSetFilterBool srgb=1", "oidnSetFilterBool cleanAux=0",
+                         "oidnSetFilterFloat inputScale=nan"}));
     EXPECT_EQ(log().find("albedo"), std::string::npos);
 
     backend.reset();
@@ -168,7 +171,8 @@ TEST_F(OidnBackendTest, HalfOutputAndInPlace) {
     EXPECT_NE(log().find("output format=259 size=8x6 offset=0 pixelStride=8 rowStride=80"), std::string::npos);
     for (uint32_t y = 0; y < kH; ++y) {
         for (uint32_t x = 0; x < kW; ++x) {
-            for (uint32_t c = 0; c < 3; ++c) EXPECT_EQ(request_.output.load(x, y, c), 0.5f * request_.color.load(x, y, c));
+            for (uint32_t c = 0; c < 3; ++c)
+                EXPECT_EQ(request_.output.load(x, y, c), 0.5f * request_.color.load(x, y, c));
         }
     }
 
@@ -256,8 +260,8 @@ TEST(OidnBackendLibrary, MissingLibraryOrSymbolsIsNotFound) {
     auto r = create_oidn_backend({});
     ASSERT_FALSE(r);
     EXPECT_EQ(r.error().code, ErrorCode::kNotFound);
-    EXPECT_EQ(r.error().message.rfind("OIDN not available: /nonexistent/libOpenImageDenoise.so.2 not found (dlopen: ", 0),
-              0u)
+    EXPECT_EQ(
+        r.error().message.rfind("OIDN not available: /nonexistent/libOpenImageDenoise.so.2 not found (dlopen: ", 0), 0u)
         << r.error().message;
 
     setenv(kOidnLibraryEnv, "libm.so.6", 1);  // loads, but is not OIDN

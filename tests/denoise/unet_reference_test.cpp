@@ -35,10 +35,18 @@ std::vector<LayerSpec> layers_of(std::string_view variant, uint32_t ic) {
     return layers ? std::move(*layers) : std::vector<LayerSpec>{};
 }
 
-std::vector<LayerSpec> unet(uint32_t ic) { return layers_of("unet", ic); }
-std::vector<LayerSpec> unet_small(uint32_t ic) { return layers_of("unet_small", ic); }
-std::vector<LayerSpec> unet_large(uint32_t ic) { return layers_of("unet_large", ic); }
-std::vector<LayerSpec> unet_xl(uint32_t ic) { return layers_of("unet_xl", ic); }
+std::vector<LayerSpec> unet(uint32_t ic) {
+    return layers_of("unet", ic);
+}
+std::vector<LayerSpec> unet_small(uint32_t ic) {
+    return layers_of("unet_small", ic);
+}
+std::vector<LayerSpec> unet_large(uint32_t ic) {
+    return layers_of("unet_large", ic);
+}
+std::vector<LayerSpec> unet_xl(uint32_t ic) {
+    return layers_of("unet_xl", ic);
+}
 
 // Random He-scaled (uniform) weights in PyTorch state_dict order (weight, then bias, per layer).
 void write_weights(const std::filesystem::path& path, const std::vector<LayerSpec>& layers, uint32_t seed,
@@ -99,7 +107,7 @@ struct Case {
     PixelFormat color_format = PixelFormat::kFloat3;
     PixelFormat aux_format = PixelFormat::kFloat3;
     PixelFormat output_format = PixelFormat::kFloat3;
-    bool in_place = false;    // output aliases color (color_format must be a float format)
+    bool in_place = false;  // output aliases color (color_format must be a float format)
     uint32_t min_tile = 0;
     size_t max_memory_mb = 0;
     size_t expect_tiles = 1;
@@ -436,7 +444,9 @@ struct Job {
     DenoiseRequest request;
 
     explicit Job(uint32_t channels, uint32_t w = 64, uint32_t h = 48)
-        : color(w, h, PixelFormat::kFloat4), albedo(w, h, PixelFormat::kFloat4), normal(w, h, PixelFormat::kFloat4),
+        : color(w, h, PixelFormat::kFloat4),
+          albedo(w, h, PixelFormat::kFloat4),
+          normal(w, h, PixelFormat::kFloat4),
           output(w, h, PixelFormat::kFloat4) {
         std::mt19937 rng(11);
         std::uniform_real_distribution<float> u(0.0f, 1.0f);

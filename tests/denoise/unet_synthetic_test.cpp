@@ -24,7 +24,11 @@ struct Planes {
     std::vector<float> color, albedo, normal, output;
 
     Planes(uint32_t w, uint32_t h)
-        : width(w), height(h), color(size_t(w) * h * 3), albedo(color.size()), normal(color.size()),
+        : width(w),
+          height(h),
+          color(size_t(w) * h * 3),
+          albedo(color.size()),
+          normal(color.size()),
           output(color.size(), -1.0f) {
         for (size_t i = 0; i < color.size(); ++i) {
             color[i] = 0.5f + 0.4f * std::sin(0.37f * float(i));

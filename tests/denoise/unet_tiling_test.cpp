@@ -56,11 +56,9 @@ TEST(UnetTiling, OidnTableWithTheDefaultCap) {
         uint32_t w, h, overlap, tile_w, tile_h, count_x, count_y;
     };
     const Case cases[] = {
-        {1920, 1080, 96, 1920, 1088, 1, 1},   {2560, 1440, 96, 2560, 1440, 1, 1},
-        {3840, 2160, 96, 2016, 2160, 2, 1},   {3840, 2160, 112, 2032, 2160, 2, 1},
-        {4096, 4096, 96, 2144, 2144, 2, 2},   {4096, 4096, 112, 2160, 2160, 2, 2},
-        {7680, 4320, 96, 2064, 2256, 4, 2},   {7680, 4320, 112, 2096, 1600, 4, 3},
-        {1920, 1080, 112, 1920, 1088, 1, 1},
+        {1920, 1080, 96, 1920, 1088, 1, 1},  {2560, 1440, 96, 2560, 1440, 1, 1},  {3840, 2160, 96, 2016, 2160, 2, 1},
+        {3840, 2160, 112, 2032, 2160, 2, 1}, {4096, 4096, 96, 2144, 2144, 2, 2},  {4096, 4096, 112, 2160, 2160, 2, 2},
+        {7680, 4320, 96, 2064, 2256, 4, 2},  {7680, 4320, 112, 2096, 1600, 4, 3}, {1920, 1080, 112, 1920, 1088, 1, 1},
     };
     for (const Case& c : cases) {
         SCOPED_TRACE(std::to_string(c.w) + "x" + std::to_string(c.h) + " overlap " + std::to_string(c.overlap));
@@ -155,8 +153,7 @@ TEST(UnetWeights, PicksFromAFolderOfOidnWeights) {
     const auto dir = test::output_dir();
     for (const char* name : {"rt_hdr", "rt_hdr_small", "rt_hdr_alb", "rt_hdr_alb_small", "rt_hdr_alb_nrm",
                              "rt_hdr_alb_nrm_small", "rt_hdr_calb_cnrm", "rt_hdr_calb_cnrm_small",
-                             "rt_hdr_calb_cnrm_large", "rt_ldr", "rt_ldr_alb", "rt_ldr_alb_nrm",
-                             "rt_ldr_calb_cnrm"}) {
+                             "rt_hdr_calb_cnrm_large", "rt_ldr", "rt_ldr_alb", "rt_ldr_alb_nrm", "rt_ldr_calb_cnrm"}) {
         std::ofstream(dir / (std::string(name) + ".tza")) << "x";
     }
     using Q = DenoiseQuality;

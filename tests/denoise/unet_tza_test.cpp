@@ -36,7 +36,9 @@ uint64_t get_u64(const std::vector<uint8_t>& b, size_t at) {
 }
 
 // Offset of the first table entry (after the u32 count).
-size_t first_entry(const std::vector<uint8_t>& b) { return size_t(get_u64(b, 4)) + 4; }
+size_t first_entry(const std::vector<uint8_t>& b) {
+    return size_t(get_u64(b, 4)) + 4;
+}
 
 void expect_format_error(std::vector<uint8_t> bytes, const std::string& needle) {
     auto archive = TzaArchive::parse(std::move(bytes), "w.tza");

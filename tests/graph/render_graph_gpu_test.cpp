@@ -33,16 +33,18 @@ protected:
     void SetUp() override {
         test::GpuTest::SetUp();
         if (!ctx_) return;
-        auto img = rhi::Image::create(ctx(), {kSize, kSize, VK_FORMAT_R32_UINT,
-                                              VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT, "image"});
-        auto src = rhi::Buffer::create(ctx(), {kSize * kSize * 4, VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
-                                               rhi::MemoryUsage::kGpuOnly, "source"});
+        auto img =
+            rhi::Image::create(ctx(), {kSize, kSize, VK_FORMAT_R32_UINT,
+                                       VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT, "image"});
+        auto src = rhi::Buffer::create(
+            ctx(), {kSize * kSize * 4, VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
+                    rhi::MemoryUsage::kGpuOnly, "source"});
         ASSERT_TRUE(img && src);
         image_ = std::move(*img);
         source_ = std::move(*src);
         for (auto& rb : readback_) {
-            auto b = rhi::Buffer::create(ctx(), {kSize * kSize * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT,
-                                                 rhi::MemoryUsage::kGpuToCpu, "readback"});
+            auto b = rhi::Buffer::create(
+                ctx(), {kSize * kSize * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT, rhi::MemoryUsage::kGpuToCpu, "readback"});
             ASSERT_TRUE(b);
             rb = std::move(*b);
         }
@@ -59,7 +61,9 @@ protected:
         for (auto& rb : readback_) rb.reset();
         test::GpuTest::TearDown();
     }
-    graph::ImportedImage imported() const { return {image_.handle(), VK_NULL_HANDLE, image_.format(), image_.extent()}; }
+    graph::ImportedImage imported() const {
+        return {image_.handle(), VK_NULL_HANDLE, image_.format(), image_.extent()};
+    }
 
     rhi::Image image_;
     rhi::Buffer source_;
@@ -76,14 +80,21 @@ TEST_F(RenderGraphGpu, ReadAfterWriteChainToTheHost) {
     graph.add_pass("fill").use(src, Use::kTransferDst).execute([&](VkCommandBuffer cmd) {
         vkCmdFillBuffer(cmd, source_.handle(), 0, VK_WHOLE_SIZE, 7u);
     });
-    graph.add_pass("to image").use(src, Use::kTransferSrc).use(img, Use::kTransferDst).execute([&](VkCommandBuffer cmd) {
-        const VkBufferImageCopy r = whole_image();
-        vkCmdCopyBufferToImage(cmd, source_.handle(), image_.handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &r);
-    });
-    graph.add_pass("to readback").use(img, Use::kTransferSrc).use(rb, Use::kTransferDst).execute([&](VkCommandBuffer cmd) {
-        const VkBufferImageCopy r = whole_image();
-        vkCmdCopyImageToBuffer(cmd, image_.handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback_[0].handle(), 1, &r);
-    });
+    graph.add_pass("to image")
+        .use(src, Use::kTransferSrc)
+        .use(img, Use::kTransferDst)
+        .execute([&](VkCommandBuffer cmd) {
+            const VkBufferImageCopy r = whole_image();
+            vkCmdCopyBufferToImage(cmd, source_.handle(), image_.handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &r);
+        });
+    graph.add_pass("to readback")
+        .use(img, Use::kTransferSrc)
+        .use(rb, Use::kTransferDst)
+        .execute([&](VkCommandBuffer cmd) {
+            const VkBufferImageCopy r = whole_image();
+            vkCmdCopyImageToBuffer(cmd, image_.handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback_[0].handle(), 1,
+                                   &r);
+        });
     graph.add_pass("host").use(rb, Use::kHostRead);
     ASSERT_TRUE(graph.compile());
     EXPECT_EQ(graph.barriers_before(1).size(), 2u);  // source RAW + image UNDEFINED→TRANSFER_DST
@@ -109,7 +120,8 @@ TEST_F(RenderGraphGpu, WriteAfterReadWaitsForTheReader) {
     auto copy = [&](uint32_t i) {
         return [this, i](VkCommandBuffer cmd) {
             const VkBufferImageCopy r = whole_image();
-            vkCmdCopyImageToBuffer(cmd, image_.handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback_[i].handle(), 1, &r);
+            vkCmdCopyImageToBuffer(cmd, image_.handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback_[i].handle(), 1,
+                                   &r);
         };
     };
     graph.add_pass("clear 1").use(img, Use::kTransferDst).execute(clear(1));
@@ -133,18 +145,22 @@ TEST_F(RenderGraphGpu, StateCarriedAcrossFramesInFlight) {
         graph.reset();
         const uint32_t slot = frame % 4;
         const auto img = graph.import_image("image", imported(), image_state_);  // contents carried
-        const auto rb = graph.import_buffer("readback", readback_[slot].handle(), readback_[slot].size(),
-                                            readback_state_[slot]);
+        const auto rb =
+            graph.import_buffer("readback", readback_[slot].handle(), readback_[slot].size(), readback_state_[slot]);
         graph.add_pass("clear").use(img, Use::kTransferDst).execute([&, frame](VkCommandBuffer c) {
             VkClearColorValue v{};
             v.uint32[0] = 100 + frame;
             const VkImageSubresourceRange range{VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
             vkCmdClearColorImage(c, image_.handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &v, 1, &range);
         });
-        graph.add_pass("read").use(img, Use::kTransferSrc).use(rb, Use::kTransferDst).execute([&, slot](VkCommandBuffer c) {
-            const VkBufferImageCopy r = whole_image();
-            vkCmdCopyImageToBuffer(c, image_.handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback_[slot].handle(), 1, &r);
-        });
+        graph.add_pass("read")
+            .use(img, Use::kTransferSrc)
+            .use(rb, Use::kTransferDst)
+            .execute([&, slot](VkCommandBuffer c) {
+                const VkBufferImageCopy r = whole_image();
+                vkCmdCopyImageToBuffer(c, image_.handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
+                                       readback_[slot].handle(), 1, &r);
+            });
         graph.add_pass("host").use(rb, Use::kHostRead);
         ASSERT_TRUE(graph.compile());
         if (frame > 0) {

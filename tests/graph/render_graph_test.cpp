@@ -18,7 +18,9 @@ ImportedImage fake_image(uintptr_t id) {
     return img;
 }
 
-VkBuffer fake_buffer(uintptr_t id) { return reinterpret_cast<VkBuffer>(id); }
+VkBuffer fake_buffer(uintptr_t id) {
+    return reinterpret_cast<VkBuffer>(id);
+}
 
 }  // namespace
 

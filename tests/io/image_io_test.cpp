@@ -87,7 +87,9 @@ void expect_near_half(const HostImage& expected, const HostImage& actual) {
 }
 
 // Value of channel `k` of a synthetic EXR at (x, y): exact in half precision.
-float channel_value(int k, int x, int y) { return float(k) + 0.5f * float(x) + 0.25f * float(y); }
+float channel_value(int k, int x, int y) {
+    return float(k) + 0.5f * float(x) + 0.25f * float(y);
+}
 
 struct ExrChannel {
     std::string name;
@@ -164,11 +166,16 @@ void expect_channels(const HostImage& image, uint32_t w, uint32_t h, const std::
 
 // Blender's multilayer channel names for view layer `view`, values 0..10 by channel.
 std::vector<ExrChannel> blender_channels(const std::string& view, int offset = 0) {
-    return {{view + ".Combined.R", offset + 0},          {view + ".Combined.G", offset + 1},
-            {view + ".Combined.B", offset + 2},          {view + ".Combined.A", offset + 3},
-            {view + ".Denoising Albedo.R", offset + 4},  {view + ".Denoising Albedo.G", offset + 5},
-            {view + ".Denoising Albedo.B", offset + 6},  {view + ".Denoising Normal.X", offset + 7},
-            {view + ".Denoising Normal.Y", offset + 8},  {view + ".Denoising Normal.Z", offset + 9},
+    return {{view + ".Combined.R", offset + 0},
+            {view + ".Combined.G", offset + 1},
+            {view + ".Combined.B", offset + 2},
+            {view + ".Combined.A", offset + 3},
+            {view + ".Denoising Albedo.R", offset + 4},
+            {view + ".Denoising Albedo.G", offset + 5},
+            {view + ".Denoising Albedo.B", offset + 6},
+            {view + ".Denoising Normal.X", offset + 7},
+            {view + ".Denoising Normal.Y", offset + 8},
+            {view + ".Denoising Normal.Z", offset + 9},
             {view + ".Depth.Z", offset + 10}};
 }
 
@@ -178,7 +185,9 @@ void expect_error(const himalaya::Error& error, ErrorCode code, const fs::path& 
     EXPECT_EQ(error.message.find('\n'), std::string::npos) << error.message;
 }
 
-std::string pfm_bytes(const std::string& header, size_t floats) { return header + std::string(floats * 4, '\0'); }
+std::string pfm_bytes(const std::string& header, size_t floats) {
+    return header + std::string(floats * 4, '\0');
+}
 
 }  // namespace
 
@@ -235,8 +244,7 @@ TEST(ImageIo, ExrDataWindowWithOffsetOrigin) {
     for (size_t i = 0; i < rgb.size(); ++i) rgb[i] = float(i);
     Imf::FrameBuffer fb;
     for (int c = 0; c < 3; ++c) {
-        fb.insert(std::string(1, "RGB"[c]),
-                  Imf::Slice::Make(Imf::FLOAT, rgb.data() + c, header.dataWindow(), 12, 48));
+        fb.insert(std::string(1, "RGB"[c]), Imf::Slice::Make(Imf::FLOAT, rgb.data() + c, header.dataWindow(), 12, 48));
     }
     {
         Imf::OutputFile out(path.c_str(), header);
@@ -259,8 +267,8 @@ TEST(ImageIo, ExrTiledFileIsRead) {
     for (int c = 0; c < 3; ++c) {
         const std::string name(1, "RGB"[c]);
         header.channels().insert(name, Imf::Channel(Imf::FLOAT));
-        fb.insert(name, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(const_cast<float*>(image.pixels.data() + c)),
-                                   12, 60));
+        fb.insert(name,
+                  Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(const_cast<float*>(image.pixels.data() + c)), 12, 60));
     }
     {
         Imf::TiledOutputFile out(path.c_str(), header);
@@ -288,9 +296,9 @@ TEST(ImageIo, BlenderSinglePartMultilayer) {
                                                "ViewLayer.Denoising Normal", "ViewLayer.Depth"}));
     for (const ExrLayer& layer : info->layers) {
         if (layer.name == "ViewLayer.Denoising Normal") {
-            EXPECT_EQ(layer.channels, (std::vector<std::string>{"ViewLayer.Denoising Normal.X",
-                                                                "ViewLayer.Denoising Normal.Y",
-                                                                "ViewLayer.Denoising Normal.Z"}));
+            EXPECT_EQ(layer.channels,
+                      (std::vector<std::string>{"ViewLayer.Denoising Normal.X", "ViewLayer.Denoising Normal.Y",
+                                                "ViewLayer.Denoising Normal.Z"}));
         }
     }
 
@@ -322,14 +330,15 @@ TEST(ImageIo, BlenderMultiPartMultilayer) {
                      {"ViewLayer.Denoising Albedo", {{"R", 4}, {"G", 5}, {"B", 6}}},
                      // channel names that already carry the part's name are not prefixed twice
                      {"ViewLayer.Denoising Normal",
-                      {{"ViewLayer.Denoising Normal.X", 7}, {"ViewLayer.Denoising Normal.Y", 8},
+                      {{"ViewLayer.Denoising Normal.X", 7},
+                       {"ViewLayer.Denoising Normal.Y", 8},
                        {"ViewLayer.Denoising Normal.Z", 9}}}});
     auto info = read_exr_info(path);
     ASSERT_TRUE(info) << info.error().message;
     ASSERT_EQ(info->layers.size(), 3u);
     EXPECT_EQ(info->layers[0].name, "ViewLayer.Combined");
     EXPECT_EQ(info->layers[0].channels, (std::vector<std::string>{"ViewLayer.Combined.R", "ViewLayer.Combined.G",
-                                                                   "ViewLayer.Combined.B", "ViewLayer.Combined.A"}));
+                                                                  "ViewLayer.Combined.B", "ViewLayer.Combined.A"}));
     EXPECT_EQ(info->layers[2].name, "ViewLayer.Denoising Normal");
 
     auto albedo = read_exr_layer(path, "ViewLayer.Denoising Albedo");
@@ -357,8 +366,12 @@ TEST(ImageIo, DenoiseInputsOfAPlainRgbExrHaveNoAux) {
 TEST(ImageIo, DenoiseInputsWithoutAuxPassesAndWithNoisyImage) {
     const fs::path path = himalaya::test::output_dir() / "noisy.exr";
     write_exr_channels(path, 2, 2,
-                       {{"V.Combined.R", 0}, {"V.Combined.G", 1}, {"V.Combined.B", 2},
-                        {"V.Noisy Image.R", 3}, {"V.Noisy Image.G", 4}, {"V.Noisy Image.B", 5}});
+                       {{"V.Combined.R", 0},
+                        {"V.Combined.G", 1},
+                        {"V.Combined.B", 2},
+                        {"V.Noisy Image.R", 3},
+                        {"V.Noisy Image.G", 4},
+                        {"V.Noisy Image.B", 5}});
     auto inputs = read_denoise_inputs(path);
     ASSERT_TRUE(inputs) << inputs.error().message;
     expect_channels(inputs->color, 2, 2, {3, 4, 5});  // the un-denoised beauty wins
@@ -510,8 +523,12 @@ TEST(ImageIo, PngRoundTripIsExact) {
 TEST(ImageIo, PngWriteClampsRoundsAndZeroesNaN) {
     const fs::path path = himalaya::test::output_dir() / "clamp.png";
     HostImage image(2, 1, 3);
-    image.pixels = {-1.0f, std::numeric_limits<float>::quiet_NaN(), 2.0f,
-                    0.5f, 1.0f / 255.0f * 0.49f, std::numeric_limits<float>::infinity()};
+    image.pixels = {-1.0f,
+                    std::numeric_limits<float>::quiet_NaN(),
+                    2.0f,
+                    0.5f,
+                    1.0f / 255.0f * 0.49f,
+                    std::numeric_limits<float>::infinity()};
     ASSERT_TRUE(write_image(path, image));
     auto read = read_image(path);
     ASSERT_TRUE(read) << read.error().message;
@@ -564,8 +581,8 @@ TEST(ImageIo, PngReads16BitPaletteAndGrayAlpha) {
         png.colormap_entries = 2;
         const std::vector<uint8_t> colormap{255, 0, 0, 255, 0, 51, 0, 102};
         const std::vector<uint8_t> indices{1, 0};
-        ASSERT_TRUE(png_image_write_to_file(&png, (dir / "palette.png").c_str(), 0, indices.data(), 0,
-                                            colormap.data()));
+        ASSERT_TRUE(
+            png_image_write_to_file(&png, (dir / "palette.png").c_str(), 0, indices.data(), 0, colormap.data()));
         auto read = read_image(dir / "palette.png");
         ASSERT_TRUE(read) << read.error().message;
         ASSERT_EQ(read->channels, 4u);

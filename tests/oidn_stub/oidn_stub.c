@@ -84,13 +84,17 @@ static void set_error(StubDevice* device, int code, const char* message) {
 }
 
 /* Test-side entry points. */
-const char* stub_call_log(void) { return g_log; }
+const char* stub_call_log(void) {
+    return g_log;
+}
 void stub_reset(void) {
     g_log_length = 0;
     g_log[0] = '\0';
     g_global_error = kErrorNone;
 }
-int stub_live_objects(void) { return g_live_objects; }
+int stub_live_objects(void) {
+    return g_live_objects;
+}
 
 /* Device. */
 void* oidnNewDevice(int type) {
@@ -155,12 +159,11 @@ void oidnReleaseFilter(void* handle) {
     }
 }
 
-void oidnSetSharedFilterImage(void* handle, const char* name, void* ptr, int format, size_t width,
-                              size_t height, size_t byte_offset, size_t pixel_byte_stride,
-                              size_t row_byte_stride) {
+void oidnSetSharedFilterImage(void* handle, const char* name, void* ptr, int format, size_t width, size_t height,
+                              size_t byte_offset, size_t pixel_byte_stride, size_t row_byte_stride) {
     StubFilter* filter = handle;
-    log_call("oidnSetSharedFilterImage %s format=%d size=%zux%zu offset=%zu pixelStride=%zu rowStride=%zu",
-             name, format, width, height, byte_offset, pixel_byte_stride, row_byte_stride);
+    log_call("oidnSetSharedFilterImage %s format=%d size=%zux%zu offset=%zu pixelStride=%zu rowStride=%zu", name,
+             format, width, height, byte_offset, pixel_byte_stride, row_byte_stride);
     StubImage* image = NULL;
     if (strcmp(name, "color") == 0) image = &filter->color;
     if (strcmp(name, "albedo") == 0) image = &filter->albedo;
@@ -293,7 +296,7 @@ static uint16_t float_to_half(float f) {
     if (f >= 65520.0f) return sign | 0x7c00;
     if (f < ldexpf(1.0f, -14)) return sign | (uint16_t)lrintf(f * ldexpf(1.0f, 24));
     int exponent;
-    const float m = frexpf(f, &exponent); /* f = m * 2^exponent, m in [0.5, 1) */
+    const float m = frexpf(f, &exponent);  /* f = m * 2^exponent, m in [0.5, 1) */
     long mantissa = lrintf(ldexpf(m, 11)); /* 1024..2048 */
     if (mantissa == 2048) {
         mantissa = 1024;

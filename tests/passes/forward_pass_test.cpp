@@ -1,12 +1,12 @@
 // ForwardPass on lavapipe: the built-in scenes render sensibly (range, wall colours, emitter,
 // background), single pixels match a CPU reference of forward.frag written independently of it,
 // textures and debug modes behave, and recording across both frame-in-flight slots stays silent.
-#include <himalaya/scene/builtin_scenes.h>
 #include <himalaya/graph/frame_resources.h>
 #include <himalaya/graph/gpu_transfer.h>
 #include <himalaya/io/image_io.h>
 #include <himalaya/passes/forward_pass.h>
 #include <himalaya/rhi/commands.h>
+#include <himalaya/scene/builtin_scenes.h>
 
 #include "support/gpu_fixture.h"
 #include "support/test_paths.h"
@@ -51,7 +51,9 @@ void expect_near_rgb(const glm::dvec3& got, const glm::dvec3& want, double rel, 
 
 // --- CPU reference of forward.frag, in double precision ----------------------------------------
 
-double srgb_to_linear(double c) { return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4); }
+double srgb_to_linear(double c) {
+    return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);
+}
 
 glm::dvec3 fresnel(const glm::dvec3& f0, double f90, double cos_theta) {
     return f0 + (glm::dvec3(f90) - f0) * std::pow(1.0 - std::clamp(cos_theta, 0.0, 1.0), 5.0);
@@ -62,7 +64,9 @@ double ggx(double n_h, double a) {
     return a * a / (kPi * d * d);
 }
 
-double smith(double n_x, double a) { return 2.0 * n_x / (n_x + std::sqrt(a * a + (1.0 - a * a) * n_x * n_x)); }
+double smith(double n_x, double a) {
+    return 2.0 * n_x / (n_x + std::sqrt(a * a + (1.0 - a * a) * n_x * n_x));
+}
 
 // Karis 2014 analytic fit of the GGX split-sum albedo.
 glm::dvec3 specular_albedo(const glm::dvec3& f0, double f90, double roughness, double n_v) {
@@ -75,11 +79,11 @@ glm::dvec3 specular_albedo(const glm::dvec3& f0, double f90, double roughness, d
 }
 
 struct Shading {
-    glm::dvec3 diffuse{0.0};     // Lambertian albedo
+    glm::dvec3 diffuse{0.0};  // Lambertian albedo
     glm::dvec3 f0{0.04};
-    double f90 = 1.0;            // 1 for metals, the specular factor for dielectrics
-    double alpha = 1.0;          // GGX alpha
-    double roughness = 1.0;      // perceptual
+    double f90 = 1.0;        // 1 for metals, the specular factor for dielectrics
+    double alpha = 1.0;      // GGX alpha
+    double roughness = 1.0;  // perceptual
     glm::dvec3 emission{0.0};
 };
 
@@ -291,10 +295,10 @@ protected:
         EXPECT_TRUE(pass) << pass.error().message;
         if (!pass) return false;
         pass_ = std::move(*pass);
-        auto color = rhi::Image::create(ctx(), {width, height, kColorFormat,
-                                                VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT |
-                                                    VK_IMAGE_USAGE_SAMPLED_BIT,
-                                                "hdr_color"});
+        auto color = rhi::Image::create(
+            ctx(), {width, height, kColorFormat,
+                    VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_SAMPLED_BIT,
+                    "hdr_color"});
         const VkImageUsageFlags depth_usage = VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT;
         auto depth = rhi::Image::create(ctx(), {width, height, kDepthFormat, depth_usage, "depth"});
         EXPECT_TRUE(color && depth);
@@ -318,7 +322,7 @@ protected:
         const graph::ImportOptions discard{false, std::nullopt};
         const graph::ImageId color = graph.import_image("hdr_color", color_image(), color_state_, discard);
         const graph::ImportedImage depth_image{depth_.handle(), depth_.view(), kDepthFormat, depth_.extent(),
-                                                   VK_IMAGE_ASPECT_DEPTH_BIT};
+                                               VK_IMAGE_ASPECT_DEPTH_BIT};
         const graph::ImageId depth = graph.import_image("depth", depth_image, depth_state_, discard);
         frame.hdr_color = color;
         pass_->record(graph, frame, color, depth);

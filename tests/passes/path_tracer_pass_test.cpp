@@ -1,9 +1,9 @@
 // The path tracer on lavapipe: energy (white furnace), determinism, auxiliary accumulation.
-#include <himalaya/scene/builtin_scenes.h>
 #include <himalaya/graph/frame_resources.h>
 #include <himalaya/graph/gpu_transfer.h>
 #include <himalaya/passes/path_tracer_pass.h>
 #include <himalaya/rhi/commands.h>
+#include <himalaya/scene/builtin_scenes.h>
 
 #include "support/gpu_fixture.h"
 
@@ -24,8 +24,8 @@ struct PtImages {
 class ReferenceViewTest : public test::GpuTest {
 protected:
     // Traces `spp` samples of `scene` at w x h and returns the three images.
-    void trace(const scene::Scene& scene, uint32_t w, uint32_t h, uint32_t spp, uint32_t seed,
-               base::HostImage* beauty, base::HostImage* albedo = nullptr, base::HostImage* normal = nullptr) {
+    void trace(const scene::Scene& scene, uint32_t w, uint32_t h, uint32_t spp, uint32_t seed, base::HostImage* beauty,
+               base::HostImage* albedo = nullptr, base::HostImage* normal = nullptr) {
         auto resources = graph::FrameResources::create(ctx());
         ASSERT_TRUE(resources) << resources.error().message;
         auto pass = passes::PathTracerPass::create(ctx(), **resources, scene);
@@ -144,7 +144,8 @@ TEST_F(ReferenceViewTest, AuxiliariesAreAccumulatedAndCornellLooksRight) {
     }
     EXPECT_GT(mixed, 10);
     for (size_t i = 0; i < normal.pixel_count(); ++i) {
-        const float len = std::sqrt(normal.pixels[i * 4] * normal.pixels[i * 4] + normal.pixels[i * 4 + 1] * normal.pixels[i * 4 + 1] +
+        const float len = std::sqrt(normal.pixels[i * 4] * normal.pixels[i * 4] +
+                                    normal.pixels[i * 4 + 1] * normal.pixels[i * 4 + 1] +
                                     normal.pixels[i * 4 + 2] * normal.pixels[i * 4 + 2]);
         EXPECT_LE(len, 1.01f);
     }

@@ -37,8 +37,8 @@ uint8_t reference_srgb8(float linear) {
 HostImage test_image() {
     const float inf = std::numeric_limits<float>::infinity();
     const float nan = std::numeric_limits<float>::quiet_NaN();
-    std::vector<float> special = {0.0f, 1e-6f, 1e-3f, 0.18f, 0.5f, 1.0f, 2.0f, 10.0f, 1e4f, 65504.0f,
-                                  inf, nan, -1.0f, -inf, 3e-5f, 0.01f};
+    std::vector<float> special = {0.0f, 1e-6f,    1e-3f, 0.18f, 0.5f,  1.0f, 2.0f,  10.0f,
+                                  1e4f, 65504.0f, inf,   nan,   -1.0f, -inf, 3e-5f, 0.01f};
     HostImage img(32, 16, 4);
     std::mt19937 rng(7);
     std::lognormal_distribution<float> hdr(-1.0f, 2.0f);
@@ -74,8 +74,9 @@ protected:
         auto gpu = graph::upload_image(ctx(), src, source_format, VK_IMAGE_USAGE_SAMPLED_BIT, state, "source");
         ASSERT_TRUE(gpu) << gpu.error().message;
         const float exposure = graph::exposure_from_ev(ev);
-        auto out = passes::tonemap_offscreen(ctx(), **resources, **pass, {gpu->handle(), gpu->view(), source_format, gpu->extent()},
-                                             state, {exposure, debug_mode});
+        auto out = passes::tonemap_offscreen(ctx(), **resources, **pass,
+                                             {gpu->handle(), gpu->view(), source_format, gpu->extent()}, state,
+                                             {exposure, debug_mode});
         ASSERT_TRUE(out) << out.error().message;
         ASSERT_EQ(out->size(), src.pixel_count() * 4);
         // What the GPU actually read (half rounding for RGBA16F).
@@ -90,8 +91,8 @@ protected:
                 const uint8_t want = reference_srgb8(reference_curve(v, exposure, debug_mode >= 4));
                 const int diff = std::abs(int((*out)[i * 4 + c]) - int(want));
                 worst = std::max(worst, diff);
-                ASSERT_LE(diff, 1) << "pixel " << i << " channel " << c << " input " << v << " ev " << ev
-                                   << " got " << int((*out)[i * 4 + c]) << " want " << int(want);
+                ASSERT_LE(diff, 1) << "pixel " << i << " channel " << c << " input " << v << " ev " << ev << " got "
+                                   << int((*out)[i * 4 + c]) << " want " << int(want);
             }
             EXPECT_EQ((*out)[i * 4 + 3], 255);
         }
@@ -129,7 +130,8 @@ TEST_F(TonemappingTest, ComputePathMatchesReference) {
     run_case(VK_FORMAT_R32G32B32A32_SFLOAT, target.format, 2.0f, 5, target.path);
     auto resources = graph::FrameResources::create(ctx());
     ASSERT_TRUE(resources);
-    auto bad = passes::TonemappingPass::create(ctx(), **resources, VK_FORMAT_R8G8B8A8_SRGB, passes::TonemapPath::kCompute);
+    auto bad =
+        passes::TonemappingPass::create(ctx(), **resources, VK_FORMAT_R8G8B8A8_SRGB, passes::TonemapPath::kCompute);
     ASSERT_FALSE(bad);
     EXPECT_EQ(bad.error().code, ErrorCode::kUnsupported);
 }
@@ -143,8 +145,9 @@ TEST_F(TonemappingTest, SourceSwitchingAcrossFramesInFlightWritesOnlyTheCurrentS
     graph::ResourceState sa, sb, st;
     auto ga = graph::upload_image(ctx(), a, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, sa, "a");
     auto gb = graph::upload_image(ctx(), b, VK_FORMAT_R16G16B16A16_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, sb, "b");
-    auto target = rhi::Image::create(ctx(), {16, 16, VK_FORMAT_R8G8B8A8_SRGB,
-                                             VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, "t"});
+    auto target = rhi::Image::create(
+        ctx(),
+        {16, 16, VK_FORMAT_R8G8B8A8_SRGB, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, "t"});
     ASSERT_TRUE(ga && gb && target);
     auto ring = rhi::FrameRing::create(ctx());
     ASSERT_TRUE(ring);
@@ -161,9 +164,10 @@ TEST_F(TonemappingTest, SourceSwitchingAcrossFramesInFlightWritesOnlyTheCurrentS
         (*resources)->fill(fc, slot);
         const bool use_b = frame >= 2;
         const rhi::Image& src = use_b ? *gb : *ga;
-        fc.hdr_color = graph.import_image("src", {src.handle(), src.view(), src.format(), src.extent()}, use_b ? sb : sa);
-        fc.target = graph.import_image("target", {target->handle(), target->view(), target->format(), target->extent()}, st,
-                                       {false, std::nullopt});
+        fc.hdr_color =
+            graph.import_image("src", {src.handle(), src.view(), src.format(), src.extent()}, use_b ? sb : sa);
+        fc.target = graph.import_image("target", {target->handle(), target->view(), target->format(), target->extent()},
+                                       st, {false, std::nullopt});
         (*pass)->record(graph, fc);
         ASSERT_TRUE(graph.compile());
         graph.execute(*cmd);
@@ -172,7 +176,8 @@ TEST_F(TonemappingTest, SourceSwitchingAcrossFramesInFlightWritesOnlyTheCurrentS
     ASSERT_TRUE(ctx().wait_idle());
     // Slot 0 and 1 each switched placeholder→a→b once: 4 writes, none for unchanged frames.
     EXPECT_EQ((*resources)->render_target_writes() - writes_before, 4u);
-    auto bytes = graph::download_texels(ctx(), {target->handle(), target->view(), target->format(), target->extent()}, st);
+    auto bytes =
+        graph::download_texels(ctx(), {target->handle(), target->view(), target->format(), target->extent()}, st);
     ASSERT_TRUE(bytes);
     const uint8_t want = reference_srgb8(reference_curve(4.0f, 1.0f, false));
     EXPECT_NEAR(int(uint8_t((*bytes)[0])), int(want), 1);
@@ -196,23 +201,27 @@ TEST_F(TonemappingTest, DirectRecordForHostGraphs) {
     HostImage a(8, 8, 4, 1.0f);
     graph::ResourceState sa, st;
     auto ga = graph::upload_image(ctx(), a, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, sa, "a");
-    auto target = rhi::Image::create(ctx(), {8, 8, VK_FORMAT_R8G8B8A8_SRGB,
-                                             VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, "t"});
+    auto target = rhi::Image::create(
+        ctx(),
+        {8, 8, VK_FORMAT_R8G8B8A8_SRGB, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, "t"});
     ASSERT_TRUE(ga && target);
     // The host does its own barriers; here through a graph pass without a callback of ours.
     graph::RenderGraph graph(&ctx());
     const graph::ImageId s = graph.import_image("src", {ga->handle(), ga->view(), ga->format(), ga->extent()}, sa);
-    const graph::ImageId t = graph.import_image("t", {target->handle(), target->view(), target->format(), target->extent()},
-                                                    st, {false, std::nullopt});
+    const graph::ImageId t = graph.import_image(
+        "t", {target->handle(), target->view(), target->format(), target->extent()}, st, {false, std::nullopt});
     Status recorded;
-    graph.add_pass("host tonemap").use(s, graph::Use::kSampledFragment).use(t, graph::Use::kColorAttachmentWrite)
+    graph.add_pass("host tonemap")
+        .use(s, graph::Use::kSampledFragment)
+        .use(t, graph::Use::kColorAttachmentWrite)
         .execute([&](VkCommandBuffer cmd) {
             recorded = (*pass)->record(cmd, ga->view(), target->view(), {8, 8}, {2.0f, 0, 1});
         });
     ASSERT_TRUE(graph.compile());
     ASSERT_TRUE(rhi::one_time_submit(ctx(), [&](VkCommandBuffer cmd) { graph.execute(cmd); }));
     ASSERT_TRUE(recorded) << recorded.error().message;
-    auto bytes = graph::download_texels(ctx(), {target->handle(), target->view(), target->format(), target->extent()}, st);
+    auto bytes =
+        graph::download_texels(ctx(), {target->handle(), target->view(), target->format(), target->extent()}, st);
     ASSERT_TRUE(bytes);
     EXPECT_NEAR(int(uint8_t((*bytes)[0])), int(reference_srgb8(reference_curve(1.0f, 2.0f, false))), 1);
     EXPECT_FALSE((*pass)->record(VK_NULL_HANDLE, ga->view(), target->view(), {8, 8}, {1.0f, 0, 7}));

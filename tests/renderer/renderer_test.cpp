@@ -3,8 +3,8 @@
 #include <himalaya/renderer/frame_loop.h>
 #include <himalaya/renderer/renderer.h>
 
-#include <himalaya/scene/builtin_scenes.h>
 #include <himalaya/rhi/commands.h>
+#include <himalaya/scene/builtin_scenes.h>
 
 #include "support/gpu_fixture.h"
 
@@ -20,7 +20,8 @@ using renderer::RenderSettings;
 class RendererTest : public test::GpuTest {
 protected:
     std::unique_ptr<renderer::Renderer> make(renderer::RenderSettings settings, VkExtent2D extent = {24, 24}) {
-        auto r = renderer::Renderer::create(ctx(), scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB, extent, settings);
+        auto r = renderer::Renderer::create(ctx(), scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB, extent,
+                                            settings);
         EXPECT_TRUE(r) << (r ? "" : r.error().message);
         auto loop = renderer::FrameLoop::create(ctx());
         EXPECT_TRUE(loop);
@@ -135,7 +136,8 @@ TEST_F(RendererTest, AutoDenoiseEveryIntervalAndManualRequestWithAutoOn) {
     ASSERT_TRUE(run_until(*r, [&] { return r->stats().denoise_state == denoise::DenoiseState::kIdle; }));
     const uint32_t before = r->stats().last_trigger_sample_count;
     r->request_manual_denoise();
-    EXPECT_TRUE(run_until(*r, [&] { return r->stats().last_trigger_sample_count > before; }, 50))
+    EXPECT_TRUE(run_until(
+        *r, [&] { return r->stats().last_trigger_sample_count > before; }, 50))
         << "manual request honoured with auto on";
 }
 
@@ -165,7 +167,8 @@ TEST_F(RendererTest, DisablingDenoiseCancelsAndShowsTheAccumulation) {
     r->set_settings(s);
     frame(*r);
     EXPECT_EQ(r->stats().source, renderer::DisplaySource::kAccumulation);
-    ASSERT_TRUE(run_until(*r, [&] { return r->stats().denoise_state == denoise::DenoiseState::kIdle; }, 50));
+    ASSERT_TRUE(run_until(
+        *r, [&] { return r->stats().denoise_state == denoise::DenoiseState::kIdle; }, 50));
 }
 
 TEST_F(RendererTest, StaleResultIsNeverShown) {

@@ -64,7 +64,8 @@ TEST_F(ContextTest, CreatesVulkan13DeviceWithValidation) {
 }
 
 TEST_F(ContextTest, MappedBuffersAndOneTimeSubmitFill) {
-    auto buf = rhi::Buffer::create(ctx(), {256, VK_BUFFER_USAGE_TRANSFER_DST_BIT, rhi::MemoryUsage::kGpuToCpu, "readback"});
+    auto buf =
+        rhi::Buffer::create(ctx(), {256, VK_BUFFER_USAGE_TRANSFER_DST_BIT, rhi::MemoryUsage::kGpuToCpu, "readback"});
     ASSERT_TRUE(buf) << buf.error().message;
     ASSERT_NE(buf->mapped(), nullptr);
     const VkBuffer handle = buf->handle();
@@ -181,7 +182,8 @@ TEST_F(ContextTest, FrameRingAlternatesSlots) {
 TEST_F(ContextTest, TimestampsMeasureWork) {
     auto timer = rhi::GpuTimer::create(ctx(), 2);
     ASSERT_TRUE(timer) << timer.error().message;
-    auto buf = rhi::Buffer::create(ctx(), {1 << 20, VK_BUFFER_USAGE_TRANSFER_DST_BIT, rhi::MemoryUsage::kGpuOnly, "fill"});
+    auto buf =
+        rhi::Buffer::create(ctx(), {1 << 20, VK_BUFFER_USAGE_TRANSFER_DST_BIT, rhi::MemoryUsage::kGpuOnly, "fill"});
     ASSERT_TRUE(buf);
     ASSERT_TRUE(rhi::one_time_submit(ctx(), [&](VkCommandBuffer cmd) {
         timer->begin(cmd);
@@ -195,8 +197,8 @@ TEST_F(ContextTest, TimestampsMeasureWork) {
 }
 
 TEST_F(ContextTest, ImagesAndEmptySizeError) {
-    auto img = rhi::Image::create(ctx(), {16, 8, VK_FORMAT_R32G32B32A32_SFLOAT,
-                                          VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_STORAGE_BIT, "img"});
+    auto img = rhi::Image::create(
+        ctx(), {16, 8, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_STORAGE_BIT, "img"});
     ASSERT_TRUE(img) << img.error().message;
     EXPECT_EQ(img->byte_size(), 16u * 8u * 16u);
     auto bad = rhi::Image::create(ctx(), {0, 8, VK_FORMAT_R8G8B8A8_SRGB, VK_IMAGE_USAGE_SAMPLED_BIT, "bad"});
@@ -210,7 +212,8 @@ TEST(Validation, SynchronizationHazardIsReported) {
     if (!himalaya::test::test_validation_enabled()) GTEST_SKIP() << "validation off (HIMALAYA_TEST_VALIDATION=0)";
     auto ctx = himalaya::test::make_test_context();
     ASSERT_TRUE(ctx);
-    auto buf = rhi::Buffer::create(*ctx, {1024, VK_BUFFER_USAGE_TRANSFER_DST_BIT, rhi::MemoryUsage::kGpuOnly, "hazard"});
+    auto buf =
+        rhi::Buffer::create(*ctx, {1024, VK_BUFFER_USAGE_TRANSFER_DST_BIT, rhi::MemoryUsage::kGpuOnly, "hazard"});
     ASSERT_TRUE(buf);
     ASSERT_TRUE(rhi::one_time_submit(*ctx, [&](VkCommandBuffer cmd) {
         vkCmdFillBuffer(cmd, buf->handle(), 0, VK_WHOLE_SIZE, 1);
@@ -222,18 +225,18 @@ TEST(Validation, SynchronizationHazardIsReported) {
 
 // A host application's handles: Himalaya works on them and never destroys them.
 TEST_F(ContextTest, WrapsHostHandlesWithoutOwningThem) {
-    rhi::ExternalHandles host{ctx().instance(), ctx().physical_device(), ctx().device(), ctx().queue(),
-                              ctx().queue_family(), VK_NULL_HANDLE};
+    rhi::ExternalHandles host{ctx().instance(), ctx().physical_device(), ctx().device(),
+                              ctx().queue(),    ctx().queue_family(),    VK_NULL_HANDLE};
     {
         auto wrapped = rhi::Context::wrap(host);
         ASSERT_TRUE(wrapped) << wrapped.error().message;
         EXPECT_FALSE((*wrapped)->owns_device());
         EXPECT_NE((*wrapped)->allocator(), VK_NULL_HANDLE);  // its own VMA allocator on the host device
-        auto buf = rhi::Buffer::create(**wrapped, {64, VK_BUFFER_USAGE_TRANSFER_DST_BIT, rhi::MemoryUsage::kGpuOnly, "wrapped"});
+        auto buf = rhi::Buffer::create(**wrapped,
+                                       {64, VK_BUFFER_USAGE_TRANSFER_DST_BIT, rhi::MemoryUsage::kGpuOnly, "wrapped"});
         ASSERT_TRUE(buf);
-        ASSERT_TRUE(rhi::one_time_submit(**wrapped, [&](VkCommandBuffer cmd) {
-            vkCmdFillBuffer(cmd, buf->handle(), 0, VK_WHOLE_SIZE, 1u);
-        }));
+        ASSERT_TRUE(rhi::one_time_submit(
+            **wrapped, [&](VkCommandBuffer cmd) { vkCmdFillBuffer(cmd, buf->handle(), 0, VK_WHOLE_SIZE, 1u); }));
     }
     // The host device is still alive and usable after the wrapper is gone.
     ASSERT_TRUE(rhi::one_time_submit(ctx(), [](VkCommandBuffer) {}));
@@ -245,8 +248,8 @@ TEST_F(ContextTest, WrapsHostHandlesWithoutOwningThem) {
 // wrap() reports what the host says it enabled, never what the device merely supports; the frame
 // count is the host's choice.
 TEST_F(ContextTest, WrapTakesTheEnabledFeaturesAndFrameCount) {
-    rhi::ExternalHandles host{ctx().instance(), ctx().physical_device(), ctx().device(), ctx().queue(),
-                              ctx().queue_family(), ctx().allocator()};
+    rhi::ExternalHandles host{ctx().instance(), ctx().physical_device(), ctx().device(),
+                              ctx().queue(),    ctx().queue_family(),    ctx().allocator()};
     host.enabled.shader_float16 = false;
     host.enabled.descriptor_indexing = false;
     host.enabled.cooperative_matrix = true;  // a host that enabled it (we trust it, we do not probe)

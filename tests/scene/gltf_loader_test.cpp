@@ -76,7 +76,9 @@ void write_bytes(const fs::path& path, const std::vector<uint8_t>& bytes) {
     out.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
 }
 
-void write_text(const fs::path& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
+void write_text(const fs::path& path, const std::string& text) {
+    std::ofstream(path, std::ios::binary) << text;
+}
 
 // Builds a glTF document with one binary buffer.
 struct Builder {
@@ -185,7 +187,9 @@ json quad_attributes(Builder& b) {
             {"TEXCOORD_0", b.add_vec2(kQuadUvs)}};
 }
 
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+bool contains(const std::string& s, const std::string& part) {
+    return s.find(part) != std::string::npos;
+}
 
 // The load fails, naming the file and each of `parts`.
 void expect_error(const fs::path& path, std::initializer_list<std::string> parts) {
@@ -193,7 +197,8 @@ void expect_error(const fs::path& path, std::initializer_list<std::string> parts
     ASSERT_FALSE(scene) << path << " loaded, but should not have";
     const std::string& message = scene.error().message;
     EXPECT_TRUE(contains(message, path.string())) << message;
-    for (const std::string& part : parts) EXPECT_TRUE(contains(message, part)) << "'" << part << "' not in: " << message;
+    for (const std::string& part : parts)
+        EXPECT_TRUE(contains(message, part)) << "'" << part << "' not in: " << message;
 }
 
 glm::vec3 geometric_normal(const Scene& scene, const TriangleRef& ref) {
@@ -206,15 +211,14 @@ glm::vec3 geometric_normal(const Scene& scene, const TriangleRef& ref) {
 TEST(Gltf, EmbeddedQuadWithMaterialCameraAndTransform) {
     Builder b;
     const int mesh = b.add_mesh(quad_attributes(b), b.add_indices(kQuadIndices), 0);
-    b.doc["materials"] = json::array({{{"name", "paint"},
-                                       {"pbrMetallicRoughness",
-                                        {{"baseColorFactor", {0.2, 0.4, 0.6, 1.0}},
-                                         {"metallicFactor", 0.25},
-                                         {"roughnessFactor", 0.75}}},
-                                       {"emissiveFactor", {1.0, 0.5, 0.25}},
-                                       {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", 4.0}}}}}}});
-    b.doc["cameras"] = json::array(
-        {{{"type", "perspective"}, {"perspective", {{"yfov", 0.8}, {"znear", 0.1}, {"zfar", 100.0}}}}});
+    b.doc["materials"] = json::array(
+        {{{"name", "paint"},
+          {"pbrMetallicRoughness",
+           {{"baseColorFactor", {0.2, 0.4, 0.6, 1.0}}, {"metallicFactor", 0.25}, {"roughnessFactor", 0.75}}},
+          {"emissiveFactor", {1.0, 0.5, 0.25}},
+          {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", 4.0}}}}}}});
+    b.doc["cameras"] =
+        json::array({{{"type", "perspective"}, {"perspective", {{"yfov", 0.8}, {"znear", 0.1}, {"zfar", 100.0}}}}});
     const int quad = b.add_node({{"mesh", mesh}, {"translation", {1.0, 2.0, 3.0}}});
     const int cam = b.add_node({{"camera", 0}, {"translation", {1.5, 2.5, 8.0}}});
     b.set_scene({quad, cam});
@@ -267,8 +271,8 @@ TEST(Gltf, GlbHierarchyNonIndexedFlatNormalsAndFramingCamera) {
     const int mesh = b.add_mesh({{"POSITION", b.add_vec3(tris)}});
     // Parent: scale 2 then move by (10, 0, 0) (matrix, column-major); child: rotate 90° about +y.
     const int child = b.add_node({{"mesh", mesh}, {"rotation", {0.0, std::sqrt(0.5), 0.0, std::sqrt(0.5)}}});
-    const int parent = b.add_node({{"children", {child}},
-                                   {"matrix", {2, 0, 0, 0, 0, 2, 0, 0, 0, 0, 2, 0, 10, 0, 0, 1}}});
+    const int parent =
+        b.add_node({{"children", {child}}, {"matrix", {2, 0, 0, 0, 0, 2, 0, 0, 0, 0, 2, 0, 10, 0, 0, 1}}});
     b.set_scene({parent});
     const auto dir = himalaya::test::output_dir();
     auto scene = load_gltf(b.write_glb(dir / "tree.glb"));
@@ -316,11 +320,12 @@ TEST(Gltf, TexturedQuadDecodesImagesPerUse) {
     b.doc["images"] = json::array({{{"uri", "data:image/png;base64," + base64(png)}}});
     b.doc["samplers"] = json::array({{{"magFilter", 9728}, {"wrapS", 33071}, {"wrapT", 33648}}});
     b.doc["textures"] = json::array({{{"source", 0}, {"sampler", 0}}});
-    b.doc["materials"] = json::array(
-        {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}, {"metallicRoughnessTexture", {{"index", 0}}}}},
-          {"normalTexture", {{"index", 0}, {"scale", 0.5}}},
-          {"emissiveTexture", {{"index", 0}}},
-          {"emissiveFactor", {1.0, 1.0, 1.0}}}});
+    b.doc["materials"] =
+        json::array({{{"pbrMetallicRoughness",
+                       {{"baseColorTexture", {{"index", 0}}}, {"metallicRoughnessTexture", {{"index", 0}}}}},
+                      {"normalTexture", {{"index", 0}, {"scale", 0.5}}},
+                      {"emissiveTexture", {{"index", 0}}},
+                      {"emissiveFactor", {1.0, 1.0, 1.0}}}});
     b.set_scene({b.add_node({{"mesh", mesh}})});
     const auto dir = himalaya::test::output_dir();
     auto scene = load_gltf(b.write_gltf(dir / "textured.gltf"));
@@ -404,8 +409,8 @@ TEST(Gltf, DirectionalLightStripAndFanPrimitives) {
     const int fan = b.add_mesh({{"POSITION", positions}}, -1, -1, 6);
     b.doc["extensionsUsed"] = {"KHR_lights_punctual"};
     b.doc["extensions"] = {
-        {"KHR_lights_punctual", {{"lights", json::array({{{"type", "directional"}, {"color", {1.0, 0.5, 0.25}},
-                                                          {"intensity", 7.0}}})}}}};
+        {"KHR_lights_punctual",
+         {{"lights", json::array({{{"type", "directional"}, {"color", {1.0, 0.5, 0.25}}, {"intensity", 7.0}}})}}}};
     // Rotated -90° about x: the light's -z axis points down, so towards the light is +y.
     const int light = b.add_node({{"rotation", {-std::sqrt(0.5), 0.0, 0.0, std::sqrt(0.5)}},
                                   {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}});
@@ -523,7 +528,8 @@ TEST(Gltf, BrokenValuesModesAndReferences) {
         Builder b;
         const int mesh = b.add_mesh(quad_attributes(b), b.add_indices(kQuadIndices), 0);
         b.doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 1 << 20}});
-        b.doc["images"] = json::array({{{"bufferView", int(b.doc["bufferViews"].size()) - 1}, {"mimeType", "image/png"}}});
+        b.doc["images"] =
+            json::array({{{"bufferView", int(b.doc["bufferViews"].size()) - 1}, {"mimeType", "image/png"}}});
         b.doc["textures"] = json::array({{{"source", 0}}});
         b.doc["materials"] = json::array({{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}});
         b.set_scene({b.add_node({{"mesh", mesh}})});
@@ -610,8 +616,8 @@ TEST(Gltf, CorruptedFilesFailCleanly) {
     const int mesh = b.add_mesh(quad_attributes(b), b.add_indices(kQuadIndices), 0);
     b.doc["images"] = json::array({{{"bufferView", view}, {"mimeType", "image/png"}}});
     b.doc["textures"] = json::array({{{"source", 0}}});
-    b.doc["materials"] = json::array({{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}},
-                                       {"normalTexture", {{"index", 0}}}}});
+    b.doc["materials"] = json::array(
+        {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}, {"normalTexture", {{"index", 0}}}}});
     b.doc["cameras"] = json::array({{{"type", "perspective"}, {"perspective", {{"yfov", 0.7}, {"znear", 0.1}}}}});
     const int child = b.add_node({{"mesh", mesh}, {"scale", {1.0, 2.0, 1.0}}});
     b.set_scene({b.add_node({{"children", {child}}, {"translation", {0.0, 0.0, 1.0}}}),

@@ -20,9 +20,13 @@ using himalaya::ErrorCode;
 
 namespace {
 
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+bool contains(const std::string& s, const std::string& part) {
+    return s.find(part) != std::string::npos;
+}
 
-glm::vec3 geometric_normal(const Triangle& t) { return glm::normalize(glm::cross(t.v1 - t.v0, t.v2 - t.v0)); }
+glm::vec3 geometric_normal(const Triangle& t) {
+    return glm::normalize(glm::cross(t.v1 - t.v0, t.v2 - t.v0));
+}
 
 // Material of the first surface a primary ray through `screen` meets.
 int material_seen(const Scene& scene, const Bvh& bvh, const std::vector<TriangleRef>& refs, glm::vec2 screen) {

@@ -28,7 +28,6 @@
 #include <type_traits>
 #include <vector>
 
-
 #if defined(__GNUC__)
 #define HIMALAYA_ATROUS_INLINE inline __attribute__((always_inline))
 #else
@@ -47,24 +46,28 @@ namespace {
 
 constexpr float kKernel[5] = {1.0f / 16.0f, 1.0f / 4.0f, 3.0f / 8.0f, 1.0f / 4.0f, 1.0f / 16.0f};
 constexpr float kGauss3[3] = {0.25f, 0.5f, 0.25f};
-constexpr float kDemodulationEps = 0.01f;  // albedo below this demodulates as this
-constexpr float kLuminanceEps = 1e-4f;     // floor of the luminance sigma (exposure-normalised units)
-constexpr float kMaxExponent = 30.0f;      // taps weighted below e^-30 count as 0
-constexpr float kMaxRadiance = 1e15f;      // working-radiance cap (mid grey is 0.18): squares stay finite
+constexpr float kDemodulationEps = 0.01f;    // albedo below this demodulates as this
+constexpr float kLuminanceEps = 1e-4f;       // floor of the luminance sigma (exposure-normalised units)
+constexpr float kMaxExponent = 30.0f;        // taps weighted below e^-30 count as 0
+constexpr float kMaxRadiance = 1e15f;        // working-radiance cap (mid grey is 0.18): squares stay finite
 constexpr uint32_t kMaxNormalPowerLog2 = 8;  // normal power up to 256
-constexpr uint32_t kCancelCheckRows = 8;   // rows between cancellation polls inside a pass
-constexpr uint32_t kChunkColumns = 128;    // columns swept per tap before moving to the next tap
+constexpr uint32_t kCancelCheckRows = 8;     // rows between cancellation polls inside a pass
+constexpr uint32_t kChunkColumns = 128;      // columns swept per tap before moving to the next tap
 
-HIMALAYA_ATROUS_INLINE float luminance(float r, float g, float b) { return base::luminance(r, g, b); }
+HIMALAYA_ATROUS_INLINE float luminance(float r, float g, float b) {
+    return base::luminance(r, g, b);
+}
 
-float finite_or_zero(float v) { return std::isfinite(v) ? v : 0.0f; }
+float finite_or_zero(float v) {
+    return std::isfinite(v) ? v : 0.0f;
+}
 
 // e^-x for 0 <= x <= kMaxExponent, to about 2e-4 relative: 2^-(x log2 e) split into an integer
 // power (exponent bits) and a fraction (degree-5 Taylor polynomial). Weights need no more, and
 // unlike std::exp this vectorises.
 HIMALAYA_ATROUS_INLINE float exp_neg(float x) {
     const float t = -x * 1.44269504f;  // in [-43.3, 0]
-    const int i = int(t);               // truncates towards zero: fraction in (-1, 0]
+    const int i = int(t);              // truncates towards zero: fraction in (-1, 0]
     const float f = (t - float(i)) * 0.69314718f;
     const float p = 1.0f + f * (1.0f + f * (0.5f + f * (1.0f / 6.0f + f * (1.0f / 24.0f + f * (1.0f / 120.0f)))));
     return p * std::bit_cast<float>(uint32_t(i + 127) << 23);
@@ -113,7 +116,12 @@ struct RadianceIn {
 struct GuideIn {
     const float *ar, *ag, *ab, *nx, *ny, *nz, *nv;
     explicit GuideIn(const Guides& g)
-        : ar(g.ar.data()), ag(g.ag.data()), ab(g.ab.data()), nx(g.nx.data()), ny(g.ny.data()), nz(g.nz.data()),
+        : ar(g.ar.data()),
+          ag(g.ag.data()),
+          ab(g.ab.data()),
+          nx(g.nx.data()),
+          ny(g.ny.data()),
+          nz(g.nz.data()),
           nv(g.nv.data()) {}
     [[nodiscard]] GuideIn at(size_t offset) const {
         GuideIn o = *this;
@@ -225,7 +233,8 @@ struct RowScratch {
 
 // Clamps each pixel's luminance to factor x the 3rd-brightest luminance of its 5x5 neighbours
 // (scaling RGB, so hue is kept). Isolated fireflies go; highlights of three or more pixels stay.
-void suppress_fireflies(const Job& shared_job, const Radiance& in_planes, Radiance& out_planes, uint32_t y0, uint32_t y1) {
+void suppress_fireflies(const Job& shared_job, const Radiance& in_planes, Radiance& out_planes, uint32_t y0,
+                        uint32_t y1) {
     const Job job = shared_job;  // a local copy: its fields provably alias nothing in the sweeps
     const RadianceIn in(in_planes);
     RowScratch rs(job.width);
@@ -301,7 +310,7 @@ void estimate_variance(const Job& shared_job, const Radiance& in_planes, const G
         float* __restrict gr = out_planes.g.data() + row;
         float* __restrict b = out_planes.b.data() + row;
         float* __restrict var = out_planes.var.data() + row;
-        const float *__restrict sw = rs.a.data(), *__restrict sl = rs.b.data(), *__restrict sl2 = rs.c.data();
+        const float* __restrict sw = rs.a.data(), * __restrict sl = rs.b.data(), * __restrict sl2 = rs.c.data();
         HIMALAYA_ATROUS_SWEEP
         for (size_t i = 0; i < job.width; ++i) {
             const float mean = sl[i] / sw[i];
@@ -351,9 +360,9 @@ void atrous_pass(const Job& shared_job, uint32_t step, const Radiance& in_planes
             }
         });
         {
-            const float *__restrict vs = centre_stats.a.data(), *__restrict vw = centre_stats.b.data();
-            const float *__restrict ls = centre_stats.c.data(), *__restrict lw = centre_stats.d.data();
-            float *__restrict ref = reference.data(), *__restrict isl = inv_sigma.data();
+            const float* __restrict vs = centre_stats.a.data(), * __restrict vw = centre_stats.b.data();
+            const float* __restrict ls = centre_stats.c.data(), * __restrict lw = centre_stats.d.data();
+            float* __restrict ref = reference.data(), * __restrict isl = inv_sigma.data();
             for (size_t i = 0; i < job.width; ++i) {
                 isl[i] = 1.0f / (job.sigma_luminance * std::sqrt(vs[i] / vw[i]) + kLuminanceEps);
                 ref[i] = ls[i] / lw[i];
@@ -395,8 +404,8 @@ void atrous_pass(const Job& shared_job, uint32_t step, const Radiance& in_planes
         float* __restrict gr = out_planes.g.data() + row;
         float* __restrict b = out_planes.b.data() + row;
         float* __restrict var = out_planes.var.data() + row;
-        const float *__restrict sw = sums.a.data(), *__restrict sv = sums.b.data();
-        const float *__restrict sr = sums.c.data(), *__restrict sg = sums.d.data(), *__restrict sb = sums.e.data();
+        const float* __restrict sw = sums.a.data(), * __restrict sv = sums.b.data();
+        const float* __restrict sr = sums.c.data(), * __restrict sg = sums.d.data(), * __restrict sb = sums.e.data();
         HIMALAYA_ATROUS_SWEEP
         for (size_t i = 0; i < job.width; ++i) {
             const float inv = 1.0f / sw[i];
@@ -457,7 +466,9 @@ void with_guides(bool albedo, bool normal, Fn&& fn) {
     }
 }
 
-Error cancelled_error() { return make_error(ErrorCode::kCancelled, "atrous: denoising cancelled"); }
+Error cancelled_error() {
+    return make_error(ErrorCode::kCancelled, "atrous: denoising cancelled");
+}
 
 }  // namespace
 
@@ -467,8 +478,7 @@ struct AtrousBackend::Scratch {
     Guides guides;
 };
 
-AtrousBackend::AtrousBackend(AtrousSettings settings)
-    : settings_(settings), scratch_(std::make_unique<Scratch>()) {}
+AtrousBackend::AtrousBackend(AtrousSettings settings) : settings_(settings), scratch_(std::make_unique<Scratch>()) {}
 
 AtrousBackend::~AtrousBackend() = default;
 
@@ -651,9 +661,8 @@ Status AtrousBackend::denoise(const DenoiseRequest& request, const DenoiseContro
         control.report(1.0f);
         return {};
     } catch (const std::bad_alloc&) {
-        return make_error(ErrorCode::kInternal, "atrous: out of memory for a " +
-                                                    std::to_string(request.color.width) + "x" +
-                                                    std::to_string(request.color.height) + " image");
+        return make_error(ErrorCode::kInternal, "atrous: out of memory for a " + std::to_string(request.color.width) +
+                                                    "x" + std::to_string(request.color.height) + " image");
     } catch (const std::exception& e) {
         return exception_error("atrous", &e);
     }

@@ -10,8 +10,7 @@ Result<std::unique_ptr<DenoiseBackend>> create_denoise_backend(const DenoiseBack
     if (options.name == "atrous") return create_atrous_backend(options);
     if (options.name == "unet") return create_unet_backend(options);
     if (options.name == "oidn") return create_oidn_backend(options);
-    return make_error(ErrorCode::kNotFound,
-                      "unknown denoiser '" + options.name + "' (available: atrous, unet, oidn)");
+    return make_error(ErrorCode::kNotFound, "unknown denoiser '" + options.name + "' (available: atrous, unet, oidn)");
 }
 
 }  // namespace himalaya::denoise

@@ -1,6 +1,6 @@
 // Host image views and request validation.
-#include <himalaya/denoise/denoise_backend.h>
 #include <himalaya/base/half.h>
+#include <himalaya/denoise/denoise_backend.h>
 
 #include <cmath>
 #include <cstring>
@@ -137,6 +137,5 @@ Status validate_request(const DenoiseRequest& request) {
     }
     return {};
 }
-
 
 }  // namespace himalaya::denoise

@@ -38,21 +38,24 @@ constexpr int kOidnErrorUnsupportedHardware = 5;
 constexpr int kOidnErrorCancelled = 6;
 
 const char* oidn_error_name(int code) {
-    static constexpr const char* kNames[] = {"NONE",          "UNKNOWN",
-                                             "INVALID_ARGUMENT", "INVALID_OPERATION",
-                                             "OUT_OF_MEMORY", "UNSUPPORTED_HARDWARE",
-                                             "CANCELLED"};
+    static constexpr const char* kNames[] = {
+        "NONE",     "UNKNOWN", "INVALID_ARGUMENT", "INVALID_OPERATION", "OUT_OF_MEMORY", "UNSUPPORTED_HARDWARE",
+        "CANCELLED"};
     return code >= 0 && code <= kOidnErrorCancelled ? kNames[code] : "UNKNOWN";
 }
 
 ErrorCode to_error_code(int code) {
     switch (code) {
         case kOidnErrorInvalidArgument:
-        case kOidnErrorInvalidOperation: return ErrorCode::kInvalidArgument;
+        case kOidnErrorInvalidOperation:
+            return ErrorCode::kInvalidArgument;
         case kOidnErrorOutOfMemory:
-        case kOidnErrorUnsupportedHardware: return ErrorCode::kUnsupported;
-        case kOidnErrorCancelled: return ErrorCode::kCancelled;
-        default: return ErrorCode::kInternal;
+        case kOidnErrorUnsupportedHardware:
+            return ErrorCode::kUnsupported;
+        case kOidnErrorCancelled:
+            return ErrorCode::kCancelled;
+        default:
+            return ErrorCode::kInternal;
     }
 }
 
@@ -68,9 +71,8 @@ struct OidnLibrary {
     void (*release_device)(OidnDevice) = nullptr;
     void (*set_device_int)(OidnDevice, const char*, int) = nullptr;  // optional
     OidnFilter (*new_filter)(OidnDevice, const char* type) = nullptr;
-    void (*set_shared_filter_image)(OidnFilter, const char* name, void* ptr, int format, size_t width,
-                                    size_t height, size_t byte_offset, size_t pixel_byte_stride,
-                                    size_t row_byte_stride) = nullptr;
+    void (*set_shared_filter_image)(OidnFilter, const char* name, void* ptr, int format, size_t width, size_t height,
+                                    size_t byte_offset, size_t pixel_byte_stride, size_t row_byte_stride) = nullptr;
     void (*set_filter_bool)(OidnFilter, const char*, bool) = nullptr;
     void (*set_filter_int)(OidnFilter, const char*, int) = nullptr;
     void (*set_filter_float)(OidnFilter, const char*, float) = nullptr;
@@ -101,8 +103,8 @@ Result<std::unique_ptr<OidnLibrary>> load_library() {
     void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
     if (!handle) {
         const char* why = dlerror();
-        return make_error(ErrorCode::kNotFound, "OIDN not available: " + path + " not found (dlopen: " +
-                                                    (why ? why : "unknown error") + ")");
+        return make_error(ErrorCode::kNotFound,
+                          "OIDN not available: " + path + " not found (dlopen: " + (why ? why : "unknown error") + ")");
     }
     auto lib = std::make_unique<OidnLibrary>();
     lib->handle = handle;
@@ -128,8 +130,8 @@ Result<std::unique_ptr<OidnLibrary>> load_library() {
     };
     for (const Entry& e : entries) {
         if (!e.ok) {
-            return make_error(ErrorCode::kNotFound, "OIDN not available: " + path + " lacks " + e.symbol +
-                                                        " (OIDN 2.x is required)");
+            return make_error(ErrorCode::kNotFound,
+                              "OIDN not available: " + path + " lacks " + e.symbol + " (OIDN 2.x is required)");
         }
     }
     resolve(handle, "oidnSetDeviceInt", lib->set_device_int);
@@ -142,9 +144,12 @@ int oidn_format(PixelFormat format) {
 
 int oidn_quality(DenoiseQuality quality) {
     switch (quality) {
-        case DenoiseQuality::kFast: return kOidnQualityFast;
-        case DenoiseQuality::kBalanced: return kOidnQualityBalanced;
-        case DenoiseQuality::kHigh: return kOidnQualityHigh;
+        case DenoiseQuality::kFast:
+            return kOidnQualityFast;
+        case DenoiseQuality::kBalanced:
+            return kOidnQualityBalanced;
+        case DenoiseQuality::kHigh:
+            return kOidnQualityHigh;
     }
     return kOidnQualityHigh;
 }
@@ -246,8 +251,8 @@ private:
     }
 
     void set_image(const char* name, const HostImageView& view) {
-        lib_->set_shared_filter_image(filter_, name, view.data, oidn_format(view.format), view.width, view.height,
-                                      0, view.effective_pixel_stride(), view.effective_row_stride());
+        lib_->set_shared_filter_image(filter_, name, view.data, oidn_format(view.format), view.width, view.height, 0,
+                                      view.effective_pixel_stride(), view.effective_row_stride());
     }
 
     // The first error OIDN stored on this thread since the last query, as an Error.
@@ -289,9 +294,9 @@ Result<std::unique_ptr<DenoiseBackend>> create_oidn_backend(const DenoiseBackend
     const char* message = nullptr;
     const int code = api.get_device_error(device, &message);
     if (code != kOidnErrorNone) {
-        Error error = make_error(to_error_code(code), std::string("OIDN device commit failed (") +
-                                                          oidn_error_name(code) + "): " +
-                                                          (message ? message : "no message"));
+        Error error =
+            make_error(to_error_code(code), std::string("OIDN device commit failed (") + oidn_error_name(code) +
+                                                "): " + (message ? message : "no message"));
         api.release_device(device);
         return error;
     }

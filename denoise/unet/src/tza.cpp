@@ -16,7 +16,9 @@ constexpr uint8_t kMajorVersion = 2;
 constexpr uint64_t kAlignment = 64;
 constexpr uint32_t kMaxRank = 16;
 
-uint64_t dtype_size(TzaDtype d) { return d == TzaDtype::kFloat16 ? 2 : 4; }
+uint64_t dtype_size(TzaDtype d) {
+    return d == TzaDtype::kFloat16 ? 2 : 4;
+}
 
 // Bounds-checked little-endian reader over a byte buffer.
 class Reader {
@@ -57,7 +59,9 @@ uint64_t TzaTensor::element_count() const {
     return n;
 }
 
-uint64_t TzaTensor::byte_size() const { return element_count() * dtype_size(dtype); }
+uint64_t TzaTensor::byte_size() const {
+    return element_count() * dtype_size(dtype);
+}
 
 Result<TzaArchive> TzaArchive::load(const std::filesystem::path& path) {
     std::error_code ec;
@@ -127,9 +131,8 @@ Result<TzaArchive> TzaArchive::parse(std::vector<uint8_t> bytes, std::string sou
         }
         const uint64_t bytes_needed = elements * dtype_size(tensor.dtype);
         if (tensor.offset > size || bytes_needed > size - tensor.offset) {
-            return fail(label + " data (offset " + std::to_string(tensor.offset) + ", " +
-                        std::to_string(bytes_needed) + " bytes) extends past the end of the file (" +
-                        std::to_string(size) + " bytes)");
+            return fail(label + " data (offset " + std::to_string(tensor.offset) + ", " + std::to_string(bytes_needed) +
+                        " bytes) extends past the end of the file (" + std::to_string(size) + " bytes)");
         }
         archive.tensors_.push_back(std::move(tensor));
     }
@@ -153,8 +156,8 @@ std::vector<float> TzaArchive::read_floats(const TzaTensor& tensor) const {
         for (uint64_t i = 0; i < n; ++i) out[i] = base::half_to_float(uint16_t(p[2 * i] | (p[2 * i + 1] << 8)));
     } else {
         for (uint64_t i = 0; i < n; ++i) {
-            const uint32_t bits = uint32_t(p[4 * i]) | uint32_t(p[4 * i + 1]) << 8 |
-                                  uint32_t(p[4 * i + 2]) << 16 | uint32_t(p[4 * i + 3]) << 24;
+            const uint32_t bits = uint32_t(p[4 * i]) | uint32_t(p[4 * i + 1]) << 8 | uint32_t(p[4 * i + 2]) << 16 |
+                                  uint32_t(p[4 * i + 3]) << 24;
             out[i] = std::bit_cast<float>(bits);
         }
     }

@@ -9,7 +9,10 @@ namespace himalaya::denoise {
 namespace {
 
 std::string channels_text(uint32_t channels) {
-    return channels == 9 ? "9 (color + albedo + normal)" : channels == 6 ? "6 (color + albedo)" : channels == 3 ? "3 (color)" : std::to_string(channels);
+    return channels == 9   ? "9 (color + albedo + normal)"
+           : channels == 6 ? "6 (color + albedo)"
+           : channels == 3 ? "3 (color)"
+                           : std::to_string(channels);
 }
 
 }  // namespace
@@ -17,8 +20,9 @@ std::string channels_text(uint32_t channels) {
 Result<std::unique_ptr<UnetDenoiser>> UnetDenoiser::create(UnetDenoiserOptions options) {
     std::error_code ec;
     if (options.weights.empty()) {
-        return make_error(ErrorCode::kNotFound, "unet: no weights given (set a .tza file or a folder of OIDN "
-                                                "weights with --weights or HIMALAYA_WEIGHTS)");
+        return make_error(ErrorCode::kNotFound,
+                          "unet: no weights given (set a .tza file or a folder of OIDN "
+                          "weights with --weights or HIMALAYA_WEIGHTS)");
     }
     if (!std::filesystem::exists(options.weights, ec)) {
         return make_error(ErrorCode::kNotFound, "unet: weights " + options.weights.string() + " do not exist");
@@ -115,8 +119,8 @@ Status UnetDenoiser::run(const DenoiseRequest& request, const DenoiseControl& co
     // With several tiles, an output aliasing an input would feed later tiles denoised pixels
     // (validate_request allows only exact aliasing, so comparing data pointers suffices).
     const void* out_data = request.output.data;
-    const bool aliased = tiles.tiles.size() > 1 &&
-                         (out_data == request.color.data || out_data == request.albedo.data || out_data == request.normal.data);
+    const bool aliased = tiles.tiles.size() > 1 && (out_data == request.color.data || out_data == request.albedo.data ||
+                                                    out_data == request.normal.data);
     std::vector<float> staging(aliased ? size_t(width) * height * 3 : 0);
 
     const uint32_t tw = tiles.tile_width;
@@ -135,8 +139,10 @@ Status UnetDenoiser::run(const DenoiseRequest& request, const DenoiseControl& co
                 const uint32_t ix = tile.in_x + x;
                 for (uint32_t c = 0; c < 3; ++c) {
                     in[c * plane + row + x] = color.encode(request.color.load(ix, iy, c));
-                    if (request.albedo.data) in[(3 + c) * plane + row + x] = encode_albedo(request.albedo.load(ix, iy, c));
-                    if (request.normal.data) in[(6 + c) * plane + row + x] = encode_normal(request.normal.load(ix, iy, c));
+                    if (request.albedo.data)
+                        in[(3 + c) * plane + row + x] = encode_albedo(request.albedo.load(ix, iy, c));
+                    if (request.normal.data)
+                        in[(6 + c) * plane + row + x] = encode_normal(request.normal.load(ix, iy, c));
                 }
             }
         }
@@ -165,7 +171,8 @@ Status UnetDenoiser::run(const DenoiseRequest& request, const DenoiseControl& co
     if (aliased) {
         for (uint32_t y = 0; y < height; ++y) {
             for (uint32_t x = 0; x < width; ++x) {
-                for (uint32_t c = 0; c < 3; ++c) request.output.store(x, y, c, staging[(size_t(y) * width + x) * 3 + c]);
+                for (uint32_t c = 0; c < 3; ++c)
+                    request.output.store(x, y, c, staging[(size_t(y) * width + x) * 3 + c]);
             }
         }
     }

@@ -46,7 +46,9 @@ struct Plan {
     uint64_t arena_size = 0;
 };
 
-uint64_t align_up(uint64_t v) { return (v + kArenaAlignment - 1) / kArenaAlignment * kArenaAlignment; }
+uint64_t align_up(uint64_t v) {
+    return (v + kArenaAlignment - 1) / kArenaAlignment * kArenaAlignment;
+}
 
 // Greedy offset assignment (largest first, lowest gap that is free over the buffer's lifetime).
 uint64_t place_buffers(std::vector<Buffer>& buffers) {
@@ -135,15 +137,15 @@ Plan make_plan(const UnetNetwork& net, const dnnl::engine& eng, uint32_t width, 
                                            Tag::any);
             const memory::desc bias({memory::dim(c.out_channels)}, kF32, Tag::x);
             const dnnl::convolution_forward::desc desc(dnnl::prop_kind::forward_inference,
-                                                       dnnl::algorithm::convolution_direct, src_any, weights_any,
-                                                       bias, dst_any, {1, 1}, {1, 1}, {1, 1});
+                                                       dnnl::algorithm::convolution_direct, src_any, weights_any, bias,
+                                                       dst_any, {1, 1}, {1, 1}, {1, 1});
             const dnnl::convolution_forward::primitive_desc pd(desc, make_attr(true), eng);
             if (pd.src_desc() != plan.buffers[size_t(src)].desc) src = reorder_to(src, pd.src_desc());
             step.make = [pd] { return dnnl::convolution_forward(pd); };
             step.conv = op.conv;
             step.weights_desc = pd.weights_desc();
-            step.flops = 2.0 * c.out_channels * c.in_channels * 9.0 * double(height / in.scale) *
-                         double(width / in.scale);
+            step.flops =
+                2.0 * c.out_channels * c.in_channels * 9.0 * double(height / in.scale) * double(width / in.scale);
             use(src);
             step.args = {{DNNL_ARG_SRC, src}, {DNNL_ARG_DST, add_buffer(pd.dst_desc(), int(plan.steps.size()))}};
             scratchpad = pd.scratchpad_desc();
@@ -167,8 +169,8 @@ Plan make_plan(const UnetNetwork& net, const dnnl::engine& eng, uint32_t width, 
             scratchpad = pd.scratchpad_desc();
         } else {
             const int skip = tensor_buffer[size_t(op.src1)];
-            const dnnl::concat::primitive_desc pd(
-                1, {plan.buffers[size_t(src)].desc, plan.buffers[size_t(skip)].desc}, eng, make_attr(false));
+            const dnnl::concat::primitive_desc pd(1, {plan.buffers[size_t(src)].desc, plan.buffers[size_t(skip)].desc},
+                                                  eng, make_attr(false));
             step.make = [pd] { return dnnl::concat(pd); };
             use(src);
             use(skip);
@@ -196,8 +198,8 @@ Error dnnl_failure(const dnnl::error& e, uint32_t width, uint32_t height) {
 
 Error out_of_memory(uint64_t bytes, uint32_t width, uint32_t height) {
     return make_error(ErrorCode::kInternal, "unet: out of memory allocating " + std::to_string(bytes >> 20) +
-                                                " MiB for a " + std::to_string(width) + "x" +
-                                                std::to_string(height) + " tile; set a lower max_memory_mb");
+                                                " MiB for a " + std::to_string(width) + "x" + std::to_string(height) +
+                                                " tile; set a lower max_memory_mb");
 }
 
 struct FreeDeleter {
@@ -264,7 +266,8 @@ Result<std::unique_ptr<UnetEngine>> UnetEngine::create(std::shared_ptr<const Une
         impl->stream = dnnl::stream(impl->engine);
         impl->plan = make_plan(*impl->network, impl->engine, width, height);
         Plan& plan = impl->plan;
-        impl->arena.reset(static_cast<uint8_t*>(std::aligned_alloc(kArenaAlignment, std::max<uint64_t>(plan.arena_size, kArenaAlignment))));
+        impl->arena.reset(static_cast<uint8_t*>(
+            std::aligned_alloc(kArenaAlignment, std::max<uint64_t>(plan.arena_size, kArenaAlignment))));
         if (!impl->arena) return out_of_memory(plan.arena_size, width, height);
         std::vector<memory> mems;
         for (size_t b = 0; b < plan.buffers.size(); ++b) {
@@ -279,8 +282,8 @@ Result<std::unique_ptr<UnetEngine>> UnetEngine::create(std::shared_ptr<const Une
             for (const auto& [arg, buffer] : step.args) args.emplace(arg, mems[size_t(buffer)]);
             if (step.conv >= 0) {
                 const UnetConv& c = convs[size_t(step.conv)];
-                const memory::desc user_desc(
-                    {memory::dim(c.out_channels), memory::dim(c.in_channels), 3, 3}, kF32, Tag::oihw);
+                const memory::desc user_desc({memory::dim(c.out_channels), memory::dim(c.in_channels), 3, 3}, kF32,
+                                             Tag::oihw);
                 memory user(user_desc, impl->engine, const_cast<float*>(c.weights.data()));
                 memory packed(step.weights_desc, impl->engine);
                 dnnl::reorder(user, packed).execute(impl->stream, user, packed);
@@ -303,10 +306,18 @@ Result<std::unique_ptr<UnetEngine>> UnetEngine::create(std::shared_ptr<const Une
     return std::unique_ptr<UnetEngine>(new UnetEngine(std::move(impl)));
 }
 
-uint32_t UnetEngine::width() const { return impl_->width; }
-uint32_t UnetEngine::height() const { return impl_->height; }
-const UnetNetwork& UnetEngine::network() const { return *impl_->network; }
-uint64_t UnetEngine::arena_bytes() const { return impl_->plan.arena_size; }
+uint32_t UnetEngine::width() const {
+    return impl_->width;
+}
+uint32_t UnetEngine::height() const {
+    return impl_->height;
+}
+const UnetNetwork& UnetEngine::network() const {
+    return *impl_->network;
+}
+uint64_t UnetEngine::arena_bytes() const {
+    return impl_->plan.arena_size;
+}
 
 std::span<float> UnetEngine::input() {
     return {impl_->buffer_data(impl_->plan.input),

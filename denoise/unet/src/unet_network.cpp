@@ -23,9 +23,11 @@ const std::vector<KnownModel>& known_models() {
     static const std::vector<KnownModel> models = {
         {UnetArchitecture::kUnet, "unet", {32, 32, 48, 64, 80, 96, 96, 112, 112, 96, 96, 64, 64, 64, 32, 3}},
         {UnetArchitecture::kUnet, "unet_small", {32, 32, 32, 32, 32, 32, 32, 64, 64, 64, 64, 64, 32, 32, 32, 3}},
-        {UnetArchitecture::kUnetLarge, "unet_large",
+        {UnetArchitecture::kUnetLarge,
+         "unet_large",
          {64, 64, 96, 96, 128, 128, 192, 192, 256, 256, 192, 192, 128, 128, 96, 96, 64, 64, 3}},
-        {UnetArchitecture::kUnetLarge, "unet_xl",
+        {UnetArchitecture::kUnetLarge,
+         "unet_xl",
          {96, 96, 128, 128, 192, 192, 256, 256, 384, 384, 256, 256, 192, 192, 128, 128, 96, 96, 3}},
     };
     return models;
@@ -39,12 +41,13 @@ Result<UnetNetwork> UnetNetwork::from_archive(const TzaArchive& archive) {
     net.architecture_ = archive.find("enc_conv1b.weight") ? UnetArchitecture::kUnetLarge : UnetArchitecture::kUnet;
     std::optional<Error> error;
     auto fail = [&](const std::string& what) {
-        if (!error) error = make_error(ErrorCode::kFormatError, archive.source() + ": not usable UNet weights: " + what);
+        if (!error)
+            error = make_error(ErrorCode::kFormatError, archive.source() + ": not usable UNet weights: " + what);
         return 0;
     };
 
-    const TzaTensor* first = archive.find(net.architecture_ == UnetArchitecture::kUnet ? "enc_conv0.weight"
-                                                                                       : "enc_conv1a.weight");
+    const TzaTensor* first =
+        archive.find(net.architecture_ == UnetArchitecture::kUnet ? "enc_conv0.weight" : "enc_conv1a.weight");
     if (!first) {
         return make_error(ErrorCode::kFormatError, archive.source() +
                                                        ": not usable UNet weights: no tensor 'enc_conv0.weight' "
@@ -56,9 +59,9 @@ Result<UnetNetwork> UnetNetwork::from_archive(const TzaArchive& archive) {
     }
     const uint32_t input_channels = first->dims[1];
     if (input_channels != 3 && input_channels != 6 && input_channels != 9) {
-        return make_error(ErrorCode::kFormatError,
-                          archive.source() + ": not usable UNet weights: " + std::to_string(input_channels) +
-                              " input channels (expected 3, 6 or 9)");
+        return make_error(ErrorCode::kFormatError, archive.source() +
+                                                       ": not usable UNet weights: " + std::to_string(input_channels) +
+                                                       " input channels (expected 3, 6 or 9)");
     }
     net.shapes_.push_back({input_channels, 1});
 

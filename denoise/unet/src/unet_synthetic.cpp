@@ -8,22 +8,36 @@ namespace {
 
 // UNet (unet, unet_small) from OIDN's channel parameters ec1..ec5, dc4, dc3, dc2a, dc2b, dc1a, dc1b.
 std::vector<UnetLayerShape> unet_layers(const std::array<uint32_t, 11>& p, uint32_t ic) {
-    return {{"enc_conv0", ic, p[0]},           {"enc_conv1", p[0], p[0]},         {"enc_conv2", p[0], p[1]},
-            {"enc_conv3", p[1], p[2]},         {"enc_conv4", p[2], p[3]},         {"enc_conv5a", p[3], p[4]},
-            {"enc_conv5b", p[4], p[4]},        {"dec_conv4a", p[4] + p[2], p[5]}, {"dec_conv4b", p[5], p[5]},
-            {"dec_conv3a", p[5] + p[1], p[6]}, {"dec_conv3b", p[6], p[6]},        {"dec_conv2a", p[6] + p[0], p[7]},
-            {"dec_conv2b", p[7], p[8]},        {"dec_conv1a", p[8] + ic, p[9]},   {"dec_conv1b", p[9], p[10]},
-            {"dec_conv0", p[10], 3}};
+    return {{"enc_conv0", ic, p[0]},     {"enc_conv1", p[0], p[0]},
+            {"enc_conv2", p[0], p[1]},   {"enc_conv3", p[1], p[2]},
+            {"enc_conv4", p[2], p[3]},   {"enc_conv5a", p[3], p[4]},
+            {"enc_conv5b", p[4], p[4]},  {"dec_conv4a", p[4] + p[2], p[5]},
+            {"dec_conv4b", p[5], p[5]},  {"dec_conv3a", p[5] + p[1], p[6]},
+            {"dec_conv3b", p[6], p[6]},  {"dec_conv2a", p[6] + p[0], p[7]},
+            {"dec_conv2b", p[7], p[8]},  {"dec_conv1a", p[8] + ic, p[9]},
+            {"dec_conv1b", p[9], p[10]}, {"dec_conv0", p[10], 3}};
 }
 
 // UNetLarge (unet_large, unet_xl) from ec1..ec5, dc4, dc3, dc2, dc1.
 std::vector<UnetLayerShape> large_layers(const std::array<uint32_t, 9>& p, uint32_t ic) {
-    return {{"enc_conv1a", ic, p[0]},          {"enc_conv1b", p[0], p[0]},        {"enc_conv2a", p[0], p[1]},
-            {"enc_conv2b", p[1], p[1]},        {"enc_conv3a", p[1], p[2]},        {"enc_conv3b", p[2], p[2]},
-            {"enc_conv4a", p[2], p[3]},        {"enc_conv4b", p[3], p[3]},        {"enc_conv5a", p[3], p[4]},
-            {"enc_conv5b", p[4], p[4]},        {"dec_conv4a", p[4] + p[2], p[5]}, {"dec_conv4b", p[5], p[5]},
-            {"dec_conv3a", p[5] + p[1], p[6]}, {"dec_conv3b", p[6], p[6]},        {"dec_conv2a", p[6] + p[0], p[7]},
-            {"dec_conv2b", p[7], p[7]},        {"dec_conv1a", p[7] + ic, p[8]},   {"dec_conv1b", p[8], p[8]},
+    return {{"enc_conv1a", ic, p[0]},
+            {"enc_conv1b", p[0], p[0]},
+            {"enc_conv2a", p[0], p[1]},
+            {"enc_conv2b", p[1], p[1]},
+            {"enc_conv3a", p[1], p[2]},
+            {"enc_conv3b", p[2], p[2]},
+            {"enc_conv4a", p[2], p[3]},
+            {"enc_conv4b", p[3], p[3]},
+            {"enc_conv5a", p[3], p[4]},
+            {"enc_conv5b", p[4], p[4]},
+            {"dec_conv4a", p[4] + p[2], p[5]},
+            {"dec_conv4b", p[5], p[5]},
+            {"dec_conv3a", p[5] + p[1], p[6]},
+            {"dec_conv3b", p[6], p[6]},
+            {"dec_conv2a", p[6] + p[0], p[7]},
+            {"dec_conv2b", p[7], p[7]},
+            {"dec_conv1a", p[7] + ic, p[8]},
+            {"dec_conv1b", p[8], p[8]},
             {"dec_conv1c", p[8], 3}};
 }
 

@@ -7,10 +7,16 @@ namespace {
 
 constexpr uint32_t kMinAlignment = 16;
 
-int64_t ceil_div(int64_t a, int64_t b) { return (a + b - 1) / b; }
-int64_t round_up(int64_t a, int64_t b) { return ceil_div(a, b) * b; }
+int64_t ceil_div(int64_t a, int64_t b) {
+    return (a + b - 1) / b;
+}
+int64_t round_up(int64_t a, int64_t b) {
+    return ceil_div(a, b) * b;
+}
 // Smallest value >= a that is congruent to c modulo b.
-int64_t round_up(int64_t a, int64_t b, int64_t c) { return (a + b - c - 1) / b * b + c; }
+int64_t round_up(int64_t a, int64_t b, int64_t c) {
+    return (a + b - c - 1) / b * b + c;
+}
 
 // Shrinks one axis the way OIDN does.
 void shrink(int64_t size, int64_t overlap, int64_t alignment, int64_t pad, int64_t min_tile, int64_t& tile,

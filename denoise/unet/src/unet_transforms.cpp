@@ -23,8 +23,9 @@ constexpr float kPuX0 = 2.23151711e-03f;
 constexpr float kPuX1 = 3.70974749e-01f;
 constexpr float kHalfMax = 65504.0f;
 
-
-float nan_to_zero(float v) { return std::isnan(v) ? 0.0f : v; }
+float nan_to_zero(float v) {
+    return std::isnan(v) ? 0.0f : v;
+}
 
 }  // namespace
 
@@ -74,9 +75,12 @@ float ColorTransform::encode(float v) const {
     v = nan_to_zero(v * input_scale);
     v = std::clamp(v, 0.0f, hdr ? FLT_MAX : 1.0f);
     switch (transfer) {
-        case UnetTransfer::kPu: return pu_forward(v) * pu_norm_scale();
-        case UnetTransfer::kSrgb: return base::srgb_from_linear(v);
-        case UnetTransfer::kLinear: return v;
+        case UnetTransfer::kPu:
+            return pu_forward(v) * pu_norm_scale();
+        case UnetTransfer::kSrgb:
+            return base::srgb_from_linear(v);
+        case UnetTransfer::kLinear:
+            return v;
     }
     return v;
 }
@@ -84,16 +88,25 @@ float ColorTransform::encode(float v) const {
 float ColorTransform::decode(float x) const {
     float y = std::max(nan_to_zero(x), 0.0f);
     switch (transfer) {
-        case UnetTransfer::kPu: y = pu_inverse(y * pu_rcp_norm_scale()); break;
-        case UnetTransfer::kSrgb: y = base::linear_from_srgb(y); break;
-        case UnetTransfer::kLinear: break;
+        case UnetTransfer::kPu:
+            y = pu_inverse(y * pu_rcp_norm_scale());
+            break;
+        case UnetTransfer::kSrgb:
+            y = base::linear_from_srgb(y);
+            break;
+        case UnetTransfer::kLinear:
+            break;
     }
     if (!hdr) y = std::min(y, 1.0f);
     return y * output_scale;
 }
 
-float encode_albedo(float v) { return std::clamp(nan_to_zero(v), 0.0f, 1.0f); }
+float encode_albedo(float v) {
+    return std::clamp(nan_to_zero(v), 0.0f, 1.0f);
+}
 
-float encode_normal(float v) { return std::clamp(nan_to_zero(v), -1.0f, 1.0f) * 0.5f + 0.5f; }
+float encode_normal(float v) {
+    return std::clamp(nan_to_zero(v), -1.0f, 1.0f) * 0.5f + 0.5f;
+}
 
 }  // namespace himalaya::denoise

@@ -49,8 +49,8 @@ Result<std::filesystem::path> find_unet_weights(const std::filesystem::path& fol
         if (std::filesystem::is_regular_file(path, ec)) return path;
         tried += (tried.empty() ? "" : ", ") + name;
     }
-    return make_error(ErrorCode::kNotFound, "unet: no weights for " + features.describe() + " in " +
-                                                folder.string() + " (looked for " + tried + ")");
+    return make_error(ErrorCode::kNotFound, "unet: no weights for " + features.describe() + " in " + folder.string() +
+                                                " (looked for " + tried + ")");
 }
 
 }  // namespace himalaya::denoise

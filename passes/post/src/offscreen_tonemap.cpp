@@ -12,16 +12,17 @@ Result<std::vector<uint8_t>> tonemap_offscreen(rhi::Context& ctx, graph::FrameRe
                                                graph::ResourceState& source_state,
                                                const OffscreenTonemapParams& params) {
     const VkExtent2D extent = source.extent;
-    auto target = rhi::Image::create(ctx, {extent.width, extent.height, pass.target_format(),
-                                           pass.target_usage() | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
-                                           "offscreen LDR target"});
+    auto target =
+        rhi::Image::create(ctx, {extent.width, extent.height, pass.target_format(),
+                                 pass.target_usage() | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, "offscreen LDR target"});
     if (!target) return target.error();
     graph::ResourceState target_state;
 
     graph::GlobalUniforms globals;
     globals.camera_position_and_exposure.w = params.exposure;
     globals.debug_render_mode = params.debug_render_mode;
-    globals.screen_size = {float(extent.width), float(extent.height), 1.0f / float(extent.width), 1.0f / float(extent.height)};
+    globals.screen_size = {float(extent.width), float(extent.height), 1.0f / float(extent.width),
+                           1.0f / float(extent.height)};
     const uint32_t slot = 0;  // nothing else is in flight: one_time_submit waits
     resources.update_globals(slot, globals);
 
@@ -35,7 +36,8 @@ Result<std::vector<uint8_t>> tonemap_offscreen(rhi::Context& ctx, graph::FrameRe
     HIMALAYA_TRY(graph.compile());
     HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) { graph.execute(cmd); }));
 
-    auto bytes = graph::download_texels(ctx, {target->handle(), target->view(), target->format(), extent}, target_state);
+    auto bytes =
+        graph::download_texels(ctx, {target->handle(), target->view(), target->format(), extent}, target_state);
     if (!bytes) return bytes.error();
     std::vector<uint8_t> out(bytes->size());
     std::memcpy(out.data(), bytes->data(), out.size());

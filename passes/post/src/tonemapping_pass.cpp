@@ -5,7 +5,9 @@
 
 namespace himalaya::passes {
 
-bool tonemapping_needs_shader_srgb(VkFormat target_format) { return !rhi::format_is_srgb(target_format); }
+bool tonemapping_needs_shader_srgb(VkFormat target_format) {
+    return !rhi::format_is_srgb(target_format);
+}
 
 OffscreenTonemapTarget preferred_offscreen_target(const rhi::Context& ctx) {
     VkFormatProperties props;
@@ -27,9 +29,11 @@ Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& c
         vkGetPhysicalDeviceFormatProperties(ctx.physical_device(), VK_FORMAT_R8G8B8A8_UNORM, &props);
         if (target_format != VK_FORMAT_R8G8B8A8_UNORM ||
             !(props.optimalTilingFeatures & VK_FORMAT_FEATURE_STORAGE_IMAGE_BIT)) {
-            return make_error(ErrorCode::kUnsupported, "the compute tonemapping path needs an R8G8B8A8_UNORM storage target");
+            return make_error(ErrorCode::kUnsupported,
+                              "the compute tonemapping path needs an R8G8B8A8_UNORM storage target");
         }
-        const VkDescriptorSetLayoutBinding binding{0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+        const VkDescriptorSetLayoutBinding binding{0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, VK_SHADER_STAGE_COMPUTE_BIT,
+                                                   nullptr};
         auto layout = rhi::DescriptorSetLayout::create(ctx, {&binding, 1}, "Tonemapping target");
         if (!layout) return layout.error();
         pass->target_layout_ = std::move(*layout);
@@ -149,11 +153,12 @@ void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContex
 Status TonemappingPass::record(VkCommandBuffer cmd, VkImageView source, VkImageView target, VkExtent2D extent,
                                const DirectParams& params) {
     if (path_ == TonemapPath::kCompute) {
-        return make_error(ErrorCode::kUnsupported, "direct recording uses the graphics path; create the pass with kGraphics");
+        return make_error(ErrorCode::kUnsupported,
+                          "direct recording uses the graphics path; create the pass with kGraphics");
     }
     if (params.frame_index >= ctx_->frames_in_flight()) {
-        return make_error(ErrorCode::kInvalidArgument, "frame_index " + std::to_string(params.frame_index) +
-                                                           " is not a frame-in-flight slot");
+        return make_error(ErrorCode::kInvalidArgument,
+                          "frame_index " + std::to_string(params.frame_index) + " is not a frame-in-flight slot");
     }
     if (!direct_) {
         return make_error(ErrorCode::kInvalidOperation, "the pass was created without its plain-path resources");
@@ -161,7 +166,8 @@ Status TonemappingPass::record(VkCommandBuffer cmd, VkImageView source, VkImageV
     graph::GlobalUniforms globals;
     globals.camera_position_and_exposure.w = params.exposure;
     globals.debug_render_mode = params.debug_render_mode;
-    globals.screen_size = {float(extent.width), float(extent.height), 1.0f / float(extent.width), 1.0f / float(extent.height)};
+    globals.screen_size = {float(extent.width), float(extent.height), 1.0f / float(extent.width),
+                           1.0f / float(extent.height)};
     direct_->update_globals(params.frame_index, globals);
     direct_->set_render_target(params.frame_index, graph::kRtHdrColor, source);
     draw(cmd, target, extent, direct_->sets(params.frame_index));

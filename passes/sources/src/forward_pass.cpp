@@ -171,18 +171,18 @@ Status ForwardPass::set_scene(const scene::Scene& scene) {
     if (!draws.empty()) {
         graph::ResourceState state;
         auto vb = graph::upload_buffer(*ctx_, bytes_of(vertices), VK_BUFFER_USAGE_VERTEX_BUFFER_BIT,
-                                           graph::Use::kVertexIndexRead, state, "Forward vertices");
+                                       graph::Use::kVertexIndexRead, state, "Forward vertices");
         if (!vb) return vb.error();
         vertex_buffer = std::move(*vb);
         auto ib = graph::upload_buffer(*ctx_, bytes_of(indices), VK_BUFFER_USAGE_INDEX_BUFFER_BIT,
-                                           graph::Use::kVertexIndexRead, state, "Forward indices");
+                                       graph::Use::kVertexIndexRead, state, "Forward indices");
         if (!ib) return ib.error();
         index_buffer = std::move(*ib);
     }
     const std::vector<EmitterBlock> emitters{gather_emitters(scene)};
     graph::ResourceState emitter_state;
     auto emitter_buffer = graph::upload_buffer(*ctx_, bytes_of(emitters), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
-                                                   graph::Use::kUniformRead, emitter_state, "Forward emitters");
+                                               graph::Use::kUniformRead, emitter_state, "Forward emitters");
     if (!emitter_buffer) return emitter_buffer.error();
 
     HIMALAYA_TRY(bind_scene_textures(*ctx_, *resources_, scene));
@@ -199,8 +199,8 @@ Status ForwardPass::set_scene(const scene::Scene& scene) {
     return {};
 }
 
-void ForwardPass::record(graph::RenderGraph& graph, const graph::FrameContext& frame,
-                         graph::ImageId hdr_color, graph::ImageId depth) const {
+void ForwardPass::record(graph::RenderGraph& graph, const graph::FrameContext& frame, graph::ImageId hdr_color,
+                         graph::ImageId depth) const {
     const graph::ImportedImage color_image = graph.image(hdr_color);
     const graph::ImportedImage depth_image = graph.image(depth);
     assert(color_image.extent.width == depth_image.extent.width &&

@@ -41,7 +41,7 @@ std::span<const std::byte> bytes_of(const std::vector<T>& v) {
 }  // namespace
 
 Result<std::unique_ptr<PathTracerPass>> PathTracerPass::create(rhi::Context& ctx, graph::FrameResources& resources,
-                                                                     const scene::Scene& scene) {
+                                                               const scene::Scene& scene) {
     std::unique_ptr<PathTracerPass> pass(new PathTracerPass());
     pass->ctx_ = &ctx;
     pass->resources_ = &resources;
@@ -94,28 +94,29 @@ Status PathTracerPass::set_scene(const scene::Scene& scene) {
     std::vector<rhi::Buffer> buffers;
     const std::vector<scene::GpuSceneHeader> header{flat->header};
     const std::array<std::span<const std::byte>, kSceneBindingCount> data = {
-        bytes_of(flat->nodes),     bytes_of(flat->triangles), bytes_of(flat->materials), bytes_of(flat->emissive),
-        bytes_of(flat->spheres),   bytes_of(header),          bytes_of(flat->attributes)};
+        bytes_of(flat->nodes),   bytes_of(flat->triangles), bytes_of(flat->materials), bytes_of(flat->emissive),
+        bytes_of(flat->spheres), bytes_of(header),          bytes_of(flat->attributes)};
     static constexpr const char* kNames[] = {"PT nodes",   "PT triangles", "PT materials", "PT emitters",
                                              "PT spheres", "PT header",    "PT attributes"};
     for (uint32_t i = 0; i < kSceneBindingCount; ++i) {
         graph::ResourceState state;
         auto buffer = graph::upload_buffer(*ctx_, data[i], VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
-                                               graph::Use::kStorageReadCompute, state, kNames[i]);
+                                           graph::Use::kStorageReadCompute, state, kNames[i]);
         if (!buffer) return buffer.error();
         buffers.push_back(std::move(*buffer));
     }
     HIMALAYA_TRY(bind_scene_textures(*ctx_, *resources_, scene));
     buffers_ = std::move(buffers);  // old buffers are destroyed once the GPU is done with them
-    for (uint32_t i = 0; i < kSceneBindingCount; ++i) rhi::write_storage_buffer(*ctx_, scene_set_, i, buffers_[i].handle());
+    for (uint32_t i = 0; i < kSceneBindingCount; ++i)
+        rhi::write_storage_buffer(*ctx_, scene_set_, i, buffers_[i].handle());
     return {};
 }
 
-void PathTracerPass::record(graph::RenderGraph& graph, const graph::FrameContext& frame,
-                               const Targets& targets, const scene::Camera& camera, uint32_t sample_index,
-                               const PathTraceSettings& settings) {
+void PathTracerPass::record(graph::RenderGraph& graph, const graph::FrameContext& frame, const Targets& targets,
+                            const scene::Camera& camera, uint32_t sample_index, const PathTraceSettings& settings) {
     const graph::ImportedImage acc = graph.image(targets.accumulation);
-    const std::array<VkImageView, 3> views = {acc.view, graph.image(targets.albedo).view, graph.image(targets.normal).view};
+    const std::array<VkImageView, 3> views = {acc.view, graph.image(targets.albedo).view,
+                                              graph.image(targets.normal).view};
     const VkDescriptorSet output_set = output_sets_[frame.frame_index];
     if (output_views_[frame.frame_index] != views) {
         for (uint32_t i = 0; i < 3; ++i) rhi::write_storage_image(*ctx_, output_set, i, views[i]);
@@ -136,8 +137,8 @@ void PathTracerPass::record(graph::RenderGraph& graph, const graph::FrameContext
     pc.firefly_clamp = settings.firefly_clamp;
     pc.width = extent.width;
     pc.height = extent.height;
-    const std::array<VkDescriptorSet, 5> sets = {frame.global_set, frame.texture_set, frame.render_target_set, scene_set_,
-                                                 output_set};
+    const std::array<VkDescriptorSet, 5> sets = {frame.global_set, frame.texture_set, frame.render_target_set,
+                                                 scene_set_, output_set};
     const VkPipeline pipeline = pipeline_.handle();
     const VkPipelineLayout layout = pipeline_.layout();
     const graph::Use acc_use =
@@ -148,8 +149,8 @@ void PathTracerPass::record(graph::RenderGraph& graph, const graph::FrameContext
         .use(targets.normal, acc_use)
         .execute([=](VkCommandBuffer cmd) {
             vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline);
-            vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout, 0, uint32_t(sets.size()), sets.data(), 0,
-                                    nullptr);
+            vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout, 0, uint32_t(sets.size()), sets.data(),
+                                    0, nullptr);
             vkCmdPushConstants(cmd, layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(pc), &pc);
             vkCmdDispatch(cmd, (extent.width + 7) / 8, (extent.height + 7) / 8, 1);
         });

@@ -12,18 +12,18 @@ namespace himalaya {
 
 // What kind of failure an Error reports; lets callers branch without parsing messages.
 enum class ErrorCode {
-    kInvalidArgument,  // the caller passed something out of range or inconsistent
-    kNotFound,         // a file, device, layer, backend or tensor that does not exist
-    kIoError,          // reading or writing a file failed
-    kFormatError,      // a file exists but its contents are malformed or unsupported
-    kUnsupported,      // the device or build lacks a needed feature
-    kVulkanError,      // a Vulkan call failed (see Error::vk_result)
-    kCancelled,        // work was cancelled on request
-    kOutOfMemory,      // a host or device allocation failed (also VK_ERROR_OUT_OF_*_MEMORY)
-    kInvalidOperation, // the call is not allowed in the object's current state
-    kThresholdExceeded,// a measured value is above the limit the caller set (e.g. --maxerror)
-    kDeviceLost,       // VK_ERROR_DEVICE_LOST: the device must be recreated
-    kInternal,         // an invariant broke; a bug in Himalaya
+    kInvalidArgument,    // the caller passed something out of range or inconsistent
+    kNotFound,           // a file, device, layer, backend or tensor that does not exist
+    kIoError,            // reading or writing a file failed
+    kFormatError,        // a file exists but its contents are malformed or unsupported
+    kUnsupported,        // the device or build lacks a needed feature
+    kVulkanError,        // a Vulkan call failed (see Error::vk_result)
+    kCancelled,          // work was cancelled on request
+    kOutOfMemory,        // a host or device allocation failed (also VK_ERROR_OUT_OF_*_MEMORY)
+    kInvalidOperation,   // the call is not allowed in the object's current state
+    kThresholdExceeded,  // a measured value is above the limit the caller set (e.g. --maxerror)
+    kDeviceLost,         // VK_ERROR_DEVICE_LOST: the device must be recreated
+    kInternal,           // an invariant broke; a bug in Himalaya
 };
 
 // Name of a code, e.g. "invalid operation".
@@ -41,7 +41,7 @@ struct Error {
 template <typename T>
 class [[nodiscard]] Result {
 public:
-    Result(T value) : data_(std::move(value)) {}  // NOLINT(google-explicit-constructor)
+    Result(T value) : data_(std::move(value)) {}      // NOLINT(google-explicit-constructor)
     Result(Error error) : data_(std::move(error)) {}  // NOLINT(google-explicit-constructor)
 
     [[nodiscard]] bool has_value() const { return data_.index() == 0; }
@@ -86,8 +86,8 @@ inline Error make_error(ErrorCode code, std::string message, int32_t vk_result =
 }  // namespace himalaya
 
 // Propagates an Error out of a function returning Result<T> or Status.
-#define HIMALAYA_TRY(expr)                                   \
-    do {                                                     \
-        auto&& himalaya_try_result_ = (expr);                \
+#define HIMALAYA_TRY(expr)                                              \
+    do {                                                                \
+        auto&& himalaya_try_result_ = (expr);                           \
         if (!himalaya_try_result_) return himalaya_try_result_.error(); \
     } while (false)

@@ -117,7 +117,8 @@ public:
     // Pre: state() == kIdle, no cancelled worker still winding down, not backing off, and the last
     // upload frame completed (returns false otherwise, changing nothing). Allocates (or resizes)
     // the staging buffers for width x height. Error: empty extent, after destroy(), out of memory.
-    [[nodiscard]] Result<bool> request_denoise(uint32_t generation, uint32_t sample_count, uint32_t width, uint32_t height);
+    [[nodiscard]] Result<bool> request_denoise(uint32_t generation, uint32_t sample_count, uint32_t width,
+                                               uint32_t height);
 
     // Records the readback pass "Denoise Readback" (copies of the three images into the staging
     // buffers, then the host-read barrier). Pre: kReadbackPending (else kInvalidOperation). The
@@ -186,8 +187,8 @@ public:
     // How many times the staging buffers were (re)allocated: once per real extent change. Main thread.
     [[nodiscard]] uint32_t staging_allocation_count() const { return staging_allocations_; }
 
-    struct Job;      // shared with the worker
-    struct Staging;  // the three mapped readback buffers of one extent
+    struct Job;          // shared with the worker
+    struct Staging;      // the three mapped readback buffers of one extent
     struct BackendSlot;  // the options and lazily created backend; used by one worker at a time
 
 private:
@@ -210,8 +211,8 @@ private:
     rhi::TimelineSemaphore timeline_;
     uint64_t timeline_value_ = 0;
     std::atomic<DenoiseState> state_{DenoiseState::kIdle};
-    std::shared_ptr<Job> job_;           // staging + backend + cancel flag of the current cycle
-    std::shared_ptr<Staging> staging_;   // kept across cycles; replaced on a real extent change
+    std::shared_ptr<Job> job_;          // staging + backend + cancel flag of the current cycle
+    std::shared_ptr<Staging> staging_;  // kept across cycles; replaced on a real extent change
     std::shared_ptr<BackendSlot> backend_;
     std::jthread worker_;
     std::unique_ptr<graph::RenderGraph> direct_graph_;
@@ -230,9 +231,9 @@ private:
     rhi::SubmissionPoint upload_release_;  // reached: the staging memory is free again
     uint32_t consecutive_failures_ = 0;
     uint32_t staging_allocations_ = 0;
-    bool readback_recorded_ = false;     // record_readback ran in this cycle
-    bool upload_ready_ = false;          // poll_upload_ready returned true in this cycle
-    bool upload_recorded_ = false;       // record_upload ran in this cycle
+    bool readback_recorded_ = false;  // record_readback ran in this cycle
+    bool upload_ready_ = false;       // poll_upload_ready returned true in this cycle
+    bool upload_recorded_ = false;    // record_upload ran in this cycle
     bool destroyed_ = false;
     std::atomic<float> progress_{0.0f};
 };

@@ -37,16 +37,18 @@ static_assert(sizeof(GlobalUniforms) == 352);
 inline constexpr uint32_t kDebugModePassthroughStart = 4;
 
 // Linear exposure multiplier of an EV value: 2^EV, computed on the CPU.
-[[nodiscard]] inline float exposure_from_ev(float ev) { return std::exp2(ev); }
+[[nodiscard]] inline float exposure_from_ev(float ev) {
+    return std::exp2(ev);
+}
 
 // What a pass needs to record one frame.
 struct FrameContext {
-    uint32_t frame_index = 0;          // frame-in-flight slot, 0..Context::frames_in_flight()-1
-    VkDescriptorSet global_set = VK_NULL_HANDLE;   // Set 0 of this slot
-    VkDescriptorSet texture_set = VK_NULL_HANDLE;  // Set 1
+    uint32_t frame_index = 0;                            // frame-in-flight slot, 0..Context::frames_in_flight()-1
+    VkDescriptorSet global_set = VK_NULL_HANDLE;         // Set 0 of this slot
+    VkDescriptorSet texture_set = VK_NULL_HANDLE;        // Set 1
     VkDescriptorSet render_target_set = VK_NULL_HANDLE;  // Set 2 of this slot
-    ImageId hdr_color;                 // tonemapping source this frame
-    ImageId target;                    // swapchain image or offscreen LDR target
+    ImageId hdr_color;                                   // tonemapping source this frame
+    ImageId target;                                      // swapchain image or offscreen LDR target
 };
 
 }  // namespace himalaya::graph

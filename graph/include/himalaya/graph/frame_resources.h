@@ -8,8 +8,8 @@
 // buffer uses. set_render_target writes the descriptor only when the view changed.
 // Threading: render thread only.
 #include <himalaya/graph/frame_context.h>
-#include <himalaya/rhi/buffer.h>
 #include <himalaya/graph/seed_layouts.h>
+#include <himalaya/rhi/buffer.h>
 #include <himalaya/rhi/image.h>
 
 #include <array>

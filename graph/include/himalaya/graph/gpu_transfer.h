@@ -15,7 +15,8 @@ namespace himalaya::graph {
 // R16G16B16A16_SFLOAT, R8G8B8A8_UNORM/SRGB: bytes stored as-is from [0,1]); alpha = 1 if absent.
 [[nodiscard]] Result<std::vector<std::byte>> pack_texels(const base::HostImage& image, VkFormat format);
 // The inverse: 4 channels.
-[[nodiscard]] Result<base::HostImage> unpack_texels(const std::byte* data, uint32_t width, uint32_t height, VkFormat format);
+[[nodiscard]] Result<base::HostImage> unpack_texels(const std::byte* data, uint32_t width, uint32_t height,
+                                                    VkFormat format);
 
 // Creates a GPU image of `format` holding `image` (usage gets TRANSFER_DST added). Without
 // `first_use` it is left in TRANSFER_DST layout; with it, the submission ends with the transition

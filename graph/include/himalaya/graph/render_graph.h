@@ -20,21 +20,21 @@ namespace himalaya::graph {
 
 // How a pass uses a resource. Each maps to one (stage, access, layout, write?) tuple.
 enum class Use {
-    kSampledFragment,         // image: sampled in a fragment shader
-    kSampledCompute,          // image: sampled in a compute shader
-    kSampledAllShaders,       // image: sampled by vertex, fragment and compute shaders (textures)
-    kStorageReadCompute,      // image/buffer: read as storage in compute
-    kStorageWriteCompute,     // image/buffer: written as storage in compute
-    kStorageReadWriteCompute, // image/buffer: read and written in compute
-    kColorAttachmentWrite,    // image: rendered to (contents discarded or overwritten)
-    kColorAttachmentReadWrite,// image: rendered to with loadOp LOAD or blending
-    kDepthAttachment,         // image: depth test and write
-    kTransferSrc,             // image/buffer: copy source (all transfer stages: copy, blit, clear)
-    kTransferDst,             // image/buffer: copy, blit or clear destination
-    kUniformRead,             // buffer: uniform buffer in vertex/fragment/compute
-    kVertexIndexRead,         // buffer: vertex or index buffer
-    kHostRead,                // buffer: read by the host after the submission completes
-    kHostWrite,               // buffer: written by the host before the submission
+    kSampledFragment,           // image: sampled in a fragment shader
+    kSampledCompute,            // image: sampled in a compute shader
+    kSampledAllShaders,         // image: sampled by vertex, fragment and compute shaders (textures)
+    kStorageReadCompute,        // image/buffer: read as storage in compute
+    kStorageWriteCompute,       // image/buffer: written as storage in compute
+    kStorageReadWriteCompute,   // image/buffer: read and written in compute
+    kColorAttachmentWrite,      // image: rendered to (contents discarded or overwritten)
+    kColorAttachmentReadWrite,  // image: rendered to with loadOp LOAD or blending
+    kDepthAttachment,           // image: depth test and write
+    kTransferSrc,               // image/buffer: copy source (all transfer stages: copy, blit, clear)
+    kTransferDst,               // image/buffer: copy, blit or clear destination
+    kUniformRead,               // buffer: uniform buffer in vertex/fragment/compute
+    kVertexIndexRead,           // buffer: vertex or index buffer
+    kHostRead,                  // buffer: read by the host after the submission completes
+    kHostWrite,                 // buffer: written by the host before the submission
 };
 
 struct UseInfo {
@@ -50,10 +50,10 @@ struct UseInfo {
 // means "never used": the first use needs no wait.
 struct ResourceState {
     VkImageLayout layout = VK_IMAGE_LAYOUT_UNDEFINED;
-    VkPipelineStageFlags2 write_stage = VK_PIPELINE_STAGE_2_NONE;   // last write (or transition)
-    VkAccessFlags2 write_access = VK_ACCESS_2_NONE;                 // its accesses still to make visible
-    VkPipelineStageFlags2 read_stages = VK_PIPELINE_STAGE_2_NONE;   // reads since that write
-    VkPipelineStageFlags2 visible_stages = VK_PIPELINE_STAGE_2_NONE;// where that write is visible
+    VkPipelineStageFlags2 write_stage = VK_PIPELINE_STAGE_2_NONE;     // last write (or transition)
+    VkAccessFlags2 write_access = VK_ACCESS_2_NONE;                   // its accesses still to make visible
+    VkPipelineStageFlags2 read_stages = VK_PIPELINE_STAGE_2_NONE;     // reads since that write
+    VkPipelineStageFlags2 visible_stages = VK_PIPELINE_STAGE_2_NONE;  // where that write is visible
     VkAccessFlags2 visible_access = VK_ACCESS_2_NONE;
 };
 
@@ -153,7 +153,9 @@ public:
     [[nodiscard]] VkBuffer buffer(BufferId id) const { return buffers_.at(id.index).buffer; }
 
     // Barriers before pass i (compile() must have run); the final list holds end-of-frame transitions.
-    [[nodiscard]] const std::vector<BarrierRecord>& barriers_before(uint32_t pass) const { return passes_.at(pass).records; }
+    [[nodiscard]] const std::vector<BarrierRecord>& barriers_before(uint32_t pass) const {
+        return passes_.at(pass).records;
+    }
     [[nodiscard]] const std::vector<BarrierRecord>& final_barriers() const { return final_records_; }
     [[nodiscard]] size_t pass_count() const { return passes_.size(); }
     [[nodiscard]] const std::string& pass_name(uint32_t pass) const { return passes_.at(pass).name; }

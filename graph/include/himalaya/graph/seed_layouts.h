@@ -21,9 +21,9 @@ enum RenderTargetBinding : uint32_t {
 // (lavapipe), else a larger partially-bound array. Every binding of Set 2 is written at creation
 // with a 1x1 placeholder so sets are always complete.
 struct SeedLayouts {
-    rhi::DescriptorSetLayout global;         // Set 0: binding 0 GlobalUBO
-    rhi::DescriptorSetLayout textures;       // Set 1: binding 0 sampler2D textures[texture_array_size]
-    rhi::DescriptorSetLayout render_targets; // Set 2: bindings 0..4 sampler2D
+    rhi::DescriptorSetLayout global;          // Set 0: binding 0 GlobalUBO
+    rhi::DescriptorSetLayout textures;        // Set 1: binding 0 sampler2D textures[texture_array_size]
+    rhi::DescriptorSetLayout render_targets;  // Set 2: bindings 0..4 sampler2D
     uint32_t texture_array_size = 16;
 
     [[nodiscard]] static Result<SeedLayouts> create(rhi::Context& ctx);

@@ -21,8 +21,9 @@ struct FrameHooks {
     // Imports this frame's tonemapping target (swapchain or offscreen image); empty or nullopt:
     // no tonemapping this frame (accumulation and denoising only).
     std::function<std::optional<graph::ImageId>(graph::RenderGraph&)> target;
-    std::function<void(graph::RenderGraph&)> before;                                 // passes before the renderer's
-    std::function<void(graph::RenderGraph&, std::optional<graph::ImageId>)> after;  // passes after (e.g. UI on the target)
+    std::function<void(graph::RenderGraph&)> before;  // passes before the renderer's
+    std::function<void(graph::RenderGraph&, std::optional<graph::ImageId>)>
+        after;                                   // passes after (e.g. UI on the target)
     std::vector<VkSemaphoreSubmitInfo> waits;    // e.g. the swapchain acquire semaphore
     std::vector<VkSemaphoreSubmitInfo> signals;  // e.g. the present semaphore
 };

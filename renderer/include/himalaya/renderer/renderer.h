@@ -5,13 +5,13 @@
 // frame loop (headless FrameRing or swapchain) and submits.
 //
 // Threading: render thread only (the Denoiser's worker is internal to denoise::Denoiser).
+#include <himalaya/base/host_image.h>
 #include <himalaya/denoise/denoiser.h>
 #include <himalaya/graph/frame_resources.h>
-#include <himalaya/base/host_image.h>
-#include <himalaya/scene/scene.h>
 #include <himalaya/passes/forward_pass.h>
 #include <himalaya/passes/path_tracer_pass.h>
 #include <himalaya/passes/tonemapping_pass.h>
+#include <himalaya/scene/scene.h>
 
 #include <memory>
 #include <optional>
@@ -23,9 +23,9 @@ enum class RenderMode { kPathTracing, kRaster };
 // The seed's parameters ("Configuration and Control") and the path tracer's.
 struct RenderSettings {
     RenderMode mode = RenderMode::kPathTracing;
-    float ev = 0.0f;                  // exposure = 2^ev, applied after accumulation and denoising
-    uint32_t debug_render_mode = 0;   // >= 4: passthrough (no exposure, no ACES)
-    uint32_t target_samples = 2048;   // accumulation stops here; 0 = unlimited
+    float ev = 0.0f;                 // exposure = 2^ev, applied after accumulation and denoising
+    uint32_t debug_render_mode = 0;  // >= 4: passthrough (no exposure, no ACES)
+    uint32_t target_samples = 2048;  // accumulation stops here; 0 = unlimited
     passes::PathTraceSettings path_tracing;
     bool denoise_enabled = true;
     bool show_denoised = true;
@@ -53,15 +53,14 @@ struct RendererStats {
     denoise::DenoiseTimings denoise_timings;
     std::string denoise_error;
     uint64_t denoise_memory_bytes = 0;
-    uint64_t uploads_shown = 0;              // denoised results uploaded so far (all generations)
+    uint64_t uploads_shown = 0;  // denoised results uploaded so far (all generations)
 };
 
 class Renderer {
 public:
-    [[nodiscard]] static Result<std::unique_ptr<Renderer>> create(rhi::Context& ctx, scene::Scene scene,
-                                                                  VkFormat target_format, VkExtent2D extent,
-                                                                  const RenderSettings& settings,
-                                                                  passes::TonemapPath tonemap_path = passes::TonemapPath::kGraphics);
+    [[nodiscard]] static Result<std::unique_ptr<Renderer>> create(
+        rhi::Context& ctx, scene::Scene scene, VkFormat target_format, VkExtent2D extent,
+        const RenderSettings& settings, passes::TonemapPath tonemap_path = passes::TonemapPath::kGraphics);
     ~Renderer();
 
     // Records this frame into `graph` (reset by the caller) for frame-in-flight `slot`. With a

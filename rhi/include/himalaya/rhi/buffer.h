@@ -6,9 +6,9 @@
 namespace himalaya::rhi {
 
 enum class MemoryUsage {
-    kGpuOnly,    // device-local
-    kCpuToGpu,   // host-visible, sequential write, persistently mapped (uniforms, uploads)
-    kGpuToCpu,   // host-visible, random access, persistently mapped (readback)
+    kGpuOnly,   // device-local
+    kCpuToGpu,  // host-visible, sequential write, persistently mapped (uniforms, uploads)
+    kGpuToCpu,  // host-visible, random access, persistently mapped (readback)
 };
 
 struct BufferDesc {

@@ -14,7 +14,8 @@ namespace himalaya::rhi {
 class TimelineSemaphore {
 public:
     TimelineSemaphore() = default;
-    [[nodiscard]] static Result<TimelineSemaphore> create(Context& ctx, uint64_t initial = 0, const char* name = nullptr);
+    [[nodiscard]] static Result<TimelineSemaphore> create(Context& ctx, uint64_t initial = 0,
+                                                          const char* name = nullptr);
     ~TimelineSemaphore() { reset(); }
     TimelineSemaphore(TimelineSemaphore&& other) noexcept { *this = std::move(other); }
     TimelineSemaphore& operator=(TimelineSemaphore&& other) noexcept;

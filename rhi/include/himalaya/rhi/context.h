@@ -30,9 +30,9 @@ struct DeviceFeatures {
     bool cooperative_matrix = false;   // VK_KHR_cooperative_matrix or VK_NV_cooperative_matrix
     bool shader_float16 = false;
     bool storage_16bit = false;
-    bool timestamps = false;           // timestampComputeAndGraphics
-    bool ray_query = false;            // VK_KHR_ray_query (not used yet)
-    bool swapchain = false;            // VK_KHR_swapchain
+    bool timestamps = false;  // timestampComputeAndGraphics
+    bool ray_query = false;   // VK_KHR_ray_query (not used yet)
+    bool swapchain = false;   // VK_KHR_swapchain
 };
 
 // Most frames in flight a context supports (ContextOptions / ExternalHandles::frames_in_flight).
@@ -74,7 +74,7 @@ struct ExternalHandles {
     VkInstance instance = VK_NULL_HANDLE;
     VkPhysicalDevice physical_device = VK_NULL_HANDLE;
     VkDevice device = VK_NULL_HANDLE;
-    VkQueue queue = VK_NULL_HANDLE;    // graphics + compute + transfer capable
+    VkQueue queue = VK_NULL_HANDLE;  // graphics + compute + transfer capable
     uint32_t queue_family = 0;
     VmaAllocator allocator = VK_NULL_HANDLE;  // optional: created (and owned) by us when null
     // What the host ENABLED on `device` (features and extensions), not what the device supports:
@@ -192,8 +192,8 @@ private:
     std::mutex deferred_mutex_;
     std::vector<std::pair<SubmissionPoint, std::function<void()>>> deferred_;
     uint32_t frames_in_flight_ = 2;
-    std::atomic<uint64_t> host_pending_{0};    // value of the host frame being recorded / last submitted
-    std::atomic<uint64_t> host_reported_{0};   // host_completed()
+    std::atomic<uint64_t> host_pending_{0};   // value of the host frame being recorded / last submitted
+    std::atomic<uint64_t> host_reported_{0};  // host_completed()
     std::atomic<VkSemaphore> host_timeline_{VK_NULL_HANDLE};
 
     PFN_vkSetDebugUtilsObjectNameEXT set_name_fn_ = nullptr;

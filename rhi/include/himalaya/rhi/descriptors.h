@@ -16,8 +16,7 @@ public:
     DescriptorSetLayout() = default;
     [[nodiscard]] static Result<DescriptorSetLayout> create(Context& ctx,
                                                             std::span<const VkDescriptorSetLayoutBinding> bindings,
-                                                            const char* name = nullptr,
-                                                            const void* next = nullptr);
+                                                            const char* name = nullptr, const void* next = nullptr);
     ~DescriptorSetLayout() { reset(); }
     DescriptorSetLayout(DescriptorSetLayout&& o) noexcept { *this = std::move(o); }
     DescriptorSetLayout& operator=(DescriptorSetLayout&& o) noexcept;
@@ -37,7 +36,8 @@ private:
 class DescriptorPool {
 public:
     DescriptorPool() = default;
-    [[nodiscard]] static Result<DescriptorPool> create(Context& ctx, std::span<const DescriptorSetLayout* const> layouts,
+    [[nodiscard]] static Result<DescriptorPool> create(Context& ctx,
+                                                       std::span<const DescriptorSetLayout* const> layouts,
                                                        uint32_t sets_per_layout);
     ~DescriptorPool() { reset(); }
     DescriptorPool(DescriptorPool&& o) noexcept { *this = std::move(o); }

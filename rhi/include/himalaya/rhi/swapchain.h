@@ -79,7 +79,7 @@ private:
     std::vector<VkPresentModeKHR> modes_;
     std::vector<VkImage> images_;
     std::vector<VkImageView> views_;
-    std::vector<VkSemaphore> present_semaphores_;                 // one per image
+    std::vector<VkSemaphore> present_semaphores_;                       // one per image
     std::array<VkSemaphore, kMaxFramesInFlight> acquire_semaphores_{};  // one per frame in flight
 };
 

@@ -22,7 +22,8 @@ public:
     // Resets all queries; record before the first write() of a submission.
     void begin(VkCommandBuffer cmd) const;
     // Writes timestamp `index` once all previous work reached `stage`.
-    void write(VkCommandBuffer cmd, uint32_t index, VkPipelineStageFlags2 stage = VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT) const;
+    void write(VkCommandBuffer cmd, uint32_t index,
+               VkPipelineStageFlags2 stage = VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT) const;
     // Raw tick values of timestamps 0..count-1 (blocks until available); ticks_to_ms converts.
     [[nodiscard]] Result<std::vector<uint64_t>> read(uint32_t count) const;
     [[nodiscard]] double ticks_to_ms(uint64_t ticks) const { return double(ticks) * period_ns_ * 1e-6; }

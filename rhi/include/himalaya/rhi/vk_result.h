@@ -18,9 +18,8 @@ namespace himalaya {
 }  // namespace himalaya
 
 // Returns a Vulkan error from the enclosing function when `call` does not return VK_SUCCESS.
-#define HIMALAYA_VK(call)                                                  \
-    do {                                                                   \
-        VkResult himalaya_vk_result_ = (call);                             \
-        if (himalaya_vk_result_ != VK_SUCCESS)                             \
-            return ::himalaya::vk_error(#call, himalaya_vk_result_);       \
+#define HIMALAYA_VK(call)                                                                               \
+    do {                                                                                                \
+        VkResult himalaya_vk_result_ = (call);                                                          \
+        if (himalaya_vk_result_ != VK_SUCCESS) return ::himalaya::vk_error(#call, himalaya_vk_result_); \
     } while (false)

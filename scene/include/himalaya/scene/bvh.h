@@ -92,9 +92,9 @@ struct BvhNode {
 inline constexpr uint32_t kBvhMaxDepth = 64;
 
 struct BvhBuildOptions {
-    uint32_t bin_count = 32;          // SAH bins per axis, 2..256
-    uint32_t max_leaf_size = 4;       // leaves never hold more triangles, 1..16
-    float traversal_cost = 1.0f;      // SAH cost of visiting a node, relative to one triangle test
+    uint32_t bin_count = 32;      // SAH bins per axis, 2..256
+    uint32_t max_leaf_size = 4;   // leaves never hold more triangles, 1..16
+    float traversal_cost = 1.0f;  // SAH cost of visiting a node, relative to one triangle test
 };
 
 class Bvh {
@@ -104,8 +104,7 @@ public:
     // Builds over `triangles` (copied, then reordered to leaf order). Deterministic: the same
     // input and options give the same tree. Fails with kInvalidArgument on a non-finite vertex or
     // bad options. An empty input gives an empty tree (no nodes) whose queries all miss.
-    [[nodiscard]] static Result<Bvh> build(std::span<const Triangle> triangles,
-                                           const BvhBuildOptions& options = {});
+    [[nodiscard]] static Result<Bvh> build(std::span<const Triangle> triangles, const BvhBuildOptions& options = {});
 
     // Closest hit in (ray.t_min, ray.t_max), or nothing.
     [[nodiscard]] std::optional<BvhHit> intersect(const Ray& ray) const;

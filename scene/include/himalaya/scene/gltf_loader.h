@@ -20,8 +20,8 @@
 // or image, non-finite value, unsupported primitive mode, cyclic node tree) is an Error whose
 // message starts with the file's path and names the offending object; nothing is read out of
 // bounds, because every accessor is checked against its buffer view and buffer before use.
-#include <himalaya/scene/scene.h>
 #include <himalaya/base/result.h>
+#include <himalaya/scene/scene.h>
 
 #include <filesystem>
 

@@ -18,8 +18,8 @@
 // (GpuScene::triangle_source maps back to Scene::traced_triangles()); geometric normal =
 // normalize(cross(e1, e2)); shading normals unit, not flipped towards the ray; surfaces are
 // two-sided, emitters emit on the geometric-normal side only; radiance linear RGB.
-#include <himalaya/scene/scene.h>
 #include <himalaya/base/result.h>
+#include <himalaya/scene/scene.h>
 
 #include <glm/glm.hpp>
 
@@ -44,20 +44,20 @@ enum class GpuSceneBinding : uint32_t {
 };
 
 struct alignas(16) GpuSceneHeader {
-    uint32_t node_count = 0;      // 0: no triangles, every BVH query misses
+    uint32_t node_count = 0;  // 0: no triangles, every BVH query misses
     uint32_t triangle_count = 0;
     uint32_t material_count = 0;
     uint32_t emissive_count = 0;
     uint32_t sphere_count = 0;
-    uint32_t texture_count = 0;   // Scene::textures; material texture indices are below this
-    uint32_t bvh_depth = 0;       // <= kBvhMaxDepth
+    uint32_t texture_count = 0;  // Scene::textures; material texture indices are below this
+    uint32_t bvh_depth = 0;      // <= kBvhMaxDepth
     uint32_t reserved = 0;
     glm::vec3 bounds_min{0.0f};
     // Suggested offset of secondary-ray origins along the geometric normal: 1e-5 × the largest
     // absolute coordinate of the scene bounds, at least 1e-6 (scale-aware: mm or m both work).
     float ray_epsilon = 1e-4f;
     glm::vec3 bounds_max{0.0f};
-    float emissive_power = 0.0f;  // sum of GpuEmissiveTriangle power (0: no emitters)
+    float emissive_power = 0.0f;           // sum of GpuEmissiveTriangle power (0: no emitters)
     glm::vec4 environment_radiance{0.0f};  // rgb uniform radiance, a = 0
 };
 static_assert(sizeof(GpuSceneHeader) == 80);
@@ -84,11 +84,11 @@ static_assert(offsetof(GpuBvhNode, count) == 28);
 // exactly as intersect_triangle() does, so CPU and GPU agree bit for bit on the edges).
 struct alignas(16) GpuTriangle {
     glm::vec3 v0{0.0f};
-    uint32_t material = 0;                  // index into the material buffer
+    uint32_t material = 0;  // index into the material buffer
     glm::vec3 e1{0.0f};
-    uint32_t emissive = kGpuInvalidIndex;   // index into the emissive buffer, or kGpuInvalidIndex
+    uint32_t emissive = kGpuInvalidIndex;  // index into the emissive buffer, or kGpuInvalidIndex
     glm::vec3 e2{0.0f};
-    uint32_t flags = 0;                     // kGpuTriangleHasTangents
+    uint32_t flags = 0;  // kGpuTriangleHasTangents
 };
 inline constexpr uint32_t kGpuTriangleHasTangents = 1u;
 static_assert(sizeof(GpuTriangle) == 48);
@@ -121,7 +121,7 @@ struct alignas(16) GpuMaterial {
     int32_t normal_texture = -1;
     int32_t emissive_texture = -1;
     float normal_scale = 1.0f;
-    float specular = 1.0f;     // dielectric F0 = 0.04 × specular (0: pure Lambertian)
+    float specular = 1.0f;  // dielectric F0 = 0.04 × specular (0: pure Lambertian)
     uint32_t reserved[2]{};
 };
 static_assert(sizeof(GpuMaterial) == 64);

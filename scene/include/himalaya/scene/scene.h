@@ -11,9 +11,9 @@
 // on the geometric-normal side only.
 //
 // Thread safety: a plain value; concurrent reads are safe, writes need outside synchronization.
-#include <himalaya/scene/bvh.h>
 #include <himalaya/base/color.h>
 #include <himalaya/base/result.h>
+#include <himalaya/scene/bvh.h>
 
 #include <glm/glm.hpp>
 
@@ -50,8 +50,8 @@ struct Material {
     std::string name;
     glm::vec3 base_color{1.0f};  // linear reflectance (albedo) for dielectrics, F0 for metals
     float metallic = 0.0f;
-    float roughness = 1.0f;      // perceptual roughness; GGX alpha = roughness^2
-    glm::vec3 emission{0.0f};    // emitted radiance, linear RGB (glTF emissive factor × strength)
+    float roughness = 1.0f;    // perceptual roughness; GGX alpha = roughness^2
+    glm::vec3 emission{0.0f};  // emitted radiance, linear RGB (glTF emissive factor × strength)
     float normal_scale = 1.0f;
     // Dielectric specular strength (KHR_materials_specular's specularFactor): F0 = 0.04 × specular
     // for dielectrics. 0 gives a pure Lambertian surface (built-in scenes), 1 is glTF's default.
@@ -62,9 +62,7 @@ struct Material {
     int32_t normal_texture = -1;
     int32_t emissive_texture = -1;
 
-    [[nodiscard]] bool is_emissive() const {
-        return emission.r > 0.0f || emission.g > 0.0f || emission.b > 0.0f;
-    }
+    [[nodiscard]] bool is_emissive() const { return emission.r > 0.0f || emission.g > 0.0f || emission.b > 0.0f; }
 };
 
 enum class TextureWrap { kRepeat, kClampToEdge, kMirroredRepeat };
@@ -123,7 +121,7 @@ struct Environment {
 struct DirectionalLight {
     glm::vec3 direction{0.0f, 1.0f, 0.0f};  // unit vector from the surface towards the light
     glm::vec3 color{1.0f};
-    float intensity = 1.0f;                 // irradiance scale: E = color × intensity
+    float intensity = 1.0f;  // irradiance scale: E = color × intensity
 };
 
 // Identifies one path-traced triangle: triangle `triangle` (indices 3t..3t+2) of meshes[mesh].
@@ -134,10 +132,10 @@ struct TriangleRef {
 
 // A triangle with an emissive material, for next-event estimation.
 struct EmissiveTriangle {
-    uint32_t triangle = 0;       // index into Scene::traced_triangles()
-    float area = 0.0f;           // scene units squared
-    glm::vec3 radiance{0.0f};    // mean emitted radiance (emission × mean of the emissive texture)
-    float power = 0.0f;          // pi × luminance(radiance) × area: one-sided Lambertian emitter
+    uint32_t triangle = 0;     // index into Scene::traced_triangles()
+    float area = 0.0f;         // scene units squared
+    glm::vec3 radiance{0.0f};  // mean emitted radiance (emission × mean of the emissive texture)
+    float power = 0.0f;        // pi × luminance(radiance) × area: one-sided Lambertian emitter
 };
 
 struct Scene {
@@ -173,6 +171,8 @@ struct Scene {
 [[nodiscard]] Result<Scene> load_scene(std::string_view name_or_path);
 
 // Relative luminance of linear Rec.709 RGB (base::luminance).
-[[nodiscard]] inline float luminance(const glm::vec3& rgb) { return base::luminance(rgb.r, rgb.g, rgb.b); }
+[[nodiscard]] inline float luminance(const glm::vec3& rgb) {
+    return base::luminance(rgb.r, rgb.g, rgb.b);
+}
 
 }  // namespace himalaya::scene

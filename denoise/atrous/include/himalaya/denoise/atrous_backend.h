@@ -31,13 +31,13 @@ namespace himalaya::denoise {
 
 // Tuning of the à-trous filter. The defaults suit clean (accumulated) auxiliary images.
 struct AtrousSettings {
-    uint32_t iterations = 5;          // passes; pass i samples taps 2^i pixels apart (1..8)
-    float sigma_luminance = 4.0f;     // luminance stop, in filtered noise standard deviations
-    uint32_t normal_power_log2 = 7;   // normal weight = max(0, dot)^(2^this), 0..8; 7: power 128
-    float sigma_albedo = 0.1f;        // albedo weight = exp(-|delta albedo|^2 / sigma^2)
-    bool suppress_fireflies = true;   // clamp outliers before filtering (removes a little energy)
-    float firefly_factor = 2.0f;      // clamp to this times the 3rd-brightest of the 24 neighbours
-    uint32_t threads = 0;             // 0: std::thread::hardware_concurrency()
+    uint32_t iterations = 5;         // passes; pass i samples taps 2^i pixels apart (1..8)
+    float sigma_luminance = 4.0f;    // luminance stop, in filtered noise standard deviations
+    uint32_t normal_power_log2 = 7;  // normal weight = max(0, dot)^(2^this), 0..8; 7: power 128
+    float sigma_albedo = 0.1f;       // albedo weight = exp(-|delta albedo|^2 / sigma^2)
+    bool suppress_fireflies = true;  // clamp outliers before filtering (removes a little energy)
+    float firefly_factor = 2.0f;     // clamp to this times the 3rd-brightest of the 24 neighbours
+    uint32_t threads = 0;            // 0: std::thread::hardware_concurrency()
 };
 
 class AtrousBackend final : public DenoiseBackend {

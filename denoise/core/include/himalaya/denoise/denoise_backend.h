@@ -25,10 +25,14 @@ enum class PixelFormat { kFloat3, kFloat4, kHalf3, kHalf4 };
 
 [[nodiscard]] constexpr size_t pixel_format_size(PixelFormat f) {
     switch (f) {
-        case PixelFormat::kFloat3: return 12;
-        case PixelFormat::kFloat4: return 16;
-        case PixelFormat::kHalf3: return 6;
-        case PixelFormat::kHalf4: return 8;
+        case PixelFormat::kFloat3:
+            return 12;
+        case PixelFormat::kFloat4:
+            return 16;
+        case PixelFormat::kHalf3:
+            return 6;
+        case PixelFormat::kHalf4:
+            return 8;
     }
     return 0;
 }
@@ -63,22 +67,24 @@ struct HostImageView {
 // with albedo, as in OIDN). Output may alias color.
 struct DenoiseRequest {
     HostImageView color;
-    HostImageView albedo;   // data == nullptr: absent
-    HostImageView normal;   // data == nullptr: absent
+    HostImageView albedo;  // data == nullptr: absent
+    HostImageView normal;  // data == nullptr: absent
     HostImageView output;
-    bool hdr = true;           // color is linear HDR radiance
-    bool srgb = false;         // LDR color is sRGB-encoded (only when hdr == false)
-    bool clean_aux = true;     // albedo/normal are noise-free (accumulated)
+    bool hdr = true;                                              // color is linear HDR radiance
+    bool srgb = false;                                            // LDR color is sRGB-encoded (only when hdr == false)
+    bool clean_aux = true;                                        // albedo/normal are noise-free (accumulated)
     float input_scale = std::numeric_limits<float>::quiet_NaN();  // NaN: automatic exposure
 };
 
 // Cancellation and progress hooks for a running job.
 struct DenoiseControl {
-    const std::atomic<bool>* cancel = nullptr;       // polled between steps; may be null
-    std::function<void(float)> progress;             // 0..1, may be empty; called on the job's thread
+    const std::atomic<bool>* cancel = nullptr;  // polled between steps; may be null
+    std::function<void(float)> progress;        // 0..1, may be empty; called on the job's thread
 
     [[nodiscard]] bool cancelled() const { return cancel && cancel->load(std::memory_order_acquire); }
-    void report(float fraction) const { if (progress) progress(fraction); }
+    void report(float fraction) const {
+        if (progress) progress(fraction);
+    }
 };
 
 // Quality levels accepted in DenoiseBackendOptions::quality (OIDN's FAST / BALANCED / HIGH).
@@ -89,11 +95,11 @@ enum class DenoiseQuality { kFast, kBalanced, kHigh };
 
 // Backend selection and settings.
 struct DenoiseBackendOptions {
-    std::string name = "atrous";  // "atrous", "unet", "oidn"
-    std::string weights;          // .tza file or a folder of OIDN weights (unet); "" = HIMALAYA_WEIGHTS
-    std::string quality = "high"; // "fast", "balanced", "high"
-    uint32_t threads = 0;         // 0 = all hardware threads
-    size_t max_memory_mb = 0;     // 0 = backend default (tiling cap)
+    std::string name = "atrous";   // "atrous", "unet", "oidn"
+    std::string weights;           // .tza file or a folder of OIDN weights (unet); "" = HIMALAYA_WEIGHTS
+    std::string quality = "high";  // "fast", "balanced", "high"
+    uint32_t threads = 0;          // 0 = all hardware threads
+    size_t max_memory_mb = 0;      // 0 = backend default (tiling cap)
 };
 
 class DenoiseBackend {

@@ -58,20 +58,21 @@ public:
 
     // Parameters of the plain path.
     struct DirectParams {
-        float exposure = 1.0f;         // linear multiplier (2^EV)
+        float exposure = 1.0f;  // linear multiplier (2^EV)
         uint32_t debug_render_mode = 0;
-        uint32_t frame_index = 0;      // host's frame-in-flight slot (< Context::frames_in_flight())
+        uint32_t frame_index = 0;  // host's frame-in-flight slot (< Context::frames_in_flight())
     };
     // For hosts with their own graph (graphics path only): source must be in
-    // SHADER_READ_ONLY_OPTIMAL and target in COLOR_ATTACHMENT_OPTIMAL; the host records the barriers. Uses the pass's own UBO and sets of
-    // `params.frame_index`, which must not be in use by a pending command buffer.
+    // SHADER_READ_ONLY_OPTIMAL and target in COLOR_ATTACHMENT_OPTIMAL; the host records the barriers. Uses the pass's
+    // own UBO and sets of `params.frame_index`, which must not be in use by a pending command buffer.
     [[nodiscard]] Status record(VkCommandBuffer cmd, VkImageView source, VkImageView target, VkExtent2D extent,
                                 const DirectParams& params);
 
 private:
     TonemappingPass() = default;
     [[nodiscard]] Result<rhi::Pipeline> build(VkFormat format) const;
-    void draw(VkCommandBuffer cmd, VkImageView target, VkExtent2D extent, const std::array<VkDescriptorSet, 3>& sets) const;
+    void draw(VkCommandBuffer cmd, VkImageView target, VkExtent2D extent,
+              const std::array<VkDescriptorSet, 3>& sets) const;
 
     rhi::Context* ctx_ = nullptr;
     graph::FrameResources* resources_ = nullptr;

@@ -31,8 +31,8 @@
 // scene is in flight (the owner waits idle).
 #include <himalaya/graph/frame_resources.h>
 #include <himalaya/graph/render_graph.h>
-#include <himalaya/scene/scene.h>
 #include <himalaya/rhi/pipeline.h>
+#include <himalaya/scene/scene.h>
 
 #include <memory>
 #include <vector>
@@ -48,8 +48,7 @@ inline constexpr uint32_t kForwardMaxEmitters = 64;
 // `exposure` (linear, 2^EV) in .w, screen_size, light_direction (normalized, w = intensity),
 // light_color, environment_color. debug_render_mode, feature_flags, frame_index and sample_index
 // stay 0 for the caller to set.
-[[nodiscard]] graph::GlobalUniforms make_scene_uniforms(const scene::Scene& scene, VkExtent2D extent,
-                                                            float exposure);
+[[nodiscard]] graph::GlobalUniforms make_scene_uniforms(const scene::Scene& scene, VkExtent2D extent, float exposure);
 
 class ForwardPass {
 public:

@@ -7,10 +7,10 @@
 // the textures into Set 1 of the FrameResources. Threading: render thread only. set_scene() and
 // destruction require that no frame using the old scene is in flight (the owner waits idle).
 #include <himalaya/graph/frame_resources.h>
-#include <himalaya/scene/gpu_scene.h>
 #include <himalaya/graph/render_graph.h>
-#include <himalaya/scene/scene.h>
 #include <himalaya/rhi/pipeline.h>
+#include <himalaya/scene/gpu_scene.h>
+#include <himalaya/scene/scene.h>
 
 #include <array>
 #include <memory>
@@ -28,8 +28,8 @@ struct PathTraceSettings {
 class PathTracerPass {
 public:
     [[nodiscard]] static Result<std::unique_ptr<PathTracerPass>> create(rhi::Context& ctx,
-                                                                           graph::FrameResources& resources,
-                                                                           const scene::Scene& scene);
+                                                                        graph::FrameResources& resources,
+                                                                        const scene::Scene& scene);
     // Replaces the scene (GPU must be idle for the old one).
     [[nodiscard]] Status set_scene(const scene::Scene& scene);
 

@@ -10,6 +10,7 @@ namespace himalaya::passes {
 // their Scene::textures index. When `resources` holds the same textures already (same content
 // hash), nothing happens, so passes sharing one FrameResources upload them once. kUnsupported when
 // the scene has more textures than Set 1 holds. Call only while no frame is in flight (scene load).
-[[nodiscard]] Status bind_scene_textures(rhi::Context& ctx, graph::FrameResources& resources, const scene::Scene& scene);
+[[nodiscard]] Status bind_scene_textures(rhi::Context& ctx, graph::FrameResources& resources,
+                                         const scene::Scene& scene);
 
 }  // namespace himalaya::passes

@@ -21,8 +21,8 @@ enum class TzaDtype { kFloat32, kFloat16 };
 // One table entry. `offset` is the absolute file offset of its data, already bounds-checked.
 struct TzaTensor {
     std::string name;
-    std::vector<uint32_t> dims;   // outermost first (row-major)
-    std::string layout;           // one char per dimension, e.g. "oihw", "x", "hwc"
+    std::vector<uint32_t> dims;  // outermost first (row-major)
+    std::string layout;          // one char per dimension, e.g. "oihw", "x", "hwc"
     TzaDtype dtype = TzaDtype::kFloat32;
     uint64_t offset = 0;
 

@@ -17,11 +17,11 @@ enum class UnetArchitecture { kUnet, kUnetLarge };
 
 // One 3x3 conv ("same" padding, bias), followed by ReLU (the last one too, as the OIDN runtime does).
 struct UnetConv {
-    std::string name;                // tensor prefix, e.g. "enc_conv0"
+    std::string name;  // tensor prefix, e.g. "enc_conv0"
     uint32_t in_channels = 0;
     uint32_t out_channels = 0;
-    std::vector<float> weights;      // O x I x 3 x 3, row-major
-    std::vector<float> bias;         // O
+    std::vector<float> weights;  // O x I x 3 x 3, row-major
+    std::vector<float> bias;     // O
 };
 
 // One step of the program. Tensors are numbered: 0 is the encoded network input, each op adds one.
@@ -29,8 +29,8 @@ struct UnetOp {
     enum class Kind { kConv, kPool, kUpsample, kConcat };
     Kind kind = Kind::kConv;
     int src0 = 0;
-    int src1 = -1;   // concat only: the skip tensor (order is [src0 = upsampled, src1 = skip])
-    int conv = -1;   // conv only: index into convs()
+    int src1 = -1;  // concat only: the skip tensor (order is [src0 = upsampled, src1 = skip])
+    int conv = -1;  // conv only: index into convs()
 };
 
 // Shape of a program tensor: channels, and resolution as 1/scale of the padded input.

@@ -4,8 +4,8 @@
 // use them for speed and for shape checks, never to judge quality.
 //
 // Threading: free functions with no shared state; safe to call from any thread.
-#include <himalaya/denoise/unet/tza.h>
 #include <himalaya/base/result.h>
+#include <himalaya/denoise/unet/tza.h>
 
 #include <cstdint>
 #include <filesystem>
@@ -28,8 +28,7 @@ struct UnetLayerShape {
 // `input_channels` network inputs, in PyTorch state_dict order. Any non-zero channel count is
 // accepted (OIDN ships 3, 6 and 9) so that tests can build deliberately unusable tables.
 // kInvalidArgument for an unknown variant (the message lists the known ones) or 0 channels.
-[[nodiscard]] Result<std::vector<UnetLayerShape>> unet_layer_shapes(std::string_view variant,
-                                                                     uint32_t input_channels);
+[[nodiscard]] Result<std::vector<UnetLayerShape>> unet_layer_shapes(std::string_view variant, uint32_t input_channels);
 
 // Writes `layers` as a TZA file (via write_tza): per layer a weight then a bias tensor, weights
 // He-scaled uniform in +-sqrt(6 / (9 * in)), biases uniform in +-0.03, all from a xorshift stream
