@@ -478,10 +478,7 @@ Status Denoiser::record_readback(graph::RenderGraph& graph, graph::ImageId beaut
 }
 
 Status Denoiser::record_readback(VkCommandBuffer cmd, VkImage beauty, VkImage albedo, VkImage normal) {
-    if (state() != DenoiseState::kReadbackPending || !staging_ || readback_recorded_) {
-        return record_readback(*direct_graph(), graph::ImageId{}, graph::ImageId{}, graph::ImageId{});
-    }
-    graph::RenderGraph& g = *direct_graph();
+    graph::RenderGraph& g = *direct_graph();  // the graph overload checks the state
     const VkExtent2D extent{width_, height_};
     graph::ResourceState states[3] = {graph::ready_for(graph::Use::kTransferSrc),
                                       graph::ready_for(graph::Use::kTransferSrc),

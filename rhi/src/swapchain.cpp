@@ -70,7 +70,8 @@ Result<std::unique_ptr<Swapchain>> Swapchain::create(Context& ctx, const Swapcha
         vkGetPhysicalDeviceSurfacePresentModesKHR(ctx.physical_device(), options.surface, &count, s->modes_.data()));
 
     VkSemaphoreCreateInfo sem_info{VK_STRUCTURE_TYPE_SEMAPHORE_CREATE_INFO};
-    for (auto& sem : s->acquire_semaphores_) {
+    for (uint32_t i = 0; i < ctx.frames_in_flight(); ++i) {
+        VkSemaphore& sem = s->acquire_semaphores_[i];
         HIMALAYA_VK(vkCreateSemaphore(ctx.device(), &sem_info, nullptr, &sem));
         ctx.set_name(VK_OBJECT_TYPE_SEMAPHORE, uint64_t(sem), "swapchain acquire");
     }
