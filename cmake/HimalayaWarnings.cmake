@@ -11,6 +11,11 @@ if(HIMALAYA_ENABLE_ASAN)
   target_compile_options(himalaya_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
                                                      -fno-sanitize-recover=undefined)
   target_link_options(himalaya_warnings INTERFACE -fsanitize=address,undefined)
+  # Keeps the Vulkan driver and layer mapped so LeakSanitizer can name (and suppress) what they
+  # keep until exit; linked into the executables only (see the file).
+  add_library(himalaya_asan_keep_loaded OBJECT "${CMAKE_CURRENT_LIST_DIR}/asan_keep_loaded.c")
+  target_compile_options(himalaya_asan_keep_loaded PRIVATE -fsanitize=address,undefined)
+  target_link_libraries(himalaya_asan_keep_loaded INTERFACE ${CMAKE_DL_LIBS})
 endif()
 if(HIMALAYA_ENABLE_TSAN)
   target_compile_options(himalaya_warnings INTERFACE -fsanitize=thread -fno-omit-frame-pointer)

@@ -31,6 +31,9 @@ function(himalaya_test_suite dir)
   add_executable(${name} ${srcs})
   target_link_libraries(${name} PRIVATE himalaya_test_support GTest::gtest_main himalaya::warnings
                                         spdlog::spdlog ${ARGN})
+  if(TARGET himalaya_asan_keep_loaded)
+    target_link_libraries(${name} PRIVATE himalaya_asan_keep_loaded)
+  endif()
   if(TARGET himalaya AND dir STREQUAL "app")
     add_dependencies(${name} himalaya)  # end-to-end tests run the real binary
   endif()
