@@ -21,6 +21,9 @@ Status write_png_image(const std::filesystem::path& temp, const std::filesystem:
 Status write_png_bytes(const std::filesystem::path& temp, const std::filesystem::path& shown, uint32_t width,
                        uint32_t height, uint32_t channels, const uint8_t* data, size_t row_stride);
 
+// hdr.cpp (reading only)
+Result<base::HostImage> read_hdr(const std::filesystem::path& path);
+
 // exr.cpp
 Result<base::HostImage> read_exr(const std::filesystem::path& path);
 Status write_exr(const std::filesystem::path& temp, const std::filesystem::path& shown, const base::HostImage& image,

@@ -17,7 +17,7 @@ using namespace detail;
 
 namespace {
 
-enum class Format { kExr, kPfm, kPng };
+enum class Format { kExr, kPfm, kPng, kHdr };
 
 Result<Format> format_of(const fs::path& path, bool writing) {
     std::string ext = path.extension().string();
@@ -25,9 +25,15 @@ Result<Format> format_of(const fs::path& path, bool writing) {
     if (ext == ".exr") return Format::kExr;
     if (ext == ".pfm") return Format::kPfm;
     if (ext == ".png") return Format::kPng;
+    if (ext == ".hdr" && !writing) return Format::kHdr;
+    if (ext == ".hdr") {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "cannot write " + quoted(path) + ": Radiance .hdr is read-only here (write .exr instead)");
+    }
     const std::string what = ext.empty() ? std::string("no file extension") : "unsupported extension '" + ext + "'";
-    return make_error(ErrorCode::kInvalidArgument, std::string(writing ? "cannot write " : "cannot read ") +
-                                                       quoted(path) + ": " + what + " (expected .exr, .pfm or .png)");
+    return make_error(ErrorCode::kInvalidArgument,
+                      std::string(writing ? "cannot write " : "cannot read ") + quoted(path) + ": " + what +
+                          (writing ? " (expected .exr, .pfm or .png)" : " (expected .exr, .pfm, .png or .hdr)"));
 }
 
 // kInvalidArgument unless the image is non-empty, has 1/3/4 channels and a matching pixel vector.
@@ -62,6 +68,8 @@ Result<base::HostImage> read_image(const fs::path& path) {
             return read_pfm(path);
         case Format::kPng:
             return read_png(path);
+        case Format::kHdr:
+            return read_hdr(path);
     }
     return make_error(ErrorCode::kInternal, "unreachable");
 }
@@ -84,6 +92,8 @@ Status write_image(const fs::path& path, const base::HostImage& image, const Wri
         case Format::kPng:
             return base::write_file_atomically(
                 path, [&](const fs::path& temp) { return write_png_image(temp, path, image); });
+        case Format::kHdr:
+            break;  // refused by format_of
     }
     return make_error(ErrorCode::kInternal, "unreachable");
 }

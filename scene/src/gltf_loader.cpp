@@ -127,7 +127,7 @@ struct AccessorView {
         switch (component_type) {
             case TINYGLTF_COMPONENT_TYPE_FLOAT: {
                 float f;
-                std::memcpy(&f, p + 4 * c, 4);
+                std::memcpy(&f, p + size_t(4) * c, 4);
                 return f;
             }
             case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: {
@@ -140,17 +140,17 @@ struct AccessorView {
             }
             case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
                 uint16_t v;
-                std::memcpy(&v, p + 2 * c, 2);
+                std::memcpy(&v, p + size_t(2) * c, 2);
                 return normalized ? float(v) / 65535.0f : float(v);
             }
             case TINYGLTF_COMPONENT_TYPE_SHORT: {
                 int16_t v;
-                std::memcpy(&v, p + 2 * c, 2);
+                std::memcpy(&v, p + size_t(2) * c, 2);
                 return normalized ? std::max(float(v) / 32767.0f, -1.0f) : float(v);
             }
             case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: {
                 uint32_t v;
-                std::memcpy(&v, p + 4 * c, 4);
+                std::memcpy(&v, p + size_t(4) * c, 4);
                 return float(v);
             }
             default:
@@ -269,8 +269,10 @@ private:
     }
 
     Status check_required_extensions() const {
-        static const char* const kSupported[] = {"KHR_materials_emissive_strength", "KHR_lights_punctual",
-                                                 "KHR_mesh_quantization"};
+        static constexpr const char* kSupported[] = {
+            "KHR_materials_emissive_strength", "KHR_lights_punctual",  "KHR_mesh_quantization",
+            "KHR_materials_transmission",      "KHR_materials_ior",    "KHR_materials_volume",
+            "KHR_materials_specular",          "KHR_texture_transform"};
         for (const std::string& ext : model_.extensionsRequired) {
             if (std::find(std::begin(kSupported), std::end(kSupported), ext) == std::end(kSupported)) {
                 return fail(ErrorCode::kUnsupported, "requires extension " + ext + ", which is not supported");
@@ -479,6 +481,85 @@ private:
         return scene_index;
     }
 
+    // ---- material extensions ----------------------------------------------------------------
+
+    // The object of extension `name` in `extensions`, or nullptr.
+    static const tinygltf::Value* extension(const tinygltf::ExtensionMap& extensions, const char* name) {
+        const auto it = extensions.find(name);
+        return it != extensions.end() && it->second.IsObject() ? &it->second : nullptr;
+    }
+
+    // Number `key` of `object` (default when absent); a present non-number or non-finite value fails.
+    Result<float> number(const tinygltf::Value* object, const char* key, float fallback,
+                         const std::string& what) const {
+        if (object == nullptr || !object->Has(key)) return fallback;
+        const tinygltf::Value& v = object->Get(key);
+        if (!v.IsNumber() || !std::isfinite(v.GetNumberAsDouble())) {
+            return fail(ErrorCode::kFormatError, what + ": '" + key + "' is not a finite number");
+        }
+        return float(v.GetNumberAsDouble());
+    }
+
+    Result<glm::vec3> vec3_of(const tinygltf::Value* object, const char* key, glm::vec3 fallback,
+                              const std::string& what) const {
+        if (object == nullptr || !object->Has(key)) return fallback;
+        const tinygltf::Value& v = object->Get(key);
+        if (!v.IsArray() || v.ArrayLen() != 3)
+            return fail(ErrorCode::kFormatError, what + ": '" + key + "' is not 3 numbers");
+        glm::vec3 out;
+        for (int i = 0; i < 3; ++i) {
+            const tinygltf::Value& c = v.Get(i);
+            if (!c.IsNumber() || !std::isfinite(c.GetNumberAsDouble())) {
+                return fail(ErrorCode::kFormatError, what + ": '" + key + "' is not 3 finite numbers");
+            }
+            out[i] = float(c.GetNumberAsDouble());
+        }
+        return out;
+    }
+
+    // KHR_texture_transform of a textureInfo's extensions (identity when absent).
+    Result<TextureTransform> texture_transform(const tinygltf::ExtensionMap& extensions,
+                                               const std::string& what) const {
+        TextureTransform out;
+        const tinygltf::Value* ext = extension(extensions, "KHR_texture_transform");
+        if (ext == nullptr) return out;
+        const std::string where = what + " KHR_texture_transform";
+        for (const char* key : {"offset", "scale"}) {
+            if (!ext->Has(key)) continue;
+            const tinygltf::Value& v = ext->Get(key);
+            if (!v.IsArray() || v.ArrayLen() != 2 || !v.Get(0).IsNumber() || !v.Get(1).IsNumber() ||
+                !std::isfinite(v.Get(0).GetNumberAsDouble()) || !std::isfinite(v.Get(1).GetNumberAsDouble())) {
+                return fail(ErrorCode::kFormatError, where + ": '" + key + "' is not 2 finite numbers");
+            }
+            const glm::vec2 value(float(v.Get(0).GetNumberAsDouble()), float(v.Get(1).GetNumberAsDouble()));
+            (std::string_view(key) == "offset" ? out.offset : out.scale) = value;
+        }
+        auto rotation = number(ext, "rotation", 0.0f, where);
+        if (!rotation) return rotation.error();
+        out.rotation = *rotation;
+        if (ext->Has("texCoord") && ext->Get("texCoord").IsInt() && ext->Get("texCoord").GetNumberAsInt() > 0) {
+            spdlog::warn("{}: {} selects TEXCOORD_{}; TEXCOORD_0 is used instead", label_, where,
+                         ext->Get("texCoord").GetNumberAsInt());
+        }
+        return out;
+    }
+
+    // The texture index and extensions of a textureInfo stored as a JSON value inside an extension
+    // (tinygltf parses only core textureInfos): index -1 when absent.
+    Result<int> extension_texture(const tinygltf::Value* object, const char* key, tinygltf::ExtensionMap& extensions,
+                                  const std::string& what) const {
+        if (object == nullptr || !object->Has(key)) return -1;
+        const tinygltf::Value& info = object->Get(key);
+        if (!info.IsObject() || !info.Has("index") || !info.Get("index").IsInt()) {
+            return fail(ErrorCode::kFormatError, what + ": '" + key + "' has no texture index");
+        }
+        if (info.Has("extensions") && info.Get("extensions").IsObject()) {
+            const tinygltf::Value& ext = info.Get("extensions");
+            for (const std::string& name : ext.Keys()) extensions[name] = ext.Get(name);
+        }
+        return info.Get("index").GetNumberAsInt();
+    }
+
     Status read_materials() {
         for (size_t m = 0; m < model_.materials.size(); ++m) {
             const tinygltf::Material& src = model_.materials[m];
@@ -495,17 +576,56 @@ private:
             if (src.emissiveFactor.size() >= 3) {
                 dst.emission = glm::vec3(src.emissiveFactor[0], src.emissiveFactor[1], src.emissiveFactor[2]);
             }
-            if (auto it = src.extensions.find("KHR_materials_emissive_strength"); it != src.extensions.end()) {
-                if (it->second.IsObject() && it->second.Has("emissiveStrength") &&
-                    it->second.Get("emissiveStrength").IsNumber()) {
-                    dst.emission *= float(it->second.Get("emissiveStrength").GetNumberAsDouble());
-                }
-            }
+            auto strength = number(extension(src.extensions, "KHR_materials_emissive_strength"), "emissiveStrength",
+                                   1.0f, what + " KHR_materials_emissive_strength");
+            if (!strength) return strength.error();
+            if (*strength < 0.0f) return fail(ErrorCode::kFormatError, what + " has a negative emissive strength");
+            dst.emission *= *strength;
             dst.normal_scale = float(src.normalTexture.scale);
             if (!finite(dst.base_color) || !finite(dst.emission) || !std::isfinite(dst.metallic) ||
                 !std::isfinite(dst.roughness) || !std::isfinite(dst.normal_scale)) {
                 return fail(ErrorCode::kFormatError, what + " has a non-finite factor");
             }
+
+            // KHR_materials_specular (the factor; the colour and textures are not used).
+            const tinygltf::Value* specular = extension(src.extensions, "KHR_materials_specular");
+            auto specular_factor = number(specular, "specularFactor", 1.0f, what + " KHR_materials_specular");
+            if (!specular_factor) return specular_factor.error();
+            dst.specular = std::clamp(*specular_factor, 0.0f, 1.0f);
+            if (specular != nullptr && (specular->Has("specularTexture") || specular->Has("specularColorFactor") ||
+                                        specular->Has("specularColorTexture"))) {
+                spdlog::warn("{}: {} KHR_materials_specular: only specularFactor is used", label_, what);
+            }
+            // KHR_materials_ior
+            auto ior = number(extension(src.extensions, "KHR_materials_ior"), "ior", 1.5f, what + " KHR_materials_ior");
+            if (!ior) return ior.error();
+            if (*ior == 0.0f) *ior = 1.0f;  // glTF: 0 means "no refraction" (treated as 1)
+            if (*ior < 1.0f) return fail(ErrorCode::kFormatError, what + " has an index of refraction below 1");
+            dst.ior = *ior;
+            // KHR_materials_transmission
+            const tinygltf::Value* transmission = extension(src.extensions, "KHR_materials_transmission");
+            auto transmission_factor =
+                number(transmission, "transmissionFactor", 0.0f, what + " KHR_materials_transmission");
+            if (!transmission_factor) return transmission_factor.error();
+            dst.transmission = std::clamp(*transmission_factor, 0.0f, 1.0f);
+            tinygltf::ExtensionMap transmission_ext;
+            auto transmission_index = extension_texture(transmission, "transmissionTexture", transmission_ext,
+                                                        what + " KHR_materials_transmission");
+            if (!transmission_index) return transmission_index.error();
+            // KHR_materials_volume: a closed volume when thicknessFactor > 0, else thin-walled.
+            const tinygltf::Value* volume = extension(src.extensions, "KHR_materials_volume");
+            const std::string volume_what = what + " KHR_materials_volume";
+            auto thickness = number(volume, "thicknessFactor", 0.0f, volume_what);
+            if (!thickness) return thickness.error();
+            dst.thin_walled = !(*thickness > 0.0f);
+            auto distance = number(volume, "attenuationDistance", 0.0f, volume_what);
+            if (!distance) return distance.error();
+            if (*distance < 0.0f) return fail(ErrorCode::kFormatError, volume_what + ": negative attenuationDistance");
+            dst.attenuation_distance = *distance;
+            auto attenuation = vec3_of(volume, "attenuationColor", glm::vec3(1.0f), volume_what);
+            if (!attenuation) return attenuation.error();
+            dst.attenuation_color = glm::clamp(*attenuation, glm::vec3(0.0f), glm::vec3(1.0f));
+
             for (int tex_coord : {pbr.baseColorTexture.texCoord, pbr.metallicRoughnessTexture.texCoord,
                                   src.normalTexture.texCoord, src.emissiveTexture.texCoord}) {
                 if (tex_coord > 0) {
@@ -513,18 +633,35 @@ private:
                     break;
                 }
             }
-            auto base = texture(pbr.baseColorTexture.index, true, what + " base colour");
-            if (!base) return base.error();
-            auto mr = texture(pbr.metallicRoughnessTexture.index, false, what + " metallic-roughness");
-            if (!mr) return mr.error();
-            auto normal = texture(src.normalTexture.index, false, what + " normal map");
-            if (!normal) return normal.error();
-            auto emissive = texture(src.emissiveTexture.index, true, what + " emissive");
-            if (!emissive) return emissive.error();
-            dst.base_color_texture = *base;
-            dst.metallic_roughness_texture = *mr;
-            dst.normal_texture = *normal;
-            dst.emissive_texture = *emissive;
+            struct Slot {
+                TextureSlot slot;
+                int index;
+                const tinygltf::ExtensionMap* extensions;
+                bool srgb;
+                const char* name;
+                int32_t* out;
+            };
+            const Slot slots[] = {
+                {TextureSlot::kBaseColor, pbr.baseColorTexture.index, &pbr.baseColorTexture.extensions, true,
+                 " base colour", &dst.base_color_texture},
+                {TextureSlot::kMetallicRoughness, pbr.metallicRoughnessTexture.index,
+                 &pbr.metallicRoughnessTexture.extensions, false, " metallic-roughness",
+                 &dst.metallic_roughness_texture},
+                {TextureSlot::kNormal, src.normalTexture.index, &src.normalTexture.extensions, false, " normal map",
+                 &dst.normal_texture},
+                {TextureSlot::kEmissive, src.emissiveTexture.index, &src.emissiveTexture.extensions, true, " emissive",
+                 &dst.emissive_texture},
+                {TextureSlot::kTransmission, *transmission_index, &transmission_ext, false, " transmission",
+                 &dst.transmission_texture},
+            };
+            for (const Slot& slot : slots) {
+                auto index = texture(slot.index, slot.srgb, what + slot.name);
+                if (!index) return index.error();
+                *slot.out = *index;
+                auto transform = texture_transform(*slot.extensions, what + slot.name);
+                if (!transform) return transform.error();
+                dst.texture_transforms[size_t(slot.slot)] = *transform;
+            }
             scene_.materials.push_back(std::move(dst));
         }
         return {};

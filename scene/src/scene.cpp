@@ -147,15 +147,30 @@ Status Scene::validate() const {
         const Material& material = materials[m];
         const std::string where = "material " + std::to_string(m) + " ('" + material.name + "')";
         for (int32_t t : {material.base_color_texture, material.metallic_roughness_texture, material.normal_texture,
-                          material.emissive_texture}) {
+                          material.emissive_texture, material.transmission_texture}) {
             if (t < -1 || t >= int32_t(textures.size())) {
                 return fail(where + " uses texture " + std::to_string(t) + " but the scene has " +
                             std::to_string(textures.size()));
             }
         }
         if (!finite(material.base_color) || !finite(material.emission) || !std::isfinite(material.metallic) ||
-            !std::isfinite(material.roughness) || !std::isfinite(material.normal_scale)) {
+            !std::isfinite(material.roughness) || !std::isfinite(material.normal_scale) ||
+            !std::isfinite(material.transmission) || !finite(material.attenuation_color) ||
+            !std::isfinite(material.attenuation_distance)) {
             return fail(where + " has a non-finite factor");
+        }
+        if (!(material.ior >= 1.0f) || !std::isfinite(material.ior)) {
+            return fail(where + " has index of refraction " + std::to_string(material.ior) + " (must be >= 1)");
+        }
+        if (material.attenuation_distance < 0.0f) {
+            return fail(where + " has a negative attenuation distance");
+        }
+        for (const TextureTransform& transform : material.texture_transforms) {
+            if (!std::isfinite(transform.offset.x) || !std::isfinite(transform.offset.y) ||
+                !std::isfinite(transform.scale.x) || !std::isfinite(transform.scale.y) ||
+                !std::isfinite(transform.rotation)) {
+                return fail(where + " has a non-finite texture transform");
+            }
         }
     }
     for (size_t t = 0; t < textures.size(); ++t) {
@@ -184,6 +199,14 @@ Status Scene::validate() const {
             return fail("emissive triangle " + std::to_string(e.triangle) + " is out of range (" +
                         std::to_string(traced) + " traced triangles): call update_derived() after editing");
         }
+    }
+    if (!finite(environment.radiance) || !std::isfinite(environment.intensity) || environment.intensity < 0.0f ||
+        !std::isfinite(environment.rotation_degrees)) {
+        return fail("the environment needs finite radiance, rotation and an intensity >= 0");
+    }
+    if (environment.map && (environment.map->width == 0 || environment.map->height == 0 ||
+                            environment.map->rgb.size() != size_t(environment.map->width) * environment.map->height * 3)) {
+        return fail("the environment map '" + environment.map->name + "' has an inconsistent size");
     }
     const glm::vec3 view = camera.target - camera.position;
     if (!finite(camera.position) || !finite(camera.target) || !finite(camera.up) || !(glm::length(view) > 0.0f) ||

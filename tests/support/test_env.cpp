@@ -13,7 +13,7 @@ void ensure_test_environment() {
         setenv("HIMALAYA_VALIDATION", "1", 0);
         setenv("LP_NUM_THREADS", "2", 0);
 #if defined(__SANITIZE_ADDRESS__)
-        setenv("LSAN_OPTIONS", "suppressions=" HIMALAYA_LSAN_SUPPRESSIONS, 0);
+        setenv("LSAN_OPTIONS", "print_suppressions=0:suppressions=" HIMALAYA_LSAN_SUPPRESSIONS, 0);
         setenv("UBSAN_OPTIONS", "print_stacktrace=1:halt_on_error=1", 0);
 #endif
 #if defined(__SANITIZE_THREAD__)
@@ -34,7 +34,7 @@ extern "C" const char* __asan_default_options() {
     return "detect_leaks=1:abort_on_error=0:strict_string_checks=1";
 }
 extern "C" const char* __lsan_default_options() {
-    return "suppressions=" HIMALAYA_LSAN_SUPPRESSIONS;
+    return "print_suppressions=0:suppressions=" HIMALAYA_LSAN_SUPPRESSIONS;
 }
 #endif
 

@@ -30,8 +30,6 @@ struct PushConstants {
 static_assert(sizeof(PushConstants) == 96);
 
 constexpr uint32_t kSceneBindingCount = 7;
-constexpr uint32_t kSceneSet = 3;
-constexpr uint32_t kOutputSet = 4;
 
 template <typename T>
 std::span<const std::byte> bytes_of(const std::vector<T>& v) {

@@ -1,5 +1,6 @@
 #pragma once
-// Reading and writing images as files: OpenEXR (single-part and multilayer), PFM and PNG.
+// Reading and writing images as files: OpenEXR (single-part and multilayer), PFM and PNG; Radiance
+// RGBE (.hdr) for reading.
 //
 // Every function returns its failure as an Error whose message names the file (no exception
 // escapes). Codes: kNotFound (the file does not exist), kIoError (it cannot be read or written),
@@ -25,12 +26,14 @@ struct WriteOptions {
     bool half_float = false;  // EXR: store 16-bit HALF channels instead of 32-bit FLOAT (ignored otherwise)
 };
 
-// Reads the file chosen by its extension (.exr, .pfm, .png; case-insensitive).
+// Reads the file chosen by its extension (.exr, .pfm, .png, .hdr; case-insensitive).
 //  .exr: the main RGB(A) layer (see read_exr_layer for the channel rules): the unnamed layer if it
 //        has colour channels, else a layer named "...Combined", else the first layer with R,G,B.
 //  .pfm: 3 channels ('PF') or 1 ('Pf'), linear floats scaled by the header's |scale|.
 //  .png: values in [0,1] exactly as stored (display-encoded: no sRGB decoding); gray → 1 channel,
 //        gray+alpha and RGBA → 4, RGB → 3, palette → 3 or 4.
+//  .hdr: Radiance RGBE ("-Y H +X W" orientation, flat or RLE scanlines): 3 linear channels as
+//        stored (EXPOSURE lines are ignored).
 // An unknown extension fails with kInvalidArgument naming the file.
 Result<base::HostImage> read_image(const std::filesystem::path& path);
 

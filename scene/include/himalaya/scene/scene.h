@@ -17,7 +17,9 @@
 
 #include <glm/glm.hpp>
 
+#include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -45,7 +47,34 @@ struct Mesh {
     [[nodiscard]] uint32_t triangle_count() const { return uint32_t(indices.size() / 3); }
 };
 
+// The texture slots of a Material (index into Material::texture_transforms).
+enum class TextureSlot : uint32_t { kBaseColor, kMetallicRoughness, kNormal, kEmissive, kTransmission, kCount };
+inline constexpr size_t kTextureSlotCount = size_t(TextureSlot::kCount);
+
+// KHR_texture_transform: uv' = offset + R(rotation) × (scale ∘ uv), with R rotating by `rotation`
+// radians counter-clockwise in uv space (glTF's matrix: translation × rotation × scale).
+struct TextureTransform {
+    glm::vec2 offset{0.0f};
+    glm::vec2 scale{1.0f};
+    float rotation = 0.0f;
+
+    [[nodiscard]] bool is_identity() const {
+        return offset == glm::vec2(0.0f) && scale == glm::vec2(1.0f) && rotation == 0.0f;
+    }
+    [[nodiscard]] glm::vec2 apply(glm::vec2 uv) const;
+};
+
 // glTF metallic-roughness material. Factors multiply the texture values (glTF 2.0 semantics).
+//
+// Layers, as glTF stacks them: a metal (weight `metallic`) over a dielectric base whose GGX
+// specular layer (F0 = 0.04 × specular, or from `ior`) sits over either a Lambertian diffuse
+// layer or, for the fraction `transmission`, a GGX dielectric BTDF with the same roughness
+// (KHR_materials_transmission). Refraction follows `ior`; Fresnel is the exact dielectric one, so
+// total internal reflection occurs. `thin_walled` (glTF without KHR_materials_volume, or with
+// thicknessFactor 0) refracts into and out of an infinitely thin shell: the ray keeps its
+// direction (smooth) or is mirrored through the surface (rough). Otherwise the mesh is a closed
+// volume and light inside it is absorbed by Beer's law: per unit length the transmittance is
+// attenuation_color^(1 / attenuation_distance) (KHR_materials_volume; distance 0 = no absorption).
 struct Material {
     std::string name;
     glm::vec3 base_color{1.0f};  // linear reflectance (albedo) for dielectrics, F0 for metals
@@ -61,6 +90,14 @@ struct Material {
     int32_t metallic_roughness_texture = -1;
     int32_t normal_texture = -1;
     int32_t emissive_texture = -1;
+    int32_t transmission_texture = -1;  // R multiplies `transmission`
+    std::array<TextureTransform, kTextureSlotCount> texture_transforms{};  // by TextureSlot
+
+    float transmission = 0.0f;  // 0..1, fraction of the dielectric base that refracts
+    float ior = 1.5f;           // index of refraction (KHR_materials_ior), >= 1
+    bool thin_walled = true;
+    glm::vec3 attenuation_color{1.0f};
+    float attenuation_distance = 0.0f;  // scene units; 0 = infinite (no absorption)
 
     [[nodiscard]] bool is_emissive() const { return emission.r > 0.0f || emission.g > 0.0f || emission.b > 0.0f; }
 };
@@ -112,10 +149,31 @@ struct Camera {
     [[nodiscard]] glm::vec3 ray_direction(glm::vec2 screen, float aspect) const;
 };
 
-// Light arriving from infinitely far away in every direction (path tracer and raster ambient).
-struct Environment {
-    glm::vec3 radiance{0.0f};  // uniform radiance, linear RGB
+// A latitude-longitude (equirectangular) HDR environment image: linear RGB, row 0 at the top.
+// Direction of texel centre (x, y) with u = (x + 0.5) / width, v = (y + 0.5) / height:
+// phi = 2 pi u, theta = pi v, d = (sin theta cos phi, cos theta, sin theta sin phi) — +y is up,
+// the image's centre column (u = 0.5) looks down -x, its left and right edges look down +x.
+struct EnvironmentMap {
+    std::string name;
+    uint32_t width = 0;
+    uint32_t height = 0;
+    std::vector<float> rgb;  // width × height × 3, finite and >= 0
 };
+
+// Light arriving from infinitely far away in every direction (path tracer and raster ambient).
+// Without a map it is the uniform `radiance`; with one it is intensity × map(R_y(-rotation) d):
+// the map turned by `rotation_degrees` about +y (counter-clockwise seen from above).
+struct Environment {
+    glm::vec3 radiance{0.0f};  // uniform radiance, linear RGB (used when `map` is null)
+    std::shared_ptr<const EnvironmentMap> map;
+    float rotation_degrees = 0.0f;
+    float intensity = 1.0f;
+};
+
+// Reads a lat-long environment map: .exr (the main RGB layer) or Radiance .hdr. Fails with one
+// line naming the file when it cannot be read, is not 2:1 within one texel (any size up to
+// 65536 × 32768), or holds NaN, infinite or negative texels (their position is named).
+[[nodiscard]] Result<std::shared_ptr<const EnvironmentMap>> load_environment_map(const std::string& path);
 
 // The raster path's light. The path tracer ignores it (it lights with emitters + environment).
 struct DirectionalLight {

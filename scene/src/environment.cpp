@@ -1,0 +1,50 @@
+#include <himalaya/io/image_io.h>
+#include <himalaya/scene/scene.h>
+
+#include <cmath>
+#include <string>
+
+namespace himalaya::scene {
+
+Result<std::shared_ptr<const EnvironmentMap>> load_environment_map(const std::string& path) {
+    auto image = io::read_image(path);
+    if (!image) return image.error();
+    const auto fail = [&](const std::string& what) {
+        return make_error(ErrorCode::kFormatError, "environment map '" + path + "': " + what);
+    };
+    if (image->channels < 3) {
+        return fail("it has " + std::to_string(image->channels) + " channel(s); a lat-long map needs RGB");
+    }
+    const int64_t twice_height = int64_t(image->height) * 2;
+    if (std::llabs(int64_t(image->width) - twice_height) > 1 || image->height > 32768) {
+        return fail("it is " + std::to_string(image->width) + "x" + std::to_string(image->height) +
+                    "; a latitude-longitude map is twice as wide as high (at most 65536x32768)");
+    }
+    auto map = std::make_shared<EnvironmentMap>();
+    map->name = path;
+    map->width = image->width;
+    map->height = image->height;
+    map->rgb.resize(size_t(map->width) * map->height * 3);
+    for (size_t p = 0; p < size_t(map->width) * map->height; ++p) {
+        for (size_t c = 0; c < 3; ++c) {
+            const float v = image->pixels[p * image->channels + c];
+            if (!std::isfinite(v) || v < 0.0f) {
+                return fail("texel (" + std::to_string(p % map->width) + ", " + std::to_string(p / map->width) +
+                            ") is " + (std::isnan(v) ? "NaN" : (std::isinf(v) ? "infinite" : "negative")) +
+                            "; radiance must be finite and >= 0");
+            }
+            map->rgb[p * 3 + c] = v;
+        }
+    }
+    return std::shared_ptr<const EnvironmentMap>(std::move(map));
+}
+
+glm::vec2 TextureTransform::apply(glm::vec2 uv) const {
+    const float c = std::cos(rotation);
+    const float s = std::sin(rotation);
+    const glm::vec2 scaled = uv * scale;
+    // glTF's rotation matrix [c s; -s c] (column-major mat3 in the extension's reference code).
+    return offset + glm::vec2(c * scaled.x + s * scaled.y, -s * scaled.x + c * scaled.y);
+}
+
+}  // namespace himalaya::scene
