@@ -62,7 +62,7 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
     if (!args.aov_dir.empty() && !std::filesystem::is_directory(args.aov_dir)) {
         return make_error(ErrorCode::kNotFound, "AOV folder '" + args.aov_dir + "' does not exist");
     }
-    auto scene = scene::load_scene(args.common.scene);
+    auto scene = load_render_scene(args.common.scene, args.common.env);
     if (!scene) return scene.error();
 
     renderer::RenderSettings settings = *parsed;

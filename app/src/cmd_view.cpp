@@ -78,6 +78,7 @@ Status run_view(const ViewArgs& args, const CommonOptions& common) {
         options.test_resize = *r;
     }
     options.scene = args.common.scene;
+    options.env = args.common.env;
     options.width = args.common.width;
     options.height = args.common.height;
     options.ui = !args.no_ui;

@@ -2,6 +2,8 @@
 
 #include <himalaya/denoise/backends.h>
 
+#include <cmath>
+
 namespace himalaya::app {
 
 void add_render_options(CLI::App* cmd, RenderArgs& args, const char* spp_help) {
@@ -17,6 +19,35 @@ void add_render_options(CLI::App* cmd, RenderArgs& args, const char* spp_help) {
     cmd->add_option("--denoise", args.denoise, "on or off (path tracing)")->capture_default_str();
     cmd->add_option("--denoiser", args.denoiser, "atrous, unet or oidn")->capture_default_str();
     cmd->add_option("--weights", args.weights, "UNet weights (.tza file or folder; default HIMALAYA_WEIGHTS)");
+    add_environment_options(cmd, args.env);
+}
+
+void add_environment_options(CLI::App* cmd, EnvironmentArgs& env) {
+    cmd->add_option("--env", env.file, "lat-long HDR environment map (.exr or .hdr) lighting the scene");
+    cmd->add_option("--env-rotation", env.rotation_degrees, "turn the map about +y, degrees")->capture_default_str();
+    cmd->add_option("--env-intensity", env.intensity, "environment radiance multiplier")->capture_default_str();
+}
+
+Result<scene::Scene> load_render_scene(const std::string& name, const EnvironmentArgs& env) {
+    if (!std::isfinite(env.rotation_degrees)) {
+        return make_error(ErrorCode::kInvalidArgument, "--env-rotation must be a finite number of degrees");
+    }
+    if (!std::isfinite(env.intensity) || env.intensity < 0.0f) {
+        return make_error(ErrorCode::kInvalidArgument, "--env-intensity must be a finite number >= 0");
+    }
+    if (env.file.empty() && (env.rotation_degrees != 0.0f || env.intensity != 1.0f)) {
+        return make_error(ErrorCode::kInvalidArgument, "--env-rotation and --env-intensity need --env FILE");
+    }
+    auto scene = scene::load_scene(name);
+    if (!scene) return scene.error();
+    if (!env.file.empty()) {
+        auto map = scene::load_environment_map(env.file);
+        if (!map) return map.error();
+        scene->environment.map = std::move(*map);
+        scene->environment.rotation_degrees = env.rotation_degrees;
+        scene->environment.intensity = env.intensity;
+    }
+    return scene;
 }
 
 Result<renderer::RenderSettings> make_render_settings(const RenderArgs& args) {

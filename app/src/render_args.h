@@ -2,12 +2,21 @@
 // The flags `render` and `view` share (scene, mode, size, samples, exposure, path tracing,
 // denoising), declared and validated in one place.
 #include <himalaya/renderer/renderer.h>
+#include <himalaya/scene/scene.h>
 
 #include <CLI/CLI.hpp>
 
 #include <string>
 
 namespace himalaya::app {
+
+// --env FILE --env-rotation DEG --env-intensity X: a lat-long HDR map replacing the scene's
+// environment (render, view, bench).
+struct EnvironmentArgs {
+    std::string file;
+    float rotation_degrees = 0.0f;
+    float intensity = 1.0f;
+};
 
 struct RenderArgs {
     std::string scene = "cornell";
@@ -22,7 +31,15 @@ struct RenderArgs {
     std::string denoise = "on";
     std::string denoiser = "atrous";
     std::string weights;
+    EnvironmentArgs env;
 };
+
+// Declares --env, --env-rotation and --env-intensity on `cmd`.
+void add_environment_options(CLI::App* cmd, EnvironmentArgs& env);
+
+// Loads `scene` (scene::load_scene) and, when env.file is set, lights it with that map (one clear
+// error for a bad value or an unreadable map).
+[[nodiscard]] Result<scene::Scene> load_render_scene(const std::string& scene, const EnvironmentArgs& env);
 
 // Declares --scene --mode --width --height --spp --ev --seed --max-bounces --debug-mode --denoise
 // --denoiser --weights on `cmd`; `spp_help` describes --spp for this command.

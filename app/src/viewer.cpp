@@ -799,7 +799,7 @@ Status run_viewer(const ViewerOptions& options, const CommonOptions& common) {
     const char* display = std::getenv("DISPLAY");
     const char* wayland = std::getenv("WAYLAND_DISPLAY");
     if ((!display || !*display) && (!wayland || !*wayland)) return no_display("DISPLAY and WAYLAND_DISPLAY are unset");
-    auto scene = scene::load_scene(options.scene);
+    auto scene = load_render_scene(options.scene, options.env);
     if (!scene) return scene.error();
 
     glfwSetErrorCallback(&on_glfw_error);

@@ -8,6 +8,7 @@
 #include <himalaya/renderer/frame_loop.h>
 #include <himalaya/renderer/renderer.h>
 #include "cli_common.h"
+#include "render_args.h"
 
 #include <optional>
 #include <string>
@@ -16,6 +17,7 @@ namespace himalaya::app {
 
 struct ViewerOptions {
     std::string scene = "cornell";  // cornell, furnace or a .gltf/.glb file
+    EnvironmentArgs env;            // --env: a lat-long map lighting the scene
     renderer::RenderSettings settings;
     uint32_t width = 1280;  // initial window size in pixels
     uint32_t height = 720;
