@@ -1,7 +1,8 @@
 #version 460
-// Reference-view path tracer: one sample per pixel per dispatch over the CPU-built BVH, with
-// Lambertian + GGX (metal / dielectric specular) materials, emissive geometry sampled by next-event
-// estimation with multiple importance sampling, a uniform environment and Russian roulette.
+// Path tracer: one sample per pixel per dispatch over the CPU-built BVH, with Lambertian + GGX
+// (metal / dielectric specular) materials and smooth or rough (GGX) dielectric transmission,
+// emissive geometry and the environment map sampled by next-event estimation with multiple
+// importance sampling (power heuristic), Beer's-law absorption inside volumes, Russian roulette.
 // Beauty, albedo and normal are accumulated together as running means, so the auxiliaries are as
 // clean and anti-aliased as the beauty image (what OIDN's cleanAux expects).
 #include "common/bindings.glsl"
@@ -23,7 +24,7 @@ layout(push_constant) uniform PathTraceParams {
     uint sample_index;      // samples already accumulated (0 = overwrite)
     uint seed;
     uint max_bounces;
-    uint flags;             // bit 0: next-event estimation
+    uint flags;             // FLAG_NEE, FLAG_LIGHT_ONLY
     float firefly_clamp;    // max sample luminance, 0 = off
     uint width;
     uint height;
@@ -31,6 +32,7 @@ layout(push_constant) uniform PathTraceParams {
 } pc;
 
 #define FLAG_NEE 1u
+#define FLAG_LIGHT_ONLY 2u  // tests: emitters and the map only through next-event estimation
 
 // --- random numbers: a PCG hash stream per (pixel, sample, seed), deterministic -------------------
 uint pcg(uint v) {
@@ -45,34 +47,104 @@ float rnd() {
 }
 
 // --- materials (shared model: common/pbr.glsl) ----------------------------------------------------
+// A material is the mixture  t_w × dielectric BTDF/BRDF  +  (1 - t_w) × opaque BRDF, with
+// t_w = (1 - metallic) × transmission. Each vertex picks one component with its weight (the
+// throughput is unchanged: the pick probability equals the mixture weight) and treats it as the
+// whole BSDF — next-event estimation and MIS included, which the opaque component alone uses.
 struct Bsdf {
     vec3 diffuse;     // Lambertian albedo
     vec3 f0;          // specular reflectance at normal incidence
     float f90;        // at grazing incidence: 1 for metals, the specular factor for dielectrics
     float alpha;      // GGX alpha
     vec3 emission;
+    bool dielectric;  // the transmissive component was picked
+    vec3 tint;        // its transmission colour (base colour)
+    float ior;
+    bool thin;
+    vec3 absorption;  // Beer's law coefficient inside (closed volumes)
 };
 
-Bsdf material_at(SceneSurface s) {
-    SceneMaterial m = scene_materials[s.material];
-    vec3 base = m.base_color;
-    float metallic = m.metallic;
-    float roughness = m.roughness;
-    vec3 emission = m.emission;
-    if (m.base_color_texture >= 0) base *= srgb_to_linear(sample_texture(m.base_color_texture, s.uv).rgb);
-    if (m.metallic_roughness_texture >= 0) {
-        vec4 mr = sample_texture(m.metallic_roughness_texture, s.uv);
+// uv of texture slot `slot` of material `m` (KHR_texture_transform).
+vec2 material_uv(uint m, int slot, vec2 uv) {
+    vec4 a = scene_materials[m].uv_transform[2 * slot];
+    vec2 o = scene_materials[m].uv_transform[2 * slot + 1].xy;
+    return a.xy * uv.x + a.zw * uv.y + o;
+}
+
+vec3 material_emission(uint m, vec2 uv) {
+    vec3 emission = scene_materials[m].emission;
+    int tex = scene_materials[m].emissive_texture;
+    if (tex >= 0) emission *= srgb_to_linear(sample_texture(tex, material_uv(m, SCENE_SLOT_EMISSIVE, uv)).rgb);
+    return emission;
+}
+
+Bsdf material_at(SceneSurface s, float pick) {
+    uint mi = s.material;
+    vec3 base = scene_materials[mi].base_color;
+    float metallic = scene_materials[mi].metallic;
+    float roughness = scene_materials[mi].roughness;
+    float transmission = scene_materials[mi].transmission;
+    int bct = scene_materials[mi].base_color_texture;
+    if (bct >= 0) base *= srgb_to_linear(sample_texture(bct, material_uv(mi, SCENE_SLOT_BASE_COLOR, s.uv)).rgb);
+    int mrt = scene_materials[mi].metallic_roughness_texture;
+    if (mrt >= 0) {
+        vec4 mr = sample_texture(mrt, material_uv(mi, SCENE_SLOT_METALLIC_ROUGHNESS, s.uv));
         metallic *= mr.b;
         roughness *= mr.g;
     }
-    if (m.emissive_texture >= 0) emission *= srgb_to_linear(sample_texture(m.emissive_texture, s.uv).rgb);
+    int tt = scene_materials[mi].transmission_texture;
+    if (tt >= 0 && transmission > 0.0) {
+        transmission *= sample_texture(tt, material_uv(mi, SCENE_SLOT_TRANSMISSION, s.uv)).r;
+    }
     Bsdf b;
-    b.diffuse = base * (1.0 - metallic);
-    b.f0 = specular_f0(base, metallic, m.specular);
-    b.f90 = specular_f90(metallic, m.specular);
-    b.alpha = max(roughness * roughness, 2e-3);
-    b.emission = emission;
+    b.emission = material_emission(mi, s.uv);
+    float t_w = (1.0 - metallic) * transmission;
+    b.dielectric = pick < t_w;
+    b.tint = base;
+    b.ior = scene_materials[mi].ior;
+    b.thin = (scene_materials[mi].flags & SCENE_MATERIAL_THIN_WALLED) != 0u;
+    b.absorption = scene_materials[mi].absorption;
+    b.alpha = roughness * roughness;
+    if (b.dielectric) {
+        b.diffuse = vec3(0.0);
+        b.f0 = vec3(0.0);
+        b.f90 = 0.0;
+        return b;
+    }
+    // The opaque component alone: metal weight m / (1 - t_w) of it.
+    float m = t_w < 1.0 ? metallic / (1.0 - t_w) : metallic;
+    b.diffuse = base * (1.0 - m);
+    b.f0 = specular_f0(base, m, scene_materials[mi].specular);
+    b.f90 = specular_f90(m, scene_materials[mi].specular);
+    b.alpha = max(b.alpha, 2e-3);
     return b;
+}
+
+// Exact Fresnel reflectance of a dielectric interface for cos_i (> 0) and eta = n_t / n_i; 1 under
+// total internal reflection.
+float fresnel_dielectric(float cos_i, float eta) {
+    float sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
+    if (sin2_t >= 1.0) return 1.0;
+    float cos_t = sqrt(1.0 - sin2_t);
+    float rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    float rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    return 0.5 * (rs * rs + rp * rp);
+}
+
+// GGX distribution of visible normals (Heitz 2018) in the frame where the normal is +z.
+vec3 sample_ggx_vndf(vec3 v, float alpha, vec2 u) {
+    vec3 vh = normalize(vec3(alpha * v.x, alpha * v.y, v.z));
+    float lensq = vh.x * vh.x + vh.y * vh.y;
+    vec3 t1 = lensq > 0.0 ? vec3(-vh.y, vh.x, 0.0) * inversesqrt(lensq) : vec3(1.0, 0.0, 0.0);
+    vec3 t2 = cross(vh, t1);
+    float r = sqrt(u.x);
+    float phi = 2.0 * kPi * u.y;
+    float p1 = r * cos(phi);
+    float p2 = r * sin(phi);
+    float s = 0.5 * (1.0 + vh.z);
+    p2 = (1.0 - s) * sqrt(max(0.0, 1.0 - p1 * p1)) + s * p2;
+    vec3 nh = p1 * t1 + p2 * t2 + sqrt(max(0.0, 1.0 - p1 * p1 - p2 * p2)) * vh;
+    return normalize(vec3(alpha * nh.x, alpha * nh.y, max(0.0, nh.z)));
 }
 
 float specular_weight(Bsdf b, float n_v) {
@@ -141,6 +213,45 @@ float light_pdf(uint e, vec3 origin, vec3 p, vec3 light_normal) {
     return em.pdf / em.area * dist2 / max(cos_l, 1e-8);
 }
 
+// Samples the dielectric component at a surface with shading normal `n` (facing `v`), geometric
+// normal `face_ng` (facing `v`), `entering` (the ray arrives from outside). Returns the new
+// direction (0 = absorbed) and multiplies `weight` by f cos / pdf; `medium` becomes the absorption
+// of the volume the new direction travels in.
+vec3 sample_dielectric(Bsdf b, vec3 n, vec3 face_ng, vec3 v, bool entering, inout vec3 weight, inout vec3 medium) {
+    if (dot(v, n) <= 1e-6) n = face_ng;
+    bool smooth_surface = b.alpha < 1e-3;
+    vec3 t, bt;
+    basis(n, t, bt);
+    vec3 m = n;
+    if (!smooth_surface) {
+        vec3 vl = vec3(dot(v, t), dot(v, bt), dot(v, n));
+        vec3 ml = sample_ggx_vndf(vl, b.alpha, vec2(rnd(), rnd()));
+        m = normalize(t * ml.x + bt * ml.y + n * ml.z);
+    }
+    float cos_i = dot(v, m);
+    if (cos_i <= 0.0) return vec3(0.0);
+    float eta = b.thin ? b.ior : (entering ? b.ior : 1.0 / b.ior);  // n_t / n_i
+    float F = fresnel_dielectric(cos_i, eta);
+    vec3 l;
+    if (rnd() < F) {
+        l = reflect(-v, m);
+        if (dot(l, face_ng) <= 0.0) return vec3(0.0);
+    } else {
+        if (b.thin) {
+            l = reflect(-v, m);
+            l = l - 2.0 * dot(l, face_ng) * face_ng;  // mirrored through the shell: passes straight on
+        } else {
+            l = refract(-v, m, 1.0 / eta);
+            if (dot(l, l) == 0.0) return vec3(0.0);
+            medium = entering ? b.absorption : vec3(0.0);
+        }
+        if (dot(l, face_ng) >= 0.0) return vec3(0.0);
+        weight *= b.tint;
+    }
+    if (!smooth_surface) weight *= smith_g1(abs(dot(l, n)), b.alpha);
+    return normalize(l);
+}
+
 void main() {
     uvec2 pixel = gl_GlobalInvocationID.xy;
     if (pixel.x >= pc.width || pixel.y >= pc.height) return;
@@ -155,87 +266,132 @@ void main() {
     vec3 throughput = vec3(1.0);
     vec3 first_albedo = vec3(0.0);
     vec3 first_normal = vec3(0.0);
-    float prev_pdf = 0.0;      // solid-angle pdf of the last BSDF sample (0 at the camera)
+    vec3 medium = vec3(0.0);   // absorption coefficient along the current ray (inside a volume)
+    float prev_pdf = 0.0;      // solid-angle pdf of the last BSDF sample
+    bool prev_nee = false;     // the last vertex did next-event estimation (MIS applies to what it finds)
+    bool light_only = (pc.flags & FLAG_LIGHT_ONLY) != 0u;
     bool nee = (pc.flags & FLAG_NEE) != 0u && scene_header.emissive_count > 0u;
+    bool env_nee = (pc.flags & FLAG_NEE) != 0u && (scene_header.env_flags & SCENE_ENV_SAMPLEABLE) != 0u;
     float eps = scene_header.ray_epsilon;
+    bool aux_done = false;
 
     for (uint bounce = 0u; bounce <= pc.max_bounces; ++bounce) {
         SceneHit hit;
         if (!scene_trace_closest(origin, direction, 0.0, 1e30, hit)) {
-            radiance += throughput * scene_header.environment_radiance.rgb;
-            if (bounce == 0u) first_albedo = clamp(scene_header.environment_radiance.rgb, 0.0, 1.0);
+            vec3 le = scene_env_radiance(direction);
+            float w = 1.0;
+            if (env_nee && prev_nee) w = light_only ? 0.0 : power_heuristic(prev_pdf, scene_env_pdf(direction));
+            radiance += throughput * le * w;
+            if (!aux_done) first_albedo = clamp(le, 0.0, 1.0);
             break;
         }
+        if (any(greaterThan(medium, vec3(0.0)))) throughput *= exp(-medium * hit.t);
         SceneSurface s = scene_surface(origin, direction, hit);
-        Bsdf b = material_at(s);
+        Bsdf b = material_at(s, scene_materials[s.material].transmission > 0.0 ? rnd() : 1.0);
         vec3 ng = s.geometric_normal;
         bool front = dot(ng, direction) < 0.0;
         // Emission (one-sided, geometric-normal side), MIS-weighted against NEE.
         if (front && any(greaterThan(b.emission, vec3(0.0)))) {
             float w = 1.0;
-            if (nee && bounce > 0u && s.emissive != SCENE_INVALID_INDEX && prev_pdf > 0.0) {
-                w = power_heuristic(prev_pdf, light_pdf(s.emissive, origin, s.position, ng));
+            if (nee && prev_nee && s.emissive != SCENE_INVALID_INDEX) {
+                w = light_only ? 0.0 : power_heuristic(prev_pdf, light_pdf(s.emissive, origin, s.position, ng));
             }
             radiance += throughput * b.emission * w;
         }
         vec3 n = s.shading_normal;
         vec3 face_ng = front ? ng : -ng;
         if (dot(n, face_ng) < 0.0) n = -n;  // two-sided shading
-        SceneMaterial m = scene_materials[s.material];
-        if (m.normal_texture >= 0 && s.tangent.w != 0.0) {
-            vec3 tn = sample_texture(m.normal_texture, s.uv).xyz * 2.0 - 1.0;
-            tn.xy *= m.normal_scale;
+        int normal_texture = scene_materials[s.material].normal_texture;
+        if (normal_texture >= 0 && s.tangent.w != 0.0) {
+            vec3 tn = sample_texture(normal_texture, material_uv(s.material, SCENE_SLOT_NORMAL, s.uv)).xyz * 2.0 - 1.0;
+            tn.xy *= scene_materials[s.material].normal_scale;
             vec3 t = normalize(s.tangent.xyz - n * dot(n, s.tangent.xyz));
             vec3 bt = s.tangent.w * cross(n, t);
             vec3 mapped = normalize(t * tn.x + bt * tn.y + n * tn.z);
             if (dot(mapped, face_ng) > 0.0) n = mapped;
         }
-        if (bounce == 0u) {
-            first_albedo = clamp(b.diffuse + b.f0 * (1.0 - b.alpha), 0.0, 1.0);
-            first_normal = n;
-        }
         vec3 v = -direction;
-        vec3 p = s.position + face_ng * eps;
 
-        // Next-event estimation towards one emitter.
-        if (nee) {
-            uint e = scene_pick_emissive(rnd());
-            vec2 bary;
-            vec3 ln;
-            vec3 lp = scene_sample_triangle(scene_emissive[e].triangle, vec2(rnd(), rnd()), bary, ln);
-            vec3 to_light = lp - p;
-            float dist = length(to_light);
-            vec3 l = to_light / dist;
-            float cos_l = -dot(ln, l);
-            if (cos_l > 0.0 && dot(l, face_ng) > 0.0) {
-                float bsdf_pdf;
-                vec3 f = eval_bsdf(b, n, v, l, bsdf_pdf);
-                if (any(greaterThan(f, vec3(0.0))) &&
-                    !scene_trace_occluded(p, l, 0.0, dist * (1.0 - 1e-4) - eps)) {
-                    SceneTriangle lt = scene_triangles[scene_emissive[e].triangle];
-                    vec3 le = scene_materials[lt.material].emission;
-                    float lpdf = scene_emissive[e].pdf / scene_emissive[e].area * dist * dist / cos_l;
-                    radiance += throughput * f * le * (power_heuristic(lpdf, bsdf_pdf) / lpdf);
+        if (b.dielectric) {
+            // Delta or rough dielectric: sampled only (no next-event estimation at this vertex).
+            if (!aux_done) {  // OIDN: the specular colour of the first (delta) specular surface
+                first_albedo = clamp(b.tint, 0.0, 1.0);
+                first_normal = n;
+                aux_done = true;
+            }
+            if (bounce == pc.max_bounces) break;
+            vec3 weight = vec3(1.0);
+            vec3 l = sample_dielectric(b, n, face_ng, v, front, weight, medium);
+            if (dot(l, l) == 0.0) break;
+            throughput *= weight;
+            prev_nee = false;
+            origin = s.position + (dot(l, face_ng) > 0.0 ? face_ng : -face_ng) * eps;
+            direction = l;
+        } else {
+            if (!aux_done) {
+                first_albedo = clamp(b.diffuse + b.f0 * (1.0 - b.alpha), 0.0, 1.0);
+                first_normal = n;
+                aux_done = true;
+            }
+            vec3 p = s.position + face_ng * eps;
+
+            // Next-event estimation towards one emitter.
+            if (nee) {
+                uint e = scene_pick_emissive(rnd());
+                vec2 bary;
+                vec3 ln;
+                uint lt_index = scene_emissive[e].triangle;
+                vec3 lp = scene_sample_triangle(lt_index, vec2(rnd(), rnd()), bary, ln);
+                vec3 to_light = lp - p;
+                float dist = length(to_light);
+                vec3 l = to_light / dist;
+                float cos_l = -dot(ln, l);
+                if (cos_l > 0.0 && dot(l, face_ng) > 0.0) {
+                    float bsdf_pdf;
+                    vec3 f = eval_bsdf(b, n, v, l, bsdf_pdf);
+                    if (any(greaterThan(f, vec3(0.0))) &&
+                        !scene_trace_occluded(p, l, 0.0, dist * (1.0 - 1e-4) - eps)) {
+                        SceneTriangleAttributes la = scene_attributes[lt_index];
+                        vec2 luv = (1.0 - bary.x - bary.y) * la.uv[0] + bary.x * la.uv[1] + bary.y * la.uv[2];
+                        vec3 le = material_emission(scene_triangles[lt_index].material, luv);
+                        float lpdf = scene_emissive[e].pdf / scene_emissive[e].area * dist * dist / cos_l;
+                        float w = light_only ? 1.0 : power_heuristic(lpdf, bsdf_pdf);
+                        radiance += throughput * f * le * (w / lpdf);
+                    }
                 }
             }
-        }
-        if (bounce == pc.max_bounces) break;
+            // Next-event estimation towards the environment map.
+            if (env_nee) {
+                float lpdf;
+                vec3 l = scene_env_sample(vec2(rnd(), rnd()), lpdf);
+                if (lpdf > 0.0 && dot(l, face_ng) > 0.0) {
+                    float bsdf_pdf;
+                    vec3 f = eval_bsdf(b, n, v, l, bsdf_pdf);
+                    if (any(greaterThan(f, vec3(0.0))) && !scene_trace_occluded(p, l, 0.0, 1e30)) {
+                        float w = light_only ? 1.0 : power_heuristic(lpdf, bsdf_pdf);
+                        radiance += throughput * f * scene_env_radiance(l) * (w / lpdf);
+                    }
+                }
+            }
+            if (bounce == pc.max_bounces) break;
 
-        // Continue the path by sampling the BSDF.
-        vec3 l = sample_bsdf(b, n, v);
-        if (dot(l, face_ng) <= 0.0) break;
-        float pdf;
-        vec3 f = eval_bsdf(b, n, v, l, pdf);
-        if (pdf <= 0.0 || !any(greaterThan(f, vec3(0.0)))) break;
-        throughput *= f / pdf;
-        prev_pdf = pdf;
+            // Continue the path by sampling the BSDF.
+            vec3 l = sample_bsdf(b, n, v);
+            if (dot(l, face_ng) <= 0.0) break;
+            float pdf;
+            vec3 f = eval_bsdf(b, n, v, l, pdf);
+            if (pdf <= 0.0 || !any(greaterThan(f, vec3(0.0)))) break;
+            throughput *= f / pdf;
+            prev_pdf = pdf;
+            prev_nee = true;
+            origin = p;
+            direction = l;
+        }
         if (bounce >= 3u) {
             float q = min(max(throughput.r, max(throughput.g, throughput.b)), 0.95);
             if (rnd() >= q) break;
             throughput /= q;
         }
-        origin = p;
-        direction = l;
     }
 
     if (any(isnan(radiance)) || any(isinf(radiance))) radiance = vec3(0.0);

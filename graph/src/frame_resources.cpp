@@ -75,19 +75,40 @@ void FrameResources::set_render_target(uint32_t slot, uint32_t binding, VkImageV
     ++rt_writes_;
 }
 
-void FrameResources::set_texture(uint32_t index, VkImageView view) {
-    rhi::write_combined_image(*ctx_, texture_set_, 0, view, linear_.handle(), VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL,
-                              index);
+void FrameResources::set_texture(uint32_t index, VkImageView view, VkSampler sampler) {
+    rhi::write_combined_image(*ctx_, texture_set_, 0, view, sampler != VK_NULL_HANDLE ? sampler : linear_.handle(),
+                              VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, index);
 }
 
-Status FrameResources::adopt_textures(std::vector<rhi::Image> images, uint64_t key) {
+Result<VkSampler> FrameResources::material_sampler(const TextureSampling& sampling) {
+    const uint32_t key = uint32_t(sampling.filter) | uint32_t(sampling.mode_u) << 4 | uint32_t(sampling.mode_v) << 8;
+    if (auto it = material_samplers_.find(key); it != material_samplers_.end()) return it->second.handle();
+    auto sampler = rhi::Sampler::create(*ctx_, sampling.filter, sampling.mode_u, sampling.mode_v);
+    if (!sampler) return sampler.error();
+    return material_samplers_.emplace(key, std::move(*sampler)).first->second.handle();
+}
+
+Status FrameResources::adopt_textures(std::vector<rhi::Image> images, uint64_t key,
+                                      const std::vector<TextureSampling>& sampling) {
     if (images.size() > layouts_.texture_array_size) {
         return make_error(ErrorCode::kUnsupported, std::to_string(images.size()) + " textures; this device supports " +
                                                        std::to_string(layouts_.texture_array_size));
     }
+    if (!sampling.empty() && sampling.size() != images.size()) {
+        return make_error(ErrorCode::kInvalidArgument, "adopt_textures: " + std::to_string(sampling.size()) +
+                                                           " samplings for " + std::to_string(images.size()) +
+                                                           " images");
+    }
+    std::vector<VkSampler> samplers(images.size(), linear_.handle());
+    for (size_t i = 0; i < sampling.size(); ++i) {
+        auto sampler = material_sampler(sampling[i]);
+        if (!sampler) return sampler.error();
+        samplers[i] = *sampler;
+    }
     textures_ = std::move(images);  // old images are destroyed once the GPU is done with them
     for (uint32_t i = 0; i < layouts_.texture_array_size; ++i) {
-        set_texture(i, i < textures_.size() ? textures_[i].view() : placeholder_.view());
+        set_texture(i, i < textures_.size() ? textures_[i].view() : placeholder_.view(),
+                    i < textures_.size() ? samplers[i] : linear_.handle());
     }
     textures_key_ = key;
     return {};

@@ -116,13 +116,18 @@ VkDeviceSize Image::byte_size() const {
 }
 
 Result<Sampler> Sampler::create(Context& ctx, VkFilter filter, VkSamplerAddressMode mode) {
+    return create(ctx, filter, mode, mode);
+}
+
+Result<Sampler> Sampler::create(Context& ctx, VkFilter filter, VkSamplerAddressMode mode_u,
+                                VkSamplerAddressMode mode_v) {
     VkSamplerCreateInfo info{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
     info.magFilter = filter;
     info.minFilter = filter;
     info.mipmapMode = VK_SAMPLER_MIPMAP_MODE_NEAREST;
-    info.addressModeU = mode;
-    info.addressModeV = mode;
-    info.addressModeW = mode;
+    info.addressModeU = mode_u;
+    info.addressModeV = mode_v;
+    info.addressModeW = mode_u;
     info.maxLod = VK_LOD_CLAMP_NONE;
     Sampler s;
     s.ctx_ = &ctx;

@@ -39,6 +39,21 @@ Result<std::shared_ptr<const EnvironmentMap>> load_environment_map(const std::st
     return std::shared_ptr<const EnvironmentMap>(std::move(map));
 }
 
+glm::vec3 Environment::mean_radiance() const {
+    if (!map || map->width == 0 || map->height == 0) return radiance;
+    double sum[3] = {0.0, 0.0, 0.0};
+    double weight = 0.0;
+    for (uint32_t y = 0; y < map->height; ++y) {
+        const double w = std::sin(3.14159265358979323846 * (double(y) + 0.5) / double(map->height));
+        const float* row = map->rgb.data() + size_t(y) * map->width * 3;
+        for (uint32_t x = 0; x < map->width; ++x) {
+            for (int c = 0; c < 3; ++c) sum[c] += w * double(row[size_t(x) * 3 + c]);
+        }
+        weight += w * double(map->width);
+    }
+    return glm::vec3(float(sum[0] / weight), float(sum[1] / weight), float(sum[2] / weight)) * intensity;
+}
+
 glm::vec2 TextureTransform::apply(glm::vec2 uv) const {
     const float c = std::cos(rotation);
     const float s = std::sin(rotation);

@@ -93,6 +93,23 @@ Result<GpuScene> flatten_scene(const Scene& scene, const BvhBuildOptions& option
         g.emissive_texture = m.emissive_texture;
         g.normal_scale = m.normal_scale;
         g.specular = m.specular;
+        g.transmission_texture = m.transmission_texture;
+        g.flags = m.thin_walled ? kGpuMaterialThinWalled : 0u;
+        g.transmission = std::clamp(m.transmission, 0.0f, 1.0f);
+        g.ior = std::max(m.ior, 1.0f);
+        if (!m.thin_walled && m.attenuation_distance > 0.0f) {
+            // transmittance attenuation_color at attenuation_distance: sigma = -ln(c) / d
+            const glm::vec3 c = glm::clamp(m.attenuation_color, glm::vec3(1e-6f), glm::vec3(1.0f));
+            g.absorption = -glm::log(c) / m.attenuation_distance;
+        }
+        for (size_t k = 0; k < kTextureSlotCount; ++k) {
+            const TextureTransform& tt = m.texture_transforms[k];
+            const float c = std::cos(tt.rotation);
+            const float s = std::sin(tt.rotation);
+            // uv' = offset + [c s; -s c] (scale ∘ uv): columns of the 2×2 part, then the offset.
+            g.uv_transform[k][0] = glm::vec4(c * tt.scale.x, -s * tt.scale.x, s * tt.scale.y, c * tt.scale.y);
+            g.uv_transform[k][1] = glm::vec4(tt.offset, 0.0f, 0.0f);
+        }
         gpu.materials.push_back(g);
     }
     for (const Sphere& s : scene.spheres) {
@@ -129,6 +146,19 @@ Result<GpuScene> flatten_scene(const Scene& scene, const BvhBuildOptions& option
     h.ray_epsilon = std::max(1e-6f, 1e-5f * std::max(largest.x, std::max(largest.y, largest.z)));
     h.emissive_power = float(total_power);
     h.environment_radiance = glm::vec4(scene.environment.radiance, 0.0f);
+    if (const auto& map = scene.environment.map) {
+        const EnvironmentDistribution dist = build_environment_distribution(*map);
+        h.env_width = map->width;
+        h.env_height = map->height;
+        const float radians = glm::radians(scene.environment.rotation_degrees);
+        h.env_rotation_cos = std::cos(radians);
+        h.env_rotation_sin = std::sin(radians);
+        h.env_intensity = scene.environment.intensity;
+        h.env_flags = kGpuEnvHasMap | (dist.sampleable && scene.environment.intensity > 0.0f ? kGpuEnvSampleable : 0u);
+        gpu.env_texels = map->rgb;
+        gpu.env_conditional_cdf = dist.conditional_cdf;
+        gpu.env_marginal_cdf = dist.marginal_cdf;
+    }
 
     if (gpu.nodes.empty()) gpu.nodes.emplace_back();
     if (gpu.triangles.empty()) gpu.triangles.emplace_back();
@@ -136,6 +166,9 @@ Result<GpuScene> flatten_scene(const Scene& scene, const BvhBuildOptions& option
     if (gpu.materials.empty()) gpu.materials.emplace_back();
     if (gpu.emissive.empty()) gpu.emissive.emplace_back();
     if (gpu.spheres.empty()) gpu.spheres.emplace_back();
+    if (gpu.env_texels.empty()) gpu.env_texels.push_back(0.0f);
+    if (gpu.env_conditional_cdf.empty()) gpu.env_conditional_cdf.push_back(0.0f);
+    if (gpu.env_marginal_cdf.empty()) gpu.env_marginal_cdf.push_back(0.0f);
     return gpu;
 }
 

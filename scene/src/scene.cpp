@@ -204,8 +204,9 @@ Status Scene::validate() const {
         !std::isfinite(environment.rotation_degrees)) {
         return fail("the environment needs finite radiance, rotation and an intensity >= 0");
     }
-    if (environment.map && (environment.map->width == 0 || environment.map->height == 0 ||
-                            environment.map->rgb.size() != size_t(environment.map->width) * environment.map->height * 3)) {
+    if (environment.map &&
+        (environment.map->width == 0 || environment.map->height == 0 ||
+         environment.map->rgb.size() != size_t(environment.map->width) * environment.map->height * 3)) {
         return fail("the environment map '" + environment.map->name + "' has an inconsistent size");
     }
     const glm::vec3 view = camera.target - camera.position;

@@ -11,6 +11,10 @@
 //     4 scene_spheres     SceneSphere[]              exact spheres
 //     5 scene_header      SceneHeader                counts (arrays may hold one dummy when a count is 0)
 //     6 scene_attributes  SceneTriangleAttributes[]  per-vertex normals/tangents/uvs, same index as 1
+//     7 scene_env_texels  float[]                    lat-long environment map, RGB, row 0 at the top
+//     8 scene_env_conditional float[]                its per-row conditional CDFs (inclusive)
+//     9 scene_env_marginal float[]                   its marginal CDF over rows
+//   Environment (scene_env_radiance, scene_env_sample, scene_env_pdf): see gpu_scene.h.
 // - World space, scene units (Cornell box: mm; furnace and glTF: m). Use scene_header.ray_epsilon
 //   to offset secondary-ray origins along the geometric normal.
 // - Winding: geometric normal = normalize(cross(e1, e2)). Every surface is two-sided for
@@ -54,8 +58,18 @@ struct SceneHeader {
     float ray_epsilon;     // scale-aware origin offset for secondary rays
     vec3 bounds_max;
     float emissive_power;  // total emitted power of the emitters (pi × luminance × area summed)
-    vec4 environment_radiance;  // rgb uniform environment radiance
+    vec4 environment_radiance;  // rgb uniform environment radiance (no map)
+    uint env_width;
+    uint env_height;
+    float env_rotation_cos;
+    float env_rotation_sin;
+    float env_intensity;
+    uint env_flags;        // SCENE_ENV_HAS_MAP | SCENE_ENV_SAMPLEABLE
+    uint env_reserved0;
+    uint env_reserved1;
 };
+#define SCENE_ENV_HAS_MAP 1u
+#define SCENE_ENV_SAMPLEABLE 2u
 
 // Interior (count == 0): left child = this index + 1, right child = first.
 // Leaf (count in 1..4): triangles [first, first + count).
@@ -93,9 +107,22 @@ struct SceneMaterial {
     int emissive_texture;
     float normal_scale;
     float specular;    // dielectric F0 = 0.04 * specular (0: pure Lambertian)
+    int transmission_texture;
+    uint flags;        // SCENE_MATERIAL_THIN_WALLED
+    vec3 absorption;   // Beer's law coefficient per scene unit
+    float transmission;
+    float ior;
+    uint reserved0;
     uint reserved1;
     uint reserved2;
+    vec4 uv_transform[10];  // slot k: [2k] = 2x2 columns (xy, zw), [2k + 1].xy = offset
 };
+#define SCENE_MATERIAL_THIN_WALLED 1u
+#define SCENE_SLOT_BASE_COLOR 0
+#define SCENE_SLOT_METALLIC_ROUGHNESS 1
+#define SCENE_SLOT_NORMAL 2
+#define SCENE_SLOT_EMISSIVE 3
+#define SCENE_SLOT_TRANSMISSION 4
 
 struct SceneEmissiveTriangle {
     uint triangle;  // index into scene_triangles
@@ -133,6 +160,15 @@ layout(set = HIMALAYA_SCENE_SET, binding = 5, std430) readonly buffer SceneHeade
 };
 layout(set = HIMALAYA_SCENE_SET, binding = 6, std430) readonly buffer SceneAttributeBuffer {
     SceneTriangleAttributes scene_attributes[];
+};
+layout(set = HIMALAYA_SCENE_SET, binding = 7, std430) readonly buffer SceneEnvTexelBuffer {
+    float scene_env_texels[];
+};
+layout(set = HIMALAYA_SCENE_SET, binding = 8, std430) readonly buffer SceneEnvConditionalBuffer {
+    float scene_env_conditional[];
+};
+layout(set = HIMALAYA_SCENE_SET, binding = 9, std430) readonly buffer SceneEnvMarginalBuffer {
+    float scene_env_marginal[];
 };
 
 // Result of a ray query. Triangles: barycentrics (u, v) weight v1 and v2 (position =
@@ -430,6 +466,109 @@ vec3 scene_sample_triangle(uint triangle, vec2 u, out vec2 barycentrics, out vec
     barycentrics = vec2(1.0 - su, u.y * su);
     geometric_normal = normalize(cross(tri.e1, tri.e2));
     return tri.v0 + barycentrics.x * tri.e1 + barycentrics.y * tri.e2;
+}
+
+// ---- environment -----------------------------------------------------------------------------
+// Map space: the map turned by -rotation about +y (Environment::rotation_degrees).
+vec3 scene_env_to_map(vec3 d) {
+    float c = scene_header.env_rotation_cos;
+    float s = scene_header.env_rotation_sin;
+    return vec3(c * d.x - s * d.z, d.y, s * d.x + c * d.z);
+}
+vec3 scene_env_from_map(vec3 d) {
+    float c = scene_header.env_rotation_cos;
+    float s = scene_header.env_rotation_sin;
+    return vec3(c * d.x + s * d.z, d.y, -s * d.x + c * d.z);
+}
+
+vec3 scene_env_texel(uint x, uint y) {
+    uint i = (y * scene_header.env_width + x) * 3u;
+    return vec3(scene_env_texels[i], scene_env_texels[i + 1u], scene_env_texels[i + 2u]);
+}
+
+// Radiance arriving from direction `d` (unit, world space): bilinear in the map (x wraps, y clamps).
+vec3 scene_env_radiance(vec3 d) {
+    if ((scene_header.env_flags & SCENE_ENV_HAS_MAP) == 0u) return scene_header.environment_radiance.rgb;
+    vec3 m = scene_env_to_map(d);
+    float u = atan(m.z, m.x) * (0.5 / 3.14159265358979);
+    if (u < 0.0) u += 1.0;
+    float v = acos(clamp(m.y, -1.0, 1.0)) / 3.14159265358979;
+    uint w = scene_header.env_width;
+    uint h = scene_header.env_height;
+    float fx = u * float(w) - 0.5;
+    float fy = clamp(v * float(h) - 0.5, 0.0, float(h - 1u));
+    float x0f = floor(fx);
+    float tx = fx - x0f;
+    int x0 = int(x0f);
+    uint xa = uint((x0 % int(w) + int(w)) % int(w));
+    uint xb = (xa + 1u) % w;
+    uint ya = uint(floor(fy));
+    uint yb = min(ya + 1u, h - 1u);
+    float ty = fy - float(ya);
+    vec3 top = mix(scene_env_texel(xa, ya), scene_env_texel(xb, ya), tx);
+    vec3 bottom = mix(scene_env_texel(xa, yb), scene_env_texel(xb, yb), tx);
+    return mix(top, bottom, ty) * scene_header.env_intensity;
+}
+
+// First index in [first, first + n) whose inclusive CDF value exceeds u (n - 1 at most).
+uint scene_env_search(bool marginal, uint first, uint n, float u) {
+    uint lo = 0u;
+    uint hi = n - 1u;
+    while (lo < hi) {
+        uint mid = (lo + hi) / 2u;
+        float c = marginal ? scene_env_marginal[first + mid] : scene_env_conditional[first + mid];
+        if (u < c) {
+            hi = mid;
+        } else {
+            lo = mid + 1u;
+        }
+    }
+    return lo;
+}
+
+float scene_env_marginal_step(uint y) {
+    return scene_env_marginal[y] - (y == 0u ? 0.0 : scene_env_marginal[y - 1u]);
+}
+float scene_env_conditional_step(uint row, uint x) {
+    return scene_env_conditional[row + x] - (x == 0u ? 0.0 : scene_env_conditional[row + x - 1u]);
+}
+
+// Direction (world space) sampled from the map's distribution for uniform `u`, its solid-angle
+// pdf in `pdf` (0: unusable sample). Requires SCENE_ENV_SAMPLEABLE.
+vec3 scene_env_sample(vec2 u, out float pdf) {
+    uint w = scene_header.env_width;
+    uint h = scene_header.env_height;
+    uint y = scene_env_search(true, 0u, h, u.y);
+    uint row = y * w;
+    uint x = scene_env_search(false, row, w, u.x);
+    float py = scene_env_marginal_step(y);
+    float px = scene_env_conditional_step(row, x);
+    float fy = py > 0.0 ? clamp((u.y - (y == 0u ? 0.0 : scene_env_marginal[y - 1u])) / py, 0.0, 1.0) : 0.5;
+    float fx = px > 0.0 ? clamp((u.x - (x == 0u ? 0.0 : scene_env_conditional[row + x - 1u])) / px, 0.0, 1.0) : 0.5;
+    float phi = 2.0 * 3.14159265358979 * (float(x) + fx) / float(w);
+    float theta = 3.14159265358979 * (float(y) + fy) / float(h);
+    float sin_theta = sin(theta);
+    vec3 m = vec3(sin_theta * cos(phi), cos(theta), sin_theta * sin(phi));
+    pdf = sin_theta > 0.0 ? py * px * float(w) * float(h) / (2.0 * 3.14159265358979 * 3.14159265358979 * sin_theta)
+                          : 0.0;
+    return scene_env_from_map(m);
+}
+
+// Solid-angle pdf with which scene_env_sample picks world direction `d` (unit).
+float scene_env_pdf(vec3 d) {
+    if ((scene_header.env_flags & SCENE_ENV_SAMPLEABLE) == 0u) return 0.0;
+    vec3 m = scene_env_to_map(d);
+    float u = atan(m.z, m.x) * (0.5 / 3.14159265358979);
+    if (u < 0.0) u += 1.0;
+    float v = acos(clamp(m.y, -1.0, 1.0)) / 3.14159265358979;
+    uint w = scene_header.env_width;
+    uint h = scene_header.env_height;
+    uint x = min(uint(u * float(w)), w - 1u);
+    uint y = min(uint(v * float(h)), h - 1u);
+    float sin_theta = sqrt(max(0.0, 1.0 - m.y * m.y));
+    if (!(sin_theta > 0.0)) return 0.0;
+    return scene_env_marginal_step(y) * scene_env_conditional_step(y * w, x) * float(w) * float(h) /
+           (2.0 * 3.14159265358979 * 3.14159265358979 * sin_theta);
 }
 
 #endif

@@ -96,7 +96,7 @@ graph::GlobalUniforms make_scene_uniforms(const scene::Scene& scene, VkExtent2D 
     const glm::vec3 direction = length > 0.0f ? scene.light.direction / length : glm::vec3(0.0f, 1.0f, 0.0f);
     g.light_direction = glm::vec4(direction, scene.light.intensity);
     g.light_color = glm::vec4(scene.light.color, 0.0f);
-    g.environment_color = glm::vec4(scene.environment.radiance, 0.0f);
+    g.environment_color = glm::vec4(scene.environment.mean_radiance(), 0.0f);
     return g;
 }
 

@@ -29,7 +29,7 @@ struct PushConstants {
 };
 static_assert(sizeof(PushConstants) == 96);
 
-constexpr uint32_t kSceneBindingCount = 7;
+constexpr uint32_t kSceneBindingCount = scene::kGpuSceneBindingCount;
 
 template <typename T>
 std::span<const std::byte> bytes_of(const std::vector<T>& v) {
@@ -92,10 +92,20 @@ Status PathTracerPass::set_scene(const scene::Scene& scene) {
     std::vector<rhi::Buffer> buffers;
     const std::vector<scene::GpuSceneHeader> header{flat->header};
     const std::array<std::span<const std::byte>, kSceneBindingCount> data = {
-        bytes_of(flat->nodes),   bytes_of(flat->triangles), bytes_of(flat->materials), bytes_of(flat->emissive),
-        bytes_of(flat->spheres), bytes_of(header),          bytes_of(flat->attributes)};
-    static constexpr const char* kNames[] = {"PT nodes",   "PT triangles", "PT materials", "PT emitters",
-                                             "PT spheres", "PT header",    "PT attributes"};
+        bytes_of(flat->nodes),           bytes_of(flat->triangles),  bytes_of(flat->materials),
+        bytes_of(flat->emissive),        bytes_of(flat->spheres),    bytes_of(header),
+        bytes_of(flat->attributes),      bytes_of(flat->env_texels), bytes_of(flat->env_conditional_cdf),
+        bytes_of(flat->env_marginal_cdf)};
+    static constexpr std::array<const char*, kSceneBindingCount> kNames = {"PT nodes",
+                                                                           "PT triangles",
+                                                                           "PT materials",
+                                                                           "PT emitters",
+                                                                           "PT spheres",
+                                                                           "PT header",
+                                                                           "PT attributes",
+                                                                           "PT environment texels",
+                                                                           "PT environment conditional CDF",
+                                                                           "PT environment marginal CDF"};
     for (uint32_t i = 0; i < kSceneBindingCount; ++i) {
         graph::ResourceState state;
         auto buffer = graph::upload_buffer(*ctx_, data[i], VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
@@ -131,7 +141,8 @@ void PathTracerPass::record(graph::RenderGraph& graph, const graph::FrameContext
     pc.sample_index = sample_index;
     pc.seed = settings.seed;
     pc.max_bounces = settings.max_bounces;
-    pc.flags = settings.next_event_estimation ? 1u : 0u;
+    pc.flags = (settings.next_event_estimation ? 1u : 0u) |
+               (settings.next_event_estimation && settings.light_sampling_only ? 2u : 0u);
     pc.firefly_clamp = settings.firefly_clamp;
     pc.width = extent.width;
     pc.height = extent.height;

@@ -17,11 +17,26 @@ Status bind_scene_textures(rhi::Context& ctx, graph::FrameResources& resources, 
     for (const scene::Texture& tex : scene.textures) {
         mix(tex.width);
         mix(tex.height);
+        mix(uint64_t(tex.wrap_u) | uint64_t(tex.wrap_v) << 4 | uint64_t(tex.nearest) << 8);
         for (uint8_t b : tex.rgba8) mix(b);
     }
     if (key == resources.textures_key()) return {};
     std::vector<rhi::Image> textures;
+    std::vector<graph::FrameResources::TextureSampling> sampling;
+    const auto address = [](scene::TextureWrap wrap) {
+        switch (wrap) {
+            case scene::TextureWrap::kClampToEdge:
+                return VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE;
+            case scene::TextureWrap::kMirroredRepeat:
+                return VK_SAMPLER_ADDRESS_MODE_MIRRORED_REPEAT;
+            case scene::TextureWrap::kRepeat:
+                break;
+        }
+        return VK_SAMPLER_ADDRESS_MODE_REPEAT;
+    };
     for (const scene::Texture& tex : scene.textures) {
+        sampling.push_back(
+            {tex.nearest ? VK_FILTER_NEAREST : VK_FILTER_LINEAR, address(tex.wrap_u), address(tex.wrap_v)});
         base::HostImage img(tex.width, tex.height, 4);
         for (size_t i = 0; i < img.pixels.size(); ++i) img.pixels[i] = float(tex.rgba8[i]) / 255.0f;
         graph::ResourceState state;
@@ -30,7 +45,7 @@ Status bind_scene_textures(rhi::Context& ctx, graph::FrameResources& resources, 
         if (!gpu) return gpu.error();
         textures.push_back(std::move(*gpu));
     }
-    return resources.adopt_textures(std::move(textures), key);
+    return resources.adopt_textures(std::move(textures), key, sampling);
 }
 
 }  // namespace himalaya::passes

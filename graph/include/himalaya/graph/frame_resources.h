@@ -13,6 +13,7 @@
 #include <himalaya/rhi/image.h>
 
 #include <array>
+#include <map>
 #include <vector>
 
 namespace himalaya::graph {
@@ -28,15 +29,25 @@ public:
     void update_globals(uint32_t slot, const GlobalUniforms& globals);
     // Points Set 2 `binding` of `slot` at `view` (sampled in SHADER_READ_ONLY_OPTIMAL, nearest).
     void set_render_target(uint32_t slot, uint32_t binding, VkImageView view);
-    // Points Set 1 element `index` at `view` with the linear/repeat sampler (material textures).
+    // Points Set 1 element `index` at `view` with `sampler` (default: the linear/repeat one).
     // Set 1 is shared by all slots: call only while no frame is in flight (scene load).
-    void set_texture(uint32_t index, VkImageView view);
+    void set_texture(uint32_t index, VkImageView view, VkSampler sampler = VK_NULL_HANDLE);
+    // How a material texture is filtered and wrapped (a glTF sampler).
+    struct TextureSampling {
+        VkFilter filter = VK_FILTER_LINEAR;
+        VkSamplerAddressMode mode_u = VK_SAMPLER_ADDRESS_MODE_REPEAT;
+        VkSamplerAddressMode mode_v = VK_SAMPLER_ADDRESS_MODE_REPEAT;
+    };
+    // The sampler for `sampling`, created on first use and kept for the life of this object.
+    [[nodiscard]] Result<VkSampler> material_sampler(const TextureSampling& sampling);
     // Takes ownership of the material textures of Set 1 (index i = element i; the rest point at the
     // placeholder) and remembers `key`, a hash of their contents, so that passes sharing this
     // object upload a scene's textures once (see passes::bind_scene_textures). The images replaced
     // are destroyed once the GPU is done with them. kUnsupported when there are more images than
     // Set 1 holds. Call only while no frame is in flight (scene load).
-    [[nodiscard]] Status adopt_textures(std::vector<rhi::Image> images, uint64_t key);
+    // `sampling` (empty, or one per image) selects each texture's sampler.
+    [[nodiscard]] Status adopt_textures(std::vector<rhi::Image> images, uint64_t key,
+                                        const std::vector<TextureSampling>& sampling = {});
     [[nodiscard]] uint64_t textures_key() const { return textures_key_; }
 
     // Number of descriptor writes made to Set 2 so far (tests check "only when changed").
@@ -58,6 +69,7 @@ private:
     rhi::DescriptorPool pool_;
     rhi::Sampler nearest_;
     rhi::Sampler linear_;
+    std::map<uint32_t, rhi::Sampler> material_samplers_;  // by filter / mode_u / mode_v
     rhi::Image placeholder_;
     std::array<rhi::Buffer, rhi::kMaxFramesInFlight> globals_;
     std::array<VkDescriptorSet, rhi::kMaxFramesInFlight> global_sets_{};

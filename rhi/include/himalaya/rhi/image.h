@@ -55,6 +55,9 @@ public:
     [[nodiscard]] static Result<Sampler> create_nearest_clamp(Context& ctx);
     [[nodiscard]] static Result<Sampler> create_linear_repeat(Context& ctx);
     [[nodiscard]] static Result<Sampler> create(Context& ctx, VkFilter filter, VkSamplerAddressMode mode);
+    // Separate address modes for u and v (glTF samplers).
+    [[nodiscard]] static Result<Sampler> create(Context& ctx, VkFilter filter, VkSamplerAddressMode mode_u,
+                                                VkSamplerAddressMode mode_v);
     ~Sampler() { reset(); }
     Sampler(Sampler&& other) noexcept { *this = std::move(other); }
     Sampler& operator=(Sampler&& other) noexcept;

@@ -11,6 +11,9 @@
 //   binding 4  GpuSphere[]              analytic spheres
 //   binding 5  GpuSceneHeader           counts, bounds, ray offset, environment
 //   binding 6  GpuTriangleAttributes[]  per-vertex normals, tangents, uvs (same index as binding 1)
+//   binding 7  float[]                  environment map texels, RGB, row-major, row 0 at the top
+//   binding 8  float[]                  its conditional CDFs, one row of `env_width` after another
+//   binding 9  float[]                  its marginal CDF over rows (EnvironmentDistribution)
 // Triangle data is split into binding 1 (what traversal touches) and binding 6 (read once per
 // closest hit) so the traversal loop streams 48-byte triangles.
 //
@@ -41,7 +44,15 @@ enum class GpuSceneBinding : uint32_t {
     kSpheres = 4,
     kHeader = 5,
     kTriangleAttributes = 6,
+    kEnvironmentTexels = 7,
+    kEnvironmentConditional = 8,
+    kEnvironmentMarginal = 9,
 };
+inline constexpr uint32_t kGpuSceneBindingCount = 10;
+
+// GpuSceneHeader::env_flags
+inline constexpr uint32_t kGpuEnvHasMap = 1u;      // the environment is the map (else `environment_radiance`)
+inline constexpr uint32_t kGpuEnvSampleable = 2u;  // the map has light: next-event estimation may sample it
 
 struct alignas(16) GpuSceneHeader {
     uint32_t node_count = 0;  // 0: no triangles, every BVH query misses
@@ -59,8 +70,17 @@ struct alignas(16) GpuSceneHeader {
     glm::vec3 bounds_max{0.0f};
     float emissive_power = 0.0f;           // sum of GpuEmissiveTriangle power (0: no emitters)
     glm::vec4 environment_radiance{0.0f};  // rgb uniform radiance, a = 0
+    uint32_t env_width = 0;                // map size (0 without a map)
+    uint32_t env_height = 0;
+    float env_rotation_cos = 1.0f;  // Environment::rotation_degrees as cos / sin
+    float env_rotation_sin = 0.0f;
+    float env_intensity = 1.0f;
+    uint32_t env_flags = 0;  // kGpuEnvHasMap | kGpuEnvSampleable
+    uint32_t env_reserved[2]{};
 };
-static_assert(sizeof(GpuSceneHeader) == 80);
+static_assert(sizeof(GpuSceneHeader) == 112);
+static_assert(offsetof(GpuSceneHeader, env_width) == 80);
+static_assert(offsetof(GpuSceneHeader, env_intensity) == 96);
 static_assert(offsetof(GpuSceneHeader, bounds_min) == 32);
 static_assert(offsetof(GpuSceneHeader, ray_epsilon) == 44);
 static_assert(offsetof(GpuSceneHeader, bounds_max) == 48);
@@ -110,7 +130,9 @@ static_assert(offsetof(GpuTriangleAttributes, uv) == 96);
 
 // Texture indices are into Scene::textures (the caller binds them in Set 1's array in that
 // order), -1 = none. Colour = base_color × texture (sRGB decoded); metallic × texture.b;
-// roughness × texture.g; emission × texture.rgb (sRGB decoded).
+// roughness × texture.g; emission × texture.rgb (sRGB decoded); transmission × texture.r. Texture
+// slot k (TextureSlot order) is sampled at uv' = (uv_transform[k][0].xy, .zw) columns × uv +
+// uv_transform[k][1].xy (KHR_texture_transform as a 2×3 matrix).
 struct alignas(16) GpuMaterial {
     glm::vec3 base_color{1.0f};
     float metallic = 0.0f;
@@ -122,10 +144,20 @@ struct alignas(16) GpuMaterial {
     int32_t emissive_texture = -1;
     float normal_scale = 1.0f;
     float specular = 1.0f;  // dielectric F0 = 0.04 × specular (0: pure Lambertian)
-    uint32_t reserved[2]{};
+    int32_t transmission_texture = -1;
+    uint32_t flags = 0;          // kGpuMaterialThinWalled
+    glm::vec3 absorption{0.0f};  // Beer's law coefficient per scene unit (volume only)
+    float transmission = 0.0f;
+    float ior = 1.5f;
+    uint32_t reserved[3]{};
+    glm::vec4 uv_transform[kTextureSlotCount][2]{};
 };
-static_assert(sizeof(GpuMaterial) == 64);
+inline constexpr uint32_t kGpuMaterialThinWalled = 1u;
+static_assert(sizeof(GpuMaterial) == 256);
 static_assert(offsetof(GpuMaterial, specular) == 52);
+static_assert(offsetof(GpuMaterial, absorption) == 64);
+static_assert(offsetof(GpuMaterial, ior) == 80);
+static_assert(offsetof(GpuMaterial, uv_transform) == 96);
 static_assert(offsetof(GpuMaterial, emission) == 16);
 static_assert(offsetof(GpuMaterial, roughness) == 28);
 static_assert(offsetof(GpuMaterial, base_color_texture) == 32);
@@ -163,7 +195,38 @@ struct GpuScene {
     std::vector<GpuSphere> spheres;
     // triangle_source[i]: index into Scene::traced_triangles() of GPU triangle i.
     std::vector<uint32_t> triangle_source;
+    // The environment map (bindings 7-9): texels and its sampling distribution; one zero each
+    // without a map.
+    std::vector<float> env_texels;
+    std::vector<float> env_conditional_cdf;
+    std::vector<float> env_marginal_cdf;
 };
+
+// Importance sampling of a lat-long map (pdf ∝ the largest luminance of a texel's 3×3
+// neighbourhood × sin theta — the neighbourhood covers every texel a bilinear lookup in it reads,
+// so no direction with light has zero density). Sums run in double so 16k × 8k maps keep their
+// precision; the CDFs are inclusive and each ends at exactly 1.
+//   sample: row y = first with marginal[y] > u.y, column x = first with conditional[y][x] > u.x,
+//   continuous inside the texel; solid-angle pdf = p(y) p(x | y) W H / (2 pi^2 sin theta), with
+//   p from CDF differences (exactly the density the float CDFs realise).
+struct EnvironmentDistribution {
+    uint32_t width = 0;
+    uint32_t height = 0;
+    std::vector<float> conditional_cdf;  // width × height
+    std::vector<float> marginal_cdf;     // height
+    bool sampleable = false;             // false: the map is black
+
+    // Map-space direction and solid-angle pdf for uniform numbers `u` in [0, 1)^2 (CPU mirror of
+    // the shader, for tests).
+    [[nodiscard]] glm::vec3 sample(glm::vec2 u, float* pdf) const;
+    // Solid-angle pdf of map-space direction `d` (unit).
+    [[nodiscard]] float pdf(glm::vec3 d) const;
+};
+[[nodiscard]] EnvironmentDistribution build_environment_distribution(const EnvironmentMap& map);
+
+// Map-space direction of lat-long coordinates (u, v) and back (see EnvironmentMap).
+[[nodiscard]] glm::vec3 environment_direction(glm::vec2 uv);
+[[nodiscard]] glm::vec2 environment_uv(glm::vec3 d);
 
 // Validates `scene`, builds its BVH (bvh.h) over the traced triangles and flattens everything.
 // Deterministic. Fails with the validation error, or kInvalidArgument if the scene has more

@@ -90,7 +90,7 @@ struct Material {
     int32_t metallic_roughness_texture = -1;
     int32_t normal_texture = -1;
     int32_t emissive_texture = -1;
-    int32_t transmission_texture = -1;  // R multiplies `transmission`
+    int32_t transmission_texture = -1;                                     // R multiplies `transmission`
     std::array<TextureTransform, kTextureSlotCount> texture_transforms{};  // by TextureSlot
 
     float transmission = 0.0f;  // 0..1, fraction of the dielectric base that refracts
@@ -168,6 +168,9 @@ struct Environment {
     std::shared_ptr<const EnvironmentMap> map;
     float rotation_degrees = 0.0f;
     float intensity = 1.0f;
+
+    // The mean radiance over the sphere of directions (the raster path's ambient term).
+    [[nodiscard]] glm::vec3 mean_radiance() const;
 };
 
 // Reads a lat-long environment map: .exr (the main RGB layer) or Radiance .hdr. Fails with one

@@ -22,6 +22,10 @@ struct PathTraceSettings {
     uint32_t max_bounces = 8;
     bool next_event_estimation = true;
     float firefly_clamp = 0.0f;  // max luminance of one sample; 0 = off (unbiased)
+    // Tests of the estimators: emitters and the environment map reach the image only through
+    // next-event estimation (BSDF-sampled hits on them count 0), instead of MIS of both. Needs
+    // next_event_estimation; off = MIS (the default, what renders use).
+    bool light_sampling_only = false;
     uint32_t seed = 0;
 };
 
