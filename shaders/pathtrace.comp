@@ -217,6 +217,12 @@ float light_pdf(uint e, vec3 origin, vec3 p, vec3 light_normal) {
 // normal `face_ng` (facing `v`), `entering` (the ray arrives from outside). Returns the new
 // direction (0 = absorbed) and multiplies `weight` by f cos / pdf; `medium` becomes the absorption
 // of the volume the new direction travels in.
+// Rough surfaces sample a GGX visible normal m (Heitz 2018), then reflect or refract about m with
+// probability F(v.m). Each event weighs 1 (× tint when transmitted): the masking term G1(l) of
+// single-scattering GGX is left out and a direction that would leave on the wrong side is
+// mirrored back through the surface, so no energy is lost — what single scattering loses at high
+// roughness is returned as if scattered again between microfacets (energy-conserving, as the
+// white furnace checks).
 vec3 sample_dielectric(Bsdf b, vec3 n, vec3 face_ng, vec3 v, bool entering, inout vec3 weight, inout vec3 medium) {
     if (dot(v, n) <= 1e-6) n = face_ng;
     bool smooth_surface = b.alpha < 1e-3;
@@ -235,7 +241,7 @@ vec3 sample_dielectric(Bsdf b, vec3 n, vec3 face_ng, vec3 v, bool entering, inou
     vec3 l;
     if (rnd() < F) {
         l = reflect(-v, m);
-        if (dot(l, face_ng) <= 0.0) return vec3(0.0);
+        if (dot(l, face_ng) <= 0.0) l -= 2.0 * dot(l, face_ng) * face_ng;
     } else {
         if (b.thin) {
             l = reflect(-v, m);
@@ -245,10 +251,10 @@ vec3 sample_dielectric(Bsdf b, vec3 n, vec3 face_ng, vec3 v, bool entering, inou
             if (dot(l, l) == 0.0) return vec3(0.0);
             medium = entering ? b.absorption : vec3(0.0);
         }
-        if (dot(l, face_ng) >= 0.0) return vec3(0.0);
+        if (dot(l, face_ng) >= 0.0) l -= 2.0 * dot(l, face_ng) * face_ng;
         weight *= b.tint;
     }
-    if (!smooth_surface) weight *= smith_g1(abs(dot(l, n)), b.alpha);
+    if (abs(dot(l, face_ng)) < 1e-7) return vec3(0.0);  // exactly tangent: nowhere to go
     return normalize(l);
 }
 

@@ -156,8 +156,8 @@ Result<GpuScene> flatten_scene(const Scene& scene, const BvhBuildOptions& option
         h.env_intensity = scene.environment.intensity;
         h.env_flags = kGpuEnvHasMap | (dist.sampleable && scene.environment.intensity > 0.0f ? kGpuEnvSampleable : 0u);
         gpu.env_texels = map->rgb;
-        gpu.env_conditional_cdf = dist.conditional_cdf;
-        gpu.env_marginal_cdf = dist.marginal_cdf;
+        gpu.env_conditional = dist.conditional;
+        gpu.env_marginal = dist.marginal;
     }
 
     if (gpu.nodes.empty()) gpu.nodes.emplace_back();
@@ -167,8 +167,8 @@ Result<GpuScene> flatten_scene(const Scene& scene, const BvhBuildOptions& option
     if (gpu.emissive.empty()) gpu.emissive.emplace_back();
     if (gpu.spheres.empty()) gpu.spheres.emplace_back();
     if (gpu.env_texels.empty()) gpu.env_texels.push_back(0.0f);
-    if (gpu.env_conditional_cdf.empty()) gpu.env_conditional_cdf.push_back(0.0f);
-    if (gpu.env_marginal_cdf.empty()) gpu.env_marginal_cdf.push_back(0.0f);
+    if (gpu.env_conditional.empty()) gpu.env_conditional.emplace_back();
+    if (gpu.env_marginal.empty()) gpu.env_marginal.emplace_back();
     return gpu;
 }
 

@@ -12,8 +12,8 @@
 //     5 scene_header      SceneHeader                counts (arrays may hold one dummy when a count is 0)
 //     6 scene_attributes  SceneTriangleAttributes[]  per-vertex normals/tangents/uvs, same index as 1
 //     7 scene_env_texels  float[]                    lat-long environment map, RGB, row 0 at the top
-//     8 scene_env_conditional float[]                its per-row conditional CDFs (inclusive)
-//     9 scene_env_marginal float[]                   its marginal CDF over rows
+//     8 scene_env_conditional uint[]                 its per-row alias tables
+//     9 scene_env_marginal uint[]                    its alias table over rows
 //   Environment (scene_env_radiance, scene_env_sample, scene_env_pdf): see gpu_scene.h.
 // - World space, scene units (Cornell box: mm; furnace and glTF: m). Use scene_header.ray_epsilon
 //   to offset secondary-ray origins along the geometric normal.
@@ -164,11 +164,12 @@ layout(set = HIMALAYA_SCENE_SET, binding = 6, std430) readonly buffer SceneAttri
 layout(set = HIMALAYA_SCENE_SET, binding = 7, std430) readonly buffer SceneEnvTexelBuffer {
     float scene_env_texels[];
 };
+// Alias tables: 3 words per entry (threshold as float bits, alias index, probability as float bits).
 layout(set = HIMALAYA_SCENE_SET, binding = 8, std430) readonly buffer SceneEnvConditionalBuffer {
-    float scene_env_conditional[];
+    uint scene_env_conditional[];
 };
 layout(set = HIMALAYA_SCENE_SET, binding = 9, std430) readonly buffer SceneEnvMarginalBuffer {
-    float scene_env_marginal[];
+    uint scene_env_marginal[];
 };
 
 // Result of a ray query. Triangles: barycentrics (u, v) weight v1 and v2 (position =
@@ -510,27 +511,25 @@ vec3 scene_env_radiance(vec3 d) {
     return mix(top, bottom, ty) * scene_header.env_intensity;
 }
 
-// First index in [first, first + n) whose inclusive CDF value exceeds u (n - 1 at most).
-uint scene_env_search(bool marginal, uint first, uint n, float u) {
-    uint lo = 0u;
-    uint hi = n - 1u;
-    while (lo < hi) {
-        uint mid = (lo + hi) / 2u;
-        float c = marginal ? scene_env_marginal[first + mid] : scene_env_conditional[first + mid];
-        if (u < c) {
-            hi = mid;
-        } else {
-            lo = mid + 1u;
-        }
+// Alias-table pick among n entries starting at word `first` (3 words each); `rest` receives the
+// fraction of u left for placing the sample inside the entry (EnvironmentDistribution).
+uint scene_env_pick(bool marginal, uint first, uint n, float u, out float rest) {
+    float scaled = u * float(n);
+    uint i = min(uint(scaled), n - 1u);
+    float f = clamp(scaled - float(i), 0.0, 1.0);
+    uint base = first + 3u * i;
+    float threshold = uintBitsToFloat(marginal ? scene_env_marginal[base] : scene_env_conditional[base]);
+    uint alias = marginal ? scene_env_marginal[base + 1u] : scene_env_conditional[base + 1u];
+    if (f < threshold) {
+        rest = threshold > 0.0 ? f / threshold : 0.5;
+        return i;
     }
-    return lo;
+    rest = threshold < 1.0 ? clamp((f - threshold) / (1.0 - threshold), 0.0, 1.0) : 0.5;
+    return alias;
 }
 
-float scene_env_marginal_step(uint y) {
-    return scene_env_marginal[y] - (y == 0u ? 0.0 : scene_env_marginal[y - 1u]);
-}
-float scene_env_conditional_step(uint row, uint x) {
-    return scene_env_conditional[row + x] - (x == 0u ? 0.0 : scene_env_conditional[row + x - 1u]);
+float scene_env_probability(bool marginal, uint index) {
+    return uintBitsToFloat(marginal ? scene_env_marginal[3u * index + 2u] : scene_env_conditional[3u * index + 2u]);
 }
 
 // Direction (world space) sampled from the map's distribution for uniform `u`, its solid-angle
@@ -538,19 +537,18 @@ float scene_env_conditional_step(uint row, uint x) {
 vec3 scene_env_sample(vec2 u, out float pdf) {
     uint w = scene_header.env_width;
     uint h = scene_header.env_height;
-    uint y = scene_env_search(true, 0u, h, u.y);
-    uint row = y * w;
-    uint x = scene_env_search(false, row, w, u.x);
-    float py = scene_env_marginal_step(y);
-    float px = scene_env_conditional_step(row, x);
-    float fy = py > 0.0 ? clamp((u.y - (y == 0u ? 0.0 : scene_env_marginal[y - 1u])) / py, 0.0, 1.0) : 0.5;
-    float fx = px > 0.0 ? clamp((u.x - (x == 0u ? 0.0 : scene_env_conditional[row + x - 1u])) / px, 0.0, 1.0) : 0.5;
+    float fy;
+    float fx;
+    uint y = scene_env_pick(true, 0u, h, u.y, fy);
+    uint x = scene_env_pick(false, 3u * y * w, w, u.x, fx);
+    fx = clamp(fx, 1e-3, 1.0 - 1e-3);  // off the texel's edges (see environment_sampling.cpp)
+    fy = clamp(fy, 1e-3, 1.0 - 1e-3);
     float phi = 2.0 * 3.14159265358979 * (float(x) + fx) / float(w);
     float theta = 3.14159265358979 * (float(y) + fy) / float(h);
     float sin_theta = sin(theta);
     vec3 m = vec3(sin_theta * cos(phi), cos(theta), sin_theta * sin(phi));
-    pdf = sin_theta > 0.0 ? py * px * float(w) * float(h) / (2.0 * 3.14159265358979 * 3.14159265358979 * sin_theta)
-                          : 0.0;
+    float p = scene_env_probability(true, y) * scene_env_probability(false, y * w + x);
+    pdf = sin_theta > 0.0 ? p * float(w) * float(h) / (2.0 * 3.14159265358979 * 3.14159265358979 * sin_theta) : 0.0;
     return scene_env_from_map(m);
 }
 
@@ -565,9 +563,9 @@ float scene_env_pdf(vec3 d) {
     uint h = scene_header.env_height;
     uint x = min(uint(u * float(w)), w - 1u);
     uint y = min(uint(v * float(h)), h - 1u);
-    float sin_theta = sqrt(max(0.0, 1.0 - m.y * m.y));
+    float sin_theta = length(m.xz);  // precise near the poles
     if (!(sin_theta > 0.0)) return 0.0;
-    return scene_env_marginal_step(y) * scene_env_conditional_step(y * w, x) * float(w) * float(h) /
+    return scene_env_probability(true, y) * scene_env_probability(false, y * w + x) * float(w) * float(h) /
            (2.0 * 3.14159265358979 * 3.14159265358979 * sin_theta);
 }
 

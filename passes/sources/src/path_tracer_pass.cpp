@@ -94,8 +94,8 @@ Status PathTracerPass::set_scene(const scene::Scene& scene) {
     const std::array<std::span<const std::byte>, kSceneBindingCount> data = {
         bytes_of(flat->nodes),           bytes_of(flat->triangles),  bytes_of(flat->materials),
         bytes_of(flat->emissive),        bytes_of(flat->spheres),    bytes_of(header),
-        bytes_of(flat->attributes),      bytes_of(flat->env_texels), bytes_of(flat->env_conditional_cdf),
-        bytes_of(flat->env_marginal_cdf)};
+        bytes_of(flat->attributes),      bytes_of(flat->env_texels), bytes_of(flat->env_conditional),
+        bytes_of(flat->env_marginal)};
     static constexpr std::array<const char*, kSceneBindingCount> kNames = {"PT nodes",
                                                                            "PT triangles",
                                                                            "PT materials",
@@ -104,8 +104,8 @@ Status PathTracerPass::set_scene(const scene::Scene& scene) {
                                                                            "PT header",
                                                                            "PT attributes",
                                                                            "PT environment texels",
-                                                                           "PT environment conditional CDF",
-                                                                           "PT environment marginal CDF"};
+                                                                           "PT environment conditional alias",
+                                                                           "PT environment marginal alias"};
     for (uint32_t i = 0; i < kSceneBindingCount; ++i) {
         graph::ResourceState state;
         auto buffer = graph::upload_buffer(*ctx_, data[i], VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,

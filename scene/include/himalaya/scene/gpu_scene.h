@@ -12,8 +12,8 @@
 //   binding 5  GpuSceneHeader           counts, bounds, ray offset, environment
 //   binding 6  GpuTriangleAttributes[]  per-vertex normals, tangents, uvs (same index as binding 1)
 //   binding 7  float[]                  environment map texels, RGB, row-major, row 0 at the top
-//   binding 8  float[]                  its conditional CDFs, one row of `env_width` after another
-//   binding 9  float[]                  its marginal CDF over rows (EnvironmentDistribution)
+//   binding 8  uint[]                   its per-row alias tables (EnvironmentAliasEntry, 3 words each)
+//   binding 9  uint[]                   its alias table over rows (EnvironmentDistribution)
 // Triangle data is split into binding 1 (what traversal touches) and binding 6 (read once per
 // closest hit) so the traversal loop streams 48-byte triangles.
 //
@@ -183,6 +183,34 @@ struct alignas(16) GpuSphere {
 static_assert(sizeof(GpuSphere) == 32);
 static_assert(offsetof(GpuSphere, material) == 16);
 
+// Importance sampling of a lat-long map (pdf ∝ the largest luminance of a texel's 3×3
+// neighbourhood × sin theta — the neighbourhood covers every texel a bilinear lookup in it reads,
+// so no direction with light has zero density), as alias tables (Vose) built in double: a row,
+// then a texel in it, each in O(1), and every probability stored as itself (no CDF differences,
+// which lose the dim texels of a high-dynamic-range 16k row in float).
+//   pick among n entries with u: i = floor(u n), f = u n - i; entry i if f < threshold[i], else
+//   alias[i]; the fraction left (f / threshold or (f - threshold) / (1 - threshold)) places the
+//   sample inside the texel. Solid-angle pdf = p(y) p(x | y) W H / (2 pi^2 sin theta).
+struct EnvironmentAliasEntry {
+    float threshold = 1.0f;
+    uint32_t alias = 0;
+    float probability = 0.0f;  // of this entry (discrete), exact to float rounding
+};
+static_assert(sizeof(EnvironmentAliasEntry) == 12);
+
+struct EnvironmentDistribution {
+    uint32_t width = 0;
+    uint32_t height = 0;
+    std::vector<EnvironmentAliasEntry> conditional;  // width × height, row by row
+    std::vector<EnvironmentAliasEntry> marginal;     // height
+    bool sampleable = false;                         // false: the map is black
+
+    // Map-space direction and solid-angle pdf for uniform numbers `u` in [0, 1)^2 (CPU mirror of
+    // the shader, for tests).
+    [[nodiscard]] glm::vec3 sample(glm::vec2 u, float* pdf) const;
+    // Solid-angle pdf of map-space direction `d` (unit).
+    [[nodiscard]] float pdf(glm::vec3 d) const;
+};
 // Contents of the scene buffers. Every array holds at least one element (a zeroed dummy when
 // its count is 0) so it can back a Vulkan buffer; the header holds the real counts.
 struct GpuScene {
@@ -198,30 +226,10 @@ struct GpuScene {
     // The environment map (bindings 7-9): texels and its sampling distribution; one zero each
     // without a map.
     std::vector<float> env_texels;
-    std::vector<float> env_conditional_cdf;
-    std::vector<float> env_marginal_cdf;
+    std::vector<EnvironmentAliasEntry> env_conditional;
+    std::vector<EnvironmentAliasEntry> env_marginal;
 };
 
-// Importance sampling of a lat-long map (pdf ∝ the largest luminance of a texel's 3×3
-// neighbourhood × sin theta — the neighbourhood covers every texel a bilinear lookup in it reads,
-// so no direction with light has zero density). Sums run in double so 16k × 8k maps keep their
-// precision; the CDFs are inclusive and each ends at exactly 1.
-//   sample: row y = first with marginal[y] > u.y, column x = first with conditional[y][x] > u.x,
-//   continuous inside the texel; solid-angle pdf = p(y) p(x | y) W H / (2 pi^2 sin theta), with
-//   p from CDF differences (exactly the density the float CDFs realise).
-struct EnvironmentDistribution {
-    uint32_t width = 0;
-    uint32_t height = 0;
-    std::vector<float> conditional_cdf;  // width × height
-    std::vector<float> marginal_cdf;     // height
-    bool sampleable = false;             // false: the map is black
-
-    // Map-space direction and solid-angle pdf for uniform numbers `u` in [0, 1)^2 (CPU mirror of
-    // the shader, for tests).
-    [[nodiscard]] glm::vec3 sample(glm::vec2 u, float* pdf) const;
-    // Solid-angle pdf of map-space direction `d` (unit).
-    [[nodiscard]] float pdf(glm::vec3 d) const;
-};
 [[nodiscard]] EnvironmentDistribution build_environment_distribution(const EnvironmentMap& map);
 
 // Map-space direction of lat-long coordinates (u, v) and back (see EnvironmentMap).
