@@ -9,6 +9,8 @@
 
 #include <cmath>
 #include <fstream>
+#include <iterator>
+#include <limits>
 #include <regex>
 
 namespace fs = std::filesystem;
@@ -280,4 +282,52 @@ TEST(Cli, BenchPrintsNumbers) {
     const CommandResult d = run_himalaya("bench denoise --width 32 --height 32 --denoiser atrous");
     ASSERT_EQ(d.code, 0) << d.output;
     EXPECT_NE(d.output.find("atrous"), std::string::npos);
+}
+
+TEST(Cli, RenderWithAnEnvironmentMapAndBrokenMaps) {
+    const fs::path dir = output_dir();
+    // A 32x16 map: bright sky above the horizon, dark ground below; a Radiance .hdr copy.
+    himalaya::base::HostImage map(32, 16, 3);
+    for (uint32_t y = 0; y < 16; ++y) {
+        for (uint32_t x = 0; x < 32; ++x) {
+            for (uint32_t c = 0; c < 3; ++c) map.at(x, y, c) = y < 8 ? 2.0f + 0.1f * float(c) : 0.05f;
+        }
+    }
+    ASSERT_TRUE(himalaya::io::write_image(dir / "sky.exr", map));
+    const CommandResult ok = run_himalaya("render --scene furnace --env " + (dir / "sky.exr").string() +
+                                          " --env-rotation 45 --env-intensity 0.5 --spp 4 --denoise off --width 32 "
+                                          "--height 32 -o " +
+                                          (dir / "env.exr").string());
+    ASSERT_EQ(ok.code, 0) << ok.output;
+    auto img = himalaya::io::read_image(dir / "env.exr");
+    ASSERT_TRUE(img) << img.error().message;
+    // The corner shows the sky seen just above the horizon (the camera looks along -z at y = 0):
+    // 0.5 × the map's bilinear blend of sky and ground rows there — between the two, not black.
+    EXPECT_GT(img->at(0, 0, 0), 0.05f * 0.5f);
+    EXPECT_LT(img->at(0, 0, 0), 2.0f * 0.5f + 1e-3f);
+
+    // Broken maps: each one line naming the file and what is wrong, nothing written.
+    const std::string tail = " --spp 1 --denoise off --width 8 --height 8 -o " + (dir / "x.png").string();
+    expect_bad_input(run_himalaya("render --env " + (dir / "none.exr").string() + tail), "none.exr", dir / "x.png");
+    {
+        std::ifstream in(dir / "sky.exr", std::ios::binary);
+        std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        std::ofstream(dir / "truncated.exr", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+    }
+    expect_bad_input(run_himalaya("render --env " + (dir / "truncated.exr").string() + tail), "truncated.exr",
+                     dir / "x.png");
+    himalaya::base::HostImage square(16, 16, 3);
+    ASSERT_TRUE(himalaya::io::write_image(dir / "square.exr", square));
+    expect_bad_input(run_himalaya("render --env " + (dir / "square.exr").string() + tail), "twice as wide",
+                     dir / "x.png");
+    himalaya::base::HostImage nan_map = map;
+    nan_map.at(3, 2, 1) = std::numeric_limits<float>::quiet_NaN();
+    ASSERT_TRUE(himalaya::io::write_image(dir / "nan.exr", nan_map));
+    expect_bad_input(run_himalaya("render --env " + (dir / "nan.exr").string() + tail), "texel (3, 2) is NaN",
+                     dir / "x.png");
+    std::ofstream(dir / "bad.hdr") << "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 16 +X 32\n";
+    expect_bad_input(run_himalaya("render --env " + (dir / "bad.hdr").string() + tail), "truncated", dir / "x.png");
+    expect_bad_input(run_himalaya("render --env-intensity 2" + tail), "need --env", dir / "x.png");
+    expect_bad_input(run_himalaya("render --env " + (dir / "sky.exr").string() + " --env-intensity -1" + tail),
+                     "--env-intensity", dir / "x.png");
 }

@@ -714,3 +714,38 @@ TEST(ImageIo, WritingReplacesAnExistingFileAndLeavesNoTemp) {
     }
     EXPECT_EQ(entry_count(dir), 3u);
 }
+
+TEST(ImageIo, ReadsRadianceHdrFlatAndRunLengthEncoded) {
+    const auto dir = himalaya::test::output_dir();
+    // RGBE (128, 64, 32, e=129): mantissa × 2^(e - 136) with the +0.5 centre: 1.0039, 0.5039, 0.2539.
+    auto write = [&](const std::filesystem::path& path, uint32_t w, uint32_t h, bool rle) {
+        std::ofstream out(path, std::ios::binary);
+        out << "#?RADIANCE\n# test\nFORMAT=32-bit_rle_rgbe\nEXPOSURE=1.0\n\n-Y " << h << " +X " << w << "\n";
+        for (uint32_t y = 0; y < h; ++y) {
+            if (!rle) {
+                for (uint32_t x = 0; x < w; ++x) out << char(128) << char(64) << char(32) << char(129);
+                continue;
+            }
+            out << char(2) << char(2) << char(w >> 8) << char(w & 0xff);
+            const unsigned char values[4] = {128, 64, 32, 129};
+            for (unsigned char v : values) {  // one run for the whole row, per channel
+                out << char(128 + w) << char(v);
+            }
+        }
+    };
+    write(dir / "flat.hdr", 4, 3, false);
+    write(dir / "rle.hdr", 16, 2, true);
+    for (const char* name : {"flat.hdr", "rle.hdr"}) {
+        auto img = himalaya::io::read_image(dir / name);
+        ASSERT_TRUE(img) << img.error().message;
+        EXPECT_EQ(img->channels, 3u);
+        EXPECT_NEAR(img->at(1, 1, 0), 128.5f / 128.0f, 1e-6f) << name;
+        EXPECT_NEAR(img->at(1, 1, 1), 64.5f / 128.0f, 1e-6f) << name;
+        EXPECT_NEAR(img->at(1, 1, 2), 32.5f / 128.0f, 1e-6f) << name;
+    }
+    std::ofstream(dir / "notradiance.hdr") << "P6\n";
+    auto bad = himalaya::io::read_image(dir / "notradiance.hdr");
+    ASSERT_FALSE(bad);
+    EXPECT_NE(bad.error().message.find("not a Radiance HDR file"), std::string::npos) << bad.error().message;
+    EXPECT_FALSE(himalaya::io::write_image(dir / "out.hdr", himalaya::base::HostImage(2, 2, 3)));
+}

@@ -324,3 +324,77 @@ TEST(EnvironmentDistribution, SixteenKMapKeepsItsPrecision) {
     }
     EXPECT_NEAR(double(hits) / n, share, 0.02);
 }
+
+TEST_F(ReferenceViewTest, EmissiveTextureTransformSamplerModesAndNee) {
+    // An emissive quad filling the view, textured 2x2 (red, green / blue, white), nearest: what
+    // each pixel shows is the emission at its uv after the texture transform and the sampler's
+    // wrap mode — and next-event estimation from a grey floor sees the same textured emission.
+    scene::Scene s;
+    s.name = "emissive texture";
+    scene::Texture tex;
+    tex.name = "quadrants";
+    tex.width = 2;
+    tex.height = 2;
+    tex.rgba8 = {255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255, 255, 255, 255, 255, 255};
+    tex.nearest = true;
+    tex.wrap_u = scene::TextureWrap::kClampToEdge;
+    s.textures = {tex};
+    scene::Material emitter;
+    emitter.base_color = glm::vec3(0.0f);
+    emitter.specular = 0.0f;
+    emitter.emission = glm::vec3(3.0f);  // e.g. factor 1 × KHR_materials_emissive_strength 3
+    emitter.emissive_texture = 0;
+    // uv' = uv + (0.75, 0): the right three quarters of the quad read past u = 1, clamped.
+    emitter.texture_transforms[size_t(scene::TextureSlot::kEmissive)].offset = glm::vec2(0.75f, 0.0f);
+    s.materials = {emitter};
+    scene::Mesh quad;
+    quad.material = 0;
+    for (glm::vec2 c : {glm::vec2(-1, -1), glm::vec2(1, -1), glm::vec2(1, 1), glm::vec2(-1, 1)}) {
+        scene::Vertex v;
+        v.position = glm::vec3(c, 0.0f);
+        v.normal = glm::vec3(0, 0, 1);
+        v.uv = glm::vec2((c.x + 1.0f) * 0.5f, (1.0f - c.y) * 0.5f);
+        quad.vertices.push_back(v);
+    }
+    quad.indices = {0, 1, 2, 0, 2, 3};
+    s.meshes = {quad};
+    s.camera.position = {0.0f, 0.0f, 1.0f};
+    s.camera.target = {0.0f, 0.0f, 0.0f};
+    s.camera.vertical_fov_degrees = 60.0f;
+    s.update_derived();
+    base::HostImage beauty;
+    trace(s, 16, 16, 4, 1, &beauty);
+    // Left quarter (u' in [0.75, 1)): the right column (green on top, white below); the rest is
+    // u' >= 1, clamped to the same column. With repeat it would wrap to red / blue.
+    const float lin = 3.0f;
+    EXPECT_NEAR(beauty.at(8, 2, 0), 0.0f, 1e-4f);
+    EXPECT_NEAR(beauty.at(8, 2, 1), lin, 1e-3f);
+    EXPECT_NEAR(beauty.at(14, 13, 0), lin, 1e-3f);
+    EXPECT_NEAR(beauty.at(14, 13, 2), lin, 1e-3f);
+    EXPECT_NEAR(beauty.at(1, 2, 1), lin, 1e-3f);
+
+    // Repeat: u' in [1, 1.75) wraps to [0, 0.75): red on top at the right edge of the quad.
+    s.textures[0].wrap_u = scene::TextureWrap::kRepeat;
+    trace(s, 16, 16, 4, 1, &beauty);
+    EXPECT_NEAR(beauty.at(14, 2, 0), lin, 1e-3f);
+    EXPECT_NEAR(beauty.at(14, 2, 1), 0.0f, 1e-4f);
+
+    // NEE weighs the textured emission, as the BSDF-hit estimator does: light-only and MIS agree
+    // on a floor lit by the quad (now facing down, textured green only in the transform's window).
+    s.textures[0].wrap_u = scene::TextureWrap::kClampToEdge;
+    for (scene::Vertex& v : s.meshes[0].vertices) v.position = glm::vec3(v.position.x, 1.0f, -v.position.y);
+    s.meshes[0].indices = {0, 2, 1, 0, 3, 2};
+    for (scene::Vertex& v : s.meshes[0].vertices) v.normal = glm::vec3(0, -1, 0);
+    s.materials.push_back(lambert(glm::vec3(0.5f)));
+    s.meshes.push_back(ground(1.0f, 1));
+    s.camera.position = {0.0f, 0.5f, 2.5f};
+    s.camera.target = {0.0f, 0.2f, 0.0f};
+    s.update_derived();
+    base::HostImage mis, light_only;
+    trace(s, 16, 16, 256, 4, &mis);
+    settings_.light_sampling_only = true;
+    trace(s, 16, 16, 256, 5, &light_only);
+    for (int ch = 0; ch < 3; ++ch) {
+        EXPECT_NEAR(mean(light_only, ch), mean(mis, ch), 0.04f * mean(mis, ch) + 1e-3f) << "channel " << ch;
+    }
+}

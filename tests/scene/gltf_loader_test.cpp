@@ -665,3 +665,72 @@ TEST(Gltf, CorruptedFilesFailCleanly) {
         }
     }
 }
+
+TEST(Gltf, MaterialExtensionsTransmissionIorVolumeSpecularTransformAndStrength) {
+    Builder b;
+    const std::vector<uint8_t> texels = {255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255, 255, 255, 255, 255, 255};
+    const std::vector<uint8_t> png = png_rgba(2, 2, texels);
+    const int mesh = b.add_mesh(quad_attributes(b), b.add_indices(kQuadIndices), 0);
+    b.doc["extensionsUsed"] = {"KHR_materials_transmission", "KHR_materials_ior",
+                               "KHR_materials_volume",       "KHR_materials_specular",
+                               "KHR_texture_transform",      "KHR_materials_emissive_strength"};
+    b.doc["extensionsRequired"] = {"KHR_materials_transmission", "KHR_texture_transform"};
+    b.doc["images"] = json::array({{{"uri", "data:image/png;base64," + base64(png)}}});
+    b.doc["samplers"] = json::array({{{"magFilter", 9728}, {"wrapS", 33071}, {"wrapT", 10497}}});
+    b.doc["textures"] = json::array({{{"source", 0}, {"sampler", 0}}});
+    const json transform = {
+        {"KHR_texture_transform", {{"offset", {0.5, 0.25}}, {"scale", {2.0, 3.0}}, {"rotation", 0.5}}}};
+    b.doc["materials"] = json::array(
+        {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}, {"extensions", transform}}}}},
+          {"emissiveTexture", {{"index", 0}}},
+          {"emissiveFactor", {1.0, 0.5, 0.25}},
+          {"extensions",
+           {{"KHR_materials_transmission",
+             {{"transmissionFactor", 0.75}, {"transmissionTexture", {{"index", 0}, {"extensions", transform}}}}},
+            {"KHR_materials_ior", {{"ior", 1.33}}},
+            {"KHR_materials_volume",
+             {{"thicknessFactor", 0.1}, {"attenuationDistance", 2.0}, {"attenuationColor", {0.5, 0.6, 0.7}}}},
+            {"KHR_materials_specular", {{"specularFactor", 0.0}}},
+            {"KHR_materials_emissive_strength", {{"emissiveStrength", 4.0}}}}}}});
+    b.set_scene({b.add_node({{"mesh", mesh}})});
+    const auto dir = himalaya::test::output_dir();
+    auto scene = load_gltf(b.write_gltf(dir / "extensions.gltf"));
+    ASSERT_TRUE(scene) << scene.error().message;
+    const Material& m = scene->materials[0];
+    EXPECT_FLOAT_EQ(m.transmission, 0.75f);
+    EXPECT_FLOAT_EQ(m.ior, 1.33f);
+    EXPECT_FALSE(m.thin_walled);
+    EXPECT_FLOAT_EQ(m.attenuation_distance, 2.0f);
+    EXPECT_EQ(m.attenuation_color, glm::vec3(0.5f, 0.6f, 0.7f));
+    EXPECT_FLOAT_EQ(m.specular, 0.0f);
+    EXPECT_EQ(m.emission, glm::vec3(4.0f, 2.0f, 1.0f));
+    ASSERT_GE(m.transmission_texture, 0);
+    EXPECT_FALSE(scene->textures[size_t(m.transmission_texture)].srgb);
+    const TextureTransform& t = m.texture_transforms[size_t(TextureSlot::kBaseColor)];
+    EXPECT_EQ(t.offset, glm::vec2(0.5f, 0.25f));
+    EXPECT_EQ(t.scale, glm::vec2(2.0f, 3.0f));
+    EXPECT_FLOAT_EQ(t.rotation, 0.5f);
+    EXPECT_FALSE(m.texture_transforms[size_t(TextureSlot::kTransmission)].is_identity());
+    EXPECT_TRUE(m.texture_transforms[size_t(TextureSlot::kEmissive)].is_identity());
+    // The extension's own example: rotation 90° with offset (0, 1) and scale 0.5 reads the lower
+    // left quadrant: uv (1, 0) -> (0, 0.5), uv (0, 1) -> (0.5, 1).
+    const TextureTransform example{{0.0f, 1.0f}, {0.5f, 0.5f}, 1.57079632679f};
+    EXPECT_NEAR(glm::distance(example.apply({1.0f, 0.0f}), glm::vec2(0.0f, 0.5f)), 0.0f, 1e-6f);
+    EXPECT_NEAR(glm::distance(example.apply({0.0f, 1.0f}), glm::vec2(0.5f, 1.0f)), 0.0f, 1e-6f);
+    const Texture& tex = scene->textures[size_t(m.base_color_texture)];
+    EXPECT_TRUE(tex.nearest);
+    EXPECT_EQ(tex.wrap_u, TextureWrap::kClampToEdge);
+    EXPECT_EQ(tex.wrap_v, TextureWrap::kRepeat);
+
+    // Without KHR_materials_volume the surface is thin-walled; a bad ior fails with the material.
+    b.doc["materials"][0]["extensions"].erase("KHR_materials_volume");
+    auto thin = load_gltf(b.write_gltf(dir / "thin.gltf"));
+    ASSERT_TRUE(thin) << thin.error().message;
+    EXPECT_TRUE(thin->materials[0].thin_walled);
+    b.doc["materials"][0]["extensions"]["KHR_materials_ior"]["ior"] = 0.5;
+    expect_error(b.write_gltf(dir / "bad_ior.gltf"), {"material 0", "index of refraction"});
+    b.doc["materials"][0]["extensions"]["KHR_materials_ior"]["ior"] = 1.5;
+    b.doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"]["KHR_texture_transform"]["scale"] =
+        "big";
+    expect_error(b.write_gltf(dir / "bad_transform.gltf"), {"KHR_texture_transform", "scale"});
+}
