@@ -92,9 +92,9 @@ Status PathTracerPass::set_scene(const scene::Scene& scene) {
     std::vector<rhi::Buffer> buffers;
     const std::vector<scene::GpuSceneHeader> header{flat->header};
     const std::array<std::span<const std::byte>, kSceneBindingCount> data = {
-        bytes_of(flat->nodes),           bytes_of(flat->triangles),  bytes_of(flat->materials),
-        bytes_of(flat->emissive),        bytes_of(flat->spheres),    bytes_of(header),
-        bytes_of(flat->attributes),      bytes_of(flat->env_texels), bytes_of(flat->env_conditional),
+        bytes_of(flat->nodes),       bytes_of(flat->triangles),  bytes_of(flat->materials),
+        bytes_of(flat->emissive),    bytes_of(flat->spheres),    bytes_of(header),
+        bytes_of(flat->attributes),  bytes_of(flat->env_texels), bytes_of(flat->env_conditional),
         bytes_of(flat->env_marginal)};
     static constexpr std::array<const char*, kSceneBindingCount> kNames = {"PT nodes",
                                                                            "PT triangles",
