@@ -1,6 +1,9 @@
 #include <himalaya/io/image_io.h>
 #include <himalaya/scene/scene.h>
 
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -25,16 +28,20 @@ Result<std::shared_ptr<const EnvironmentMap>> load_environment_map(const std::st
     map->width = image->width;
     map->height = image->height;
     map->rgb.resize(size_t(map->width) * map->height * 3);
+    size_t negative = 0;
     for (size_t p = 0; p < size_t(map->width) * map->height; ++p) {
         for (size_t c = 0; c < 3; ++c) {
             const float v = image->pixels[p * image->channels + c];
-            if (!std::isfinite(v) || v < 0.0f) {
+            if (!std::isfinite(v)) {
                 return fail("texel (" + std::to_string(p % map->width) + ", " + std::to_string(p / map->width) +
-                            ") is " + (std::isnan(v) ? "NaN" : (std::isinf(v) ? "infinite" : "negative")) +
-                            "; radiance must be finite and >= 0");
+                            ") is " + (std::isnan(v) ? "NaN" : "infinite") + "; radiance must be finite");
             }
-            map->rgb[p * 3 + c] = v;
+            negative += v < 0.0f ? 1 : 0;
+            map->rgb[p * 3 + c] = std::max(v, 0.0f);
         }
+    }
+    if (negative > 0) {  // lossy EXR compression leaves small negative values around bright texels
+        spdlog::warn("environment map '{}': {} negative value(s) clamped to 0", path, negative);
     }
     return std::shared_ptr<const EnvironmentMap>(std::move(map));
 }

@@ -175,7 +175,8 @@ struct Environment {
 
 // Reads a lat-long environment map: .exr (the main RGB layer) or Radiance .hdr. Fails with one
 // line naming the file when it cannot be read, is not 2:1 within one texel (any size up to
-// 65536 × 32768), or holds NaN, infinite or negative texels (their position is named).
+// 65536 × 32768), or holds NaN or infinite texels (the first one's position is named). Negative
+// values (lossy EXR compression leaves some around bright texels) are clamped to 0 with a warning.
 [[nodiscard]] Result<std::shared_ptr<const EnvironmentMap>> load_environment_map(const std::string& path);
 
 // The raster path's light. The path tracer ignores it (it lights with emitters + environment).
