@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 
 namespace himalaya::app {
 
@@ -25,7 +26,7 @@ struct DenoiseArgs {
     std::string output;
     float ev = 0.0f;
     std::string ref;
-    double max_error = -1.0;
+    std::optional<double> max_error;  // --maxerror: finite, >= 0
     uint32_t threads = 0;
 };
 
@@ -74,8 +75,11 @@ Status run_denoise(const DenoiseArgs& args) {
     if (out_ext != "exr" && out_ext != "pfm" && out_ext != "png") {
         return make_error(ErrorCode::kInvalidArgument, "output '" + args.output + "': use .exr, .pfm or .png");
     }
-    if (args.max_error >= 0.0 && args.ref.empty())
-        return make_error(ErrorCode::kInvalidArgument, "--maxerror needs --ref");
+    if (args.max_error && !(std::isfinite(*args.max_error) && *args.max_error >= 0.0)) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "--maxerror must be a finite relative MSE >= 0, not " + std::to_string(*args.max_error));
+    }
+    if (args.max_error && args.ref.empty()) return make_error(ErrorCode::kInvalidArgument, "--maxerror needs --ref");
 
     io::DenoiseInputs inputs;
     std::string color_name = args.input.empty() ? args.color : args.input;
@@ -161,6 +165,18 @@ Status run_denoise(const DenoiseArgs& args) {
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     progress.finish();
 
+    // The quality check comes before any output is written: a failed --maxerror leaves nothing.
+    if (!reference.empty()) {
+        const base::ImageQuality& in_q = in_quality;
+        const base::ImageQuality out_q = base::measure_quality(output, reference, exposure);
+        std::printf("input:    PSNR %.2f dB  SSIM %.4f  relMSE %.6f\n", in_q.psnr, in_q.ssim, in_q.relative_mse);
+        std::printf("denoised: PSNR %.2f dB  SSIM %.4f  relMSE %.6f\n", out_q.psnr, out_q.ssim, out_q.relative_mse);
+        if (args.max_error && !(out_q.relative_mse <= *args.max_error)) {
+            return make_error(ErrorCode::kThresholdExceeded, "relative MSE " + std::to_string(out_q.relative_mse) +
+                                                                 " exceeds --maxerror " +
+                                                                 std::to_string(*args.max_error) + "; nothing written");
+        }
+    }
     if (out_ext == "png") {
         const base::HostImage display = base::display_transform(output, exposure);
         std::vector<uint8_t> rgba(display.pixel_count() * 4);
@@ -180,17 +196,6 @@ Status run_denoise(const DenoiseArgs& args) {
                  color->height, std::string((*backend)->name()).c_str(),
                  normal.empty() ? (albedo.empty() ? ", color only" : ", color+albedo") : ", color+albedo+normal",
                  seconds, args.output.c_str());
-    if (!reference.empty()) {
-        const base::ImageQuality& in_q = in_quality;
-        const base::ImageQuality out_q = base::measure_quality(output, reference, exposure);
-        std::printf("input:    PSNR %.2f dB  SSIM %.4f  relMSE %.6f\n", in_q.psnr, in_q.ssim, in_q.relative_mse);
-        std::printf("denoised: PSNR %.2f dB  SSIM %.4f  relMSE %.6f\n", out_q.psnr, out_q.ssim, out_q.relative_mse);
-        if (args.max_error >= 0.0 && out_q.relative_mse > args.max_error) {
-            return make_error(ErrorCode::kThresholdExceeded, "relative MSE " + std::to_string(out_q.relative_mse) +
-                                                                 " exceeds --maxerror " +
-                                                                 std::to_string(args.max_error));
-        }
-    }
     return {};
 }
 

@@ -224,6 +224,13 @@ TEST(Cli, DenoiseBeatsNoisyInputOnPathTracedCornell) {
     EXPECT_EQ(strict.code, 4) << strict.output;  // threshold exceeded, not "internal error"
     EXPECT_NE(strict.output.find("exceeds --maxerror"), std::string::npos) << strict.output;
     EXPECT_EQ(strict.output.find("internal"), std::string::npos) << strict.output;
+    EXPECT_FALSE(fs::exists(dir / "strict.exr")) << "a failed --maxerror check must write nothing";
+    // A threshold that could never fail is refused, not silently skipped (issue 14).
+    for (const char* bad : {"nan", "-1", "inf"}) {
+        expect_bad_input(run_himalaya("denoise --color " + aov + "/color.pfm --ref " + (dir / "ref.exr").string() +
+                                      " --maxerror " + bad + " -o " + (dir / "never.exr").string()),
+                         "--maxerror must be", dir / "never.exr");
+    }
 }
 
 // README: exit code 3 when there is no usable device, e.g. --device names none.
@@ -248,6 +255,12 @@ TEST(Cli, DenoiseBadInputs) {
                                   (dir / "a.exr").string() + " -o " + out),
                      "--albedo", out);
     expect_bad_input(run_himalaya("denoise --color " + (dir / "none.exr").string() + " -o " + out), "none.exr", out);
+    // Thread counts no pool can start are refused before any work (oneDNN crashed at 65536).
+    for (const char* denoiser : {"atrous", "unet"}) {
+        expect_bad_input(run_himalaya("denoise --color " + (dir / "a.exr").string() + " --denoiser " + denoiser +
+                                      " --threads 65536 -o " + out),
+                         "worker threads", out);
+    }
     expect_bad_input(run_himalaya("denoise --color " + (dir / "a.exr").string() + " --denoiser nope -o " + out), "nope",
                      out);
     std::ofstream(dir / "bad.tza") << "not a tza file at all";

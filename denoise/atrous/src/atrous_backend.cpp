@@ -669,6 +669,7 @@ Status AtrousBackend::denoise(const DenoiseRequest& request, const DenoiseContro
 }
 
 Result<std::unique_ptr<DenoiseBackend>> create_atrous_backend(const DenoiseBackendOptions& options) {
+    HIMALAYA_TRY(validate_backend_options(options));
     auto quality = parse_denoise_quality(options.quality);
     if (!quality) return quality.error();
     AtrousSettings settings;

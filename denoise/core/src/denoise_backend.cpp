@@ -93,6 +93,15 @@ Result<DenoiseQuality> parse_denoise_quality(std::string_view name) {
                       "unknown denoise quality '" + std::string(name) + "' (available: fast, balanced, high)");
 }
 
+Status validate_backend_options(const DenoiseBackendOptions& options) {
+    if (options.threads > kMaxDenoiseThreads) {
+        return make_error(ErrorCode::kInvalidArgument, "--threads " + std::to_string(options.threads) +
+                                                           " is more than the " + std::to_string(kMaxDenoiseThreads) +
+                                                           " worker threads a denoiser accepts");
+    }
+    return {};
+}
+
 Status validate_request(const DenoiseRequest& request) {
     if (!request.color.valid()) {
         return make_error(ErrorCode::kInvalidArgument, "color image is missing or empty");

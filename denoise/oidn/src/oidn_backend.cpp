@@ -276,6 +276,7 @@ private:
 }  // namespace
 
 Result<std::unique_ptr<DenoiseBackend>> create_oidn_backend(const DenoiseBackendOptions& options) {
+    HIMALAYA_TRY(validate_backend_options(options));
     auto quality = parse_denoise_quality(options.quality);
     if (!quality) return quality.error();
     auto lib = load_library();

@@ -7,6 +7,7 @@
 namespace himalaya::denoise {
 
 Result<std::unique_ptr<DenoiseBackend>> create_unet_backend(const DenoiseBackendOptions& options) {
+    HIMALAYA_TRY(validate_backend_options(options));
     UnetDenoiserOptions unet;
     unet.weights = options.weights;
     if (unet.weights.empty()) {

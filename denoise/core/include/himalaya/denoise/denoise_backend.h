@@ -102,6 +102,14 @@ struct DenoiseBackendOptions {
     size_t max_memory_mb = 0;      // 0 = backend default (tiling cap)
 };
 
+// Most worker threads a backend accepts (DenoiseBackendOptions::threads): beyond this, thread
+// pools fail to start (oneDNN's OpenMP pool crashed at 65536 before the limit existed).
+inline constexpr uint32_t kMaxDenoiseThreads = 1024;
+
+// kInvalidArgument for options no backend can honour (today: more than kMaxDenoiseThreads
+// threads). Every create_*_backend calls it first.
+[[nodiscard]] Status validate_backend_options(const DenoiseBackendOptions& options);
+
 class DenoiseBackend {
 public:
     virtual ~DenoiseBackend() = default;
