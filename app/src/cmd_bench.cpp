@@ -5,6 +5,7 @@
 #include <himalaya/renderer/frame_loop.h>
 #include <himalaya/renderer/renderer.h>
 #include "commands.h"
+#include "render_args.h"
 
 #include <himalaya/denoise/unet/unet_synthetic.h>
 #include <himalaya/graph/frame_resources.h>
@@ -40,6 +41,8 @@ struct BenchArgs {
     std::string weights;
     std::string synthetic_weights;  // denoise bench: OIDN network to fake when no --weights ("" = none)
     uint32_t threads = 0;
+    std::string scene = "cornell";  // frame bench: the scene traced and rasterized
+    bool describe = false;          // frame bench: print the random scene's description first
 };
 
 double median(std::vector<double> v) {
@@ -196,15 +199,19 @@ Status bench_tonemap(rhi::Context& ctx, const BenchArgs& args) {
 
 // GPU time of the frame's passes, from timestamps around the whole graph.
 Status bench_frame(rhi::Context& ctx, const BenchArgs& args) {
-    std::printf("device: %s\n", ctx.info().name.c_str());
+    auto loaded = scene::load_scene(args.scene);
+    if (!loaded) return loaded.error();
+    const scene::Scene& bench_scene = *loaded;
+    std::printf("device: %s\nscene: %s (%zu triangles, %zu analytic spheres, %zu emissive triangles)\n",
+                ctx.info().name.c_str(), args.scene.c_str(), bench_scene.triangle_count(), bench_scene.spheres.size(),
+                bench_scene.emissive_triangles.size());
     for (const VkExtent2D size : sizes_of(args, {{1920, 1080}})) {
         for (const renderer::RenderMode mode : {renderer::RenderMode::kPathTracing, renderer::RenderMode::kRaster}) {
             renderer::RenderSettings settings;
             settings.mode = mode;
             settings.target_samples = 0;
             settings.denoise_enabled = false;
-            auto renderer = renderer::Renderer::create(ctx, scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB,
-                                                       size, settings);
+            auto renderer = renderer::Renderer::create(ctx, bench_scene, VK_FORMAT_R8G8B8A8_SRGB, size, settings);
             if (!renderer) return renderer.error();
             auto target = rhi::Image::create(ctx, {size.width, size.height, VK_FORMAT_R8G8B8A8_SRGB,
                                                    VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT, "bench target"});
@@ -241,11 +248,12 @@ Status bench_frame(rhi::Context& ctx, const BenchArgs& args) {
             }
             const double ms = median(gpu_ms);
             if (mode == renderer::RenderMode::kPathTracing) {
-                std::printf("path tracing %ux%u (cornell): %.3f ms/frame GPU (1 spp), %.1f spp/s, %.1f Msamples/s\n",
-                            size.width, size.height, ms, 1e3 / ms, double(size.width) * size.height / (ms * 1e3));
+                std::printf("path tracing %ux%u (%s): %.3f ms/frame GPU (1 spp), %.1f spp/s, %.1f Msamples/s\n",
+                            size.width, size.height, args.scene.c_str(), ms, 1e3 / ms,
+                            double(size.width) * size.height / (ms * 1e3));
             } else {
-                std::printf("raster %ux%u (cornell): %.3f ms/frame GPU (forward + tonemapping)\n", size.width,
-                            size.height, ms);
+                std::printf("raster %ux%u (%s): %.3f ms/frame GPU (forward + tonemapping)\n", size.width, size.height,
+                            args.scene.c_str(), ms);
             }
         }
         if (args.denoise) {
@@ -255,8 +263,7 @@ Status bench_frame(rhi::Context& ctx, const BenchArgs& args) {
             settings.target_samples = 0;
             settings.auto_denoise = true;
             settings.auto_denoise_interval = 16;
-            auto renderer = renderer::Renderer::create(ctx, scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB,
-                                                       size, settings);
+            auto renderer = renderer::Renderer::create(ctx, bench_scene, VK_FORMAT_R8G8B8A8_SRGB, size, settings);
             if (!renderer) return renderer.error();
             auto loop = renderer::FrameLoop::create(ctx);
             if (!loop) return loop.error();
@@ -396,8 +403,11 @@ void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     auto* tonemap = bench->add_subcommand("tonemap", "TonemappingPass GPU time vs the copy-bandwidth floor");
     add_size(tonemap);
     tonemap->add_option("--iterations", args->iterations, "timed repetitions")->capture_default_str();
-    auto* frame = bench->add_subcommand("frame", "path-tracing samples/s and raster frame time (cornell)");
+    auto* frame = bench->add_subcommand("frame", "path-tracing samples/s and raster frame time of a scene");
     add_size(frame);
+    frame->add_option("--scene", args->scene, "cornell, furnace, random:SEED, or a .gltf/.glb file")
+        ->capture_default_str();
+    add_describe_option(frame, args->describe);
     frame->add_option("--frames", args->frames, "frames to time");
     frame->add_flag("--denoise", args->denoise, "also main-thread frame times with and without a denoise in flight");
     auto* denoise = bench->add_subcommand("denoise", "end-to-end denoise latency per backend");
@@ -418,7 +428,14 @@ void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code) {
         *exit_code = st ? 0 : report(st.error());
     };
     tonemap->callback([run] { run(bench_tonemap); });
-    frame->callback([run] { run(bench_frame); });
+    frame->callback([args, run, exit_code] {
+        if (args->describe) {
+            const Status st = print_scene_description(args->scene, {});
+            *exit_code = st ? 0 : report(st.error());
+            return;
+        }
+        run(bench_frame);
+    });
     denoise->callback([run] { run(bench_denoise); });
 }
 

@@ -54,6 +54,7 @@ base::HostImage drop_alpha(const base::HostImage& rgba) {
 }
 
 Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
+    if (args.common.describe) return print_scene_description(args.common.scene, args.common.env);
     const std::filesystem::path output(args.output);
     HIMALAYA_TRY(check_output_path(output, true));
     if (args.common.spp == 0) return make_error(ErrorCode::kInvalidArgument, "--spp must be at least 1");

@@ -48,6 +48,7 @@ Result<ViewerOptions::TestResize> parse_test_resize(const std::string& text) {
 }
 
 Status run_view(const ViewArgs& args, const CommonOptions& common) {
+    if (args.common.describe) return print_scene_description(args.common.scene, args.common.env);
     auto settings = make_render_settings(args.common);  // validates before any window opens
     if (!settings) return settings.error();
     ViewerOptions options;
@@ -88,7 +89,8 @@ Status run_view(const ViewArgs& args, const CommonOptions& common) {
     return run_viewer(options, common);
 }
 #else
-Status run_view(const ViewArgs&, const CommonOptions&) {
+Status run_view(const ViewArgs& args, const CommonOptions&) {
+    if (args.common.describe) return print_scene_description(args.common.scene, args.common.env);
     return make_error(ErrorCode::kUnsupported,
                       "this build has no viewer (GLFW or Dear ImGui were missing); use `himalaya render` instead");
 }

@@ -1,13 +1,16 @@
 #include "render_args.h"
 
 #include <himalaya/denoise/backends.h>
+#include <himalaya/scene/random_scene.h>
 
 #include <cmath>
+#include <cstdio>
 
 namespace himalaya::app {
 
 void add_render_options(CLI::App* cmd, RenderArgs& args, const char* spp_help) {
-    cmd->add_option("--scene", args.scene, "cornell, furnace, or a .gltf/.glb file")->capture_default_str();
+    cmd->add_option("--scene", args.scene, "cornell, furnace, random:SEED, or a .gltf/.glb file")
+        ->capture_default_str();
     cmd->add_option("--mode", args.mode, "pt (path tracing) or raster")->capture_default_str();
     cmd->add_option("--width", args.width, "image width")->capture_default_str();
     cmd->add_option("--height", args.height, "image height")->capture_default_str();
@@ -20,6 +23,31 @@ void add_render_options(CLI::App* cmd, RenderArgs& args, const char* spp_help) {
     cmd->add_option("--denoiser", args.denoiser, "atrous, unet or oidn")->capture_default_str();
     cmd->add_option("--weights", args.weights, "UNet weights (.tza file or folder; default HIMALAYA_WEIGHTS)");
     add_environment_options(cmd, args.env);
+    add_describe_option(cmd, args.describe);
+}
+
+void add_describe_option(CLI::App* cmd, bool& describe) {
+    cmd->add_flag("--describe", describe,
+                  "print what --scene random:SEED chose (objects, materials, lights, camera) and exit without "
+                  "rendering");
+}
+
+Status print_scene_description(const std::string& name, const EnvironmentArgs& env) {
+    auto seed = scene::parse_random_scene_name(name);
+    if (!seed) return seed.error();
+    if (!*seed) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "--describe needs --scene random:SEED (the scene '" + name + "' is not generated)");
+    }
+    auto generated = scene::generate_random_scene(**seed);
+    if (!generated) return generated.error();
+    for (const std::string& line : generated->description) std::printf("%s\n", line.c_str());
+    if (!env.file.empty()) {
+        std::printf("environment override: --env %s, rotation %g deg, intensity %g\n", env.file.c_str(),
+                    double(env.rotation_degrees), double(env.intensity));
+    }
+    std::fflush(stdout);
+    return {};
 }
 
 void add_environment_options(CLI::App* cmd, EnvironmentArgs& env) {

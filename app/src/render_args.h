@@ -32,6 +32,7 @@ struct RenderArgs {
     std::string denoiser = "atrous";
     std::string weights;
     EnvironmentArgs env;
+    bool describe = false;  // --describe: print what a random:SEED scene holds and exit
 };
 
 // Declares --env, --env-rotation and --env-intensity on `cmd`.
@@ -42,8 +43,16 @@ void add_environment_options(CLI::App* cmd, EnvironmentArgs& env);
 [[nodiscard]] Result<scene::Scene> load_render_scene(const std::string& scene, const EnvironmentArgs& env);
 
 // Declares --scene --mode --width --height --spp --ev --seed --max-bounces --debug-mode --denoise
-// --denoiser --weights on `cmd`; `spp_help` describes --spp for this command.
+// --denoiser --weights --describe on `cmd`; `spp_help` describes --spp for this command.
 void add_render_options(CLI::App* cmd, RenderArgs& args, const char* spp_help);
+
+// Declares --describe on `cmd` (render, view and bench frame share its meaning).
+void add_describe_option(CLI::App* cmd, bool& describe);
+
+// --describe: prints what the random scene `scene` ("random:SEED") holds, one line per category,
+// on stdout, plus a line for an --env override. Needs no device. Fails (kInvalidArgument) for any
+// other scene name or a bad seed.
+[[nodiscard]] Status print_scene_description(const std::string& scene, const EnvironmentArgs& env);
 
 // Validates the flags (one clear error per bad value) and builds the renderer settings; probes the
 // denoiser backend so a missing backend fails before any rendering or window.

@@ -1,4 +1,5 @@
 #include <himalaya/scene/builtin_scenes.h>
+#include "mesh_building.h"
 
 #include <array>
 #include <cmath>
@@ -7,12 +8,8 @@
 
 namespace himalaya::scene {
 
-namespace {
+namespace detail {
 
-constexpr std::array<std::string_view, 2> kBuiltinNames = {"cornell", "furnace"};
-
-// Appends triangle (i0, i1, i2) of `mesh`, reversing it if needed so that its geometric normal
-// has a positive component along `facing`.
 void push_facing(Mesh& mesh, uint32_t i0, uint32_t i1, uint32_t i2, const glm::vec3& facing) {
     const glm::vec3& p0 = mesh.vertices[i0].position;
     const glm::vec3 n = glm::cross(mesh.vertices[i1].position - p0, mesh.vertices[i2].position - p0);
@@ -20,17 +17,27 @@ void push_facing(Mesh& mesh, uint32_t i0, uint32_t i1, uint32_t i2, const glm::v
     mesh.indices.insert(mesh.indices.end(), {i0, i1, i2});
 }
 
-// A planar quad a-b-c-d (in order around its edge) whose front faces the point `toward`.
-void add_quad(Mesh& mesh, const std::array<glm::vec3, 4>& corners, const glm::vec3& toward) {
+void add_quad(Mesh& mesh, const std::array<glm::vec3, 4>& corners, const glm::vec3& toward, glm::vec2 uv_scale) {
     const glm::vec3 center = 0.25f * (corners[0] + corners[1] + corners[2] + corners[3]);
     glm::vec3 normal = glm::normalize(glm::cross(corners[2] - corners[0], corners[3] - corners[1]));
     if (glm::dot(normal, toward - center) < 0.0f) normal = -normal;
     const auto base = uint32_t(mesh.vertices.size());
     constexpr std::array<glm::vec2, 4> kUvs = {glm::vec2(0, 0), glm::vec2(1, 0), glm::vec2(1, 1), glm::vec2(0, 1)};
-    for (int i = 0; i < 4; ++i) mesh.vertices.push_back(Vertex{corners[i], normal, kUvs[i], glm::vec4(0.0f)});
+    for (int i = 0; i < 4; ++i) {
+        mesh.vertices.push_back(Vertex{corners[i], normal, kUvs[i] * uv_scale, glm::vec4(0.0f)});
+    }
     push_facing(mesh, base, base + 1, base + 2, normal);
     push_facing(mesh, base, base + 2, base + 3, normal);
 }
+
+}  // namespace detail
+
+namespace {
+
+using detail::add_quad;
+using detail::push_facing;
+
+constexpr std::array<std::string_view, 2> kBuiltinNames = {"cornell", "furnace"};
 
 // The five visible faces of a block given as its top quad and its height above the floor; faces
 // point away from the block's center.

@@ -1,5 +1,6 @@
 #include <himalaya/scene/builtin_scenes.h>
 #include <himalaya/scene/gltf_loader.h>
+#include <himalaya/scene/random_scene.h>
 #include <himalaya/scene/scene.h>
 
 #include <glm/gtc/matrix_transform.hpp>
@@ -204,8 +205,9 @@ Status Scene::validate() const {
         !std::isfinite(environment.rotation_degrees)) {
         return fail("the environment needs finite radiance, rotation and an intensity >= 0");
     }
-    if (environment.map && (environment.map->width == 0 || environment.map->height == 0 ||
-                            environment.map->rgb.size() != size_t(environment.map->width) * environment.map->height * 3)) {
+    if (environment.map &&
+        (environment.map->width == 0 || environment.map->height == 0 ||
+         environment.map->rgb.size() != size_t(environment.map->width) * environment.map->height * 3)) {
         return fail("the environment map '" + environment.map->name + "' has an inconsistent size");
     }
     const glm::vec3 view = camera.target - camera.position;
@@ -251,6 +253,9 @@ size_t Scene::triangle_count() const {
 }
 
 Result<Scene> load_scene(std::string_view name_or_path) {
+    auto random_seed = parse_random_scene_name(name_or_path);
+    if (!random_seed) return random_seed.error();
+    if (*random_seed) return make_random_scene(**random_seed);
     for (std::string_view builtin : builtin_scene_names()) {
         if (name_or_path == builtin) return make_builtin_scene(builtin);
     }
@@ -269,7 +274,8 @@ Result<Scene> load_scene(std::string_view name_or_path) {
                               "' (expected .gltf or .glb, or a built-in scene: " + builtins + ")");
     }
     return make_error(ErrorCode::kNotFound, "unknown scene '" + std::string(name_or_path) +
-                                                "': expected a built-in scene (" + builtins + ") or a .gltf/.glb file");
+                                                "': expected a built-in scene (" + builtins +
+                                                "), random:SEED or a .gltf/.glb file");
 }
 
 }  // namespace himalaya::scene

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <regex>
 
@@ -280,4 +281,101 @@ TEST(Cli, BenchPrintsNumbers) {
     const CommandResult d = run_himalaya("bench denoise --width 32 --height 32 --denoiser atrous");
     ASSERT_EQ(d.code, 0) << d.output;
     EXPECT_NE(d.output.find("atrous"), std::string::npos);
+}
+
+// --scene random:SEED (docs/random-scenes.md): the same seed gives the same image bit for bit, two
+// seeds give different scenes and images.
+TEST(Cli, RandomSceneIsDeterministicPerSeed) {
+    const fs::path dir = output_dir();
+    auto render = [&](const std::string& scene, const std::string& file) {
+        const CommandResult r = run_himalaya(
+            "render --scene " + scene + " --width 40 --height 30 --spp 2 --denoise off -q -o " + (dir / file).string());
+        EXPECT_EQ(r.code, 0) << r.output;
+        auto img = himalaya::io::read_image(dir / file);
+        EXPECT_TRUE(img) << file;
+        return img ? img->pixels : std::vector<float>{};
+    };
+    const std::vector<float> a = render("random:3", "a.exr");
+    const std::vector<float> b = render("random:3", "b.exr");
+    const std::vector<float> c = render("random:4", "c.exr");
+    ASSERT_FALSE(a.empty());
+    ASSERT_EQ(a.size(), b.size());
+    EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(float))) << "random:3 rendered twice differs";
+    ASSERT_EQ(a.size(), c.size());
+    EXPECT_NE(0, std::memcmp(a.data(), c.data(), a.size() * sizeof(float))) << "random:3 and random:4 look alike";
+    const CommandResult da = run_himalaya("render --scene random:3 --describe");
+    const CommandResult dc = run_himalaya("render --scene random:4 --describe");
+    ASSERT_EQ(da.code, 0) << da.output;
+    ASSERT_EQ(dc.code, 0) << dc.output;
+    EXPECT_NE(da.output, dc.output);
+}
+
+// Lighting is normalised per seed: at EV 0 after ACES no image is black or blown out.
+TEST(Cli, RandomScenesAreNeitherBlackNorBlownOut) {
+    const fs::path dir = output_dir();
+    for (const char* seed : {"1", "2", "5", "8"}) {
+        const fs::path png = dir / (std::string("random") + seed + ".png");
+        const CommandResult r = run_himalaya("render --scene random:" + std::string(seed) +
+                                             " --width 64 --height 64 --spp 8 -q -o " + png.string());
+        ASSERT_EQ(r.code, 0) << r.output;
+        auto img = himalaya::io::read_image(png);
+        ASSERT_TRUE(img);
+        double sum = 0.0;
+        size_t white = 0, black = 0;
+        for (size_t p = 0; p < img->pixel_count(); ++p) {
+            double v = 0.0;
+            for (uint32_t c = 0; c < 3; ++c) v += img->pixels[p * img->channels + c] / 3.0;
+            sum += v;
+            white += v > 0.98 ? 1 : 0;
+            black += v < 0.02 ? 1 : 0;
+        }
+        const double mean = sum / double(img->pixel_count());
+        EXPECT_GT(mean, 0.12) << "random:" << seed << " is too dark: " << png;
+        EXPECT_LT(mean, 0.8) << "random:" << seed << " is blown out: " << png;
+        EXPECT_LT(double(white) / double(img->pixel_count()), 0.25) << "random:" << seed << ": " << png;
+        EXPECT_LT(double(black) / double(img->pixel_count()), 0.25) << "random:" << seed << ": " << png;
+    }
+}
+
+TEST(Cli, RandomSceneDescribe) {
+    const fs::path dir = output_dir();
+    const CommandResult r = run_himalaya("render --scene random:11 --describe -o " + (dir / "no.png").string());
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_FALSE(fs::exists(dir / "no.png"));  // nothing rendered
+    for (const char* line :
+         {"scene random:11", "layout: ", "object 1: ", "environment: ", "sun: ", "camera: ", "lighting: "}) {
+        EXPECT_NE(r.output.find(line), std::string::npos) << line << " missing in:\n" << r.output;
+    }
+    // The same text from view and bench frame, with --env noted.
+    const CommandResult bench = run_himalaya("bench frame --scene random:11 --describe");
+    ASSERT_EQ(bench.code, 0) << bench.output;
+    EXPECT_EQ(bench.output, r.output);
+    const CommandResult view = run_himalaya("view --scene random:11 --describe --env x.exr");
+    ASSERT_EQ(view.code, 0) << view.output;
+    EXPECT_EQ(view.output.rfind(r.output, 0), 0u) << view.output;
+    EXPECT_NE(view.output.find("environment override: --env x.exr"), std::string::npos) << view.output;
+    expect_bad_input(run_himalaya("render --scene cornell --describe"), "needs --scene random:SEED");
+}
+
+TEST(Cli, RandomSceneBadSeeds) {
+    const fs::path dir = output_dir();
+    for (const char* bad : {"random:", "random:abc", "random:-1", "random:99999999999999999999"}) {
+        const CommandResult r =
+            run_himalaya(std::string("render --scene ") + bad + " -o " + (dir / "bad.png").string());
+        expect_bad_input(r, "random:SEED", dir / "bad.png");
+        EXPECT_EQ(r.code, 2) << r.output;
+        EXPECT_NE(last_line(r.output).find(std::string("'") + bad + "'"), std::string::npos) << r.output;
+        const CommandResult d = run_himalaya(std::string("render --describe --scene ") + bad);
+        EXPECT_EQ(d.code, 2) << d.output;
+    }
+    const CommandResult b = run_himalaya("bench frame --scene random:x --width 8 --height 8 --frames 1");
+    expect_bad_input(b, "random:SEED");
+}
+
+TEST(Cli, BenchFrameOnARandomScene) {
+    const CommandResult f = run_himalaya("bench frame --scene random:3 --width 32 --height 32 --frames 2");
+    ASSERT_EQ(f.code, 0) << f.output;
+    EXPECT_NE(f.output.find("path tracing 32x32 (random:3)"), std::string::npos) << f.output;
+    EXPECT_NE(f.output.find("spp/s"), std::string::npos) << f.output;
+    EXPECT_NE(f.output.find("Msamples/s"), std::string::npos) << f.output;
 }

@@ -90,7 +90,7 @@ struct Material {
     int32_t metallic_roughness_texture = -1;
     int32_t normal_texture = -1;
     int32_t emissive_texture = -1;
-    int32_t transmission_texture = -1;  // R multiplies `transmission`
+    int32_t transmission_texture = -1;                                     // R multiplies `transmission`
     std::array<TextureTransform, kTextureSlotCount> texture_transforms{};  // by TextureSlot
 
     float transmission = 0.0f;  // 0..1, fraction of the dielectric base that refracts
@@ -223,7 +223,8 @@ struct Scene {
     [[nodiscard]] size_t triangle_count() const;  // all meshes, raster stand-ins included
 };
 
-// Loads a scene by name or path: "cornell" and "furnace" are built in (builtin_scenes.h); a path
+// Loads a scene by name or path: "cornell" and "furnace" are built in (builtin_scenes.h);
+// "random:SEED" is make_random_scene(SEED) (random_scene.h; a bad SEED is kInvalidArgument); a path
 // ending in .gltf or .glb is read by load_gltf(). Anything else fails with kNotFound and a message
 // that lists the built-in scenes.
 [[nodiscard]] Result<Scene> load_scene(std::string_view name_or_path);
