@@ -1378,7 +1378,8 @@ void Generator::normalise_lighting() {
         const float want = interior_ ? 2.0f * target : per_share * sun_share_;
         const float radiance = want / std::max(interior_ ? sun_solid_angle_ : e_sun, 1e-9f);
         sun.emission *= radiance;
-        scene_.light.intensity = sun_solid_angle_ * radiance;
+        // The raster path's light is unshadowed: inside, only a hint of the sun through the windows.
+        scene_.light.intensity = interior_ ? 0.3f * target : sun_solid_angle_ * radiance;
         sun_part = fmt(", sun %.2f", double(interior_ ? 0.0f : want));
     } else {
         scene_.light.direction = glm::normalize(glm::vec3(0.3f, 1.0f, 0.2f));

@@ -160,6 +160,21 @@ TEST_F(ViewerTest, RasterFramesWithPanelMatchRender) {
     expect_matches_render(shot, common, 128, 80, 1e-3, dir);
 }
 
+// --scene random:SEED works in the viewer as in render: the same seed, the same image.
+TEST_F(ViewerTest, RandomSceneScreenshotMatchesRender) {
+    const auto dir = output_dir();
+    const std::filesystem::path shot = dir / "view.png";
+    const std::string common = "--scene random:5 --mode pt --spp 4 --denoise off";
+    std::string out;
+    ASSERT_EQ(
+        run_view(common + " --width 96 --height 72 --frames 0 --no-ui --screenshot '" + shot.string() + "'", &out), 0)
+        << out;
+    EXPECT_EQ(out.find("validation"), std::string::npos) << out;
+    expect_matches_render(shot, common, 96, 72, 1e-3, dir);
+    EXPECT_EQ(run_view("--scene random:nope --frames 1", &out), 2) << out;
+    EXPECT_NE(out.find("random:SEED"), std::string::npos) << out;
+}
+
 TEST_F(ViewerTest, BadArgumentsFailBeforeOpeningAWindow) {
     std::string out;
     EXPECT_EQ(run_view("--present-mode sometimes --frames 1", &out), 2) << out;
