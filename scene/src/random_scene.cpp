@@ -567,7 +567,7 @@ private:
     std::set<uint32_t> used_models_;  // indices into kModels
     glm::vec3 target_{0.0f};
     float last_surface_luminance_ = 0.3f;  // mean albedo of the last surface_material()
-    float surface_luminance_ = 0.3f;       // of the floor (open) or floor and walls (interior)
+    float surface_luminance_ = 0.3f;       // of the floor (open) or 0.7 floor + 0.3 walls (interior)
 
     // Lights, with their unit irradiance at the estimate points.
     std::vector<AreaLight> area_lights_;
@@ -721,7 +721,7 @@ void Generator::build_room() {
         surface_material("floor", random_albedo(material_rng_, 0.15f, 0.6f), true, 0.7f, &floor_what);
     const float floor_luminance = last_surface_luminance_;
     const uint32_t wall = surface_material("walls", random_albedo(material_rng_, 0.45f, 0.85f), true, 0.2f, &wall_what);
-    surface_luminance_ = 0.5f * (floor_luminance + last_surface_luminance_);
+    surface_luminance_ = 0.7f * floor_luminance + 0.3f * last_surface_luminance_;  // the floor fills more of the view
     const uint32_t ceiling = surface_material("ceiling", glm::vec3(rng.range(0.6f, 0.85f)), false, 0.0f, &ceiling_what);
     const float x0 = -0.5f * w, x1 = 0.5f * w, z0 = -0.5f * d, z1 = 0.5f * d;
     Mesh floor_mesh;
@@ -1299,7 +1299,7 @@ void Generator::normalise_lighting() {
     const float ev = rng.range(-0.5f, 0.5f);
     // Brighter light on dark surroundings, dimmer on bright ones (half the difference, in log).
     const float surroundings = std::clamp(std::sqrt(0.3f / std::max(surface_luminance_, 0.01f)), 0.7f, 1.6f);
-    const float target = (interior_ ? 1.3f : 2.3f) * surroundings * std::exp2(ev);
+    const float target = (interior_ ? 1.15f : 2.0f) * surroundings * std::exp2(ev);
     const glm::vec3 x = target_;
     glm::vec3 to_cam = scene_.camera.position - x;
     to_cam.y = 0.0f;
