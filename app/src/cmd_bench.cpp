@@ -42,7 +42,7 @@ struct BenchArgs {
     std::string synthetic_weights;  // denoise bench: OIDN network to fake when no --weights ("" = none)
     uint32_t threads = 0;
     std::string scene = "cornell";  // frame bench: the scene traced and rasterized
-    bool describe = false;          // frame bench: print the random scene's description first
+    bool describe = false;          // frame bench: print the random scene's description and exit
 };
 
 double median(std::vector<double> v) {
