@@ -1,5 +1,6 @@
 #include <himalaya/scene/builtin_scenes.h>
 #include <himalaya/scene/gltf_loader.h>
+#include <himalaya/scene/random_scene.h>
 #include <himalaya/scene/scene.h>
 
 #include <glm/gtc/matrix_transform.hpp>
@@ -252,6 +253,9 @@ size_t Scene::triangle_count() const {
 }
 
 Result<Scene> load_scene(std::string_view name_or_path) {
+    auto random_seed = parse_random_scene_name(name_or_path);
+    if (!random_seed) return random_seed.error();
+    if (*random_seed) return make_random_scene(**random_seed);
     for (std::string_view builtin : builtin_scene_names()) {
         if (name_or_path == builtin) return make_builtin_scene(builtin);
     }
@@ -270,7 +274,8 @@ Result<Scene> load_scene(std::string_view name_or_path) {
                               "' (expected .gltf or .glb, or a built-in scene: " + builtins + ")");
     }
     return make_error(ErrorCode::kNotFound, "unknown scene '" + std::string(name_or_path) +
-                                                "': expected a built-in scene (" + builtins + ") or a .gltf/.glb file");
+                                                "': expected a built-in scene (" + builtins +
+                                                "), random:SEED or a .gltf/.glb file");
 }
 
 }  // namespace himalaya::scene
