@@ -41,7 +41,7 @@ function(himalaya_embed_shaders target)
       COMMENT "embed ${name}"
       VERBATIM)
     list(APPEND incs "${inc}")
-    string(APPEND entries "static const uint32_t k${index}[] = {\n#include \"${inc}\"\n};\n")
+    string(APPEND entries "constexpr uint32_t k${index}[] = {\n#include \"${inc}\"\n};\n")
     string(APPEND table "    {\"${name}\", {k${index}, sizeof(k${index}) / sizeof(uint32_t)}},\n")
     math(EXPR index "${index} + 1")
   endforeach()
@@ -66,7 +66,7 @@ namespace himalaya::shaders_${ARG_ID} {
 namespace himalaya::shaders_${ARG_ID} {
 namespace {
 ${entries}
-const std::pair<std::string_view, std::span<const uint32_t>> kTable[] = {
+constexpr std::pair<std::string_view, std::span<const uint32_t>> kTable[] = {
 ${table}};
 }  // namespace
 std::span<const uint32_t> find(std::string_view name) {

@@ -19,6 +19,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -51,7 +52,7 @@ double median(std::vector<double> v) {
 double percentile(std::vector<double> v, double p) {
     if (v.empty()) return 0.0;
     std::sort(v.begin(), v.end());
-    return v[std::min(v.size() - 1, size_t(p * double(v.size() - 1) + 0.5))];
+    return v[std::min(v.size() - 1, size_t(std::lround(p * double(v.size() - 1))))];
 }
 
 std::vector<VkExtent2D> sizes_of(const BenchArgs& args, std::vector<VkExtent2D> defaults) {
@@ -118,7 +119,7 @@ Result<double> copy_bandwidth(rhi::Context& ctx, VkDeviceSize bytes, uint32_t it
     auto ticks = timer->read(2 * iterations);
     if (!ticks) return ticks.error();
     std::vector<double> ms;
-    for (uint32_t i = 1; i < iterations; ++i) ms.push_back(timer->ticks_to_ms((*ticks)[2 * i + 1] - (*ticks)[2 * i]));
+    for (size_t i = 1; i < iterations; ++i) ms.push_back(timer->ticks_to_ms((*ticks)[2 * i + 1] - (*ticks)[2 * i]));
     return 2.0 * double(bytes) / (median(ms) * 1e-3);
 }
 
@@ -178,7 +179,7 @@ Status bench_tonemap(rhi::Context& ctx, const BenchArgs& args) {
                 auto ticks = timer->read(2 * args.iterations);
                 if (!ticks) return ticks.error();
                 std::vector<double> ms;
-                for (uint32_t i = 1; i < args.iterations; ++i) {
+                for (size_t i = 1; i < args.iterations; ++i) {
                     ms.push_back(timer->ticks_to_ms((*ticks)[2 * i + 1] - (*ticks)[2 * i]));
                 }
                 const double gpu = median(ms);
@@ -364,7 +365,7 @@ Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
                     pending = false;
                 }
                 const auto err = (*renderer)->stats().denoise_error;
-                if (!err.empty()) return make_error(ErrorCode::kInternal, name + ": " + err);
+                if (!err.empty()) return make_error(ErrorCode::kInternal, (name + ": ").append(err));
                 std::this_thread::sleep_for(std::chrono::microseconds(200));
             }
             HIMALAYA_TRY(ctx.wait_idle());

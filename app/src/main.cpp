@@ -5,8 +5,12 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 
-int main(int argc, char** argv) {
+namespace {
+
+// The whole tool. main() catches what escapes (CLI11 and spdlog may throw while building the app too).
+int run(int argc, char** argv) {
     using namespace himalaya::app;
     spdlog::set_level(spdlog::level::warn);
     spdlog::set_pattern("himalaya [%l] %v");
@@ -39,9 +43,19 @@ int main(int argc, char** argv) {
     } catch (const CLI::ParseError& e) {
         std::fprintf(stderr, "himalaya: %s (see --help)\n", e.what());
         return kExitBadInput;
-    } catch (const std::exception& e) {
-        std::fprintf(stderr, "himalaya: internal error: %s\n", e.what());
-        return kExitFailure;
     }
     return exit_code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    try {
+        return run(argc, argv);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "himalaya: internal error: %s\n", e.what());
+    } catch (...) {
+        std::fprintf(stderr, "himalaya: internal error: unknown exception\n");
+    }
+    return himalaya::app::kExitFailure;
 }

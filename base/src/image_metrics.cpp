@@ -25,8 +25,8 @@ float aces_narkowicz(float v, float exposure) {
     const float x = v * exposure;
     if (!(x > 0.0f)) return 0.0f;  // NaN, zero and negative
     if (std::isinf(x)) return 1.0f;
-    constexpr float a = 2.51f, b = 0.03f, c = 2.43f, d = 0.59f, e = 0.14f;
-    return std::clamp((x * (a * x + b)) / (x * (c * x + d) + e), 0.0f, 1.0f);
+    constexpr float kA = 2.51f, kB = 0.03f, kC = 2.43f, kD = 0.59f, kE = 0.14f;
+    return std::clamp((x * (kA * x + kB)) / (x * (kC * x + kD) + kE), 0.0f, 1.0f);
 }
 
 uint8_t aces_tonemap_srgb8(float v, float exposure) {
@@ -79,7 +79,7 @@ double ssim(const HostImage& a, const HostImage& b) {
     for (double& w : window) w /= window_sum;
 
     const size_t w = a.width, h = a.height;
-    const size_t vw = w - 2 * kRadius, vh = h - 2 * kRadius;  // valid region
+    const size_t vw = w - 2 * size_t(kRadius), vh = h - 2 * size_t(kRadius);  // valid region
     // Five moment images (x, y, x^2, y^2, xy), filtered horizontally then vertically.
     std::vector<std::array<double, 5>> row_pass(vw * h);
     double total = 0.0;

@@ -34,13 +34,13 @@ Result<std::vector<std::byte>> pack_texels(const base::HostImage& image, VkForma
                 std::memcpy(dst, rgba, 16);
                 break;
             case VK_FORMAT_R16G16B16A16_SFLOAT:
-                for (int c = 0; c < 4; ++c) {
+                for (size_t c = 0; c < 4; ++c) {
                     const uint16_t h = base::float_to_half(rgba[c]);
                     std::memcpy(dst + 2 * c, &h, 2);
                 }
                 break;
             default:
-                for (int c = 0; c < 4; ++c) {
+                for (size_t c = 0; c < 4; ++c) {
                     const float v = std::isnan(rgba[c]) ? 0.0f : std::clamp(rgba[c], 0.0f, 1.0f);
                     dst[c] = std::byte(uint8_t(std::lround(v * 255.0f)));
                 }
@@ -55,7 +55,7 @@ Result<base::HostImage> unpack_texels(const std::byte* data, uint32_t width, uin
     base::HostImage img(width, height, 4);
     for (size_t i = 0; i < img.pixel_count(); ++i) {
         const std::byte* src = data + i * size;
-        for (int c = 0; c < 4; ++c) {
+        for (size_t c = 0; c < 4; ++c) {
             float v;
             if (format == VK_FORMAT_R32G32B32A32_SFLOAT) {
                 std::memcpy(&v, src + 4 * c, 4);

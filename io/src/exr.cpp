@@ -105,7 +105,7 @@ Result<ExrScan> scan_exr(Imf::MultiPartInputFile& file, const fs::path& path) {
         const Imf::Header& header = file.header(p);
         if (header.hasType() && Imf::isDeepData(header.type())) continue;  // deep data has no flat image
         if (!sized) {
-            const Imath::Box2i window = header.dataWindow();
+            const Imath::Box2i& window = header.dataWindow();
             scan.info.width = uint32_t(int64_t(window.max.x) - window.min.x + 1);
             scan.info.height = uint32_t(int64_t(window.max.y) - window.min.y + 1);
             sized = true;
@@ -114,7 +114,7 @@ Result<ExrScan> scan_exr(Imf::MultiPartInputFile& file, const fs::path& path) {
         for (auto it = header.channels().begin(); it != header.channels().end(); ++it) {
             const std::string raw = it.name();
             std::string full = raw;
-            if (!part_name.empty() && raw.rfind(part_name + ".", 0) != 0) full = part_name + "." + raw;
+            if (!part_name.empty() && raw.rfind(part_name + ".", 0) != 0) full.insert(0, part_name + ".");
             const size_t dot = full.rfind('.');
             const std::string layer = dot == std::string::npos ? std::string() : full.substr(0, dot);
             auto [slot, inserted] = index.try_emplace(layer, scan.info.layers.size());

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cerrno>
+#include <cmath>
 #include <csetjmp>
 #include <cstdio>
 #include <string>
@@ -191,7 +192,7 @@ Status write_png_bytes(const fs::path& temp, const fs::path& shown, uint32_t wid
 uint8_t to_unorm8(float value) {
     if (!(value > 0.0f)) return 0;  // NaN and negatives
     if (value >= 1.0f) return 255;
-    return uint8_t(value * 255.0f + 0.5f);
+    return uint8_t(std::lround(value * 255.0f));
 }
 
 Status write_png_image(const fs::path& temp, const fs::path& shown, const base::HostImage& image) {

@@ -45,6 +45,7 @@ Result<DescriptorPool> DescriptorPool::create(Context& ctx, std::span<const Desc
         for (const auto& b : layout->bindings()) counts[b.descriptorType] += b.descriptorCount * sets_per_layout;
     }
     std::vector<VkDescriptorPoolSize> sizes;
+    sizes.reserve(counts.size());
     for (const auto& [type, count] : counts) sizes.push_back({type, count});
     VkDescriptorPoolCreateInfo info{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
     info.maxSets = uint32_t(layouts.size()) * sets_per_layout;

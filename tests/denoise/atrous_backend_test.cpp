@@ -288,7 +288,7 @@ TEST(AtrousBackend, ReadsAndWritesEveryViewFormat) {
         for (uint32_t x = 0; x < kWidth; ++x) {
             for (uint32_t c = 0; c < 3; ++c) got.at(x, y, c) = r.output.load(x, y, c);
             uint16_t alpha;
-            std::memcpy(&alpha, output.data() + y * r.output.row_stride + x * 8 + 6, 2);
+            std::memcpy(&alpha, output.data() + y * r.output.row_stride + size_t(x) * 8 + 6, 2);
             EXPECT_EQ(half_to_float(alpha), 1.0f);
         }
     }

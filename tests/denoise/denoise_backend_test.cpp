@@ -178,7 +178,7 @@ TEST(DenoiseBackendValidate, RejectsMissingAndInconsistentViews) {
     r.color.width = 7;
     r.albedo.width = 7;
     r.normal.width = 7;
-    r.color.row_stride = r.output.row_stride = r.albedo.row_stride = r.normal.row_stride = 16 * 8;
+    r.color.row_stride = r.output.row_stride = r.albedo.row_stride = r.normal.row_stride = size_t{16} * 8;
     s = validate_request(r);
     ASSERT_FALSE(s);
     EXPECT_NE(s.error().message.find("output overlaps color"), std::string::npos) << s.error().message;

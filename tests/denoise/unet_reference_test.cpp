@@ -131,7 +131,7 @@ Prepared run_ours(const std::string& name, const Case& c, const std::filesystem:
     std::filesystem::create_directories(dir);
     const uint32_t ic = c.layers.front().in_channels;
     write_weights(dir / "weights.tza", c.layers, c.seed);
-    std::mt19937 rng(c.seed * 7919u);
+    std::mt19937 rng(std::mt19937::result_type(c.seed) * 7919u);
     std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
     std::normal_distribution<float> normal(0.0f, 1.0f);
     // NaN, -Inf and negatives are common; +Inf is rare, as it dominates its autoexposure bin.
@@ -305,7 +305,7 @@ TEST(UnetNetwork, DetectsModelsAndMatchesOidnCounts) {
 
 TEST(UnetNetwork, RejectsMismatchedWeights) {
     const auto dir = test::output_dir();
-    auto expect_error = [&](std::vector<LayerSpec> layers, const std::string& needle) {
+    auto expect_error = [&](const std::vector<LayerSpec>& layers, const std::string& needle) {
         write_weights(dir / "w.tza", layers, 1);
         auto net = UnetNetwork::load(dir / "w.tza");
         ASSERT_FALSE(net);

@@ -64,7 +64,7 @@ TEST(Tza, LayoutMatchesTheOidnWriter) {
 
 TEST(Tza, RoundTripsThroughAFile) {
     const auto dir = test::output_dir();
-    std::vector<float> weights(2 * 3 * 3 * 3);
+    std::vector<float> weights(size_t{2} * 3 * 3 * 3);
     for (size_t i = 0; i < weights.size(); ++i) weights[i] = float(i) * 0.25f - 3.0f;
     const std::vector<float> bias = {1.0f / 3.0f, -7.0f};
     const TzaWriteTensor tensors[] = {

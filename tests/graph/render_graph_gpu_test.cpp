@@ -36,15 +36,15 @@ protected:
         auto img =
             rhi::Image::create(ctx(), {kSize, kSize, VK_FORMAT_R32_UINT,
                                        VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT, "image"});
-        auto src = rhi::Buffer::create(
-            ctx(), {kSize * kSize * 4, VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
-                    rhi::MemoryUsage::kGpuOnly, "source"});
+        auto src = rhi::Buffer::create(ctx(), {VkDeviceSize{kSize} * kSize * 4,
+                                               VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
+                                               rhi::MemoryUsage::kGpuOnly, "source"});
         ASSERT_TRUE(img && src);
         image_ = std::move(*img);
         source_ = std::move(*src);
         for (auto& rb : readback_) {
-            auto b = rhi::Buffer::create(
-                ctx(), {kSize * kSize * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT, rhi::MemoryUsage::kGpuToCpu, "readback"});
+            auto b = rhi::Buffer::create(ctx(), {VkDeviceSize{kSize} * kSize * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT,
+                                                 rhi::MemoryUsage::kGpuToCpu, "readback"});
             ASSERT_TRUE(b);
             rb = std::move(*b);
         }
@@ -52,7 +52,7 @@ protected:
     uint32_t word(uint32_t readback, uint32_t index) {
         EXPECT_TRUE(readback_[readback].invalidate());
         uint32_t v = 0;
-        std::memcpy(&v, static_cast<const char*>(readback_[readback].mapped()) + index * 4, 4);
+        std::memcpy(&v, static_cast<const char*>(readback_[readback].mapped()) + size_t(index) * 4, 4);
         return v;
     }
     void TearDown() override {

@@ -4,22 +4,33 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cstddef>
+
 using namespace himalaya::graph;
 using namespace himalaya::base;  // NOLINT: test code
 
 namespace {
 
-ImportedImage fake_image(uintptr_t id) {
+// Fake handles: distinct, never dereferenced addresses (one byte each) in this array.
+std::array<std::byte, 2048> fake_handles;
+
+template <typename Handle>
+Handle fake_handle(size_t id) {
+    return reinterpret_cast<Handle>(&fake_handles.at(id));
+}
+
+ImportedImage fake_image(size_t id) {
     ImportedImage img;
-    img.image = reinterpret_cast<VkImage>(id);
-    img.view = reinterpret_cast<VkImageView>(id + 1000);
+    img.image = fake_handle<VkImage>(id);
+    img.view = fake_handle<VkImageView>(id + 1000);
     img.format = VK_FORMAT_R32G32B32A32_SFLOAT;
     img.extent = {8, 8};
     return img;
 }
 
-VkBuffer fake_buffer(uintptr_t id) {
-    return reinterpret_cast<VkBuffer>(id);
+VkBuffer fake_buffer(size_t id) {
+    return fake_handle<VkBuffer>(id);
 }
 
 }  // namespace

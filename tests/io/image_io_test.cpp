@@ -240,7 +240,7 @@ TEST(ImageIo, ExrDataWindowWithOffsetOrigin) {
     header.channels().insert("R", Imf::Channel(Imf::FLOAT));
     header.channels().insert("G", Imf::Channel(Imf::FLOAT));
     header.channels().insert("B", Imf::Channel(Imf::FLOAT));
-    std::vector<float> rgb(4 * 2 * 3);
+    std::vector<float> rgb(size_t{4} * 2 * 3);
     for (size_t i = 0; i < rgb.size(); ++i) rgb[i] = float(i);
     Imf::FrameBuffer fb;
     for (int c = 0; c < 3; ++c) {

@@ -309,7 +309,7 @@ static unsigned char* pixel_at(const StubImage* image, size_t x, size_t y) {
     return image->ptr + image->offset + y * image->row_stride + x * image->pixel_stride;
 }
 
-static float read_channel(const StubImage* image, size_t x, size_t y, int c) {
+static float read_channel(const StubImage* image, size_t x, size_t y, size_t c) {
     const unsigned char* p = pixel_at(image, x, y);
     if (image->format == kFormatHalf3) {
         uint16_t h;
@@ -321,7 +321,7 @@ static float read_channel(const StubImage* image, size_t x, size_t y, int c) {
     return f;
 }
 
-static void write_channel(const StubImage* image, size_t x, size_t y, int c, float v) {
+static void write_channel(const StubImage* image, size_t x, size_t y, size_t c, float v) {
     unsigned char* p = pixel_at(image, x, y);
     if (image->format == kFormatHalf3) {
         const uint16_t h = float_to_half(v);
@@ -353,8 +353,8 @@ void oidnExecuteFilter(void* handle) {
     for (size_t y = 0; y < filter->color.height; ++y) {
         for (size_t x = 0; x < filter->color.width; ++x) {
             float rgb[3];
-            for (int c = 0; c < 3; ++c) rgb[c] = read_channel(&filter->color, x, y, c);
-            for (int c = 0; c < 3; ++c) write_channel(&filter->output, x, y, c, 0.5f * rgb[c]);
+            for (size_t c = 0; c < 3; ++c) rgb[c] = read_channel(&filter->color, x, y, c);
+            for (size_t c = 0; c < 3; ++c) write_channel(&filter->output, x, y, c, 0.5f * rgb[c]);
         }
     }
     report(filter, 1.0);

@@ -89,7 +89,8 @@ TEST_F(ReferenceViewTest, WhiteFurnaceConservesEnergy) {
     const float edge = std::tan(std::asin(0.25f)) / tan_half;  // in NDC units
     for (uint32_t y = 0; y < h; ++y) {
         for (uint32_t x = 0; x < w; ++x) {
-            const float nx = (x + 0.5f) / w * 2.0f - 1.0f, ny = (y + 0.5f) / h * 2.0f - 1.0f;
+            const float nx = (float(x) + 0.5f) / float(w) * 2.0f - 1.0f,
+                        ny = (float(y) + 0.5f) / float(h) * 2.0f - 1.0f;
             const float r = std::sqrt(nx * nx + ny * ny);
             for (int c = 0; c < 3; ++c) {
                 const float v = beauty.at(x, y, c);

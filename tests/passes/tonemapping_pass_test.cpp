@@ -46,7 +46,7 @@ HostImage test_image() {
         for (uint32_t x = 0; x < img.width; ++x) {
             for (uint32_t c = 0; c < 3; ++c) {
                 const size_t i = size_t(y) * img.width + x;
-                img.at(x, y, c) = y < 2 ? special[(i + c * 5) % special.size()] : hdr(rng);
+                img.at(x, y, c) = y < 2 ? special[(i + size_t(c) * 5) % special.size()] : hdr(rng);
             }
             img.at(x, y, 3) = 1.0f;
         }

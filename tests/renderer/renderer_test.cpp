@@ -19,7 +19,7 @@ using renderer::RenderSettings;
 
 class RendererTest : public test::GpuTest {
 protected:
-    std::unique_ptr<renderer::Renderer> make(renderer::RenderSettings settings, VkExtent2D extent = {24, 24}) {
+    std::unique_ptr<renderer::Renderer> make(const renderer::RenderSettings& settings, VkExtent2D extent = {24, 24}) {
         auto r = renderer::Renderer::create(ctx(), scene::make_cornell_box_scene(), VK_FORMAT_R8G8B8A8_SRGB, extent,
                                             settings);
         EXPECT_TRUE(r) << (r ? "" : r.error().message);

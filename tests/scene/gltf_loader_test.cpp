@@ -38,7 +38,7 @@ constexpr int kUnsignedShort = 5123;
 constexpr int kUnsignedByte = 5121;
 
 std::string base64(const std::vector<uint8_t>& data) {
-    static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    constexpr const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     std::string out;
     size_t i = 0;
     for (; i + 2 < data.size(); i += 3) {
@@ -289,7 +289,7 @@ TEST(Gltf, GlbHierarchyNonIndexedFlatNormalsAndFramingCamera) {
     // Flat normals: +z rotated to +x for the first triangle, and the winding agrees.
     for (int v = 0; v < 3; ++v) EXPECT_NEAR(glm::distance(m.vertices[v].normal, glm::vec3(1, 0, 0)), 0.0f, 1e-5f);
     for (uint32_t t = 0; t < 2; ++t) {
-        EXPECT_GT(glm::dot(geometric_normal(*scene, {0, t}), m.vertices[m.indices[3 * t]].normal), 0.999f);
+        EXPECT_GT(glm::dot(geometric_normal(*scene, {0, t}), m.vertices[m.indices[size_t(t) * 3]].normal), 0.999f);
     }
     // The default material of glTF (metallic 1, roughness 1, white).
     EXPECT_EQ(scene->materials[m.material].base_color, glm::vec3(1.0f));

@@ -91,6 +91,7 @@ TEST(Scene, CornellBoxSurfacesFaceTheRoomAndRedIsOnTheLeft) {
     const Scene scene = make_cornell_box_scene();
     const auto refs = scene.traced_triangles();
     std::vector<Triangle> tris;
+    tris.reserve(refs.size());
     for (const TriangleRef& r : refs) tris.push_back(scene.triangle(r));
     // Walls, floor and ceiling face the room's interior; shading normals agree with winding.
     for (size_t i = 0; i < refs.size(); ++i) {
@@ -108,7 +109,7 @@ TEST(Scene, CornellBoxSurfacesFaceTheRoomAndRedIsOnTheLeft) {
     // Every primary ray of the 1:1 image hits the box, and sees front faces (no gaps).
     for (int y = 0; y < 16; ++y) {
         for (int x = 0; x < 16; ++x) {
-            const glm::vec2 screen((x + 0.5f) / 8.0f - 1.0f, 1.0f - (y + 0.5f) / 8.0f);
+            const glm::vec2 screen((float(x) + 0.5f) / 8.0f - 1.0f, 1.0f - (float(y) + 0.5f) / 8.0f);
             Ray ray{scene.camera.position, scene.camera.ray_direction(screen, 1.0f)};
             auto hit = bvh->intersect(ray);
             ASSERT_TRUE(hit) << x << "," << y;
@@ -150,9 +151,10 @@ TEST(Scene, TessellatedSphereLiesOnTheSphereAndFacesOut) {
         EXPECT_NEAR(glm::dot(v.normal, glm::normalize(v.position - sphere.center)), 1.0f, 1e-5f);
     }
     for (uint32_t t = 0; t < mesh.triangle_count(); ++t) {
-        const glm::vec3 a = mesh.vertices[mesh.indices[3 * t]].position;
-        const glm::vec3 b = mesh.vertices[mesh.indices[3 * t + 1]].position;
-        const glm::vec3 c = mesh.vertices[mesh.indices[3 * t + 2]].position;
+        const size_t first = size_t(t) * 3;
+        const glm::vec3 a = mesh.vertices[mesh.indices[first]].position;
+        const glm::vec3 b = mesh.vertices[mesh.indices[first + 1]].position;
+        const glm::vec3 c = mesh.vertices[mesh.indices[first + 2]].position;
         const glm::vec3 n = glm::cross(b - a, c - a);
         EXPECT_GT(glm::length(n), 0.0f) << t;
         EXPECT_GT(glm::dot(n, (a + b + c) / 3.0f - sphere.center), 0.0f) << t;
@@ -298,8 +300,9 @@ TEST(Scene, FlattenedLayoutTraversesLikeTheBvh) {
     const Scene scene = make_cornell_box_scene();
     auto gpu = flatten_scene(scene);
     ASSERT_TRUE(gpu);
-    std::vector<Triangle> tris;
     const auto refs = scene.traced_triangles();
+    std::vector<Triangle> tris;
+    tris.reserve(refs.size());
     for (const TriangleRef& r : refs) tris.push_back(scene.triangle(r));
     auto bvh = Bvh::build(tris);
     ASSERT_TRUE(bvh);

@@ -17,7 +17,7 @@ std::filesystem::path output_dir(const std::string& suffix) {
         if (c == '/') c = '_';
     }
     if (!suffix.empty()) name += "." + suffix;
-    const std::filesystem::path dir = std::filesystem::path(HIMALAYA_TEST_OUTPUT_DIR) / name;
+    std::filesystem::path dir = std::filesystem::path(HIMALAYA_TEST_OUTPUT_DIR) / name;
     std::error_code ec;
     std::filesystem::remove_all(dir, ec);
     std::filesystem::create_directories(dir);

@@ -17,7 +17,7 @@ std::string channels_text(uint32_t channels) {
 
 }  // namespace
 
-Result<std::unique_ptr<UnetDenoiser>> UnetDenoiser::create(UnetDenoiserOptions options) {
+Result<std::unique_ptr<UnetDenoiser>> UnetDenoiser::create(const UnetDenoiserOptions& options) {
     std::error_code ec;
     if (options.weights.empty()) {
         return make_error(ErrorCode::kNotFound,

@@ -144,8 +144,8 @@ Plan make_plan(const UnetNetwork& net, const dnnl::engine& eng, uint32_t width, 
             step.make = [pd] { return dnnl::convolution_forward(pd); };
             step.conv = op.conv;
             step.weights_desc = pd.weights_desc();
-            step.flops =
-                2.0 * c.out_channels * c.in_channels * 9.0 * double(height / in.scale) * double(width / in.scale);
+            const uint32_t layer_height = height / in.scale, layer_width = width / in.scale;  // as dims_of()
+            step.flops = 2.0 * c.out_channels * c.in_channels * 9.0 * layer_height * layer_width;
             use(src);
             step.args = {{DNNL_ARG_SRC, src}, {DNNL_ARG_DST, add_buffer(pd.dst_desc(), int(plan.steps.size()))}};
             scratchpad = pd.scratchpad_desc();
