@@ -17,7 +17,7 @@ std::string channels_text(uint32_t channels) {
 
 }  // namespace
 
-Result<std::unique_ptr<UnetDenoiser>> UnetDenoiser::create(const UnetDenoiserOptions& options) {
+Result<std::unique_ptr<UnetDenoiser>> UnetDenoiser::create(UnetDenoiserOptions options) {
     std::error_code ec;
     if (options.weights.empty()) {
         return make_error(ErrorCode::kNotFound,
@@ -27,13 +27,14 @@ Result<std::unique_ptr<UnetDenoiser>> UnetDenoiser::create(const UnetDenoiserOpt
     if (!std::filesystem::exists(options.weights, ec)) {
         return make_error(ErrorCode::kNotFound, "unet: weights " + options.weights.string() + " do not exist");
     }
-    std::unique_ptr<UnetDenoiser> denoiser(new UnetDenoiser(options));
-    denoiser->folder_ = std::filesystem::is_directory(options.weights, ec);
+    std::unique_ptr<UnetDenoiser> denoiser(new UnetDenoiser(std::move(options)));
+    const std::filesystem::path& weights = denoiser->options_.weights;
+    denoiser->folder_ = std::filesystem::is_directory(weights, ec);
     if (!denoiser->folder_) {
-        auto network = UnetNetwork::load(options.weights);
+        auto network = UnetNetwork::load(weights);
         if (!network) return network.error();
         denoiser->network_ = std::make_shared<const UnetNetwork>(std::move(*network));
-        denoiser->network_path_ = options.weights;
+        denoiser->network_path_ = weights;
     }
     return denoiser;
 }

@@ -27,7 +27,7 @@ class UnetDenoiser final : public DenoiseBackend {
 public:
     // Checks the weights path: a file is loaded now (its errors surface here); a folder is only
     // checked to exist, the file in it is chosen per request. kNotFound names what is missing.
-    [[nodiscard]] static Result<std::unique_ptr<UnetDenoiser>> create(const UnetDenoiserOptions& options);
+    [[nodiscard]] static Result<std::unique_ptr<UnetDenoiser>> create(UnetDenoiserOptions options);
 
     [[nodiscard]] std::string_view name() const override { return "unet"; }
     // Denoises as OIDN's RT filter does; kInvalidArgument when the weights' input channels do not
