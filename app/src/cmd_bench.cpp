@@ -40,6 +40,8 @@ struct BenchArgs {
     std::string weights;
     std::string synthetic_weights;  // denoise bench: OIDN network to fake when no --weights ("" = none)
     uint32_t threads = 0;
+    std::string tonemap = "aces";  // tonemap bench: an operator name or "all"
+    std::string dither = "both";   // tonemap bench: off, on or both
 };
 
 double median(std::vector<double> v) {
@@ -123,20 +125,52 @@ Result<double> copy_bandwidth(rhi::Context& ctx, VkDeviceSize bytes, uint32_t it
 }
 
 Status bench_tonemap(rhi::Context& ctx, const BenchArgs& args) {
+    std::vector<passes::TonemapOperator> operators;
+    if (args.tonemap == "all") {
+        operators.assign(passes::kTonemapOperators.begin(), passes::kTonemapOperators.end());
+    } else {
+        auto op = passes::parse_tonemap_operator(args.tonemap);
+        if (!op) return make_error(ErrorCode::kInvalidArgument, "--tonemap: " + op.error().message + " or all");
+        operators = {*op};
+    }
+    std::vector<bool> dithers;
+    if (args.dither == "off" || args.dither == "both") dithers.push_back(false);
+    if (args.dither == "on" || args.dither == "both") dithers.push_back(true);
+    if (dithers.empty()) {
+        return make_error(ErrorCode::kInvalidArgument, "--dither must be off, on or both, not '" + args.dither + "'");
+    }
     auto resources = graph::FrameResources::create(ctx);
     if (!resources) return resources.error();
     auto bandwidth = copy_bandwidth(ctx, 256ull << 20, args.iterations);
     if (!bandwidth) return bandwidth.error();
     std::printf("device: %s\nshader copy bandwidth (read+write): %.1f GB/s\n", ctx.info().name.c_str(),
                 *bandwidth * 1e-9);
-    std::printf("%-10s %-20s %-9s %10s %10s %8s\n", "size", "source format", "path", "GPU ms", "floor ms", "ratio");
+    std::printf("%-10s %-20s %-9s %-12s %-6s %10s %10s %8s\n", "size", "source format", "path", "operator", "dither",
+                "GPU ms", "floor ms", "ratio");
+    struct Config {
+        passes::OffscreenTonemapTarget variant;
+        passes::TonemapSettings settings;
+    };
     const passes::OffscreenTonemapTarget compute = passes::preferred_offscreen_target(ctx);
     std::vector<passes::OffscreenTonemapTarget> variants = {{passes::TonemapPath::kGraphics, VK_FORMAT_R8G8B8A8_SRGB}};
     if (compute.path == passes::TonemapPath::kCompute) variants.push_back(compute);
     for (const VkExtent2D size : sizes_of(args, {{1920, 1080}, {3840, 2160}})) {
         for (const VkFormat format : {VK_FORMAT_R16G16B16A16_SFLOAT, VK_FORMAT_R32G32B32A32_SFLOAT}) {
+            std::vector<Config> configs;
             for (const passes::OffscreenTonemapTarget& variant : variants) {
-                auto pass = passes::TonemappingPass::create(ctx, **resources, variant.format, variant.path);
+                for (const passes::TonemapOperator op : operators) {
+                    for (const bool dither : dithers) {
+                        passes::TonemapSettings settings;
+                        settings.op = op;
+                        settings.dither = dither;
+                        configs.push_back({variant, settings});
+                    }
+                }
+            }
+            for (const Config& config : configs) {
+                const passes::OffscreenTonemapTarget& variant = config.variant;
+                auto pass =
+                    passes::TonemappingPass::create(ctx, **resources, variant.format, variant.path, config.settings);
                 if (!pass) return pass.error();
                 auto src = rhi::Image::create(
                     ctx, {size.width, size.height, format, VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT,
@@ -184,10 +218,11 @@ Status bench_tonemap(rhi::Context& ctx, const BenchArgs& args) {
                 const double gpu = median(ms);
                 const double bytes = double(size.width) * size.height * (rhi::format_texel_size(format) + 4.0);
                 const double floor_ms = bytes / *bandwidth * 1e3;
-                std::printf("%4ux%-5u %-20s %-9s %10.4f %10.4f %7.2fx\n", size.width, size.height,
+                std::printf("%4ux%-5u %-20s %-9s %-12s %-6s %10.4f %10.4f %7.2fx\n", size.width, size.height,
                             format == VK_FORMAT_R16G16B16A16_SFLOAT ? "R16G16B16A16_SFLOAT" : "R32G32B32A32_SFLOAT",
-                            variant.path == passes::TonemapPath::kCompute ? "compute" : "graphics", gpu, floor_ms,
-                            gpu / floor_ms);
+                            variant.path == passes::TonemapPath::kCompute ? "compute" : "graphics",
+                            passes::tonemap_operator_name(config.settings.op), config.settings.dither ? "on" : "off",
+                            gpu, floor_ms, gpu / floor_ms);
             }
         }
     }
@@ -396,6 +431,12 @@ void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     auto* tonemap = bench->add_subcommand("tonemap", "TonemappingPass GPU time vs the copy-bandwidth floor");
     add_size(tonemap);
     tonemap->add_option("--iterations", args->iterations, "timed repetitions")->capture_default_str();
+    tonemap
+        ->add_option("--tonemap", args->tonemap,
+                     "operator to time (aces, aces-hill, agx, pbr-neutral, reinhard, "
+                     "none) or all")
+        ->capture_default_str();
+    tonemap->add_option("--dither", args->dither, "time with dithering off, on or both")->capture_default_str();
     auto* frame = bench->add_subcommand("frame", "path-tracing samples/s and raster frame time (cornell)");
     add_size(frame);
     frame->add_option("--frames", args->frames, "frames to time");

@@ -1,5 +1,6 @@
 // himalaya tonemap: runs the real Vulkan TonemappingPass on an HDR file and writes the 8-bit sRGB PNG.
 #include "commands.h"
+#include "display_args.h"
 
 #include <himalaya/graph/frame_resources.h>
 #include <himalaya/graph/gpu_transfer.h>
@@ -18,6 +19,7 @@ struct TonemapArgs {
     std::string output;
     float ev = 0.0f;
     uint32_t debug_mode = 0;
+    DisplayArgs display;
 };
 
 Status run_tonemap(const TonemapArgs& args, const CommonOptions& common) {
@@ -29,6 +31,8 @@ Status run_tonemap(const TonemapArgs& args, const CommonOptions& common) {
         return make_error(ErrorCode::kInvalidArgument, "output '" + args.output + "': expected a .png file");
     }
     if (!std::isfinite(args.ev)) return make_error(ErrorCode::kInvalidArgument, "--ev must be finite");
+    auto settings = make_tonemap_settings(args.display);
+    if (!settings) return settings.error();
     auto image = io::read_image(args.input);
     if (!image) return image.error();
     auto ctx = make_context(common);
@@ -36,7 +40,7 @@ Status run_tonemap(const TonemapArgs& args, const CommonOptions& common) {
     auto resources = graph::FrameResources::create(**ctx);
     if (!resources) return resources.error();
     const passes::OffscreenTonemapTarget offscreen = passes::preferred_offscreen_target(**ctx);
-    auto pass = passes::TonemappingPass::create(**ctx, **resources, offscreen.format, offscreen.path);
+    auto pass = passes::TonemappingPass::create(**ctx, **resources, offscreen.format, offscreen.path, *settings);
     if (!pass) return pass.error();
     graph::ResourceState state;
     auto gpu = graph::upload_image(**ctx, *image, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, state,
@@ -61,6 +65,7 @@ void add_tonemap_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     cmd->add_option("--output,-o", args->output, "output .png")->required();
     cmd->add_option("--ev", args->ev, "exposure in EV (multiplier 2^EV)")->capture_default_str();
     cmd->add_option("--debug-mode", args->debug_mode, "debug render mode (>= 4: passthrough)")->capture_default_str();
+    add_display_options(cmd, args->display);
     cmd->callback([args, &common, exit_code] {
         const Status st = run_tonemap(*args, common);
         *exit_code = st ? 0 : report(st.error());

@@ -17,6 +17,7 @@ void add_render_options(CLI::App* cmd, RenderArgs& args, const char* spp_help) {
     cmd->add_option("--denoise", args.denoise, "on or off (path tracing)")->capture_default_str();
     cmd->add_option("--denoiser", args.denoiser, "atrous, unet or oidn")->capture_default_str();
     cmd->add_option("--weights", args.weights, "UNet weights (.tza file or folder; default HIMALAYA_WEIGHTS)");
+    add_display_options(cmd, args.display);
 }
 
 Result<renderer::RenderSettings> make_render_settings(const RenderArgs& args) {
@@ -30,7 +31,10 @@ Result<renderer::RenderSettings> make_render_settings(const RenderArgs& args) {
         return make_error(ErrorCode::kInvalidArgument, "size " + std::to_string(args.width) + "x" +
                                                            std::to_string(args.height) + " is out of range (1..16384)");
     }
+    auto tonemap = make_tonemap_settings(args.display);
+    if (!tonemap) return tonemap.error();
     renderer::RenderSettings s;
+    s.tonemap = *tonemap;
     s.mode = args.mode == "pt" ? renderer::RenderMode::kPathTracing : renderer::RenderMode::kRaster;
     s.ev = args.ev;
     s.debug_render_mode = args.debug_mode;

@@ -2,6 +2,7 @@
 // The flags `render` and `view` share (scene, mode, size, samples, exposure, path tracing,
 // denoising), declared and validated in one place.
 #include <himalaya/renderer/renderer.h>
+#include "display_args.h"
 
 #include <CLI/CLI.hpp>
 
@@ -22,10 +23,11 @@ struct RenderArgs {
     std::string denoise = "on";
     std::string denoiser = "atrous";
     std::string weights;
+    DisplayArgs display;
 };
 
 // Declares --scene --mode --width --height --spp --ev --seed --max-bounces --debug-mode --denoise
-// --denoiser --weights on `cmd`; `spp_help` describes --spp for this command.
+// --denoiser --weights and the display flags (display_args.h) on `cmd`; `spp_help` describes --spp for this command.
 void add_render_options(CLI::App* cmd, RenderArgs& args, const char* spp_help);
 
 // Validates the flags (one clear error per bad value) and builds the renderer settings; probes the

@@ -548,6 +548,28 @@ void Viewer::build_panel() {
                 }
             }
         }
+        if (ImGui::CollapsingHeader("Display", ImGuiTreeNodeFlags_DefaultOpen)) {
+            passes::TonemapSettings& t = s.tonemap;
+            const char* names[passes::kTonemapOperators.size()];
+            int current = 0;
+            for (size_t i = 0; i < passes::kTonemapOperators.size(); ++i) {
+                names[i] = passes::tonemap_operator_name(passes::kTonemapOperators[i]);
+                if (passes::kTonemapOperators[i] == t.op) current = int(i);
+            }
+            if (ImGui::Combo("tone mapper", &current, names, IM_ARRAYSIZE(names))) {
+                t.op = passes::kTonemapOperators[size_t(current)];
+            }
+            if (t.op == passes::TonemapOperator::kAgx) {
+                bool punchy = t.agx_look == passes::AgxLook::kPunchy;
+                ImGui::Checkbox("punchy look", &punchy);
+                t.agx_look = punchy ? passes::AgxLook::kPunchy : passes::AgxLook::kNone;
+            }
+            if (t.op == passes::TonemapOperator::kReinhard) {
+                ImGui::SliderFloat("white point", &t.reinhard_white, 0.5f, 64.0f, "%.2f", ImGuiSliderFlags_Logarithmic);
+                t.reinhard_white = std::max(t.reinhard_white, 0.01f);
+            }
+            ImGui::Checkbox("dither (8-bit targets)", &t.dither);
+        }
         if (ImGui::CollapsingHeader("Denoising", ImGuiTreeNodeFlags_DefaultOpen)) {
             ImGui::Checkbox("denoise", &s.denoise_enabled);
             ImGui::SameLine();

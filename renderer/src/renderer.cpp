@@ -1,5 +1,7 @@
 #include <himalaya/renderer/renderer.h>
 
+#include <spdlog/spdlog.h>
+
 #include <himalaya/denoise/backends.h>
 
 #include <himalaya/graph/gpu_transfer.h>
@@ -59,7 +61,7 @@ Result<std::unique_ptr<Renderer>> Renderer::create(rhi::Context& ctx, scene::Sce
     auto resources = graph::FrameResources::create(ctx);
     if (!resources) return resources.error();
     r->resources_ = std::move(*resources);
-    auto tonemap = passes::TonemappingPass::create(ctx, *r->resources_, target_format, tonemap_path);
+    auto tonemap = passes::TonemappingPass::create(ctx, *r->resources_, target_format, tonemap_path, settings.tonemap);
     if (!tonemap) return tonemap.error();
     r->tonemap_ = std::move(*tonemap);
     return r;
@@ -170,6 +172,14 @@ void Renderer::set_settings(const RenderSettings& settings) {
     if (denoiser_ && (a.name != b.name || a.weights != b.weights || a.quality != b.quality)) {
         denoiser_->set_backend(b);
         denoised_generation_ = UINT32_MAX;  // the shown result came from the old backend
+    }
+    if (next.tonemap != settings_.tonemap) {
+        // Display only: never resets accumulation. A failure keeps the previous display transform.
+        const Status st = tonemap_->set_settings(next.tonemap);
+        if (!st) {
+            spdlog::warn("tone mapping settings not applied: {}", st.error().message);
+            next.tonemap = tonemap_->settings();
+        }
     }
     settings_ = next;
 }

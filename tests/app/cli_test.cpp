@@ -2,6 +2,7 @@
 // bad-input case they handle (one clear line, non-zero exit, no output file).
 #include <himalaya/base/image_metrics.h>
 #include <himalaya/io/image_io.h>
+#include <himalaya/passes/tonemap_operators.h>
 
 #include "support/test_paths.h"
 
@@ -142,6 +143,9 @@ TEST(Cli, RenderBadInputs) {
         run_himalaya("render --scene " + (dir / "broken.gltf").string() + " -o " + (dir / "a.png").string()),
         "broken.gltf", dir / "a.png");
     expect_bad_input(run_himalaya("render --bogus-flag"), "bogus");
+    expect_bad_input(run_himalaya("render --tonemap filmic -o " + (dir / "a.png").string()),
+                     "valid: aces, aces-hill, agx, pbr-neutral, reinhard, none", dir / "a.png");
+    EXPECT_EQ(run_himalaya("render --tonemap filmic -o " + (dir / "a.png").string()).code, 2);
 }
 
 TEST(Cli, TonemapMatchesTheCpuReference) {
@@ -166,8 +170,65 @@ TEST(Cli, TonemapMatchesTheCpuReference) {
     }
 }
 
+TEST(Cli, TonemapOperatorsMatchTheirCpuReferences) {
+    const fs::path dir = output_dir();
+    himalaya::base::HostImage hdr(16, 4, 3);
+    const float values[] = {0.0f, 0.01f, 0.18f, 1.0f, 4.0f, 100.0f, 1e4f, -1.0f};
+    for (size_t i = 0; i < hdr.pixels.size(); ++i) hdr.pixels[i] = values[i % 8] * float(1 + i % 3) * 0.7f;
+    ASSERT_TRUE(himalaya::io::write_image(dir / "in.exr", hdr));
+    struct Case {
+        std::string flags;
+        himalaya::passes::TonemapSettings settings;
+    };
+    std::vector<Case> cases;
+    for (const auto op : himalaya::passes::kTonemapOperators) {
+        himalaya::passes::TonemapSettings s;
+        s.op = op;
+        cases.push_back({std::string("--tonemap ") + himalaya::passes::tonemap_operator_name(op), s});
+    }
+    cases.push_back({"--tonemap agx --agx-look punchy", cases[2].settings});
+    cases.back().settings.agx_look = himalaya::passes::AgxLook::kPunchy;
+    cases.push_back({"--tonemap reinhard --reinhard-white 9", cases[4].settings});
+    cases.back().settings.reinhard_white = 9.0f;
+    for (const Case& c : cases) {
+        for (const char* dither : {"", " --no-dither"}) {
+            const fs::path out = dir / "op.png";
+            fs::remove(out);
+            const CommandResult r = run_himalaya("tonemap " + (dir / "in.exr").string() + " --ev 1 " + c.flags +
+                                                 dither + " -o " + out.string());
+            ASSERT_EQ(r.code, 0) << c.flags << ": " << r.output;
+            auto png = himalaya::io::read_image(out);
+            ASSERT_TRUE(png);
+            for (uint32_t y = 0; y < hdr.height; ++y) {
+                for (uint32_t x = 0; x < hdr.width; ++x) {
+                    const himalaya::passes::Rgb want = himalaya::passes::tonemap_reference(
+                        {hdr.at(x, y, 0), hdr.at(x, y, 1), hdr.at(x, y, 2)}, 2.0, c.settings);
+                    const double w[3] = {want.r, want.g, want.b};
+                    for (uint32_t ch = 0; ch < 3; ++ch) {
+                        const int got = int(std::lround(png->at(x, y, ch) * 255.0f));
+                        EXPECT_LE(std::abs(int(himalaya::passes::srgb8_reference(w[ch])) - got), 1)
+                            << c.flags << dither << " at " << x << "," << y << "," << ch;
+                    }
+                }
+            }
+        }
+    }
+}
+
 TEST(Cli, TonemapBadInputs) {
     const fs::path dir = output_dir();
+    {
+        himalaya::base::HostImage ok(4, 4, 3, 0.5f);
+        ASSERT_TRUE(himalaya::io::write_image(dir / "flags.exr", ok));
+        const std::string in = (dir / "flags.exr").string() + " -o " + (dir / "o.png").string();
+        expect_bad_input(run_himalaya("tonemap " + in + " --tonemap bogus"),
+                         "valid: aces, aces-hill, agx, pbr-neutral, reinhard, none", dir / "o.png");
+        expect_bad_input(run_himalaya("tonemap " + in + " --tonemap agx --agx-look golden"), "valid: none, punchy",
+                         dir / "o.png");
+        expect_bad_input(run_himalaya("tonemap " + in + " --tonemap reinhard --reinhard-white 0"), "--reinhard-white",
+                         dir / "o.png");
+        EXPECT_EQ(run_himalaya("tonemap " + in + " --tonemap bogus").code, 2);
+    }
     expect_bad_input(run_himalaya("tonemap " + (dir / "none.exr").string() + " -o " + (dir / "o.png").string()),
                      "none.exr", dir / "o.png");
     std::ofstream(dir / "text.exr") << "this is not an EXR file";
@@ -274,6 +335,14 @@ TEST(Cli, BenchPrintsNumbers) {
     ASSERT_EQ(t.code, 0) << t.output;
     EXPECT_NE(t.output.find("copy bandwidth"), std::string::npos);
     EXPECT_NE(t.output.find("R32G32B32A32_SFLOAT"), std::string::npos);
+    const CommandResult all = run_himalaya("bench tonemap --width 64 --height 64 --iterations 3 --tonemap all");
+    ASSERT_EQ(all.code, 0) << all.output;
+    for (const auto op : himalaya::passes::kTonemapOperators) {
+        EXPECT_NE(all.output.find(std::string(" ") + himalaya::passes::tonemap_operator_name(op) + " "),
+                  std::string::npos)
+            << all.output;
+    }
+    expect_bad_input(run_himalaya("bench tonemap --tonemap bogus"), "or all");
     const CommandResult f = run_himalaya("bench frame --width 32 --height 32 --frames 2");
     ASSERT_EQ(f.code, 0) << f.output;
     EXPECT_NE(f.output.find("spp/s"), std::string::npos);

@@ -160,8 +160,22 @@ TEST_F(ViewerTest, RasterFramesWithPanelMatchRender) {
     expect_matches_render(shot, common, 128, 80, 1e-3, dir);
 }
 
+TEST_F(ViewerTest, OtherToneMapperMatchesRender) {
+    // The display flags reach the viewer's pass as they reach render's (AgX punchy here).
+    const auto dir = output_dir();
+    const std::filesystem::path shot = dir / "view_agx.png";
+    const std::string common = "--scene cornell --mode raster --tonemap agx --agx-look punchy";
+    std::string out;
+    ASSERT_EQ(run_view(common + " --width 96 --height 80 --frames 3 --screenshot '" + shot.string() + "'", &out), 0)
+        << out;
+    EXPECT_EQ(out.find("validation"), std::string::npos) << out;
+    expect_matches_render(shot, common, 96, 80, 1e-3, dir);
+}
+
 TEST_F(ViewerTest, BadArgumentsFailBeforeOpeningAWindow) {
     std::string out;
+    EXPECT_EQ(run_view("--tonemap bogus --frames 1", &out), 2) << out;
+    EXPECT_NE(out.find("aces, aces-hill, agx, pbr-neutral, reinhard, none"), std::string::npos) << out;
     EXPECT_EQ(run_view("--present-mode sometimes --frames 1", &out), 2) << out;
     EXPECT_NE(out.find("--present-mode"), std::string::npos) << out;
     EXPECT_EQ(run_view("--screenshot shot.jpg --frames 1", &out), 2) << out;

@@ -23,9 +23,10 @@ enum class RenderMode { kPathTracing, kRaster };
 // The seed's parameters ("Configuration and Control") and the path tracer's.
 struct RenderSettings {
     RenderMode mode = RenderMode::kPathTracing;
-    float ev = 0.0f;                 // exposure = 2^ev, applied after accumulation and denoising
-    uint32_t debug_render_mode = 0;  // >= 4: passthrough (no exposure, no ACES)
-    uint32_t target_samples = 2048;  // accumulation stops here; 0 = unlimited
+    float ev = 0.0f;                  // exposure = 2^ev, applied after accumulation and denoising
+    uint32_t debug_render_mode = 0;   // >= 4: passthrough (no exposure, no ACES)
+    passes::TonemapSettings tonemap;  // display transform (operator, dithering); never resets accumulation
+    uint32_t target_samples = 2048;   // accumulation stops here; 0 = unlimited
     passes::PathTraceSettings path_tracing;
     bool denoise_enabled = true;
     bool show_denoised = true;

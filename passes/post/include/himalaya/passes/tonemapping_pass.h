@@ -1,16 +1,20 @@
 #pragma once
 // TonemappingPass: one fullscreen triangle that reads Set 2 binding 0 (rt_hdr_color) 1:1, applies
-// the exposure of the GlobalUBO (.w at offset 256) and the Narkowicz 2015 ACES fit, and writes a
+// the exposure of the GlobalUBO (.w at offset 256) and a display transform (default: the seed's
+// Narkowicz 2015 ACES fit; TonemapSettings picks AgX, PBR Neutral, ... and dithering), and writes a
 // linear value to an sRGB target (or encodes sRGB in the shader for a UNORM target). Debug render
 // modes >= 4 pass the HDR value through. NaN and negatives give black, +Inf white.
 //
 // Pipeline: color format = target format, no depth, 1 sample, no vertex input, cull none, depth
-// test off, Sets 0/1/2, no push constants. Changing the source never rebuilds the pipeline; a new
-// target format does (set_target_format).
+// test off, Sets 0/1/2, 16 bytes of push constants (operator parameters, dithering). The operator
+// is a specialization constant: one pipeline per operator, built the first time it is selected and
+// kept; switching operators or their parameters afterwards builds nothing. Changing the source
+// never rebuilds the pipeline; a new target format does (set_target_format).
 //
 // Threading: render thread only.
 #include <himalaya/graph/frame_resources.h>
 #include <himalaya/graph/render_graph.h>
+#include <himalaya/passes/tonemap_operators.h>
 #include <himalaya/rhi/pipeline.h>
 
 #include <memory>
@@ -19,6 +23,8 @@ namespace himalaya::passes {
 
 // True when the shader must encode sRGB itself (the target format does not).
 [[nodiscard]] bool tonemapping_needs_shader_srgb(VkFormat target_format);
+// True for the 8-bit UNORM/sRGB colour formats, the ones TonemapSettings::dither applies to.
+[[nodiscard]] bool tonemapping_target_is_8bit(VkFormat target_format);
 
 // Graphics: a fullscreen triangle into a color attachment (swapchains, any format).
 // Compute: a compute dispatch into an R8G8B8A8_UNORM storage image, sRGB-encoded in the shader;
@@ -41,10 +47,19 @@ public:
     [[nodiscard]] static Result<std::unique_ptr<TonemappingPass>> create(rhi::Context& ctx,
                                                                          graph::FrameResources& resources,
                                                                          VkFormat target_format,
-                                                                         TonemapPath path = TonemapPath::kGraphics);
+                                                                         TonemapPath path = TonemapPath::kGraphics,
+                                                                         const TonemapSettings& settings = {});
     [[nodiscard]] TonemapPath path() const { return path_; }
     // Usage flags the target image needs for this pass.
     [[nodiscard]] VkImageUsageFlags target_usage() const;
+
+    // Selects the display transform for the frames recorded from now on (frames already recorded
+    // keep theirs). Builds the operator's pipeline the first time it is selected; on failure (or
+    // invalid settings: kInvalidArgument) the previous settings stay.
+    [[nodiscard]] Status set_settings(const TonemapSettings& settings);
+    [[nodiscard]] const TonemapSettings& settings() const { return settings_; }
+    // Pipelines built so far (tests check that switching settings builds nothing it need not).
+    [[nodiscard]] uint64_t pipeline_builds() const { return pipeline_builds_; }
 
     // Rebuilds the pipeline only if the format differs (e.g. a recreated swapchain); the old one is
     // kept when the rebuild fails.
@@ -70,16 +85,27 @@ public:
 
 private:
     TonemappingPass() = default;
-    [[nodiscard]] Result<rhi::Pipeline> build(VkFormat format) const;
-    void draw(VkCommandBuffer cmd, VkImageView target, VkExtent2D extent,
-              const std::array<VkDescriptorSet, 3>& sets) const;
+    // What the shader's TonemapParams block receives (tonemap_pass.glsl).
+    struct PushConstants {
+        float reinhard_white = 4.0f;
+        uint32_t agx_look = 0;
+        float dither_amplitude = 0.0f;
+        uint32_t dither_seed = 0;
+    };
+    [[nodiscard]] Result<rhi::Pipeline> build(VkFormat format, TonemapOperator op);
+    [[nodiscard]] PushConstants push_constants() const;
+    [[nodiscard]] const rhi::Pipeline& current() const { return pipelines_[size_t(settings_.op)]; }
+    static void draw(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineLayout layout, const PushConstants& push,
+                     VkImageView target, VkExtent2D extent, const std::array<VkDescriptorSet, 3>& sets);
 
     rhi::Context* ctx_ = nullptr;
     graph::FrameResources* resources_ = nullptr;
     std::unique_ptr<graph::FrameResources> direct_;  // own sets for the plain path, made on first use
     VkFormat format_ = VK_FORMAT_UNDEFINED;
     TonemapPath path_ = TonemapPath::kGraphics;
-    rhi::Pipeline pipeline_;
+    TonemapSettings settings_;
+    std::array<rhi::Pipeline, kTonemapOperators.size()> pipelines_;  // by operator, for format_
+    uint64_t pipeline_builds_ = 0;
     // Compute path: Set 3 = the storage target, one set per frame in flight, rewritten on change.
     rhi::DescriptorSetLayout target_layout_;
     rhi::DescriptorPool target_pool_;

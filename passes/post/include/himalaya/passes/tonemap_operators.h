@@ -1,0 +1,77 @@
+#pragma once
+// The display transforms of the TonemappingPass: their names, their settings, and a CPU reference
+// of each (double precision, written from the published formulas; the GLSL sources are
+// shaders/common/tonemap_*.glsl). Formulations and sources: docs/display-transforms.md.
+//
+// Threading: plain values and pure functions; any thread.
+#include <himalaya/base/color.h>
+#include <himalaya/base/result.h>
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <string_view>
+
+namespace himalaya::passes {
+
+// Values match the TONEMAP_* defines of shaders/common/tonemap_pass.glsl.
+enum class TonemapOperator : uint32_t {
+    kAces = 0,        // Narkowicz 2015 fit (the seed's curve; default)
+    kAcesHill = 1,    // Stephen Hill's fitted RRT+ODT
+    kAgx = 2,         // AgX, minimal formulation (Wrensch), optional punchy look
+    kPbrNeutral = 3,  // Khronos PBR Neutral
+    kReinhard = 4,    // extended Reinhard with a white point, per channel
+    kNone = 5,        // clamp to [0, 1]
+};
+inline constexpr std::array<TonemapOperator, 6> kTonemapOperators = {
+    TonemapOperator::kAces,       TonemapOperator::kAcesHill, TonemapOperator::kAgx,
+    TonemapOperator::kPbrNeutral, TonemapOperator::kReinhard, TonemapOperator::kNone};
+
+enum class AgxLook : uint32_t { kNone = 0, kPunchy = 1 };
+
+// The CLI name of an operator ("aces", "aces-hill", "agx", "pbr-neutral", "reinhard", "none").
+[[nodiscard]] const char* tonemap_operator_name(TonemapOperator op);
+// Parses a CLI name; the error lists the valid names.
+[[nodiscard]] Result<TonemapOperator> parse_tonemap_operator(std::string_view name);
+// "none" or "punchy"; the error lists the valid names.
+[[nodiscard]] Result<AgxLook> parse_agx_look(std::string_view name);
+
+// What the pass does after exposure. The defaults are the seed's behaviour (ACES, no dithering),
+// so hosts get bit-identical output until they opt in; the `himalaya` tool turns dithering on.
+struct TonemapSettings {
+    TonemapOperator op = TonemapOperator::kAces;
+    AgxLook agx_look = AgxLook::kNone;  // AgX only
+    float reinhard_white = 4.0f;        // Reinhard only: exposed value mapped to white (> 0)
+    // Triangular-PDF noise of one 8-bit step (two uniform +-1/2 LSB values) added before
+    // quantization; applied only to 8-bit UNORM/sRGB targets, never to exact black or white.
+    bool dither = false;
+    uint32_t dither_seed = 0;  // noise pattern (a host may vary it per frame for temporal dithering)
+    bool operator==(const TonemapSettings&) const = default;
+};
+
+// Checks the parameters (reinhard_white finite and > 0); kInvalidArgument names the bad one.
+[[nodiscard]] Status validate(const TonemapSettings& settings);
+
+// --- CPU references (linear display value in [0, 1] of an exposed linear Rec. 709 value) ---------
+
+struct Rgb {
+    double r = 0.0, g = 0.0, b = 0.0;
+};
+
+// Seed input rules: NaN and negatives 0, values above `limit` clamped to it (+Inf gives white).
+[[nodiscard]] double tonemap_sanitize_reference(double v, double limit);
+
+[[nodiscard]] Rgb aces_narkowicz_reference(Rgb x);
+[[nodiscard]] Rgb aces_hill_reference(Rgb x);
+[[nodiscard]] Rgb agx_reference(Rgb x, AgxLook look);
+[[nodiscard]] Rgb pbr_neutral_reference(Rgb x);
+[[nodiscard]] Rgb reinhard_reference(Rgb x, double white);
+
+// The whole pass for one HDR texel without dithering: sanitize, exposure, operator, as the shader
+// does (ACES clamps the exposed value to 64, the others to 65504). Debug modes are not modelled.
+[[nodiscard]] Rgb tonemap_reference(Rgb hdr, double exposure, const TonemapSettings& settings);
+// 8-bit sRGB code of a display value (base::srgb_encode, rounded to nearest).
+[[nodiscard]] uint8_t srgb8_reference(double display_linear);
+
+}  // namespace himalaya::passes

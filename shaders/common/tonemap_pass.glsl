@@ -1,0 +1,86 @@
+// The body of the TonemappingPass shared by its graphics (tonemapping.frag) and compute
+// (tonemapping.comp) variants: operator choice (specialization constant), operator parameters and
+// dithering (push constants), display encoding. The seed's ACES path is tonemap() of tonemap.glsl,
+// unchanged. Push-constant layout mirrored by TonemapPushConstants (tonemapping_pass.cpp).
+#ifndef HIMALAYA_TONEMAP_PASS_GLSL
+#define HIMALAYA_TONEMAP_PASS_GLSL
+
+#include "tonemap.glsl"
+#include "tonemap_aces_hill.glsl"
+#include "tonemap_agx.glsl"
+#include "tonemap_pbr_neutral.glsl"
+#include "tonemap_reinhard.glsl"
+
+// Values of passes::TonemapOperator.
+#define TONEMAP_ACES 0u
+#define TONEMAP_ACES_HILL 1u
+#define TONEMAP_AGX 2u
+#define TONEMAP_PBR_NEUTRAL 3u
+#define TONEMAP_REINHARD 4u
+#define TONEMAP_NONE 5u
+
+layout(constant_id = 1) const uint kOperator = TONEMAP_ACES;
+
+layout(push_constant) uniform TonemapParams {
+    float reinhard_white;    // 0: white point of the extended Reinhard curve (exposed units)
+    uint agx_look;           // 4: 0 none, 1 punchy
+    float dither_amplitude;  // 8: 0 = off, else 1/255 (one 8-bit step) for 8-bit targets
+    uint dither_seed;        // 12: varies the noise between frames
+} params;
+
+// The operator's linear display value in [0, 1]. Same input rules as the seed: NaN and negatives
+// black, +Inf white (clamped to a finite limit past every curve's shoulder), debug modes >= 4 pass
+// the HDR value through.
+vec3 tonemap_display(vec3 hdr, float exposure, uint debug_mode) {
+    if (kOperator == TONEMAP_ACES) return tonemap(hdr, exposure, debug_mode);
+    if (debug_mode >= 4u) return tonemap_sanitize(hdr, 1.0);
+    const float inf = 1.0 / 0.0;
+    vec3 x = tonemap_sanitize(tonemap_sanitize(hdr, inf) * exposure, 65504.0);
+    if (kOperator == TONEMAP_ACES_HILL) return aces_hill(x);
+    if (kOperator == TONEMAP_AGX) return agx(x, params.agx_look);
+    if (kOperator == TONEMAP_PBR_NEUTRAL) return pbr_neutral(x);
+    if (kOperator == TONEMAP_REINHARD) return reinhard_extended(x, params.reinhard_white);
+    return clamp(x, 0.0, 1.0);  // TONEMAP_NONE
+}
+
+// Wellons' lowbias32 integer hash.
+uint tonemap_hash(uint x) {
+    x ^= x >> 16;
+    x *= 0x7feb352du;
+    x ^= x >> 15;
+    x *= 0x846ca68bu;
+    x ^= x >> 16;
+    return x;
+}
+
+// Triangular-PDF noise in (-1, 1): the sum of two independent uniform values in [-1/2, 1/2).
+vec3 tonemap_tpdf_noise(ivec2 p, uint seed) {
+    vec3 n;
+    for (int c = 0; c < 3; ++c) {
+        uint h = tonemap_hash(uint(p.x) * 0x9e3779b9u ^ tonemap_hash(uint(p.y) ^ (seed * 3u + uint(c)) * 0x85ebca6bu));
+        uint h2 = tonemap_hash(h ^ 0x68e31da4u);
+        n[c] = float(h >> 8) * (1.0 / 16777216.0) + float(h2 >> 8) * (1.0 / 16777216.0) - 1.0;
+    }
+    return n;
+}
+
+vec3 srgb_decode(vec3 encoded) {
+    vec3 lo = encoded / 12.92;
+    vec3 hi = pow((encoded + 0.055) / 1.055, vec3(2.4));
+    return mix(hi, lo, lessThanEqual(encoded, vec3(0.04045)));
+}
+
+// What the pass writes for display value `linear` at pixel p: sRGB-encoded when `encode` (UNORM
+// targets), else linear (sRGB targets encode in hardware). With dithering the noise is added in
+// the encoded domain (where the 8-bit steps are), except to exact black and white.
+vec3 tonemap_output(vec3 linear, ivec2 p, bool encode) {
+    if (params.dither_amplitude <= 0.0) return encode ? srgb_encode(linear) : linear;
+    vec3 l = clamp(linear, 0.0, 1.0);
+    vec3 e = srgb_encode(l);
+    vec3 noise = tonemap_tpdf_noise(p, params.dither_seed) * params.dither_amplitude;
+    bvec3 inside = bvec3(l.r > 0.0 && l.r < 1.0, l.g > 0.0 && l.g < 1.0, l.b > 0.0 && l.b < 1.0);
+    e = mix(e, clamp(e + noise, 0.0, 1.0), inside);
+    return encode ? e : srgb_decode(e);
+}
+
+#endif
