@@ -14,6 +14,6 @@ void main() {
     ivec2 size = imageSize(target);
     if (p.x >= size.x || p.y >= size.y) return;
     vec3 hdr = texelFetch(rt_hdr_color, p, 0).rgb;
-    vec3 color = tonemap_display(hdr, global.camera_position_and_exposure.w, global.debug_render_mode);
+    vec3 color = tonemap_display(hdr, tonemap_exposure(), global.debug_render_mode);
     imageStore(target, p, vec4(tonemap_output(color, p, true), 1.0));
 }

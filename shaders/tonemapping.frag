@@ -12,6 +12,6 @@ layout(location = 0) out vec4 out_color;
 void main() {
     ivec2 p = ivec2(gl_FragCoord.xy);
     vec3 hdr = texelFetch(rt_hdr_color, p, 0).rgb;
-    vec3 color = tonemap_display(hdr, global.camera_position_and_exposure.w, global.debug_render_mode);
+    vec3 color = tonemap_display(hdr, tonemap_exposure(), global.debug_render_mode);
     out_color = vec4(tonemap_output(color, p, kEncodeSrgb), 1.0);
 }

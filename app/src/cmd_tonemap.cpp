@@ -31,7 +31,7 @@ Status run_tonemap(const TonemapArgs& args, const CommonOptions& common) {
         return make_error(ErrorCode::kInvalidArgument, "output '" + args.output + "': expected a .png file");
     }
     if (!std::isfinite(args.ev)) return make_error(ErrorCode::kInvalidArgument, "--ev must be finite");
-    auto settings = make_tonemap_settings(args.display);
+    auto settings = make_tonemap_settings(args.display, args.ev);
     if (!settings) return settings.error();
     auto image = io::read_image(args.input);
     if (!image) return image.error();

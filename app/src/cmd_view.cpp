@@ -28,6 +28,7 @@ struct ViewArgs {
         common.width = 1280;
         common.height = 720;
         common.spp = 2048;
+        common.display.exposure_adaptation = 2.0f;  // the viewer adapts over ~0.5 s by default
     }
 };
 

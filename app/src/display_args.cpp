@@ -11,9 +11,19 @@ void add_display_options(CLI::App* cmd, DisplayArgs& args) {
     cmd->add_option("--reinhard-white", args.reinhard_white, "Reinhard: exposed value that maps to white")
         ->capture_default_str();
     cmd->add_flag("--no-dither", args.no_dither, "no dithering of 8-bit output");
+    cmd->add_option("--exposure", args.exposure, "manual (2^--ev) or auto (GPU histogram; --ev compensates)")
+        ->capture_default_str();
+    cmd->add_option("--exposure-key", args.exposure_key, "auto exposure key: average (log-average) or percentile")
+        ->capture_default_str();
+    cmd->add_option("--exposure-percentile", args.exposure_percentile,
+                    "percentile key: fraction of pixels darker than mid grey, in (0, 1)")
+        ->capture_default_str();
+    cmd->add_option("--exposure-adaptation", args.exposure_adaptation,
+                    "auto exposure adaptation rate in 1/s (0 = instant)")
+        ->capture_default_str();
 }
 
-Result<passes::TonemapSettings> make_tonemap_settings(const DisplayArgs& args) {
+Result<passes::TonemapSettings> make_tonemap_settings(const DisplayArgs& args, float ev) {
     passes::TonemapSettings s;
     auto op = passes::parse_tonemap_operator(args.tonemap);
     if (!op) return make_error(ErrorCode::kInvalidArgument, "--tonemap: " + op.error().message);
@@ -27,6 +37,29 @@ Result<passes::TonemapSettings> make_tonemap_settings(const DisplayArgs& args) {
                           "--reinhard-white must be a finite value > 0, not " + std::to_string(args.reinhard_white));
     }
     s.dither = !args.no_dither;
+    if (args.exposure != "manual" && args.exposure != "auto") {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "--exposure must be 'manual' or 'auto', not '" + args.exposure + "'");
+    }
+    if (args.exposure_key != "average" && args.exposure_key != "percentile") {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "--exposure-key must be 'average' or 'percentile', not '" + args.exposure_key + "'");
+    }
+    if (!(args.exposure_percentile > 0.0f && args.exposure_percentile < 1.0f)) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "--exposure-percentile must lie in (0, 1), not " + std::to_string(args.exposure_percentile));
+    }
+    if (!(args.exposure_adaptation >= 0.0f) || !std::isfinite(args.exposure_adaptation)) {
+        return make_error(ErrorCode::kInvalidArgument, "--exposure-adaptation must be a finite rate >= 0, not " +
+                                                           std::to_string(args.exposure_adaptation));
+    }
+    if (!std::isfinite(ev)) return make_error(ErrorCode::kInvalidArgument, "--ev must be finite");
+    s.auto_exposure.enabled = args.exposure == "auto";
+    s.auto_exposure.percentile_key = args.exposure_key == "percentile";
+    s.auto_exposure.percentile = args.exposure_percentile;
+    s.auto_exposure.adaptation_rate = args.exposure_adaptation;
+    s.auto_exposure.compensation_ev = ev;
+    HIMALAYA_TRY(passes::validate(s));
     return s;
 }
 

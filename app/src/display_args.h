@@ -1,6 +1,7 @@
 #pragma once
 // The display-transform flags `render`, `tonemap` and `view` share (--tonemap, --agx-look,
-// --reinhard-white, --no-dither), declared and validated in one place.
+// --reinhard-white, --no-dither, --exposure, --exposure-key, --exposure-percentile,
+// --exposure-adaptation), declared and validated in one place.
 #include <himalaya/passes/tonemap_operators.h>
 
 #include <CLI/CLI.hpp>
@@ -14,12 +15,17 @@ struct DisplayArgs {
     std::string agx_look = "none";
     float reinhard_white = 4.0f;
     bool no_dither = false;
+    std::string exposure = "manual";       // manual (2^--ev) or auto
+    std::string exposure_key = "average";  // auto: average (log-average) or percentile
+    float exposure_percentile = 0.5f;
+    float exposure_adaptation = 0.0f;  // 1/s; 0 = instant
 };
 
 void add_display_options(CLI::App* cmd, DisplayArgs& args);
 
 // One clear error per bad value (the unknown-name errors list the valid names). Dithering is on
-// unless --no-dither (it only ever applies to 8-bit targets).
-[[nodiscard]] Result<passes::TonemapSettings> make_tonemap_settings(const DisplayArgs& args);
+// unless --no-dither (it only ever applies to 8-bit targets). With --exposure auto, `ev` (--ev)
+// is the compensation on top of the automatic exposure.
+[[nodiscard]] Result<passes::TonemapSettings> make_tonemap_settings(const DisplayArgs& args, float ev);
 
 }  // namespace himalaya::app

@@ -31,7 +31,7 @@ Result<renderer::RenderSettings> make_render_settings(const RenderArgs& args) {
         return make_error(ErrorCode::kInvalidArgument, "size " + std::to_string(args.width) + "x" +
                                                            std::to_string(args.height) + " is out of range (1..16384)");
     }
-    auto tonemap = make_tonemap_settings(args.display);
+    auto tonemap = make_tonemap_settings(args.display, args.ev);
     if (!tonemap) return tonemap.error();
     renderer::RenderSettings s;
     s.tonemap = *tonemap;

@@ -488,6 +488,11 @@ void Viewer::handle_input(float dt) {
 }
 
 void Viewer::update_stats(double now, double dt) {
+    if (renderer_->settings().tonemap.auto_exposure.enabled) {
+        renderer::RenderSettings s = renderer_->settings();  // temporal adaptation follows real time
+        s.tonemap.auto_exposure.frame_seconds = float(std::clamp(dt, 0.0, 0.25));
+        renderer_->set_settings(s);
+    }
     frame_ms_[frame_cursor_] = float(dt * 1000.0);
     frame_cursor_ = (frame_cursor_ + 1) % kFrameHistory;
     const uint32_t samples = renderer_->stats().sample_count;
@@ -569,6 +574,17 @@ void Viewer::build_panel() {
                 t.reinhard_white = std::max(t.reinhard_white, 0.01f);
             }
             ImGui::Checkbox("dither (8-bit targets)", &t.dither);
+            passes::AutoExposureSettings& ae = t.auto_exposure;
+            ImGui::Checkbox("auto exposure (EV above = compensation)", &ae.enabled);
+            if (ae.enabled) {
+                int key = ae.percentile_key ? 1 : 0;
+                const char* keys[] = {"log-average", "percentile"};
+                ImGui::Combo("key", &key, keys, 2);
+                ae.percentile_key = key == 1;
+                if (ae.percentile_key) ImGui::SliderFloat("percentile", &ae.percentile, 0.01f, 0.99f, "%.2f");
+                ImGui::SliderFloat("adaptation (1/s)", &ae.adaptation_rate, 0.0f, 10.0f, "%.2f");
+                ImGui::TextDisabled("0 = instant");
+            }
         }
         if (ImGui::CollapsingHeader("Denoising", ImGuiTreeNodeFlags_DefaultOpen)) {
             ImGui::Checkbox("denoise", &s.denoise_enabled);

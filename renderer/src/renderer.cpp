@@ -56,6 +56,7 @@ Result<std::unique_ptr<Renderer>> Renderer::create(rhi::Context& ctx, scene::Sce
     r->scene_ = std::move(scene);
     r->camera_ = r->scene_.camera;
     r->settings_ = settings;
+    r->settings_.tonemap.auto_exposure.compensation_ev = settings.ev;
     r->settings_.auto_denoise_interval = std::max(1u, settings.auto_denoise_interval);
     r->extent_ = extent;
     auto resources = graph::FrameResources::create(ctx);
@@ -163,6 +164,7 @@ void Renderer::reset_accumulation() {
 
 void Renderer::set_settings(const RenderSettings& settings) {
     RenderSettings next = settings;
+    next.tonemap.auto_exposure.compensation_ev = next.ev;
     next.auto_denoise_interval = std::max(1u, next.auto_denoise_interval);
     if (path_tracing_changed(settings_, next)) reset_pending_ = true;
     if (next.target_samples != 0 && sample_count_ > next.target_samples) reset_pending_ = true;
@@ -209,6 +211,7 @@ Status Renderer::set_scene(scene::Scene scene) {
     scene_ = std::move(scene);
     camera_ = scene_.camera;
     reset_pending_ = true;
+    tonemap_->reset_auto_exposure();  // a new scene adapts at once
     return {};
 }
 

@@ -5,6 +5,7 @@
 #ifndef HIMALAYA_TONEMAP_PASS_GLSL
 #define HIMALAYA_TONEMAP_PASS_GLSL
 
+#include "exposure.glsl"
 #include "tonemap.glsl"
 #include "tonemap_aces_hill.glsl"
 #include "tonemap_agx.glsl"
@@ -20,6 +21,14 @@
 #define TONEMAP_NONE 5u
 
 layout(constant_id = 1) const uint kOperator = TONEMAP_ACES;
+// Automatic exposure: the exposure comes from exposure_adapt.comp's buffer instead of the GlobalUBO.
+layout(constant_id = 2) const bool kAutoExposure = false;
+layout(set = 3, binding = 1, std140) uniform AutoExposure { ExposureState state; } auto_exposure;
+
+// The exposure of this frame: the GlobalUBO's 2^EV, or the adapted one.
+float tonemap_exposure() {
+    return kAutoExposure ? auto_exposure.state.exposure : global.camera_position_and_exposure.w;
+}
 
 layout(push_constant) uniform TonemapParams {
     float reinhard_white;    // 0: white point of the extended Reinhard curve (exposed units)

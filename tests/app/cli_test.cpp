@@ -146,6 +146,8 @@ TEST(Cli, RenderBadInputs) {
     expect_bad_input(run_himalaya("render --tonemap filmic -o " + (dir / "a.png").string()),
                      "valid: aces, aces-hill, agx, pbr-neutral, reinhard, none", dir / "a.png");
     EXPECT_EQ(run_himalaya("render --tonemap filmic -o " + (dir / "a.png").string()).code, 2);
+    expect_bad_input(run_himalaya("render --exposure bright -o " + (dir / "a.png").string()), "--exposure",
+                     dir / "a.png");
 }
 
 TEST(Cli, TonemapMatchesTheCpuReference) {
@@ -215,6 +217,103 @@ TEST(Cli, TonemapOperatorsMatchTheirCpuReferences) {
     }
 }
 
+TEST(Cli, TonemapAutoExposureMatchesTheReference) {
+    // A dim image (mean luminance ~0.01): --exposure auto brings its log-average to mid grey, --ev
+    // compensates on top.
+    const fs::path dir = output_dir();
+    himalaya::base::HostImage hdr(40, 24, 3);
+    for (uint32_t y = 0; y < hdr.height; ++y) {
+        for (uint32_t x = 0; x < hdr.width; ++x) {
+            const float v = 0.002f * std::exp2(float(x) / 8.0f) * (1.0f + 0.1f * float(y % 3));
+            hdr.at(x, y, 0) = v;
+            hdr.at(x, y, 1) = v * 0.8f;
+            hdr.at(x, y, 2) = v * 1.3f;
+        }
+    }
+    ASSERT_TRUE(himalaya::io::write_image(dir / "dim.exr", hdr));
+    std::vector<float> lum;
+    for (uint32_t y = 0; y < hdr.height; ++y) {
+        for (uint32_t x = 0; x < hdr.width; ++x) {
+            lum.push_back(himalaya::base::kLuminanceR * hdr.at(x, y, 0) +
+                          himalaya::base::kLuminanceG * hdr.at(x, y, 1) +
+                          himalaya::base::kLuminanceB * hdr.at(x, y, 2));
+        }
+    }
+    for (const float ev : {0.0f, -1.0f}) {
+        const fs::path out = dir / "auto.png";
+        const CommandResult r = run_himalaya("tonemap " + (dir / "dim.exr").string() + " --exposure auto --ev " +
+                                             std::to_string(ev) + " --no-dither -o " + out.string());
+        ASSERT_EQ(r.code, 0) << r.output;
+        auto png = himalaya::io::read_image(out);
+        ASSERT_TRUE(png);
+        himalaya::passes::TonemapSettings s;
+        s.auto_exposure.enabled = true;
+        s.auto_exposure.compensation_ev = ev;
+        const double exposure = himalaya::passes::auto_exposure_reference(lum, s.auto_exposure);
+        EXPECT_GT(exposure, 8.0);  // the image is dim
+        int worst = 0;
+        for (uint32_t y = 0; y < hdr.height; ++y) {
+            for (uint32_t x = 0; x < hdr.width; ++x) {
+                const auto want = himalaya::passes::tonemap_reference(
+                    {hdr.at(x, y, 0), hdr.at(x, y, 1), hdr.at(x, y, 2)}, exposure, s);
+                const double w[3] = {want.r, want.g, want.b};
+                for (uint32_t c = 0; c < 3; ++c) {
+                    const int got = int(std::lround(png->at(x, y, c) * 255.0f));
+                    worst = std::max(worst, std::abs(int(himalaya::passes::srgb8_reference(w[c])) - got));
+                }
+            }
+        }
+        EXPECT_LE(worst, 1) << "ev " << ev;
+    }
+}
+
+TEST(Cli, RenderDisplayFlagsMatchTheHdrOutput) {
+    // The PNG of `render` is the display transform of the HDR image it would write as EXR.
+    const fs::path dir = output_dir();
+    const std::string common = "render --mode raster --width 48 --height 40 --no-dither ";
+    const CommandResult hdr_run = run_himalaya(common + "-o " + (dir / "r.exr").string());
+    ASSERT_EQ(hdr_run.code, 0) << hdr_run.output;
+    auto hdr = himalaya::io::read_image(dir / "r.exr");
+    ASSERT_TRUE(hdr);
+    std::vector<float> lum;
+    for (uint32_t y = 0; y < hdr->height; ++y) {
+        for (uint32_t x = 0; x < hdr->width; ++x) {
+            lum.push_back(himalaya::base::kLuminanceR * hdr->at(x, y, 0) +
+                          himalaya::base::kLuminanceG * hdr->at(x, y, 1) +
+                          himalaya::base::kLuminanceB * hdr->at(x, y, 2));
+        }
+    }
+    for (const std::string flags : {"--tonemap pbr-neutral --ev 0.5", "--tonemap agx --exposure auto --ev -0.5"}) {
+        const fs::path png = dir / "r.png";
+        const CommandResult r = run_himalaya(common + flags + " -o " + png.string());
+        ASSERT_EQ(r.code, 0) << r.output;
+        auto img = himalaya::io::read_image(png);
+        ASSERT_TRUE(img);
+        himalaya::passes::TonemapSettings s;
+        s.op = flags.find("agx") != std::string::npos ? himalaya::passes::TonemapOperator::kAgx
+                                                      : himalaya::passes::TonemapOperator::kPbrNeutral;
+        double exposure = std::exp2(0.5);
+        if (flags.find("auto") != std::string::npos) {
+            s.auto_exposure.enabled = true;
+            s.auto_exposure.compensation_ev = -0.5f;
+            exposure = himalaya::passes::auto_exposure_reference(lum, s.auto_exposure);
+        }
+        int worst = 0;
+        for (uint32_t y = 0; y < hdr->height; ++y) {
+            for (uint32_t x = 0; x < hdr->width; ++x) {
+                const auto want = himalaya::passes::tonemap_reference(
+                    {hdr->at(x, y, 0), hdr->at(x, y, 1), hdr->at(x, y, 2)}, exposure, s);
+                const double w[3] = {want.r, want.g, want.b};
+                for (uint32_t c = 0; c < 3; ++c) {
+                    worst = std::max(worst, std::abs(int(himalaya::passes::srgb8_reference(w[c])) -
+                                                     int(std::lround(img->at(x, y, c) * 255.0f))));
+                }
+            }
+        }
+        EXPECT_LE(worst, 1) << flags;
+    }
+}
+
 TEST(Cli, TonemapBadInputs) {
     const fs::path dir = output_dir();
     {
@@ -228,6 +327,13 @@ TEST(Cli, TonemapBadInputs) {
         expect_bad_input(run_himalaya("tonemap " + in + " --tonemap reinhard --reinhard-white 0"), "--reinhard-white",
                          dir / "o.png");
         EXPECT_EQ(run_himalaya("tonemap " + in + " --tonemap bogus").code, 2);
+        expect_bad_input(run_himalaya("tonemap " + in + " --exposure sometimes"), "--exposure", dir / "o.png");
+        expect_bad_input(run_himalaya("tonemap " + in + " --exposure auto --exposure-key median"), "--exposure-key",
+                         dir / "o.png");
+        expect_bad_input(run_himalaya("tonemap " + in + " --exposure auto --exposure-percentile 1.5"),
+                         "--exposure-percentile", dir / "o.png");
+        expect_bad_input(run_himalaya("tonemap " + in + " --exposure-adaptation -1"), "--exposure-adaptation",
+                         dir / "o.png");
     }
     expect_bad_input(run_himalaya("tonemap " + (dir / "none.exr").string() + " -o " + (dir / "o.png").string()),
                      "none.exr", dir / "o.png");

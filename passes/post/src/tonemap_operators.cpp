@@ -72,6 +72,19 @@ Status validate(const TonemapSettings& settings) {
         return make_error(ErrorCode::kInvalidArgument, "the Reinhard white point must be a finite value > 0, not " +
                                                            std::to_string(settings.reinhard_white));
     }
+    const AutoExposureSettings& ae = settings.auto_exposure;
+    if (ae.percentile_key && !(ae.percentile > 0.0f && ae.percentile < 1.0f)) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "the exposure percentile must lie in (0, 1), not " + std::to_string(ae.percentile));
+    }
+    if (!std::isfinite(ae.compensation_ev) || !(ae.adaptation_rate >= 0.0f) || !std::isfinite(ae.adaptation_rate)) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "exposure compensation must be finite and the adaptation rate finite and >= 0");
+    }
+    if (!(ae.min_log2 < ae.max_log2) || !std::isfinite(ae.min_log2) || !std::isfinite(ae.max_log2) ||
+        !(ae.min_exposure_ev <= ae.max_exposure_ev)) {
+        return make_error(ErrorCode::kInvalidArgument, "automatic exposure ranges must be finite and ordered");
+    }
     bool known = false;
     for (const TonemapOperator op : kTonemapOperators) known = known || op == settings.op;
     if (!known) return make_error(ErrorCode::kInvalidArgument, "unknown tone mapping operator value");
@@ -165,6 +178,50 @@ Rgb tonemap_reference(Rgb hdr, double exposure, const TonemapSettings& settings)
             return each(x, clamp01);
     }
     return x;
+}
+
+double auto_exposure_reference(std::span<const float> luminances, const AutoExposureSettings& settings) {
+    const double range = double(settings.max_log2) - settings.min_log2;
+    std::array<uint64_t, 256> bins{};
+    for (const float l : luminances) {
+        if (std::isnan(l)) continue;
+        if (l <= 0.0f) {
+            ++bins[0];
+            continue;
+        }
+        const double t = (std::log2(double(l)) - settings.min_log2) / range;
+        if (t < 0.0) {
+            ++bins[0];
+            continue;
+        }
+        ++bins[1 + size_t(std::min(t * 255.0, 254.0))];
+    }
+    uint64_t total = 0;
+    for (size_t b = 1; b < bins.size(); ++b) total += bins[b];
+    const auto bin_log2 = [&](double b) { return settings.min_log2 + b / 255.0 * range; };
+    if (total == 0) {
+        return std::exp2(std::clamp(double(settings.compensation_ev), double(settings.min_exposure_ev),
+                                    double(settings.max_exposure_ev)));
+    }
+    double key_log2 = bin_log2(255.0);
+    if (!settings.percentile_key) {
+        double sum = 0.0;
+        for (size_t b = 1; b < bins.size(); ++b) sum += double(bins[b]) * bin_log2(double(b) - 0.5);
+        key_log2 = sum / double(total);
+    } else {
+        const double want = settings.percentile * double(total);
+        double below = 0.0;
+        for (size_t b = 1; b < bins.size(); ++b) {
+            const double c = double(bins[b]);
+            if (c > 0.0 && below + c >= want) {
+                key_log2 = bin_log2(double(b - 1) + std::clamp((want - below) / c, 0.0, 1.0));
+                break;
+            }
+            below += c;
+        }
+    }
+    return std::exp2(std::clamp(std::log2(0.18) - key_log2 + settings.compensation_ev, double(settings.min_exposure_ev),
+                                double(settings.max_exposure_ev)));
 }
 
 uint8_t srgb8_reference(double display_linear) {

@@ -1,9 +1,36 @@
 #include <himalaya/passes/tonemapping_pass.h>
 
+#include <himalaya/rhi/commands.h>
 #include <himalaya/rhi/image.h>
 #include <himalaya/shaders_post.h>
 
+#include <cmath>
+#include <cstring>
+#include <optional>
+
 namespace himalaya::passes {
+
+namespace {
+
+constexpr VkDeviceSize kHistogramBytes = 256 * sizeof(uint32_t);
+constexpr VkDeviceSize kExposureStateBytes = 16;  // ExposureState of shaders/common/exposure.glsl
+
+// Push constants of exposure_histogram.comp and exposure_adapt.comp.
+struct HistogramPush {
+    float min_log2;
+    float log2_range;
+};
+struct AdaptPush {
+    float min_log2;
+    float log2_range;
+    float percentile;
+    float compensation_ev;
+    float adapt;
+    float min_exposure_log2;
+    float max_exposure_log2;
+};
+
+}  // namespace
 
 bool tonemapping_needs_shader_srgb(VkFormat target_format) {
     return !rhi::format_is_srgb(target_format);
@@ -49,44 +76,100 @@ Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& c
             return make_error(ErrorCode::kUnsupported,
                               "the compute tonemapping path needs an R8G8B8A8_UNORM storage target");
         }
-        const VkDescriptorSetLayoutBinding binding{0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, VK_SHADER_STAGE_COMPUTE_BIT,
-                                                   nullptr};
-        auto layout = rhi::DescriptorSetLayout::create(ctx, {&binding, 1}, "Tonemapping target");
-        if (!layout) return layout.error();
-        pass->target_layout_ = std::move(*layout);
-        const rhi::DescriptorSetLayout* layouts[] = {&pass->target_layout_};
-        auto pool = rhi::DescriptorPool::create(ctx, layouts, ctx.frames_in_flight());
-        if (!pool) return pool.error();
-        pass->target_pool_ = std::move(*pool);
-        for (uint32_t slot = 0; slot < ctx.frames_in_flight(); ++slot) {
-            auto s = pass->target_pool_.allocate(pass->target_layout_);
-            if (!s) return s.error();
-            pass->target_sets_[slot] = *s;
-        }
     } else {
         // Own sets for the plain path (record(cmd, ...)), made here so that record() never submits.
         auto direct = graph::FrameResources::create(ctx);
         if (!direct) return direct.error();
         pass->direct_ = std::move(*direct);
     }
-    auto pipeline = pass->build(target_format, settings.op);
+    HIMALAYA_TRY(pass->create_auto_exposure());
+    // Set 3: the storage target (compute) and the exposure state (both paths).
+    const VkShaderStageFlags stage =
+        path == TonemapPath::kCompute ? VK_SHADER_STAGE_COMPUTE_BIT : VK_SHADER_STAGE_FRAGMENT_BIT;
+    std::vector<VkDescriptorSetLayoutBinding> bindings;
+    if (path == TonemapPath::kCompute) bindings.push_back({0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, stage, nullptr});
+    bindings.push_back({1, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, stage, nullptr});
+    auto layout = rhi::DescriptorSetLayout::create(ctx, bindings, "Tonemapping Set 3");
+    if (!layout) return layout.error();
+    pass->target_layout_ = std::move(*layout);
+    const rhi::DescriptorSetLayout* layouts[] = {&pass->target_layout_};
+    auto pool = rhi::DescriptorPool::create(ctx, layouts, ctx.frames_in_flight());
+    if (!pool) return pool.error();
+    pass->target_pool_ = std::move(*pool);
+    for (uint32_t slot = 0; slot < ctx.frames_in_flight(); ++slot) {
+        auto set = pass->target_pool_.allocate(pass->target_layout_);
+        if (!set) return set.error();
+        pass->target_sets_[slot] = *set;
+        rhi::write_uniform_buffer(ctx, *set, 1, pass->exposure_.handle(), 0, kExposureStateBytes);
+    }
+    auto pipeline = pass->build(target_format, settings.op, settings.auto_exposure.enabled);
     if (!pipeline) return pipeline.error();
-    pass->pipelines_[size_t(settings.op)] = std::move(*pipeline);
+    pass->pipelines_[pipeline_index(settings)] = std::move(*pipeline);
     pass->format_ = target_format;
     return pass;
+}
+
+Status TonemappingPass::create_auto_exposure() {
+    const VkBufferUsageFlags usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+    auto histogram =
+        rhi::Buffer::create(*ctx_, {kHistogramBytes, usage, rhi::MemoryUsage::kGpuOnly, "exposure histogram"});
+    if (!histogram) return histogram.error();
+    histogram_ = std::move(*histogram);
+    auto exposure = rhi::Buffer::create(
+        *ctx_, {kExposureStateBytes, usage | VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
+                rhi::MemoryUsage::kGpuOnly, "exposure state"});
+    if (!exposure) return exposure.error();
+    exposure_ = std::move(*exposure);
+    const VkDescriptorSetLayoutBinding bindings[] = {
+        {0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
+        {1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr}};
+    auto layout = rhi::DescriptorSetLayout::create(*ctx_, bindings, "Exposure buffers");
+    if (!layout) return layout.error();
+    exposure_layout_ = std::move(*layout);
+    const rhi::DescriptorSetLayout* layouts[] = {&exposure_layout_};
+    auto pool = rhi::DescriptorPool::create(*ctx_, layouts, 1);
+    if (!pool) return pool.error();
+    exposure_pool_ = std::move(*pool);
+    auto set = exposure_pool_.allocate(exposure_layout_);
+    if (!set) return set.error();
+    exposure_set_ = *set;
+    rhi::write_storage_buffer(*ctx_, exposure_set_, 0, histogram_.handle());
+    rhi::write_storage_buffer(*ctx_, exposure_set_, 1, exposure_.handle());
+
+    rhi::ComputePipelineDesc histogram_desc;
+    histogram_desc.shader.spirv = shaders_post::find("exposure_histogram.comp");
+    histogram_desc.shader.constants = {{100, resources_->layouts().texture_array_size}};
+    const auto frame_layouts = resources_->layouts().handles();
+    histogram_desc.set_layouts = {frame_layouts[0], frame_layouts[1], frame_layouts[2], exposure_layout_.handle()};
+    histogram_desc.push_constants = {{VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(HistogramPush)}};
+    histogram_desc.name = "Exposure histogram";
+    auto histogram_pipeline = rhi::Pipeline::create_compute(*ctx_, histogram_desc);
+    if (!histogram_pipeline) return histogram_pipeline.error();
+    histogram_pipeline_ = std::move(*histogram_pipeline);
+
+    rhi::ComputePipelineDesc adapt_desc;
+    adapt_desc.shader.spirv = shaders_post::find("exposure_adapt.comp");
+    adapt_desc.set_layouts = {exposure_layout_.handle()};
+    adapt_desc.push_constants = {{VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(AdaptPush)}};
+    adapt_desc.name = "Exposure adaptation";
+    auto adapt_pipeline = rhi::Pipeline::create_compute(*ctx_, adapt_desc);
+    if (!adapt_pipeline) return adapt_pipeline.error();
+    adapt_pipeline_ = std::move(*adapt_pipeline);
+    return {};
 }
 
 VkImageUsageFlags TonemappingPass::target_usage() const {
     return path_ == TonemapPath::kCompute ? VK_IMAGE_USAGE_STORAGE_BIT : VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT;
 }
 
-Result<rhi::Pipeline> TonemappingPass::build(VkFormat format, TonemapOperator op) {
+Result<rhi::Pipeline> TonemappingPass::build(VkFormat format, TonemapOperator op, bool auto_exposure) {
     ++pipeline_builds_;
     const uint32_t op_value = uint32_t(op);
+    const uint32_t ae_value = auto_exposure ? 1u : 0u;
     if (path_ == TonemapPath::kCompute) {
         rhi::ComputePipelineDesc desc;
         desc.shader.spirv = shaders_post::find("tonemapping.comp");
-        desc.shader.constants = {{1, op_value}, {100, resources_->layouts().texture_array_size}};
+        desc.shader.constants = {{1, op_value}, {2, ae_value}, {100, resources_->layouts().texture_array_size}};
         const auto layouts = resources_->layouts().handles();
         desc.set_layouts = {layouts[0], layouts[1], layouts[2], target_layout_.handle()};
         desc.push_constants = {{VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushConstants)}};
@@ -98,9 +181,10 @@ Result<rhi::Pipeline> TonemappingPass::build(VkFormat format, TonemapOperator op
     desc.fragment.spirv = shaders_post::find("tonemapping.frag");
     desc.fragment.constants = {{0, tonemapping_needs_shader_srgb(format) ? 1u : 0u},
                                {1, op_value},
+                               {2, ae_value},
                                {100, resources_->layouts().texture_array_size}};
     const auto layouts = resources_->layouts().handles();
-    desc.set_layouts.assign(layouts.begin(), layouts.end());
+    desc.set_layouts = {layouts[0], layouts[1], layouts[2], target_layout_.handle()};
     desc.push_constants = {{VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof(PushConstants)}};
     desc.color_formats = {format};
     desc.name = "Tonemapping";
@@ -109,12 +193,13 @@ Result<rhi::Pipeline> TonemappingPass::build(VkFormat format, TonemapOperator op
 
 Status TonemappingPass::set_settings(const TonemapSettings& settings) {
     HIMALAYA_TRY(validate(settings));
-    rhi::Pipeline& slot = pipelines_[size_t(settings.op)];
+    rhi::Pipeline& slot = pipelines_[pipeline_index(settings)];
     if (!slot.valid()) {
-        auto pipeline = build(format_, settings.op);
+        auto pipeline = build(format_, settings.op, settings.auto_exposure.enabled);
         if (!pipeline) return pipeline.error();
         slot = std::move(*pipeline);
     }
+    if (settings.auto_exposure.enabled && !settings_.auto_exposure.enabled) exposure_initialized_ = false;
     settings_ = settings;
     return {};
 }
@@ -133,18 +218,18 @@ Status TonemappingPass::set_target_format(VkFormat format) {
     if (path_ == TonemapPath::kCompute) {
         return make_error(ErrorCode::kUnsupported, "the compute tonemapping path writes R8G8B8A8_UNORM only");
     }
-    auto pipeline = build(format, settings_.op);
+    auto pipeline = build(format, settings_.op, settings_.auto_exposure.enabled);
     if (!pipeline) return pipeline.error();
     // The old pipelines are destroyed once the GPU is done with them; the other operators' are
     // rebuilt for the new format when next selected.
     for (rhi::Pipeline& p : pipelines_) p.reset();
-    pipelines_[size_t(settings_.op)] = std::move(*pipeline);
+    pipelines_[pipeline_index(settings_)] = std::move(*pipeline);
     format_ = format;
     return {};
 }
 
 void TonemappingPass::draw(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineLayout layout, const PushConstants& push,
-                           VkImageView target, VkExtent2D extent, const std::array<VkDescriptorSet, 3>& sets) {
+                           VkImageView target, VkExtent2D extent, const std::array<VkDescriptorSet, 4>& sets) {
     VkRenderingAttachmentInfo color{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
     color.imageView = target;
     color.imageLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
@@ -157,7 +242,7 @@ void TonemappingPass::draw(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineL
     rendering.pColorAttachments = &color;
     vkCmdBeginRendering(cmd, &rendering);
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline);
-    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout, 0, 3, sets.data(), 0, nullptr);
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout, 0, 4, sets.data(), 0, nullptr);
     vkCmdPushConstants(cmd, layout, VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof(PushConstants), &push);
     const VkViewport viewport{0.0f, 0.0f, float(extent.width), float(extent.height), 0.0f, 1.0f};
     const VkRect2D scissor{{0, 0}, extent};
@@ -167,39 +252,130 @@ void TonemappingPass::draw(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineL
     vkCmdEndRendering(cmd);
 }
 
+graph::BufferId TonemappingPass::record_auto_exposure(graph::RenderGraph& graph,
+                                                      const graph::FrameContext& frame) const {
+    const AutoExposureSettings& ae = settings_.auto_exposure;
+    const graph::BufferId histogram =
+        graph.import_buffer("exposure histogram", histogram_.handle(), kHistogramBytes, histogram_state_);
+    const graph::BufferId exposure =
+        graph.import_buffer("exposure state", exposure_.handle(), kExposureStateBytes, exposure_state_);
+    if (!exposure_initialized_) {
+        // Empty histogram, state not valid: the first adaptation is instant.
+        const VkBuffer h = histogram_.handle();
+        const VkBuffer e = exposure_.handle();
+        graph.add_pass("Exposure reset")
+            .use(histogram, graph::Use::kTransferDst)
+            .use(exposure, graph::Use::kTransferDst)
+            .execute([h, e](VkCommandBuffer cmd) {
+                vkCmdFillBuffer(cmd, h, 0, VK_WHOLE_SIZE, 0);
+                vkCmdFillBuffer(cmd, e, 0, VK_WHOLE_SIZE, 0);
+            });
+        exposure_initialized_ = true;
+    }
+    const float range = ae.max_log2 - ae.min_log2;
+    const HistogramPush hpush{ae.min_log2, range};
+    const std::array<VkDescriptorSet, 4> hsets = {frame.global_set, frame.texture_set, frame.render_target_set,
+                                                  exposure_set_};
+    const VkPipeline hpipe = histogram_pipeline_.handle();
+    const VkPipelineLayout hlayout = histogram_pipeline_.layout();
+    const VkExtent2D extent = graph.image(frame.hdr_color).extent;
+    graph.add_pass("Exposure histogram")
+        .use(frame.hdr_color, graph::Use::kSampledCompute)
+        .use(histogram, graph::Use::kStorageReadWriteCompute)
+        .execute([=](VkCommandBuffer cmd) {
+            vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, hpipe);
+            vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, hlayout, 0, 4, hsets.data(), 0, nullptr);
+            vkCmdPushConstants(cmd, hlayout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(hpush), &hpush);
+            vkCmdDispatch(cmd, (extent.width + 15) / 16, (extent.height + 15) / 16, 1);
+        });
+    const float seconds = ae.frame_seconds > 0.0f ? ae.frame_seconds : 1.0f / 60.0f;
+    const float adapt = ae.adaptation_rate > 0.0f ? 1.0f - std::exp(-ae.adaptation_rate * seconds) : 1.0f;
+    const AdaptPush apush{ae.min_log2,        range, ae.percentile_key ? ae.percentile : -1.0f,
+                          ae.compensation_ev, adapt, ae.min_exposure_ev,
+                          ae.max_exposure_ev};
+    const VkPipeline apipe = adapt_pipeline_.handle();
+    const VkPipelineLayout alayout = adapt_pipeline_.layout();
+    const VkDescriptorSet aset = exposure_set_;
+    graph.add_pass("Exposure adaptation")
+        .use(histogram, graph::Use::kStorageReadWriteCompute)
+        .use(exposure, graph::Use::kStorageReadWriteCompute)
+        .execute([=](VkCommandBuffer cmd) {
+            vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, apipe);
+            vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, alayout, 0, 1, &aset, 0, nullptr);
+            vkCmdPushConstants(cmd, alayout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(apush), &apush);
+            vkCmdDispatch(cmd, 1, 1, 1);
+        });
+    return exposure;
+}
+
 void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContext& frame) const {
     resources_->set_render_target(frame.frame_index, graph::kRtHdrColor, graph.image(frame.hdr_color).view);
+    std::optional<graph::BufferId> exposure;
+    if (settings_.auto_exposure.enabled) exposure = record_auto_exposure(graph, frame);
     const graph::ImportedImage target = graph.image(frame.target);
-    const std::array<VkDescriptorSet, 3> sets = {frame.global_set, frame.texture_set, frame.render_target_set};
-    if (path_ == TonemapPath::kCompute) {
-        const VkDescriptorSet target_set = target_sets_[frame.frame_index];
-        if (target_views_[frame.frame_index] != target.view) {
-            rhi::write_storage_image(*ctx_, target_set, 0, target.view);
-            target_views_[frame.frame_index] = target.view;
-        }
-        const std::array<VkDescriptorSet, 4> all = {sets[0], sets[1], sets[2], target_set};
-        const VkPipeline pipeline = current().handle();
-        const VkPipelineLayout layout = current().layout();
-        const PushConstants push = push_constants();
-        const VkExtent2D extent = target.extent;
-        graph.add_pass("Tonemapping")
-            .use(frame.hdr_color, graph::Use::kSampledCompute)
-            .use(frame.target, graph::Use::kStorageWriteCompute)
-            .execute([=](VkCommandBuffer cmd) {
-                vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline);
-                vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout, 0, 4, all.data(), 0, nullptr);
-                vkCmdPushConstants(cmd, layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushConstants), &push);
-                vkCmdDispatch(cmd, (extent.width + 15) / 16, (extent.height + 7) / 8, 1);
-            });
-        return;
-    }
+    const VkDescriptorSet set3 = target_sets_[frame.frame_index];
+    const std::array<VkDescriptorSet, 4> sets = {frame.global_set, frame.texture_set, frame.render_target_set, set3};
     const VkPipeline pipeline = current().handle();
     const VkPipelineLayout layout = current().layout();
     const PushConstants push = push_constants();
-    graph.add_pass("Tonemapping")
-        .use(frame.hdr_color, graph::Use::kSampledFragment)
-        .use(frame.target, graph::Use::kColorAttachmentWrite)
-        .execute([=](VkCommandBuffer cmd) { draw(cmd, pipeline, layout, push, target.view, target.extent, sets); });
+    if (path_ == TonemapPath::kCompute) {
+        if (target_views_[frame.frame_index] != target.view) {
+            rhi::write_storage_image(*ctx_, set3, 0, target.view);
+            target_views_[frame.frame_index] = target.view;
+        }
+        const VkExtent2D extent = target.extent;
+        graph::PassBuilder pass = graph.add_pass("Tonemapping");
+        pass.use(frame.hdr_color, graph::Use::kSampledCompute).use(frame.target, graph::Use::kStorageWriteCompute);
+        if (exposure) pass.use(*exposure, graph::Use::kUniformRead);
+        pass.execute([=](VkCommandBuffer cmd) {
+            vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline);
+            vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout, 0, 4, sets.data(), 0, nullptr);
+            vkCmdPushConstants(cmd, layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushConstants), &push);
+            vkCmdDispatch(cmd, (extent.width + 15) / 16, (extent.height + 7) / 8, 1);
+        });
+        return;
+    }
+    graph::PassBuilder pass = graph.add_pass("Tonemapping");
+    pass.use(frame.hdr_color, graph::Use::kSampledFragment).use(frame.target, graph::Use::kColorAttachmentWrite);
+    if (exposure) pass.use(*exposure, graph::Use::kUniformRead);
+    pass.execute([=](VkCommandBuffer cmd) { draw(cmd, pipeline, layout, push, target.view, target.extent, sets); });
+}
+
+Result<TonemappingPass::AutoExposureReading> TonemappingPass::read_auto_exposure() const {
+    auto staging = rhi::Buffer::create(*ctx_, {kExposureStateBytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT,
+                                               rhi::MemoryUsage::kGpuToCpu, "exposure readback"});
+    if (!staging) return staging.error();
+    graph::ResourceState staging_state;
+    graph::RenderGraph graph(ctx_);
+    const graph::BufferId src =
+        graph.import_buffer("exposure state", exposure_.handle(), kExposureStateBytes, exposure_state_);
+    const graph::BufferId dst = graph.import_buffer("readback", staging->handle(), kExposureStateBytes, staging_state);
+    const VkBuffer from = exposure_.handle();
+    const VkBuffer to = staging->handle();
+    const bool initialized = exposure_initialized_;
+    graph.add_pass("Exposure readback")
+        .use(src, graph::Use::kTransferSrc)
+        .use(dst, graph::Use::kTransferDst)
+        .execute([=](VkCommandBuffer cmd) {
+            if (!initialized) {
+                vkCmdFillBuffer(cmd, to, 0, VK_WHOLE_SIZE, 0);
+                return;
+            }
+            const VkBufferCopy region{0, 0, kExposureStateBytes};
+            vkCmdCopyBuffer(cmd, from, to, 1, &region);
+        });
+    graph.add_pass("host").use(dst, graph::Use::kHostRead).execute([](VkCommandBuffer) {});
+    HIMALAYA_TRY(graph.compile());
+    HIMALAYA_TRY(rhi::one_time_submit(*ctx_, [&](VkCommandBuffer cmd) { graph.execute(cmd); }));
+    HIMALAYA_TRY(staging->invalidate());
+    struct {
+        float exposure;
+        float key;
+        uint32_t counted;
+        uint32_t valid;
+    } raw;
+    std::memcpy(&raw, staging->mapped(), sizeof(raw));
+    return AutoExposureReading{raw.exposure, raw.key, raw.counted, raw.valid != 0};
 }
 
 Status TonemappingPass::record(VkCommandBuffer cmd, VkImageView source, VkImageView target, VkExtent2D extent,
@@ -222,8 +398,12 @@ Status TonemappingPass::record(VkCommandBuffer cmd, VkImageView source, VkImageV
                            1.0f / float(extent.height)};
     direct_->update_globals(params.frame_index, globals);
     direct_->set_render_target(params.frame_index, graph::kRtHdrColor, source);
+    if (settings_.auto_exposure.enabled) {
+        return make_error(ErrorCode::kUnsupported, "automatic exposure needs record(graph, frame)");
+    }
+    const auto frame_sets = direct_->sets(params.frame_index);
     draw(cmd, current().handle(), current().layout(), push_constants(), target, extent,
-         direct_->sets(params.frame_index));
+         {frame_sets[0], frame_sets[1], frame_sets[2], target_sets_[params.frame_index]});
     return {};
 }
 

@@ -37,6 +37,25 @@ enum class AgxLook : uint32_t { kNone = 0, kPunchy = 1 };
 // "none" or "punchy"; the error lists the valid names.
 [[nodiscard]] Result<AgxLook> parse_agx_look(std::string_view name);
 
+// Automatic exposure (TonemappingPass): a GPU histogram of log2 luminance of the source, a key
+// luminance from it, exposure = 0.18 / key * 2^compensation_ev, adapted over time. Nothing is
+// read back. When off, the GlobalUBO's exposure (2^EV) applies as before.
+struct AutoExposureSettings {
+    bool enabled = false;
+    bool percentile_key = false;  // false: log-average of the non-black pixels; true: `percentile`
+    float percentile = 0.5f;      // fraction of non-black pixels darker than the key, in (0, 1)
+    float compensation_ev = 0.0f;
+    // Adaptation in log2 space: each frame moves 1 - exp(-rate * frame_seconds) of the way to the
+    // target; 0 = instant. The first frame (and the first after reset) is always instant.
+    float adaptation_rate = 0.0f;  // 1/s
+    float frame_seconds = 0.0f;    // time since the previous frame; <= 0 counts as 1/60 s
+    float min_log2 = -16.0f;       // histogram range of log2 luminance (below: black, not counted)
+    float max_log2 = 16.0f;
+    float min_exposure_ev = -20.0f;  // the exposure is clamped to [2^min, 2^max]
+    float max_exposure_ev = 20.0f;
+    bool operator==(const AutoExposureSettings&) const = default;
+};
+
 // What the pass does after exposure. The defaults are the seed's behaviour (ACES, no dithering),
 // so hosts get bit-identical output until they opt in; the `himalaya` tool turns dithering on.
 struct TonemapSettings {
@@ -47,10 +66,12 @@ struct TonemapSettings {
     // quantization; applied only to 8-bit UNORM/sRGB targets, never to exact black or white.
     bool dither = false;
     uint32_t dither_seed = 0;  // noise pattern (a host may vary it per frame for temporal dithering)
+    AutoExposureSettings auto_exposure;
     bool operator==(const TonemapSettings&) const = default;
 };
 
-// Checks the parameters (reinhard_white finite and > 0); kInvalidArgument names the bad one.
+// Checks the parameters (reinhard_white finite and > 0, percentile in (0, 1), ranges ordered,
+// rates >= 0); kInvalidArgument names the bad one.
 [[nodiscard]] Status validate(const TonemapSettings& settings);
 
 // --- CPU references (linear display value in [0, 1] of an exposed linear Rec. 709 value) ---------
@@ -71,6 +92,10 @@ struct Rgb {
 // The whole pass for one HDR texel without dithering: sanitize, exposure, operator, as the shader
 // does (ACES clamps the exposed value to 64, the others to 65504). Debug modes are not modelled.
 [[nodiscard]] Rgb tonemap_reference(Rgb hdr, double exposure, const TonemapSettings& settings);
+// The exposure the histogram measures for these luminances with instant adaptation (same bins as
+// shaders/common/exposure.glsl; NaN skipped, black and values below 2^min_log2 not counted).
+[[nodiscard]] double auto_exposure_reference(std::span<const float> luminances, const AutoExposureSettings& settings);
+
 // 8-bit sRGB code of a display value (base::srgb_encode, rounded to nearest).
 [[nodiscard]] uint8_t srgb8_reference(double display_linear);
 

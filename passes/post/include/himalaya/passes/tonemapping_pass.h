@@ -9,12 +9,19 @@
 // test off, Sets 0/1/2, 16 bytes of push constants (operator parameters, dithering). The operator
 // is a specialization constant: one pipeline per operator, built the first time it is selected and
 // kept; switching operators or their parameters afterwards builds nothing. Changing the source
-// never rebuilds the pipeline; a new target format does (set_target_format).
+// never rebuilds the pipeline; a new target format does (set_target_format). Set 3 (the pass's own)
+// holds the compute path's storage target (binding 0) and the automatic-exposure state (binding 1,
+// a uniform buffer).
+//
+// Automatic exposure (TonemapSettings::auto_exposure): record(graph) adds "Exposure histogram" and
+// "Exposure adaptation" compute passes before "Tonemapping"; the exposure stays on the GPU and
+// carries over from frame to frame (temporal adaptation) in the pass's own buffers.
 //
 // Threading: render thread only.
 #include <himalaya/graph/frame_resources.h>
 #include <himalaya/graph/render_graph.h>
 #include <himalaya/passes/tonemap_operators.h>
+#include <himalaya/rhi/buffer.h>
 #include <himalaya/rhi/pipeline.h>
 
 #include <memory>
@@ -68,8 +75,21 @@ public:
 
     // Through the render graph: points this frame's Set 2 binding 0 at frame.hdr_color (only if it
     // changed), and adds the pass "Tonemapping" (graphics: hdr_color sampled in the fragment shader,
-    // target written as the color attachment; compute: sampled and storage-written in compute).
+    // target written as the color attachment; compute: sampled and storage-written in compute),
+    // preceded by the automatic-exposure passes when enabled.
     void record(graph::RenderGraph& graph, const graph::FrameContext& frame) const;
+
+    // The next automatic-exposure frame adapts at once (e.g. after a scene change).
+    void reset_auto_exposure() const { exposure_initialized_ = false; }
+    // The adapted exposure as the GPU last wrote it. Waits for the GPU (tests and tools; a frame
+    // loop never needs it).
+    struct AutoExposureReading {
+        float exposure = 1.0f;
+        float key_luminance = 0.0f;
+        uint32_t counted = 0;  // non-black pixels in the last histogram
+        bool valid = false;    // false until a frame with automatic exposure ran
+    };
+    [[nodiscard]] Result<AutoExposureReading> read_auto_exposure() const;
 
     // Parameters of the plain path.
     struct DirectParams {
@@ -77,7 +97,7 @@ public:
         uint32_t debug_render_mode = 0;
         uint32_t frame_index = 0;  // host's frame-in-flight slot (< Context::frames_in_flight())
     };
-    // For hosts with their own graph (graphics path only): source must be in
+    // For hosts with their own graph (graphics path only, no automatic exposure): source must be in
     // SHADER_READ_ONLY_OPTIMAL and target in COLOR_ATTACHMENT_OPTIMAL; the host records the barriers. Uses the pass's
     // own UBO and sets of `params.frame_index`, which must not be in use by a pending command buffer.
     [[nodiscard]] Status record(VkCommandBuffer cmd, VkImageView source, VkImageView target, VkExtent2D extent,
@@ -92,11 +112,18 @@ private:
         float dither_amplitude = 0.0f;
         uint32_t dither_seed = 0;
     };
-    [[nodiscard]] Result<rhi::Pipeline> build(VkFormat format, TonemapOperator op);
+    [[nodiscard]] Status create_auto_exposure();
+    [[nodiscard]] Result<rhi::Pipeline> build(VkFormat format, TonemapOperator op, bool auto_exposure);
     [[nodiscard]] PushConstants push_constants() const;
-    [[nodiscard]] const rhi::Pipeline& current() const { return pipelines_[size_t(settings_.op)]; }
+    [[nodiscard]] static size_t pipeline_index(const TonemapSettings& s) {
+        return size_t(s.op) * 2 + (s.auto_exposure.enabled ? 1 : 0);
+    }
+    [[nodiscard]] const rhi::Pipeline& current() const { return pipelines_[pipeline_index(settings_)]; }
+    // Adds the histogram and adaptation passes; returns the exposure buffer for the tonemapping pass.
+    [[nodiscard]] graph::BufferId record_auto_exposure(graph::RenderGraph& graph,
+                                                       const graph::FrameContext& frame) const;
     static void draw(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineLayout layout, const PushConstants& push,
-                     VkImageView target, VkExtent2D extent, const std::array<VkDescriptorSet, 3>& sets);
+                     VkImageView target, VkExtent2D extent, const std::array<VkDescriptorSet, 4>& sets);
 
     rhi::Context* ctx_ = nullptr;
     graph::FrameResources* resources_ = nullptr;
@@ -104,13 +131,26 @@ private:
     VkFormat format_ = VK_FORMAT_UNDEFINED;
     TonemapPath path_ = TonemapPath::kGraphics;
     TonemapSettings settings_;
-    std::array<rhi::Pipeline, kTonemapOperators.size()> pipelines_;  // by operator, for format_
+    std::array<rhi::Pipeline, kTonemapOperators.size() * 2> pipelines_;  // by pipeline_index, for format_
     uint64_t pipeline_builds_ = 0;
-    // Compute path: Set 3 = the storage target, one set per frame in flight, rewritten on change.
+    // Set 3, one per frame in flight: binding 0 the compute path's storage target (rewritten on
+    // change), binding 1 the exposure state.
     rhi::DescriptorSetLayout target_layout_;
     rhi::DescriptorPool target_pool_;
     std::array<VkDescriptorSet, rhi::kMaxFramesInFlight> target_sets_{};
     mutable std::array<VkImageView, rhi::kMaxFramesInFlight> target_views_{};
+    // Automatic exposure: histogram (256 bins) and ExposureState buffers, their graph states, the
+    // set binding both (Set 3 of the histogram pipeline, Set 0 of the adaptation pipeline).
+    rhi::Buffer histogram_;
+    rhi::Buffer exposure_;
+    mutable graph::ResourceState histogram_state_;
+    mutable graph::ResourceState exposure_state_;
+    mutable bool exposure_initialized_ = false;
+    rhi::DescriptorSetLayout exposure_layout_;
+    rhi::DescriptorPool exposure_pool_;
+    VkDescriptorSet exposure_set_ = VK_NULL_HANDLE;
+    rhi::Pipeline histogram_pipeline_;
+    rhi::Pipeline adapt_pipeline_;
 };
 
 }  // namespace himalaya::passes
