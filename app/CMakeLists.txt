@@ -4,6 +4,10 @@ add_executable(himalaya ${HIMALAYA_APP_SOURCES})
 target_include_directories(himalaya PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/src")
 target_link_libraries(himalaya PRIVATE himalaya::renderer himalaya::io himalaya::denoise_backends
   himalaya::denoise_unet himalaya::warnings CLI11::CLI11 spdlog::spdlog fmt::fmt Threads::Threads)
+if(TARGET himalaya::ocio)
+  target_link_libraries(himalaya PRIVATE himalaya::ocio)
+  target_compile_definitions(himalaya PRIVATE HIMALAYA_HAS_OCIO=1)
+endif()
 himalaya_embed_shaders(himalaya ID app SOURCES "${PROJECT_SOURCE_DIR}/shaders/bandwidth_copy.comp")
 
 # The viewer (`himalaya view`): GLFW + Dear ImGui. Debian's static libimgui.a carries the GLFW and

@@ -29,6 +29,26 @@ find_path(HIMALAYA_TINYGLTF_INCLUDE NAMES tiny_gltf.h REQUIRED)
 find_path(HIMALAYA_STB_INCLUDE NAMES stb_image.h PATH_SUFFIXES stb REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 
+# Optional: OpenColorIO display transforms (himalaya::ocio, `--ocio-*`); everything else builds
+# without it. Debian's libopencolorio-dev puts its package config straight into /usr/share/cmake.
+find_package(OpenColorIO 2.1 CONFIG QUIET PATHS /usr/share/cmake)
+if(TARGET OpenColorIO::OpenColorIO)
+  # From /usr/share/cmake that config computes its prefix as "/" (include dir /include): point the
+  # target at the headers where they are.
+  get_target_property(_ocio_inc OpenColorIO::OpenColorIO INTERFACE_INCLUDE_DIRECTORIES)
+  foreach(_d IN LISTS _ocio_inc)
+    if(NOT EXISTS "${_d}")
+      find_path(HIMALAYA_OCIO_INCLUDE NAMES OpenColorIO/OpenColorIO.h REQUIRED)
+      set_target_properties(OpenColorIO::OpenColorIO PROPERTIES INTERFACE_INCLUDE_DIRECTORIES
+                                                               "${HIMALAYA_OCIO_INCLUDE}")
+      break()
+    endif()
+  endforeach()
+  message(STATUS "OpenColorIO ${OpenColorIO_VERSION}: himalaya::ocio enabled")
+else()
+  message(STATUS "OpenColorIO not found: himalaya::ocio and the --ocio-* flags are disabled")
+endif()
+
 find_program(HIMALAYA_GLSLC glslc REQUIRED)
 find_program(HIMALAYA_SPIRV_VAL spirv-val REQUIRED)
 # The command-line tool and viewer only (HIMALAYA_BUILD_APP).

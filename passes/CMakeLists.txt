@@ -1,2 +1,5 @@
 add_subdirectory(post)
 add_subdirectory(sources)
+if(TARGET OpenColorIO::OpenColorIO)
+  add_subdirectory(ocio)
+endif()

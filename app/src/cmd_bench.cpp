@@ -42,6 +42,8 @@ struct BenchArgs {
     uint32_t threads = 0;
     std::string tonemap = "aces";  // tonemap bench: an operator name or "all"
     std::string dither = "both";   // tonemap bench: off, on or both
+    uint32_t lut_size = 65;        // tonemap bench: samples per axis of the LUT path's LUT
+    bool auto_exposure = false;    // tonemap bench: include the histogram and adaptation passes
 };
 
 double median(std::vector<double> v) {
@@ -128,11 +130,23 @@ Status bench_tonemap(rhi::Context& ctx, const BenchArgs& args) {
     std::vector<passes::TonemapOperator> operators;
     if (args.tonemap == "all") {
         operators.assign(passes::kTonemapOperators.begin(), passes::kTonemapOperators.end());
+        operators.push_back(passes::TonemapOperator::kLut);
+    } else if (args.tonemap == "lut" || args.tonemap == "ocio") {
+        operators = {passes::TonemapOperator::kLut};
     } else {
         auto op = passes::parse_tonemap_operator(args.tonemap);
-        if (!op) return make_error(ErrorCode::kInvalidArgument, "--tonemap: " + op.error().message + " or all");
+        if (!op) {
+            return make_error(ErrorCode::kInvalidArgument, "--tonemap: " + op.error().message +
+                                                               ", lut (the OCIO "
+                                                               "LUT path) or all");
+        }
         operators = {*op};
     }
+    if (args.lut_size < 2 || args.lut_size > 128) {
+        return make_error(ErrorCode::kInvalidArgument, "--lut-size must lie in 2..128");
+    }
+    // The LUT path costs the same for any LUT of a size: an OpenColorIO bake or this shaper identity.
+    const auto lut = std::make_shared<const passes::DisplayLut>(passes::make_shaper_display_lut(args.lut_size));
     std::vector<bool> dithers;
     if (args.dither == "off" || args.dither == "both") dithers.push_back(false);
     if (args.dither == "on" || args.dither == "both") dithers.push_back(true);
@@ -145,6 +159,8 @@ Status bench_tonemap(rhi::Context& ctx, const BenchArgs& args) {
     if (!bandwidth) return bandwidth.error();
     std::printf("device: %s\nshader copy bandwidth (read+write): %.1f GB/s\n", ctx.info().name.c_str(),
                 *bandwidth * 1e-9);
+    std::printf("floor: source read + 4-byte target write at that bandwidth; lut: %u^3 LUT%s\n", args.lut_size,
+                args.auto_exposure ? "; times include the automatic-exposure passes" : "");
     std::printf("%-10s %-20s %-9s %-12s %-6s %10s %10s %8s\n", "size", "source format", "path", "operator", "dither",
                 "GPU ms", "floor ms", "ratio");
     struct Config {
@@ -163,6 +179,8 @@ Status bench_tonemap(rhi::Context& ctx, const BenchArgs& args) {
                         passes::TonemapSettings settings;
                         settings.op = op;
                         settings.dither = dither;
+                        settings.auto_exposure.enabled = args.auto_exposure;
+                        if (op == passes::TonemapOperator::kLut) settings.lut = lut;
                         configs.push_back({variant, settings});
                     }
                 }
@@ -433,10 +451,14 @@ void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     tonemap->add_option("--iterations", args->iterations, "timed repetitions")->capture_default_str();
     tonemap
         ->add_option("--tonemap", args->tonemap,
-                     "operator to time (aces, aces-hill, agx, pbr-neutral, reinhard, "
-                     "none) or all")
+                     "operator to time (aces, aces-hill, agx, pbr-neutral, reinhard, none, lut = the OpenColorIO "
+                     "LUT path) or all")
         ->capture_default_str();
     tonemap->add_option("--dither", args->dither, "time with dithering off, on or both")->capture_default_str();
+    tonemap->add_option("--lut-size", args->lut_size, "LUT path (lut, the OpenColorIO path): samples per axis")
+        ->capture_default_str();
+    tonemap->add_flag("--auto-exposure", args->auto_exposure,
+                      "include the automatic-exposure histogram and adaptation passes in the time");
     auto* frame = bench->add_subcommand("frame", "path-tracing samples/s and raster frame time (cornell)");
     add_size(frame);
     frame->add_option("--frames", args->frames, "frames to time");

@@ -1,11 +1,16 @@
 #include "display_args.h"
 
+#ifdef HIMALAYA_HAS_OCIO
+#include <himalaya/passes/ocio_display.h>
+#endif
+
 #include <cmath>
 
 namespace himalaya::app {
 
 void add_display_options(CLI::App* cmd, DisplayArgs& args) {
-    cmd->add_option("--tonemap", args.tonemap, "display transform: aces, aces-hill, agx, pbr-neutral, reinhard, none")
+    cmd->add_option("--tonemap", args.tonemap,
+                    "display transform: aces, aces-hill, agx, pbr-neutral, reinhard, none, ocio")
         ->capture_default_str();
     cmd->add_option("--agx-look", args.agx_look, "AgX look: none or punchy")->capture_default_str();
     cmd->add_option("--reinhard-white", args.reinhard_white, "Reinhard: exposed value that maps to white")
@@ -21,13 +26,43 @@ void add_display_options(CLI::App* cmd, DisplayArgs& args) {
     cmd->add_option("--exposure-adaptation", args.exposure_adaptation,
                     "auto exposure adaptation rate in 1/s (0 = instant)")
         ->capture_default_str();
+    cmd->add_option("--ocio-config", args.ocio_config, "OpenColorIO config (default $OCIO); implies --tonemap ocio");
+    cmd->add_option("--ocio-display", args.ocio_display, "OpenColorIO display (default: the config's)");
+    cmd->add_option("--ocio-view", args.ocio_view, "OpenColorIO view (default: the display's)");
+    cmd->add_option("--ocio-look", args.ocio_look, "OpenColorIO look (default: the view's own)");
+    cmd->add_option("--ocio-lut-size", args.ocio_lut_size, "samples per axis of the baked 3D LUT (2..128)")
+        ->capture_default_str();
 }
 
 Result<passes::TonemapSettings> make_tonemap_settings(const DisplayArgs& args, float ev) {
     passes::TonemapSettings s;
-    auto op = passes::parse_tonemap_operator(args.tonemap);
-    if (!op) return make_error(ErrorCode::kInvalidArgument, "--tonemap: " + op.error().message);
-    s.op = *op;
+    const bool ocio = args.tonemap == "ocio" || !args.ocio_config.empty() || !args.ocio_display.empty() ||
+                      !args.ocio_view.empty() || !args.ocio_look.empty();
+    if (ocio) {
+        if (args.tonemap != "ocio" && args.tonemap != "aces") {
+            return make_error(
+                ErrorCode::kInvalidArgument,
+                "--ocio-* flags select the OpenColorIO transform; they cannot be combined with --tonemap " +
+                    args.tonemap);
+        }
+#ifdef HIMALAYA_HAS_OCIO
+        passes::OcioDisplaySettings o{args.ocio_config, args.ocio_display, args.ocio_view, args.ocio_look,
+                                      args.ocio_lut_size};
+        auto lut = passes::bake_ocio_display(o);
+        if (!lut) return lut.error();
+        s.op = passes::TonemapOperator::kLut;
+        s.lut = std::make_shared<const passes::DisplayLut>(std::move(*lut));
+#else
+        return make_error(ErrorCode::kUnsupported, "this build has no OpenColorIO (libopencolorio-dev was missing)");
+#endif
+    } else {
+        auto op = passes::parse_tonemap_operator(args.tonemap);
+        if (!op) {
+            return make_error(ErrorCode::kInvalidArgument,
+                              "--tonemap: " + op.error().message.substr(0, op.error().message.size() - 1) + ", ocio)");
+        }
+        s.op = *op;
+    }
     auto look = passes::parse_agx_look(args.agx_look);
     if (!look) return make_error(ErrorCode::kInvalidArgument, "--agx-look: " + look.error().message);
     s.agx_look = *look;

@@ -1,7 +1,9 @@
 #pragma once
 // The display-transform flags `render`, `tonemap` and `view` share (--tonemap, --agx-look,
 // --reinhard-white, --no-dither, --exposure, --exposure-key, --exposure-percentile,
-// --exposure-adaptation), declared and validated in one place.
+// --exposure-adaptation, --ocio-config/-display/-view/-look/-lut-size), declared and validated in
+// one place. `--tonemap ocio` (or any --ocio-* flag) bakes the OpenColorIO transform into the
+// pass's LUT.
 #include <himalaya/passes/tonemap_operators.h>
 
 #include <CLI/CLI.hpp>
@@ -19,6 +21,11 @@ struct DisplayArgs {
     std::string exposure_key = "average";  // auto: average (log-average) or percentile
     float exposure_percentile = 0.5f;
     float exposure_adaptation = 0.0f;  // 1/s; 0 = instant
+    std::string ocio_config;           // --ocio-config (else $OCIO)
+    std::string ocio_display;
+    std::string ocio_view;
+    std::string ocio_look;
+    uint32_t ocio_lut_size = 65;
 };
 
 void add_display_options(CLI::App* cmd, DisplayArgs& args);

@@ -555,15 +555,21 @@ void Viewer::build_panel() {
         }
         if (ImGui::CollapsingHeader("Display", ImGuiTreeNodeFlags_DefaultOpen)) {
             passes::TonemapSettings& t = s.tonemap;
-            const char* names[passes::kTonemapOperators.size()];
+            // The analytic operators, and "ocio" when an OpenColorIO LUT was baked (--ocio-*).
+            const size_t analytic = passes::kTonemapOperators.size();
+            const char* names[passes::kTonemapOperators.size() + 1];
             int current = 0;
-            for (size_t i = 0; i < passes::kTonemapOperators.size(); ++i) {
+            for (size_t i = 0; i < analytic; ++i) {
                 names[i] = passes::tonemap_operator_name(passes::kTonemapOperators[i]);
                 if (passes::kTonemapOperators[i] == t.op) current = int(i);
             }
-            if (ImGui::Combo("tone mapper", &current, names, IM_ARRAYSIZE(names))) {
-                t.op = passes::kTonemapOperators[size_t(current)];
+            names[analytic] = "ocio";
+            if (t.op == passes::TonemapOperator::kLut) current = int(analytic);
+            if (ImGui::Combo("tone mapper", &current, names, int(analytic) + (t.lut ? 1 : 0))) {
+                t.op = size_t(current) < analytic ? passes::kTonemapOperators[size_t(current)]
+                                                  : passes::TonemapOperator::kLut;
             }
+            if (t.lut) ImGui::TextDisabled("%s", t.lut->description.c_str());
             if (t.op == passes::TonemapOperator::kAgx) {
                 bool punchy = t.agx_look == passes::AgxLook::kPunchy;
                 ImGui::Checkbox("punchy look", &punchy);

@@ -218,11 +218,19 @@ void RenderGraph::reset() {
 
 ImageId RenderGraph::import_image(std::string name, const ImportedImage& image, ResourceState& state,
                                   const ImportOptions& options) {
+    for (size_t i = 0; i < images_.size(); ++i) {  // the same resource twice: one id, one barrier chain
+        if (images_[i].image.image == image.image && images_[i].state == &state) {
+            return ImageId{uint32_t(i)};
+        }
+    }
     images_.push_back({std::move(name), image, &state, options, {}, true});
     return ImageId{uint32_t(images_.size() - 1)};
 }
 
 BufferId RenderGraph::import_buffer(std::string name, VkBuffer buffer, VkDeviceSize size, ResourceState& state) {
+    for (size_t i = 0; i < buffers_.size(); ++i) {  // the same resource twice: one id, one barrier chain
+        if (buffers_[i].buffer == buffer && buffers_[i].state == &state) return BufferId{uint32_t(i)};
+    }
     buffers_.push_back({std::move(name), buffer, size, &state, {}});
     return BufferId{uint32_t(buffers_.size() - 1)};
 }

@@ -9,6 +9,7 @@
 #include "tonemap.glsl"
 #include "tonemap_aces_hill.glsl"
 #include "tonemap_agx.glsl"
+#include "tonemap_lut.glsl"
 #include "tonemap_pbr_neutral.glsl"
 #include "tonemap_reinhard.glsl"
 
@@ -19,11 +20,14 @@
 #define TONEMAP_PBR_NEUTRAL 3u
 #define TONEMAP_REINHARD 4u
 #define TONEMAP_NONE 5u
+#define TONEMAP_LUT 6u
 
 layout(constant_id = 1) const uint kOperator = TONEMAP_ACES;
 // Automatic exposure: the exposure comes from exposure_adapt.comp's buffer instead of the GlobalUBO.
 layout(constant_id = 2) const bool kAutoExposure = false;
 layout(set = 3, binding = 1, std140) uniform AutoExposure { ExposureState state; } auto_exposure;
+// TONEMAP_LUT: the baked display transform (display_lut.h), an N x N*N atlas read with texelFetch.
+layout(set = 3, binding = 2) uniform sampler2D display_lut;
 
 // The exposure of this frame: the GlobalUBO's 2^EV, or the adapted one.
 float tonemap_exposure() {
@@ -35,7 +39,15 @@ layout(push_constant) uniform TonemapParams {
     uint agx_look;           // 4: 0 none, 1 punchy
     float dither_amplitude;  // 8: 0 = off, else 1/255 (one 8-bit step) for 8-bit targets
     uint dither_seed;        // 12: varies the noise between frames
+    float lut_min_ev;        // 16: TONEMAP_LUT shaper range, EV around 0.18
+    float lut_range_ev;      // 20
 } params;
+
+vec3 srgb_decode(vec3 encoded) {
+    vec3 lo = encoded / 12.92;
+    vec3 hi = pow((encoded + 0.055) / 1.055, vec3(2.4));
+    return mix(hi, lo, lessThanEqual(encoded, vec3(0.04045)));
+}
 
 // The operator's linear display value in [0, 1]. Same input rules as the seed: NaN and negatives
 // black, +Inf white (clamped to a finite limit past every curve's shoulder), debug modes >= 4 pass
@@ -49,6 +61,10 @@ vec3 tonemap_display(vec3 hdr, float exposure, uint debug_mode) {
     if (kOperator == TONEMAP_AGX) return agx(x, params.agx_look);
     if (kOperator == TONEMAP_PBR_NEUTRAL) return pbr_neutral(x);
     if (kOperator == TONEMAP_REINHARD) return reinhard_extended(x, params.reinhard_white);
+    // The LUT holds display code values: decoded here so that the output encoding restores them.
+    if (kOperator == TONEMAP_LUT) {
+        return srgb_decode(clamp(apply_display_lut(display_lut, x, params.lut_min_ev, params.lut_range_ev), 0.0, 1.0));
+    }
     return clamp(x, 0.0, 1.0);  // TONEMAP_NONE
 }
 
@@ -71,12 +87,6 @@ vec3 tonemap_tpdf_noise(ivec2 p, uint seed) {
         n[c] = float(h >> 8) * (1.0 / 16777216.0) + float(h2 >> 8) * (1.0 / 16777216.0) - 1.0;
     }
     return n;
-}
-
-vec3 srgb_decode(vec3 encoded) {
-    vec3 lo = encoded / 12.92;
-    vec3 hi = pow((encoded + 0.055) / 1.055, vec3(2.4));
-    return mix(hi, lo, lessThanEqual(encoded, vec3(0.04045)));
 }
 
 // What the pass writes for display value `linear` at pixel p: sRGB-encoded when `encode` (UNORM

@@ -3,6 +3,9 @@
 #include <himalaya/base/image_metrics.h>
 #include <himalaya/io/image_io.h>
 #include <himalaya/passes/tonemap_operators.h>
+#ifdef HIMALAYA_HAS_OCIO
+#include <himalaya/passes/ocio_display.h>
+#endif
 
 #include "support/test_paths.h"
 
@@ -314,6 +317,89 @@ TEST(Cli, RenderDisplayFlagsMatchTheHdrOutput) {
     }
 }
 
+#ifdef HIMALAYA_HAS_OCIO
+namespace {
+const char* const kBlenderConfig = "/usr/share/blender/datafiles/colormanagement/config.ocio";
+}
+
+TEST(Cli, TonemapOcioMatchesOpenColorIoWithin2Lsb) {
+    ASSERT_TRUE(fs::exists(kBlenderConfig)) << "scripts/setup installs blender-data";
+    const fs::path dir = output_dir();
+    himalaya::base::HostImage hdr(32, 8, 3);
+    for (size_t i = 0; i < hdr.pixel_count(); ++i) {
+        const float v = 0.001f * std::exp2(float(i % 32) * 0.6f);
+        hdr.pixels[i * 3] = v;
+        hdr.pixels[i * 3 + 1] = v * (0.3f + 0.1f * float(i / 32));
+        hdr.pixels[i * 3 + 2] = v * 0.5f;
+    }
+    ASSERT_TRUE(himalaya::io::write_image(dir / "in.exr", hdr));
+    const std::string config = std::string("'") + kBlenderConfig + "'";
+    struct Case {
+        std::string flags;
+        himalaya::passes::OcioDisplaySettings settings;
+    };
+    const Case cases[] = {
+        {"--ocio-config " + config + " --ocio-view Filmic --ocio-look 'Medium High Contrast'",
+         {kBlenderConfig, "sRGB", "Filmic", "Medium High Contrast", 65}},
+        {"--tonemap ocio --ocio-config " + config + " --ocio-display sRGB --ocio-view Standard",
+         {kBlenderConfig, "sRGB", "Standard", "", 65}},
+    };
+    for (const Case& c : cases) {
+        const fs::path out = dir / "ocio.png";
+        const CommandResult r = run_himalaya("tonemap " + (dir / "in.exr").string() + " " + c.flags +
+                                             " --ev 1 --no-dither -o " + out.string());
+        ASSERT_EQ(r.code, 0) << r.output;
+        auto png = himalaya::io::read_image(out);
+        ASSERT_TRUE(png);
+        std::vector<float> exposed(hdr.pixels.begin(), hdr.pixels.end());
+        for (float& v : exposed) v *= 2.0f;
+        auto want = himalaya::passes::apply_ocio_display_cpu(c.settings, exposed);
+        ASSERT_TRUE(want) << want.error().message;
+        int worst = 0;
+        for (size_t i = 0; i < hdr.pixel_count(); ++i) {
+            for (int ch = 0; ch < 3; ++ch) {
+                const int w = int(std::lround(std::clamp((*want)[i * 3 + ch], 0.0f, 1.0f) * 255.0f));
+                worst = std::max(worst, std::abs(w - int(std::lround(png->pixels[i * png->channels + ch] * 255.0f))));
+            }
+        }
+        EXPECT_LE(worst, 2) << c.flags;
+    }
+    // $OCIO stands in for --ocio-config.
+    const fs::path out = dir / "env.png";
+    const int env = run_command("OCIO=" + config + " " + himalaya_binary().string() + " tonemap " +
+                                    (dir / "in.exr").string() + " --tonemap ocio -o " + out.string(),
+                                nullptr);
+    EXPECT_EQ(env, 0);
+    EXPECT_TRUE(fs::exists(out));
+}
+
+TEST(Cli, OcioBadInputs) {
+    const fs::path dir = output_dir();
+    himalaya::base::HostImage ok(4, 4, 3, 0.5f);
+    ASSERT_TRUE(himalaya::io::write_image(dir / "ok.exr", ok));
+    const std::string in = (dir / "ok.exr").string() + " -o " + (dir / "o.png").string();
+    const std::string config = std::string(" --ocio-config '") + kBlenderConfig + "'";
+    expect_bad_input(run_himalaya("tonemap " + in + config + " --ocio-view Bogus"),
+                     "valid: Standard, Filmic, Filmic Log, Raw, False Color", dir / "o.png");
+    expect_bad_input(run_himalaya("tonemap " + in + config + " --ocio-display Cinema"), "valid: sRGB, XYZ, None",
+                     dir / "o.png");
+    expect_bad_input(run_himalaya("tonemap " + in + config + " --ocio-look Punchy"), "Medium High Contrast",
+                     dir / "o.png");
+    expect_bad_input(run_himalaya("tonemap " + in + " --ocio-config " + (dir / "ok.exr").string()), "ok.exr",
+                     dir / "o.png");
+    expect_bad_input(run_himalaya("tonemap " + in + " --ocio-config /nonexistent/config.ocio"),
+                     "/nonexistent/config.ocio", dir / "o.png");
+    expect_bad_input(run_himalaya("tonemap " + in + config + " --tonemap agx"), "cannot be combined", dir / "o.png");
+    std::string out;
+    EXPECT_EQ(
+        run_command("env -u OCIO " + himalaya_binary().string() + " tonemap " + in + " --tonemap ocio 2>&1", &out), 2);
+    EXPECT_NE(out.find("$OCIO"), std::string::npos) << out;
+    EXPECT_EQ(run_himalaya("tonemap " + in + config + " --ocio-view Bogus").code, 2);
+    expect_bad_input(run_himalaya("render" + config + " --ocio-view Bogus -o " + (dir / "r.png").string()),
+                     "valid: Standard", dir / "r.png");
+}
+#endif
+
 TEST(Cli, TonemapBadInputs) {
     const fs::path dir = output_dir();
     {
@@ -448,6 +534,7 @@ TEST(Cli, BenchPrintsNumbers) {
                   std::string::npos)
             << all.output;
     }
+    EXPECT_NE(all.output.find(" lut "), std::string::npos) << all.output;
     expect_bad_input(run_himalaya("bench tonemap --tonemap bogus"), "or all");
     const CommandResult f = run_himalaya("bench frame --width 32 --height 32 --frames 2");
     ASSERT_EQ(f.code, 0) << f.output;

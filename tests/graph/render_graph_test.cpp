@@ -179,3 +179,23 @@ TEST(RenderGraph, RejectsUseOfWrongKind) {
     ASSERT_FALSE(st);
     EXPECT_NE(st.error().message.find("image use"), std::string::npos);
 }
+
+TEST(RenderGraph, ImportingTheSameResourceTwiceKeepsOneBarrierChain) {
+    // A pass recorded twice into one graph (bench loops) imports its own buffer twice: the second
+    // write must still wait for the first.
+    RenderGraph graph;
+    ResourceState state, image_state;
+    const BufferId a = graph.import_buffer("histogram", fake_buffer(7), 1024, state);
+    graph.add_pass("first").use(a, Use::kStorageReadWriteCompute);
+    const BufferId b = graph.import_buffer("histogram", fake_buffer(7), 1024, state);
+    EXPECT_EQ(a, b);
+    graph.add_pass("second").use(b, Use::kStorageReadWriteCompute);
+    const ImageId i = graph.import_image("lut", fake_image(3), image_state);
+    EXPECT_EQ(graph.import_image("lut", fake_image(3), image_state), i);
+    ResourceState other;
+    EXPECT_NE(graph.import_buffer("histogram", fake_buffer(8), 1024, other), a);
+    ASSERT_TRUE(graph.compile());
+    ASSERT_EQ(graph.barriers_before(1).size(), 1u);
+    EXPECT_FALSE(graph.barriers_before(1)[0].is_image);
+    EXPECT_EQ(graph.barriers_before(1)[0].src_stage, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT);
+}

@@ -48,6 +48,8 @@ const char* tonemap_operator_name(TonemapOperator op) {
             return "reinhard";
         case TonemapOperator::kNone:
             return "none";
+        case TonemapOperator::kLut:
+            return "lut";
     }
     return "?";
 }
@@ -85,7 +87,16 @@ Status validate(const TonemapSettings& settings) {
         !(ae.min_exposure_ev <= ae.max_exposure_ev)) {
         return make_error(ErrorCode::kInvalidArgument, "automatic exposure ranges must be finite and ordered");
     }
-    bool known = false;
+    if (settings.op == TonemapOperator::kLut) {
+        const DisplayLut* lut = settings.lut.get();
+        if (!lut || lut->size < 2 || lut->size > 128 ||
+            lut->rgb.size() != size_t(lut->size) * lut->size * lut->size * 3 ||
+            !(lut->shaper_min_ev < lut->shaper_max_ev)) {
+            return make_error(ErrorCode::kInvalidArgument,
+                              "the LUT tone mapper needs a LUT of 2..128 samples per axis and an ordered shaper range");
+        }
+    }
+    bool known = settings.op == TonemapOperator::kLut;
     for (const TonemapOperator op : kTonemapOperators) known = known || op == settings.op;
     if (!known) return make_error(ErrorCode::kInvalidArgument, "unknown tone mapping operator value");
     if (settings.agx_look != AgxLook::kNone && settings.agx_look != AgxLook::kPunchy) {
@@ -176,6 +187,14 @@ Rgb tonemap_reference(Rgb hdr, double exposure, const TonemapSettings& settings)
             return reinhard_reference(x, settings.reinhard_white);
         case TonemapOperator::kNone:
             return each(x, clamp01);
+        case TonemapOperator::kLut: {
+            if (!settings.lut) return {};
+            const double in[3] = {x.r, x.g, x.b};
+            double out[3];
+            apply_display_lut_reference(*settings.lut, in, out);
+            return each({out[0], out[1], out[2]},
+                        [](double v) { return double(base::linear_from_srgb(float(clamp01(v)))); });
+        }
     }
     return x;
 }

@@ -1,5 +1,6 @@
 #include <himalaya/passes/tonemapping_pass.h>
 
+#include <himalaya/graph/gpu_transfer.h>
 #include <himalaya/rhi/commands.h>
 #include <himalaya/rhi/image.h>
 #include <himalaya/shaders_post.h>
@@ -89,6 +90,7 @@ Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& c
     std::vector<VkDescriptorSetLayoutBinding> bindings;
     if (path == TonemapPath::kCompute) bindings.push_back({0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, stage, nullptr});
     bindings.push_back({1, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, stage, nullptr});
+    bindings.push_back({2, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, stage, nullptr});
     auto layout = rhi::DescriptorSetLayout::create(ctx, bindings, "Tonemapping Set 3");
     if (!layout) return layout.error();
     pass->target_layout_ = std::move(*layout);
@@ -102,11 +104,37 @@ Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& c
         pass->target_sets_[slot] = *set;
         rhi::write_uniform_buffer(ctx, *set, 1, pass->exposure_.handle(), 0, kExposureStateBytes);
     }
+    HIMALAYA_TRY(pass->upload_lut(settings.lut));
     auto pipeline = pass->build(target_format, settings.op, settings.auto_exposure.enabled);
     if (!pipeline) return pipeline.error();
     pass->pipelines_[pipeline_index(settings)] = std::move(*pipeline);
     pass->format_ = target_format;
     return pass;
+}
+
+Status TonemappingPass::upload_lut(std::shared_ptr<const DisplayLut> lut) {
+    const DisplayLut placeholder = lut ? DisplayLut{} : make_shaper_display_lut(2);
+    const DisplayLut& source = lut ? *lut : placeholder;
+    const uint32_t n = source.size;
+    base::HostImage atlas(n, n * n, 4, 1.0f);
+    for (size_t i = 0; i < size_t(n) * n * n; ++i) {
+        for (int c = 0; c < 3; ++c) atlas.pixels[i * 4 + c] = source.rgb[i * 3 + c];
+    }
+    graph::ResourceState state;
+    auto image = graph::upload_image(*ctx_, atlas, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, state,
+                                     "display LUT", graph::Use::kSampledAllShaders);
+    if (!image) return image.error();
+    lut_image_ = std::move(*image);  // the old one is destroyed once the GPU is done with it
+    lut_state_ = state;
+    lut_ = std::move(lut);
+    return {};
+}
+
+void TonemappingPass::bind_lut(uint32_t slot) const {
+    if (lut_views_[slot] == lut_image_.view()) return;
+    rhi::write_combined_image(*ctx_, target_sets_[slot], 2, lut_image_.view(), resources_->nearest_sampler(),
+                              VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+    lut_views_[slot] = lut_image_.view();
 }
 
 Status TonemappingPass::create_auto_exposure() {
@@ -199,6 +227,7 @@ Status TonemappingPass::set_settings(const TonemapSettings& settings) {
         if (!pipeline) return pipeline.error();
         slot = std::move(*pipeline);
     }
+    if (settings.lut != lut_ && settings.lut) HIMALAYA_TRY(upload_lut(settings.lut));
     if (settings.auto_exposure.enabled && !settings_.auto_exposure.enabled) exposure_initialized_ = false;
     settings_ = settings;
     return {};
@@ -210,6 +239,10 @@ TonemappingPass::PushConstants TonemappingPass::push_constants() const {
     push.agx_look = uint32_t(settings_.agx_look);
     push.dither_amplitude = settings_.dither && tonemapping_target_is_8bit(format_) ? 1.0f / 255.0f : 0.0f;
     push.dither_seed = settings_.dither_seed;
+    if (lut_) {
+        push.lut_min_ev = lut_->shaper_min_ev;
+        push.lut_range_ev = lut_->shaper_max_ev - lut_->shaper_min_ev;
+    }
     return push;
 }
 
@@ -314,6 +347,13 @@ void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContex
     if (settings_.auto_exposure.enabled) exposure = record_auto_exposure(graph, frame);
     const graph::ImportedImage target = graph.image(frame.target);
     const VkDescriptorSet set3 = target_sets_[frame.frame_index];
+    bind_lut(frame.frame_index);
+    std::optional<graph::ImageId> lut;
+    if (settings_.op == TonemapOperator::kLut) {
+        lut = graph.import_image("display LUT",
+                                 {lut_image_.handle(), lut_image_.view(), lut_image_.format(), lut_image_.extent()},
+                                 lut_state_);
+    }
     const std::array<VkDescriptorSet, 4> sets = {frame.global_set, frame.texture_set, frame.render_target_set, set3};
     const VkPipeline pipeline = current().handle();
     const VkPipelineLayout layout = current().layout();
@@ -327,6 +367,7 @@ void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContex
         graph::PassBuilder pass = graph.add_pass("Tonemapping");
         pass.use(frame.hdr_color, graph::Use::kSampledCompute).use(frame.target, graph::Use::kStorageWriteCompute);
         if (exposure) pass.use(*exposure, graph::Use::kUniformRead);
+        if (lut) pass.use(*lut, graph::Use::kSampledCompute);
         pass.execute([=](VkCommandBuffer cmd) {
             vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline);
             vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout, 0, 4, sets.data(), 0, nullptr);
@@ -338,6 +379,7 @@ void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContex
     graph::PassBuilder pass = graph.add_pass("Tonemapping");
     pass.use(frame.hdr_color, graph::Use::kSampledFragment).use(frame.target, graph::Use::kColorAttachmentWrite);
     if (exposure) pass.use(*exposure, graph::Use::kUniformRead);
+    if (lut) pass.use(*lut, graph::Use::kSampledFragment);
     pass.execute([=](VkCommandBuffer cmd) { draw(cmd, pipeline, layout, push, target.view, target.extent, sets); });
 }
 
@@ -401,6 +443,7 @@ Status TonemappingPass::record(VkCommandBuffer cmd, VkImageView source, VkImageV
     if (settings_.auto_exposure.enabled) {
         return make_error(ErrorCode::kUnsupported, "automatic exposure needs record(graph, frame)");
     }
+    bind_lut(params.frame_index);  // uploaded in SHADER_READ_ONLY_OPTIMAL; the host adds no barrier for it
     const auto frame_sets = direct_->sets(params.frame_index);
     draw(cmd, current().handle(), current().layout(), push_constants(), target, extent,
          {frame_sets[0], frame_sets[1], frame_sets[2], target_sets_[params.frame_index]});

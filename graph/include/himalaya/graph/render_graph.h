@@ -129,7 +129,8 @@ public:
     void reset();
 
     // Imports an image owned elsewhere; `state` carries its last access across frames and is updated
-    // by execute(). It must outlive execute().
+    // by execute(). It must outlive execute(). Importing the same image (or buffer) with the same
+    // state again in one frame returns the first id, so its barriers stay one chain.
     [[nodiscard]] ImageId import_image(std::string name, const ImportedImage& image, ResourceState& state,
                                        const ImportOptions& options = {});
     [[nodiscard]] BufferId import_buffer(std::string name, VkBuffer buffer, VkDeviceSize size, ResourceState& state);

@@ -6,9 +6,11 @@
 // Threading: plain values and pure functions; any thread.
 #include <himalaya/base/color.h>
 #include <himalaya/base/result.h>
+#include <himalaya/passes/display_lut.h>
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 #include <string_view>
@@ -23,6 +25,7 @@ enum class TonemapOperator : uint32_t {
     kPbrNeutral = 3,  // Khronos PBR Neutral
     kReinhard = 4,    // extended Reinhard with a white point, per channel
     kNone = 5,        // clamp to [0, 1]
+    kLut = 6,         // a baked 3D LUT (TonemapSettings::lut), e.g. an OpenColorIO display/view
 };
 inline constexpr std::array<TonemapOperator, 6> kTonemapOperators = {
     TonemapOperator::kAces,       TonemapOperator::kAcesHill, TonemapOperator::kAgx,
@@ -30,7 +33,9 @@ inline constexpr std::array<TonemapOperator, 6> kTonemapOperators = {
 
 enum class AgxLook : uint32_t { kNone = 0, kPunchy = 1 };
 
-// The CLI name of an operator ("aces", "aces-hill", "agx", "pbr-neutral", "reinhard", "none").
+// kTonemapOperators are the analytic operators (kLut needs a LUT and is not listed).
+// The CLI name of an operator ("aces", "aces-hill", "agx", "pbr-neutral", "reinhard", "none",
+// "lut").
 [[nodiscard]] const char* tonemap_operator_name(TonemapOperator op);
 // Parses a CLI name; the error lists the valid names.
 [[nodiscard]] Result<TonemapOperator> parse_tonemap_operator(std::string_view name);
@@ -67,11 +72,13 @@ struct TonemapSettings {
     bool dither = false;
     uint32_t dither_seed = 0;  // noise pattern (a host may vary it per frame for temporal dithering)
     AutoExposureSettings auto_exposure;
+    // kLut: the baked transform (required then). Compared by pointer: a new LUT is a new pointer.
+    std::shared_ptr<const DisplayLut> lut;
     bool operator==(const TonemapSettings&) const = default;
 };
 
 // Checks the parameters (reinhard_white finite and > 0, percentile in (0, 1), ranges ordered,
-// rates >= 0); kInvalidArgument names the bad one.
+// rates >= 0, a well-formed LUT for kLut); kInvalidArgument names the bad one.
 [[nodiscard]] Status validate(const TonemapSettings& settings);
 
 // --- CPU references (linear display value in [0, 1] of an exposed linear Rec. 709 value) ---------
@@ -91,6 +98,7 @@ struct Rgb {
 
 // The whole pass for one HDR texel without dithering: sanitize, exposure, operator, as the shader
 // does (ACES clamps the exposed value to 64, the others to 65504). Debug modes are not modelled.
+// kLut returns the linear value whose sRGB encoding is the LUT's code value.
 [[nodiscard]] Rgb tonemap_reference(Rgb hdr, double exposure, const TonemapSettings& settings);
 // The exposure the histogram measures for these luminances with instant adaptation (same bins as
 // shaders/common/exposure.glsl; NaN skipped, black and values below 2^min_log2 not counted).

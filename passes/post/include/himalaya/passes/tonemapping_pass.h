@@ -10,8 +10,8 @@
 // is a specialization constant: one pipeline per operator, built the first time it is selected and
 // kept; switching operators or their parameters afterwards builds nothing. Changing the source
 // never rebuilds the pipeline; a new target format does (set_target_format). Set 3 (the pass's own)
-// holds the compute path's storage target (binding 0) and the automatic-exposure state (binding 1,
-// a uniform buffer).
+// holds the compute path's storage target (binding 0), the automatic-exposure state (binding 1, a
+// uniform buffer) and the kLut atlas (binding 2).
 //
 // Automatic exposure (TonemapSettings::auto_exposure): record(graph) adds "Exposure histogram" and
 // "Exposure adaptation" compute passes before "Tonemapping"; the exposure stays on the GPU and
@@ -61,8 +61,9 @@ public:
     [[nodiscard]] VkImageUsageFlags target_usage() const;
 
     // Selects the display transform for the frames recorded from now on (frames already recorded
-    // keep theirs). Builds the operator's pipeline the first time it is selected; on failure (or
-    // invalid settings: kInvalidArgument) the previous settings stay.
+    // keep theirs). Builds the operator's pipeline the first time it is selected and uploads a new
+    // LUT (waits for the GPU then); on failure (or invalid settings: kInvalidArgument) the previous
+    // settings stay.
     [[nodiscard]] Status set_settings(const TonemapSettings& settings);
     [[nodiscard]] const TonemapSettings& settings() const { return settings_; }
     // Pipelines built so far (tests check that switching settings builds nothing it need not).
@@ -111,8 +112,14 @@ private:
         uint32_t agx_look = 0;
         float dither_amplitude = 0.0f;
         uint32_t dither_seed = 0;
+        float lut_min_ev = -12.5f;
+        float lut_range_ev = 25.0f;
     };
     [[nodiscard]] Status create_auto_exposure();
+    // Uploads `lut` (or, null, a 2^3 placeholder) into lut_image_; frames bind it as they are recorded.
+    [[nodiscard]] Status upload_lut(std::shared_ptr<const DisplayLut> lut);
+    // Points this slot's Set 3 binding 2 at lut_image_ if it changed.
+    void bind_lut(uint32_t slot) const;
     [[nodiscard]] Result<rhi::Pipeline> build(VkFormat format, TonemapOperator op, bool auto_exposure);
     [[nodiscard]] PushConstants push_constants() const;
     [[nodiscard]] static size_t pipeline_index(const TonemapSettings& s) {
@@ -131,7 +138,7 @@ private:
     VkFormat format_ = VK_FORMAT_UNDEFINED;
     TonemapPath path_ = TonemapPath::kGraphics;
     TonemapSettings settings_;
-    std::array<rhi::Pipeline, kTonemapOperators.size() * 2> pipelines_;  // by pipeline_index, for format_
+    std::array<rhi::Pipeline, (kTonemapOperators.size() + 1) * 2> pipelines_;  // by pipeline_index, for format_
     uint64_t pipeline_builds_ = 0;
     // Set 3, one per frame in flight: binding 0 the compute path's storage target (rewritten on
     // change), binding 1 the exposure state.
@@ -151,6 +158,11 @@ private:
     VkDescriptorSet exposure_set_ = VK_NULL_HANDLE;
     rhi::Pipeline histogram_pipeline_;
     rhi::Pipeline adapt_pipeline_;
+    // kLut: the LUT atlas (N x N*N, RGBA32F) of lut_ (a placeholder until one is set).
+    std::shared_ptr<const DisplayLut> lut_;
+    rhi::Image lut_image_;
+    mutable graph::ResourceState lut_state_;
+    mutable std::array<VkImageView, rhi::kMaxFramesInFlight> lut_views_{};
 };
 
 }  // namespace himalaya::passes
