@@ -13,5 +13,5 @@ void main() {
     ivec2 p = ivec2(gl_FragCoord.xy);
     vec3 hdr = texelFetch(rt_hdr_color, p, 0).rgb;
     vec3 color = tonemap_display(hdr, tonemap_exposure(), global.debug_render_mode);
-    out_color = vec4(tonemap_output(color, p, kEncodeSrgb), 1.0);
+    out_color = vec4(kOutput == OUTPUT_SRGB ? tonemap_output(color, p, kEncodeSrgb) : tonemap_hdr_output(color), 1.0);
 }

@@ -1,5 +1,9 @@
 #include "cli_common.h"
 
+#include <himalaya/io/image_io.h>
+
+#include <vector>
+
 #include <unistd.h>
 #include <algorithm>
 #include <cctype>
@@ -44,6 +48,15 @@ Result<std::unique_ptr<rhi::Context>> make_context(const CommonOptions& options,
         return error;
     }
     return ctx;
+}
+
+Status write_pq_png(const std::filesystem::path& path, uint32_t width, uint32_t height, const void* rgba16) {
+    const auto* src = static_cast<const uint16_t*>(rgba16);
+    std::vector<uint16_t> rgb(size_t(width) * height * 3);
+    for (size_t i = 0; i < size_t(width) * height; ++i) {
+        for (int c = 0; c < 3; ++c) rgb[i * 3 + c] = src[i * 4 + c];
+    }
+    return io::write_png_rgb16_hdr10(path, width, height, rgb.data());
 }
 
 std::string extension_of(const std::filesystem::path& path) {

@@ -27,6 +27,10 @@ struct CommonOptions {
 
 [[nodiscard]] Result<std::unique_ptr<rhi::Context>> make_context(const CommonOptions& options, bool swapchain = false);
 
+// Writes a read-back R16G16B16A16_UNORM image (PQ code values) as an HDR10 PNG16 (alpha dropped).
+[[nodiscard]] Status write_pq_png(const std::filesystem::path& path, uint32_t width, uint32_t height,
+                                  const void* rgba16);
+
 // Lower-cased extension of `path` without the dot ("png", "exr", "pfm").
 std::string extension_of(const std::filesystem::path& path);
 

@@ -74,7 +74,7 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
     if (!ctx) return ctx.error();
     rhi::Context& c = **ctx;
     const VkExtent2D extent{args.common.width, args.common.height};
-    const passes::OffscreenTonemapTarget offscreen = passes::preferred_offscreen_target(c);
+    const passes::OffscreenTonemapTarget offscreen = passes::preferred_offscreen_target(c, settings.tonemap.output);
     const VkFormat target_format = offscreen.format;
     auto renderer = renderer::Renderer::create(c, std::move(*scene), target_format, extent, settings, offscreen.path);
     if (!renderer) return renderer.error();
@@ -123,9 +123,13 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
         auto bytes =
             graph::download_texels(c, {target->handle(), target->view(), target->format(), extent}, target_state);
         if (!bytes) return bytes.error();
-        HIMALAYA_TRY(io::write_png_rgba8(output, args.common.width, args.common.height,
-                                         reinterpret_cast<const uint8_t*>(bytes->data()),
-                                         size_t(args.common.width) * 4));
+        if (settings.tonemap.output == passes::OutputTransform::kPq) {
+            HIMALAYA_TRY(write_pq_png(output, args.common.width, args.common.height, bytes->data()));
+        } else {
+            HIMALAYA_TRY(io::write_png_rgba8(output, args.common.width, args.common.height,
+                                             reinterpret_cast<const uint8_t*>(bytes->data()),
+                                             size_t(args.common.width) * 4));
+        }
     } else {
         auto hdr = (*renderer)->read_display_hdr();
         if (!hdr) return hdr.error();
@@ -160,6 +164,7 @@ void add_render_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     auto* cmd =
         app.add_subcommand("render", "render a scene through the whole pipeline to PNG (tonemapped) or EXR/PFM (HDR)");
     add_render_options(cmd, args->common, "samples per pixel (path tracing)");
+    add_output_options(cmd, args->common.display);
     cmd->add_option("--output,-o", args->output, "output file: .png, .exr or .pfm")->capture_default_str();
     cmd->add_option("--aov", args->aov_dir, "also write color/albedo/normal (.exr and .pfm) into this folder");
     cmd->add_flag("--quiet,-q", args->quiet, "no summary line");

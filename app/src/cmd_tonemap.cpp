@@ -1,4 +1,5 @@
-// himalaya tonemap: runs the real Vulkan TonemappingPass on an HDR file and writes the 8-bit sRGB PNG.
+// himalaya tonemap: runs the real Vulkan TonemappingPass on an HDR file and writes the 8-bit sRGB PNG
+// (or, with --output-transform pq, a 16-bit HDR10 PNG).
 #include "commands.h"
 #include "display_args.h"
 
@@ -39,7 +40,7 @@ Status run_tonemap(const TonemapArgs& args, const CommonOptions& common) {
     if (!ctx) return ctx.error();
     auto resources = graph::FrameResources::create(**ctx);
     if (!resources) return resources.error();
-    const passes::OffscreenTonemapTarget offscreen = passes::preferred_offscreen_target(**ctx);
+    const passes::OffscreenTonemapTarget offscreen = passes::preferred_offscreen_target(**ctx, settings->output);
     auto pass = passes::TonemappingPass::create(**ctx, **resources, offscreen.format, offscreen.path, *settings);
     if (!pass) return pass.error();
     graph::ResourceState state;
@@ -52,6 +53,9 @@ Status run_tonemap(const TonemapArgs& args, const CommonOptions& common) {
     if (!ldr) return ldr.error();
     if ((*ctx)->validation_message_count() > 0) {
         return make_error(ErrorCode::kInternal, "validation layer reported: " + (*ctx)->last_validation_message());
+    }
+    if (settings->output == passes::OutputTransform::kPq) {
+        return write_pq_png(args.output, image->width, image->height, ldr->data());
     }
     return io::write_png_rgba8(args.output, image->width, image->height, ldr->data(), size_t(image->width) * 4);
 }
@@ -66,6 +70,7 @@ void add_tonemap_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     cmd->add_option("--ev", args->ev, "exposure in EV (multiplier 2^EV)")->capture_default_str();
     cmd->add_option("--debug-mode", args->debug_mode, "debug render mode (>= 4: passthrough)")->capture_default_str();
     add_display_options(cmd, args->display);
+    add_output_options(cmd, args->display);
     cmd->callback([args, &common, exit_code] {
         const Status st = run_tonemap(*args, common);
         *exit_code = st ? 0 : report(st.error());

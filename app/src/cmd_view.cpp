@@ -23,6 +23,7 @@ struct ViewArgs {
     std::string screenshot;
     bool no_ui = false;
     std::string present_mode = "fifo";
+    std::string hdr = "off";
     std::string test_resize;
     ViewArgs() {
         common.width = 1280;
@@ -61,6 +62,18 @@ Status run_view(const ViewArgs& args, const CommonOptions& common) {
     } else {
         return make_error(ErrorCode::kInvalidArgument,
                           "--present-mode must be fifo, mailbox or immediate, not '" + args.present_mode + "'");
+    }
+    if (args.hdr == "off") {
+        options.hdr = rhi::SwapchainHdr::kOff;
+    } else if (args.hdr == "auto") {
+        options.hdr = rhi::SwapchainHdr::kAuto;
+    } else if (args.hdr == "scrgb") {
+        options.hdr = rhi::SwapchainHdr::kScRgb;
+    } else if (args.hdr == "hdr10") {
+        options.hdr = rhi::SwapchainHdr::kHdr10;
+    } else {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "--hdr must be off, auto, scrgb or hdr10, not '" + args.hdr + "'");
     }
     if (!args.screenshot.empty()) {
         const std::filesystem::path path(args.screenshot);
@@ -106,6 +119,12 @@ void add_view_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     cmd->add_option("--screenshot", args->screenshot, "PNG written after --frames, and by F12 / the panel button");
     cmd->add_flag("--no-ui", args->no_ui, "hide the control panel");
     cmd->add_option("--present-mode", args->present_mode, "fifo, mailbox or immediate")->capture_default_str();
+    cmd->add_option("--hdr", args->hdr,
+                    "HDR presentation where the surface offers it: off, auto, scrgb (extended sRGB linear) or hdr10 "
+                    "(PQ)")
+        ->capture_default_str();
+    cmd->add_option("--paper-white", args->common.display.paper_white, "HDR presentation: nits of display value 1.0")
+        ->capture_default_str();
     cmd->add_option("--test-resize", args->test_resize, "test hook: WxH@frame resizes the window")->group("");
     cmd->callback([args, &common, exit_code] {
         const Status st = run_view(*args, common);

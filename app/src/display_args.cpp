@@ -10,8 +10,8 @@ namespace himalaya::app {
 
 void add_display_options(CLI::App* cmd, DisplayArgs& args) {
     cmd->add_option("--tonemap", args.tonemap,
-                    "display transform: aces, aces-hill, agx, pbr-neutral, reinhard, none, ocio")
-        ->capture_default_str();
+                    "display transform: aces, aces-hill, agx, pbr-neutral, reinhard, none, ocio (default: aces; none "
+                    "with --output-transform pq)");
     cmd->add_option("--agx-look", args.agx_look, "AgX look: none or punchy")->capture_default_str();
     cmd->add_option("--reinhard-white", args.reinhard_white, "Reinhard: exposed value that maps to white")
         ->capture_default_str();
@@ -34,16 +34,40 @@ void add_display_options(CLI::App* cmd, DisplayArgs& args) {
         ->capture_default_str();
 }
 
+void add_output_options(CLI::App* cmd, DisplayArgs& args) {
+    cmd->add_option("--output-transform", args.output_transform,
+                    "srgb (8-bit PNG) or pq (16-bit PNG, HDR10: BT.2020 + SMPTE ST 2084)")
+        ->capture_default_str();
+    cmd->add_option("--paper-white", args.paper_white, "HDR output: nits of display value 1.0")->capture_default_str();
+}
+
 Result<passes::TonemapSettings> make_tonemap_settings(const DisplayArgs& args, float ev) {
     passes::TonemapSettings s;
-    const bool ocio = args.tonemap == "ocio" || !args.ocio_config.empty() || !args.ocio_display.empty() ||
+    if (args.output_transform != "srgb" && args.output_transform != "pq") {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "--output-transform must be 'srgb' or 'pq', not '" + args.output_transform + "'");
+    }
+    if (!std::isfinite(args.paper_white) || args.paper_white < 1.0f || args.paper_white > 10000.0f) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "--paper-white must lie in 1..10000 nits, not " + std::to_string(args.paper_white));
+    }
+    s.output = args.output_transform == "pq" ? passes::OutputTransform::kPq : passes::OutputTransform::kSrgb;
+    s.paper_white_nits = args.paper_white;
+    const std::string tonemap = !args.tonemap.empty()                      ? args.tonemap
+                                : s.output == passes::OutputTransform::kPq ? "none"
+                                                                           : "aces";
+    const bool ocio = tonemap == "ocio" || !args.ocio_config.empty() || !args.ocio_display.empty() ||
                       !args.ocio_view.empty() || !args.ocio_look.empty();
     if (ocio) {
-        if (args.tonemap != "ocio" && args.tonemap != "aces") {
+        if (!args.tonemap.empty() && args.tonemap != "ocio") {
             return make_error(
                 ErrorCode::kInvalidArgument,
                 "--ocio-* flags select the OpenColorIO transform; they cannot be combined with --tonemap " +
                     args.tonemap);
+        }
+        if (s.output != passes::OutputTransform::kSrgb) {
+            return make_error(ErrorCode::kInvalidArgument,
+                              "an OpenColorIO view encodes for its own display: use --output-transform srgb");
         }
 #ifdef HIMALAYA_HAS_OCIO
         passes::OcioDisplaySettings o{args.ocio_config, args.ocio_display, args.ocio_view, args.ocio_look,
@@ -56,7 +80,7 @@ Result<passes::TonemapSettings> make_tonemap_settings(const DisplayArgs& args, f
         return make_error(ErrorCode::kUnsupported, "this build has no OpenColorIO (libopencolorio-dev was missing)");
 #endif
     } else {
-        auto op = passes::parse_tonemap_operator(args.tonemap);
+        auto op = passes::parse_tonemap_operator(tonemap);
         if (!op) {
             return make_error(ErrorCode::kInvalidArgument,
                               "--tonemap: " + op.error().message.substr(0, op.error().message.size() - 1) + ", ocio)");

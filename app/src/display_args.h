@@ -13,7 +13,7 @@
 namespace himalaya::app {
 
 struct DisplayArgs {
-    std::string tonemap = "aces";
+    std::string tonemap;  // empty: aces (sRGB output) or none (PQ output)
     std::string agx_look = "none";
     float reinhard_white = 4.0f;
     bool no_dither = false;
@@ -26,9 +26,13 @@ struct DisplayArgs {
     std::string ocio_view;
     std::string ocio_look;
     uint32_t ocio_lut_size = 65;
+    std::string output_transform = "srgb";  // srgb (8-bit) or pq (PNG16 HDR10; render/tonemap)
+    float paper_white = 203.0f;             // nits of display value 1.0 for HDR outputs
 };
 
 void add_display_options(CLI::App* cmd, DisplayArgs& args);
+// --output-transform and --paper-white (render and tonemap: the commands that write files).
+void add_output_options(CLI::App* cmd, DisplayArgs& args);
 
 // One clear error per bad value (the unknown-name errors list the valid names). Dithering is on
 // unless --no-dither (it only ever applies to 8-bit targets). With --exposure auto, `ev` (--ev)

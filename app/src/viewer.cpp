@@ -30,6 +30,17 @@ namespace himalaya::app {
 
 namespace {
 
+// The output transform a swapchain color space needs.
+passes::OutputTransform output_transform_for(VkColorSpaceKHR space) {
+    if (space == VK_COLOR_SPACE_HDR10_ST2084_EXT) return passes::OutputTransform::kPq;
+    if (space == VK_COLOR_SPACE_EXTENDED_SRGB_LINEAR_EXT) return passes::OutputTransform::kScRgb;
+    return passes::OutputTransform::kSrgb;
+}
+
+}  // namespace
+
+namespace {
+
 glm::vec3 rotate_about(const glm::vec3& v, const glm::vec3& axis, float angle) {
     return glm::vec3(glm::rotate(glm::mat4(1.0f), angle, glm::normalize(axis)) * glm::vec4(v, 0.0f));
 }
@@ -263,7 +274,7 @@ Status Viewer::init(scene::Scene scene) {
     glfwGetFramebufferSize(window_.window, &fb_w, &fb_h);
     present_mode_ = options_.present_mode;
     window_extent_ = {uint32_t(std::max(fb_w, 1)), uint32_t(std::max(fb_h, 1))};
-    auto swapchain = rhi::Swapchain::create(ctx_, {window_.surface, window_extent_, present_mode_, 0});
+    auto swapchain = rhi::Swapchain::create(ctx_, {window_.surface, window_extent_, present_mode_, 0, options_.hdr});
     if (!swapchain) return swapchain.error();
     swapchain_ = std::move(*swapchain);
     if (swapchain_->present_mode() != present_mode_) {
@@ -274,9 +285,19 @@ Status Viewer::init(scene::Scene scene) {
     }
     image_states_.resize(swapchain_->image_count());
 
-    // A UNORM swapchain makes the tonemapping pass encode sRGB itself.
-    auto renderer = renderer::Renderer::create(ctx_, std::move(scene), swapchain_->format(), swapchain_->extent(),
-                                               options_.settings);
+    // A UNORM swapchain makes the tonemapping pass encode sRGB itself; an HDR color space (only
+    // when asked with --hdr and offered by the surface) selects the matching output transform.
+    renderer::RenderSettings settings = options_.settings;
+    settings.tonemap.output = output_transform_for(swapchain_->color_space());
+    if (options_.hdr != rhi::SwapchainHdr::kOff && settings.tonemap.output == passes::OutputTransform::kSrgb) {
+        set_message("the surface offers no HDR color space: presenting SDR", false);
+    }
+    if (settings.tonemap.output != passes::OutputTransform::kSrgb &&
+        settings.tonemap.op == passes::TonemapOperator::kLut) {
+        settings.tonemap.op = passes::TonemapOperator::kNone;  // an OCIO view encodes for an SDR display
+    }
+    auto renderer =
+        renderer::Renderer::create(ctx_, std::move(scene), swapchain_->format(), swapchain_->extent(), settings);
     if (!renderer) return renderer.error();
     renderer_ = std::move(*renderer);
     camera_ = renderer_->camera();
@@ -728,6 +749,9 @@ Status Viewer::render_frame() {
 // Renders one frame into an offscreen image of the swapchain's format (never with the panel) and
 // writes it as PNG. The window misses that one present.
 Status Viewer::save_screenshot(const std::filesystem::path& path) {
+    if (renderer_->settings().tonemap.output != passes::OutputTransform::kSrgb) {
+        return make_error(ErrorCode::kUnsupported, "screenshots need an SDR swapchain (start without --hdr)");
+    }
     const VkExtent2D extent = renderer_->extent();
     const VkFormat format = swapchain_->format();
     if (!shot_target_.valid() || shot_target_.extent().width != extent.width ||

@@ -9,6 +9,8 @@
 #include <himalaya/renderer/renderer.h>
 #include "cli_common.h"
 
+#include <himalaya/rhi/swapchain.h>
+
 #include <optional>
 #include <string>
 
@@ -21,6 +23,7 @@ struct ViewerOptions {
     uint32_t height = 720;
     bool ui = true;  // false: no panel (screenshots never contain it anyway)
     VkPresentModeKHR present_mode = VK_PRESENT_MODE_FIFO_KHR;
+    rhi::SwapchainHdr hdr = rhi::SwapchainHdr::kOff;  // HDR presentation where the surface offers it
     // Scripted runs: render this many frames, then save `screenshot` (if set) and exit; 0 = until
     // the renderer has finished (converged, final denoise shown). Unset: run until the window closes.
     std::optional<uint64_t> frames;

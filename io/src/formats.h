@@ -20,6 +20,9 @@ Status write_png_image(const std::filesystem::path& temp, const std::filesystem:
 // 8-bit rows of 1, 3 or 4 channels, `row_stride` bytes apart.
 Status write_png_bytes(const std::filesystem::path& temp, const std::filesystem::path& shown, uint32_t width,
                        uint32_t height, uint32_t channels, const uint8_t* data, size_t row_stride);
+// 16-bit RGB rows (host order), tagged HDR10 (cICP: BT.2020, PQ).
+Status write_png_rgb16_hdr10(const std::filesystem::path& temp, const std::filesystem::path& shown, uint32_t width,
+                             uint32_t height, const uint16_t* rgb);
 
 // exr.cpp
 Result<base::HostImage> read_exr(const std::filesystem::path& path);

@@ -88,6 +88,15 @@ Status write_image(const fs::path& path, const base::HostImage& image, const Wri
     return make_error(ErrorCode::kInternal, "unreachable");
 }
 
+Status write_png_rgb16_hdr10(const fs::path& path, uint32_t width, uint32_t height, const uint16_t* rgb) {
+    if (width == 0 || height == 0 || !rgb) {
+        return write_error(ErrorCode::kInvalidArgument, path,
+                           "no pixels (" + dims_text(width, height) + (rgb ? ")" : ", null data)"));
+    }
+    return base::write_file_atomically(
+        path, [&](const fs::path& temp) { return detail::write_png_rgb16_hdr10(temp, path, width, height, rgb); });
+}
+
 Status write_png_rgba8(const fs::path& path, uint32_t width, uint32_t height, const uint8_t* rgba, size_t row_stride) {
     if (width == 0 || height == 0 || !rgba) {
         return write_error(ErrorCode::kInvalidArgument, path,

@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <csetjmp>
 #include <cstdio>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -146,11 +147,23 @@ Result<base::HostImage> read_png(const fs::path& path) {
 }
 
 bool png_write_all(png_structp png, png_infop info, png_uint_32 width, png_uint_32 height, int color_type,
-                   png_bytepp rows) {
+                   png_bytepp rows, int bit_depth = 8, bool hdr10 = false) {
     if (setjmp(png_jmpbuf(png))) return false;
-    png_set_IHDR(png, info, width, height, 8, color_type, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
+    png_set_IHDR(png, info, width, height, bit_depth, color_type, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
                  PNG_FILTER_TYPE_DEFAULT);
-    png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
+    if (hdr10) {
+        // cICP (PNG 3rd edition): BT.2020 primaries (9), PQ transfer (16), RGB (0), full range (1).
+        static png_byte cicp_data[4] = {9, 16, 0, 1};
+        png_unknown_chunk chunk{};
+        std::memcpy(chunk.name, "cICP", 5);
+        chunk.data = cicp_data;
+        chunk.size = sizeof(cicp_data);
+        chunk.location = PNG_HAVE_IHDR;
+        png_set_keep_unknown_chunks(png, PNG_HANDLE_CHUNK_ALWAYS, reinterpret_cast<png_const_bytep>("cICP"), 1);
+        png_set_unknown_chunks(png, info, &chunk, 1);
+    } else {
+        png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
+    }
     png_write_info(png, info);
     png_write_image(png, rows);
     png_write_end(png, info);
@@ -181,6 +194,33 @@ Status write_png_bytes(const fs::path& temp, const fs::path& shown, uint32_t wid
         const int color_type =
             channels == 1 ? PNG_COLOR_TYPE_GRAY : (channels == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_RGBA);
         if (!png_write_all(guard.png, guard.info, width, height, color_type, rows.data())) {
+            const std::string what = context.write_errno ? errno_text(context.write_errno) : context.message.data();
+            return write_error(ErrorCode::kIoError, shown, what);
+        }
+    }
+    return close_written(std::move(*opened), shown);
+}
+
+Status write_png_rgb16_hdr10(const fs::path& temp, const fs::path& shown, uint32_t width, uint32_t height,
+                             const uint16_t* rgb) {
+    auto opened = open_for_write(temp, shown);
+    if (!opened) return opened.error();
+    PngContext context;
+    context.file = opened->get();
+    {
+        PngWriteGuard guard;
+        guard.png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &context, png_on_error, png_on_warning);
+        if (guard.png) guard.info = png_create_info_struct(guard.png);
+        if (!guard.png || !guard.info) return write_error(ErrorCode::kIoError, shown, "out of memory");
+        png_set_write_fn(guard.png, &context, png_write_to_file, png_flush_file);
+        std::vector<uint8_t> big_endian(size_t(width) * height * 6);
+        for (size_t i = 0; i < size_t(width) * height * 3; ++i) {
+            big_endian[2 * i] = uint8_t(rgb[i] >> 8);
+            big_endian[2 * i + 1] = uint8_t(rgb[i] & 0xff);
+        }
+        std::vector<png_bytep> rows(height);
+        for (uint32_t y = 0; y < height; ++y) rows[y] = big_endian.data() + size_t(y) * width * 6;
+        if (!png_write_all(guard.png, guard.info, width, height, PNG_COLOR_TYPE_RGB, rows.data(), 16, true)) {
             const std::string what = context.write_errno ? errno_text(context.write_errno) : context.message.data();
             return write_error(ErrorCode::kIoError, shown, what);
         }

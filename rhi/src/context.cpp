@@ -95,6 +95,10 @@ Result<InstanceSetup> make_instance(const ContextOptions& options, void* messeng
         }
         extensions.push_back(e.c_str());
     }
+    // Window hosts: lets surfaces list HDR color spaces (scRGB, HDR10); SwapchainOptions::hdr picks.
+    if (!options.instance_extensions.empty() && has_extension(available, VK_EXT_SWAPCHAIN_COLOR_SPACE_EXTENSION_NAME)) {
+        extensions.push_back(VK_EXT_SWAPCHAIN_COLOR_SPACE_EXTENSION_NAME);
+    }
     if (has_extension(available, VK_EXT_DEBUG_UTILS_EXTENSION_NAME)) {
         extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
         setup.debug_utils = true;

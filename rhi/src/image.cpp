@@ -13,8 +13,10 @@ uint32_t format_texel_size(VkFormat format) {
         case VK_FORMAT_R32_SFLOAT:
         case VK_FORMAT_R32_UINT:
         case VK_FORMAT_D32_SFLOAT:
+        case VK_FORMAT_A2B10G10R10_UNORM_PACK32:
             return 4;
         case VK_FORMAT_R16G16B16A16_SFLOAT:
+        case VK_FORMAT_R16G16B16A16_UNORM:
             return 8;
         case VK_FORMAT_R32G32B32A32_SFLOAT:
             return 16;

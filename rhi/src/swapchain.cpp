@@ -12,8 +12,7 @@ bool is_srgb_format(VkFormat format) {
            format == VK_FORMAT_A8B8G8R8_SRGB_PACK32;
 }
 
-// sRGB 8-bit formats first, then their UNORM twins (the shader then encodes sRGB), then anything.
-VkSurfaceFormatKHR choose_format(const std::vector<VkSurfaceFormatKHR>& formats) {
+VkSurfaceFormatKHR choose_sdr_format(const std::vector<VkSurfaceFormatKHR>& formats) {
     const VkFormat preferred[] = {VK_FORMAT_B8G8R8A8_SRGB, VK_FORMAT_R8G8B8A8_SRGB, VK_FORMAT_B8G8R8A8_UNORM,
                                   VK_FORMAT_R8G8B8A8_UNORM};
     for (VkFormat want : preferred) {
@@ -25,6 +24,23 @@ VkSurfaceFormatKHR choose_format(const std::vector<VkSurfaceFormatKHR>& formats)
 }
 
 }  // namespace
+
+VkSurfaceFormatKHR choose_surface_format(const std::vector<VkSurfaceFormatKHR>& formats, SwapchainHdr hdr) {
+    const auto find = [&](VkColorSpaceKHR space, std::initializer_list<VkFormat> wanted) -> const VkSurfaceFormatKHR* {
+        for (VkFormat w : wanted) {
+            for (const auto& f : formats) {
+                if (f.colorSpace == space && f.format == w) return &f;
+            }
+        }
+        return nullptr;
+    };
+    const VkSurfaceFormatKHR* hdr10 =
+        find(VK_COLOR_SPACE_HDR10_ST2084_EXT, {VK_FORMAT_A2B10G10R10_UNORM_PACK32, VK_FORMAT_R16G16B16A16_UNORM});
+    const VkSurfaceFormatKHR* scrgb = find(VK_COLOR_SPACE_EXTENDED_SRGB_LINEAR_EXT, {VK_FORMAT_R16G16B16A16_SFLOAT});
+    if ((hdr == SwapchainHdr::kHdr10 || hdr == SwapchainHdr::kAuto) && hdr10) return *hdr10;
+    if ((hdr == SwapchainHdr::kScRgb || hdr == SwapchainHdr::kAuto) && scrgb) return *scrgb;
+    return choose_sdr_format(formats);
+}
 
 const char* present_mode_name(VkPresentModeKHR mode) {
     switch (mode) {
@@ -60,7 +76,7 @@ Result<std::unique_ptr<Swapchain>> Swapchain::create(Context& ctx, const Swapcha
     std::vector<VkSurfaceFormatKHR> formats(count);
     HIMALAYA_VK(vkGetPhysicalDeviceSurfaceFormatsKHR(ctx.physical_device(), options.surface, &count, formats.data()));
     if (formats.empty()) return make_error(ErrorCode::kUnsupported, "the window surface reports no formats");
-    const VkSurfaceFormatKHR chosen = choose_format(formats);
+    const VkSurfaceFormatKHR chosen = choose_surface_format(formats, options.hdr);
     s->format_ = chosen.format;
     s->color_space_ = chosen.colorSpace;
 

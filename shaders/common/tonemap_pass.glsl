@@ -25,6 +25,11 @@
 layout(constant_id = 1) const uint kOperator = TONEMAP_ACES;
 // Automatic exposure: the exposure comes from exposure_adapt.comp's buffer instead of the GlobalUBO.
 layout(constant_id = 2) const bool kAutoExposure = false;
+// Values of passes::OutputTransform.
+#define OUTPUT_SRGB 0u
+#define OUTPUT_PQ 1u
+#define OUTPUT_SCRGB 2u
+layout(constant_id = 3) const uint kOutput = OUTPUT_SRGB;
 layout(set = 3, binding = 1, std140) uniform AutoExposure { ExposureState state; } auto_exposure;
 // TONEMAP_LUT: the baked display transform (display_lut.h), an N x N*N atlas read with texelFetch.
 layout(set = 3, binding = 2) uniform sampler2D display_lut;
@@ -41,6 +46,7 @@ layout(push_constant) uniform TonemapParams {
     uint dither_seed;        // 12: varies the noise between frames
     float lut_min_ev;        // 16: TONEMAP_LUT shaper range, EV around 0.18
     float lut_range_ev;      // 20
+    float paper_white_nits;  // 24: HDR outputs
 } params;
 
 vec3 srgb_decode(vec3 encoded) {
@@ -65,7 +71,25 @@ vec3 tonemap_display(vec3 hdr, float exposure, uint debug_mode) {
     if (kOperator == TONEMAP_LUT) {
         return srgb_decode(clamp(apply_display_lut(display_lut, x, params.lut_min_ev, params.lut_range_ev), 0.0, 1.0));
     }
-    return clamp(x, 0.0, 1.0);  // TONEMAP_NONE
+    // TONEMAP_NONE: clipped for SDR, kept up to 10000 nits for HDR outputs.
+    return kOutput == OUTPUT_SRGB ? clamp(x, 0.0, 1.0) : min(x, vec3(10000.0 / params.paper_white_nits));
+}
+
+// SMPTE ST 2084 (PQ) code values of luminances in nits.
+vec3 pq_encode(vec3 nits) {
+    const float m1 = 2610.0 / 16384.0, m2 = 2523.0 / 4096.0 * 128.0;
+    const float c1 = 3424.0 / 4096.0, c2 = 2413.0 / 4096.0 * 32.0, c3 = 2392.0 / 4096.0 * 32.0;
+    vec3 y = pow(clamp(nits / 10000.0, 0.0, 1.0), vec3(m1));
+    return pow((c1 + c2 * y) / (1.0 + c3 * y), vec3(m2));
+}
+
+// HDR outputs: PQ code values (BT.2020) or scRGB linear values (1.0 = 80 nits) of a display value.
+vec3 tonemap_hdr_output(vec3 display) {
+    if (kOutput == OUTPUT_SCRGB) return display * (params.paper_white_nits / 80.0);
+    // Linear BT.709 -> BT.2020 (ITU-R BT.2087), columns.
+    const mat3 to2020 = mat3(vec3(0.627404, 0.069097, 0.016391), vec3(0.329283, 0.919540, 0.088013),
+                             vec3(0.043313, 0.011362, 0.895595));
+    return pq_encode(max(to2020 * display, vec3(0.0)) * params.paper_white_nits);
 }
 
 // Wellons' lowbias32 integer hash.

@@ -270,6 +270,44 @@ TEST(Cli, TonemapAutoExposureMatchesTheReference) {
     }
 }
 
+TEST(Cli, TonemapPqWritesHdr10Png16) {
+    const fs::path dir = output_dir();
+    himalaya::base::HostImage hdr(16, 4, 3);
+    const float values[] = {0.0f, 0.01f, 0.18f, 1.0f, 4.0f, 20.0f, 100.0f, 1e4f};
+    for (size_t i = 0; i < hdr.pixels.size(); ++i) hdr.pixels[i] = values[i % 8] * (0.5f + 0.25f * float(i % 3));
+    ASSERT_TRUE(himalaya::io::write_image(dir / "in.exr", hdr));
+    const fs::path out = dir / "pq.png";
+    const CommandResult r = run_himalaya("tonemap " + (dir / "in.exr").string() +
+                                         " --output-transform pq --paper-white 100 -o " + out.string());
+    ASSERT_EQ(r.code, 0) << r.output;
+    std::ifstream file(out, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(bytes[24], 16) << "bit depth";
+    const size_t cicp = bytes.find("cICP");
+    ASSERT_NE(cicp, std::string::npos);
+    EXPECT_EQ(bytes.substr(cicp + 4, 4), std::string("\x09\x10\x00\x01", 4));  // BT.2020, PQ, RGB, full
+    auto png = himalaya::io::read_image(out);
+    ASSERT_TRUE(png);
+    himalaya::passes::TonemapSettings s;
+    s.op = himalaya::passes::TonemapOperator::kNone;  // the default with --output-transform pq
+    s.output = himalaya::passes::OutputTransform::kPq;
+    s.paper_white_nits = 100.0f;
+    for (uint32_t y = 0; y < hdr.height; ++y) {
+        for (uint32_t x = 0; x < hdr.width; ++x) {
+            const auto want =
+                himalaya::passes::tonemap_hdr_reference({hdr.at(x, y, 0), hdr.at(x, y, 1), hdr.at(x, y, 2)}, 1.0, s);
+            const double w[3] = {want.r, want.g, want.b};
+            for (uint32_t c = 0; c < 3; ++c) EXPECT_NEAR(png->at(x, y, c), w[c], 4.0 / 65535.0) << x << "," << c;
+        }
+    }
+    expect_bad_input(run_himalaya("tonemap " + (dir / "in.exr").string() + " --output-transform hlg -o " +
+                                  (dir / "bad.png").string()),
+                     "--output-transform", dir / "bad.png");
+    expect_bad_input(run_himalaya("tonemap " + (dir / "in.exr").string() +
+                                  " --output-transform pq --paper-white 0 -o " + (dir / "bad.png").string()),
+                     "--paper-white", dir / "bad.png");
+}
+
 TEST(Cli, RenderDisplayFlagsMatchTheHdrOutput) {
     // The PNG of `render` is the display transform of the HDR image it would write as EXR.
     const fs::path dir = output_dir();

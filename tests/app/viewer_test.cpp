@@ -172,10 +172,27 @@ TEST_F(ViewerTest, OtherToneMapperMatchesRender) {
     expect_matches_render(shot, common, 96, 80, 1e-3, dir);
 }
 
+TEST_F(ViewerTest, HdrRequestFallsBackToSdrOnLavapipe) {
+    // lavapipe's surfaces offer no HDR color space: --hdr auto presents SDR, validation clean, and
+    // the screenshot matches render.
+    const auto dir = output_dir();
+    const std::filesystem::path shot = dir / "view_hdr.png";
+    const std::string common = "--scene cornell --mode raster";
+    std::string out;
+    ASSERT_EQ(
+        run_view(common + " --hdr auto --width 64 --height 48 --frames 2 --screenshot '" + shot.string() + "'", &out),
+        0)
+        << out;
+    EXPECT_EQ(out.find("validation"), std::string::npos) << out;
+    expect_matches_render(shot, common, 64, 48, 1e-3, dir);
+}
+
 TEST_F(ViewerTest, BadArgumentsFailBeforeOpeningAWindow) {
     std::string out;
     EXPECT_EQ(run_view("--tonemap bogus --frames 1", &out), 2) << out;
     EXPECT_NE(out.find("aces, aces-hill, agx, pbr-neutral, reinhard, none"), std::string::npos) << out;
+    EXPECT_EQ(run_view("--hdr bright --frames 1", &out), 2) << out;
+    EXPECT_NE(out.find("--hdr"), std::string::npos) << out;
     EXPECT_EQ(run_view("--present-mode sometimes --frames 1", &out), 2) << out;
     EXPECT_NE(out.find("--present-mode"), std::string::npos) << out;
     EXPECT_EQ(run_view("--screenshot shot.jpg --frames 1", &out), 2) << out;

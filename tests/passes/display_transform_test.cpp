@@ -379,3 +379,57 @@ TEST_F(DisplayTransformTest, DitheringRemovesBandsFromASmoothGradient) {
         }
     }
 }
+
+TEST_F(DisplayTransformTest, HdrOutputsMatchTheirReferences) {
+    // PQ (HDR10) into R16G16B16A16_UNORM and scRGB into R16G16B16A16_SFLOAT, graphics path.
+    const HostImage src = special_values_image();
+    for (const passes::OutputTransform output : {passes::OutputTransform::kPq, passes::OutputTransform::kScRgb}) {
+        for (const TonemapOperator op : {TonemapOperator::kNone, TonemapOperator::kAgx, TonemapOperator::kAces}) {
+            TonemapSettings s = make(op);
+            s.output = output;
+            s.paper_white_nits = 250.0f;
+            s.dither = true;  // never applied to HDR outputs
+            const passes::OffscreenTonemapTarget target = passes::preferred_offscreen_target(ctx(), output);
+            ASSERT_EQ(target.path, passes::TonemapPath::kGraphics);
+            const std::vector<uint8_t> out =
+                run(src, VK_FORMAT_R32G32B32A32_SFLOAT, target.format, target.path, s, 2.0f);
+            ASSERT_EQ(out.size(), src.pixel_count() * 8);
+            auto decoded = graph::unpack_texels(reinterpret_cast<const std::byte*>(out.data()), src.width, src.height,
+                                                target.format);
+            std::vector<double> got(src.pixel_count() * 4);
+            if (output == passes::OutputTransform::kPq) {
+                for (size_t i = 0; i < got.size(); ++i) {
+                    got[i] = double(reinterpret_cast<const uint16_t*>(out.data())[i]) / 65535.0;
+                }
+            } else {
+                ASSERT_TRUE(decoded) << decoded.error().message;
+                for (size_t i = 0; i < got.size(); ++i) got[i] = decoded->pixels[i];
+            }
+            for (size_t i = 0; i < src.pixel_count(); ++i) {
+                const Rgb want = passes::tonemap_hdr_reference(
+                    {src.pixels[i * 4], src.pixels[i * 4 + 1], src.pixels[i * 4 + 2]}, 2.0, s);
+                const double w[3] = {want.r, want.g, want.b};
+                for (int c = 0; c < 3; ++c) {
+                    const double tol =
+                        output == passes::OutputTransform::kPq ? 4.0 / 65535.0 : 2e-3 * std::max(1.0, w[c]);
+                    ASSERT_NEAR(got[i * 4 + c], w[c], tol) << describe(s) << " output " << int(output) << " pixel " << i
+                                                           << " channel " << c << " input " << src.pixels[i * 4 + c];
+                }
+            }
+        }
+    }
+    // PQ reference points: 0 nits -> 0, 100 nits -> 0.508, 10000 nits -> 1 (SMPTE ST 2084 tables).
+    EXPECT_NEAR(passes::pq_encode_reference(0.0), 7.3e-7, 1e-6);
+    EXPECT_NEAR(passes::pq_encode_reference(100.0), 0.5081, 1e-3);
+    EXPECT_NEAR(passes::pq_encode_reference(10000.0), 1.0, 1e-9);
+    // The compute path and LUT transforms refuse HDR outputs.
+    auto resources = graph::FrameResources::create(ctx());
+    ASSERT_TRUE(resources);
+    TonemapSettings pq = make(TonemapOperator::kNone);
+    pq.output = passes::OutputTransform::kPq;
+    EXPECT_FALSE(passes::TonemappingPass::create(ctx(), **resources, VK_FORMAT_R8G8B8A8_UNORM,
+                                                 passes::TonemapPath::kCompute, pq));
+    pq.op = TonemapOperator::kLut;
+    pq.lut = std::make_shared<const passes::DisplayLut>(passes::make_shaper_display_lut(4));
+    EXPECT_FALSE(passes::validate(pq));
+}

@@ -87,6 +87,19 @@ Status validate(const TonemapSettings& settings) {
         !(ae.min_exposure_ev <= ae.max_exposure_ev)) {
         return make_error(ErrorCode::kInvalidArgument, "automatic exposure ranges must be finite and ordered");
     }
+    if (settings.output != OutputTransform::kSrgb && settings.output != OutputTransform::kPq &&
+        settings.output != OutputTransform::kScRgb) {
+        return make_error(ErrorCode::kInvalidArgument, "unknown output transform value");
+    }
+    if (!std::isfinite(settings.paper_white_nits) || settings.paper_white_nits < 1.0f ||
+        settings.paper_white_nits > 10000.0f) {
+        return make_error(ErrorCode::kInvalidArgument, "the paper white must lie in 1..10000 nits, not " +
+                                                           std::to_string(settings.paper_white_nits));
+    }
+    if (settings.op == TonemapOperator::kLut && settings.output != OutputTransform::kSrgb) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "an OpenColorIO/LUT transform already encodes for its display: use the sRGB output");
+    }
     if (settings.op == TonemapOperator::kLut) {
         const DisplayLut* lut = settings.lut.get();
         if (!lut || lut->size < 2 || lut->size > 128 ||
@@ -241,6 +254,34 @@ double auto_exposure_reference(std::span<const float> luminances, const AutoExpo
     }
     return std::exp2(std::clamp(std::log2(0.18) - key_log2 + settings.compensation_ev, double(settings.min_exposure_ev),
                                 double(settings.max_exposure_ev)));
+}
+
+double pq_encode_reference(double nits) {
+    constexpr double m1 = 2610.0 / 16384.0, m2 = 2523.0 / 4096.0 * 128.0;
+    constexpr double c1 = 3424.0 / 4096.0, c2 = 2413.0 / 4096.0 * 32.0, c3 = 2392.0 / 4096.0 * 32.0;
+    const double y = std::pow(std::clamp(nits / 10000.0, 0.0, 1.0), m1);
+    return std::pow((c1 + c2 * y) / (1.0 + c3 * y), m2);
+}
+
+Rgb rec709_to_rec2020(Rgb c) {
+    return {0.627404 * c.r + 0.329283 * c.g + 0.043313 * c.b, 0.069097 * c.r + 0.919540 * c.g + 0.011362 * c.b,
+            0.016391 * c.r + 0.088013 * c.g + 0.895595 * c.b};
+}
+
+Rgb tonemap_hdr_reference(Rgb hdr, double exposure, const TonemapSettings& settings) {
+    Rgb display;
+    if (settings.op == TonemapOperator::kNone) {
+        const double limit = 10000.0 / settings.paper_white_nits;
+        display = each(hdr, [&](double v) {
+            return std::min(tonemap_sanitize_reference(tonemap_sanitize_reference(v, INFINITY) * exposure, 65504.0),
+                            limit);
+        });
+    } else {
+        display = tonemap_reference(hdr, exposure, settings);
+    }
+    const double white = settings.paper_white_nits;
+    if (settings.output == OutputTransform::kScRgb) return each(display, [&](double v) { return v * white / 80.0; });
+    return each(rec709_to_rec2020(display), [&](double v) { return pq_encode_reference(v * white); });
 }
 
 uint8_t srgb8_reference(double display_linear) {

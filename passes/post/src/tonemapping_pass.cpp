@@ -60,6 +60,12 @@ OffscreenTonemapTarget preferred_offscreen_target(const rhi::Context& ctx) {
     return {TonemapPath::kGraphics, VK_FORMAT_R8G8B8A8_SRGB};
 }
 
+OffscreenTonemapTarget preferred_offscreen_target(const rhi::Context& ctx, OutputTransform output) {
+    if (output == OutputTransform::kPq) return {TonemapPath::kGraphics, VK_FORMAT_R16G16B16A16_UNORM};
+    if (output == OutputTransform::kScRgb) return {TonemapPath::kGraphics, VK_FORMAT_R16G16B16A16_SFLOAT};
+    return preferred_offscreen_target(ctx);
+}
+
 Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& ctx, graph::FrameResources& resources,
                                                                  VkFormat target_format, TonemapPath path,
                                                                  const TonemapSettings& settings) {
@@ -105,7 +111,7 @@ Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& c
         rhi::write_uniform_buffer(ctx, *set, 1, pass->exposure_.handle(), 0, kExposureStateBytes);
     }
     HIMALAYA_TRY(pass->upload_lut(settings.lut));
-    auto pipeline = pass->build(target_format, settings.op, settings.auto_exposure.enabled);
+    auto pipeline = pass->build(target_format, settings);
     if (!pipeline) return pipeline.error();
     pass->pipelines_[pipeline_index(settings)] = std::move(*pipeline);
     pass->format_ = target_format;
@@ -190,10 +196,14 @@ VkImageUsageFlags TonemappingPass::target_usage() const {
     return path_ == TonemapPath::kCompute ? VK_IMAGE_USAGE_STORAGE_BIT : VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT;
 }
 
-Result<rhi::Pipeline> TonemappingPass::build(VkFormat format, TonemapOperator op, bool auto_exposure) {
+Result<rhi::Pipeline> TonemappingPass::build(VkFormat format, const TonemapSettings& settings) {
+    if (path_ == TonemapPath::kCompute && settings.output != OutputTransform::kSrgb) {
+        return make_error(ErrorCode::kUnsupported, "HDR output transforms need the graphics tonemapping path");
+    }
     ++pipeline_builds_;
-    const uint32_t op_value = uint32_t(op);
-    const uint32_t ae_value = auto_exposure ? 1u : 0u;
+    const uint32_t op_value = uint32_t(settings.op);
+    const uint32_t ae_value = settings.auto_exposure.enabled ? 1u : 0u;
+    const uint32_t output_value = uint32_t(settings.output);
     if (path_ == TonemapPath::kCompute) {
         rhi::ComputePipelineDesc desc;
         desc.shader.spirv = shaders_post::find("tonemapping.comp");
@@ -210,6 +220,7 @@ Result<rhi::Pipeline> TonemappingPass::build(VkFormat format, TonemapOperator op
     desc.fragment.constants = {{0, tonemapping_needs_shader_srgb(format) ? 1u : 0u},
                                {1, op_value},
                                {2, ae_value},
+                               {3, output_value},
                                {100, resources_->layouts().texture_array_size}};
     const auto layouts = resources_->layouts().handles();
     desc.set_layouts = {layouts[0], layouts[1], layouts[2], target_layout_.handle()};
@@ -223,7 +234,7 @@ Status TonemappingPass::set_settings(const TonemapSettings& settings) {
     HIMALAYA_TRY(validate(settings));
     rhi::Pipeline& slot = pipelines_[pipeline_index(settings)];
     if (!slot.valid()) {
-        auto pipeline = build(format_, settings.op, settings.auto_exposure.enabled);
+        auto pipeline = build(format_, settings);
         if (!pipeline) return pipeline.error();
         slot = std::move(*pipeline);
     }
@@ -239,6 +250,8 @@ TonemappingPass::PushConstants TonemappingPass::push_constants() const {
     push.agx_look = uint32_t(settings_.agx_look);
     push.dither_amplitude = settings_.dither && tonemapping_target_is_8bit(format_) ? 1.0f / 255.0f : 0.0f;
     push.dither_seed = settings_.dither_seed;
+    push.paper_white_nits = settings_.paper_white_nits;
+    if (settings_.output != OutputTransform::kSrgb) push.dither_amplitude = 0.0f;
     if (lut_) {
         push.lut_min_ev = lut_->shaper_min_ev;
         push.lut_range_ev = lut_->shaper_max_ev - lut_->shaper_min_ev;
@@ -251,7 +264,7 @@ Status TonemappingPass::set_target_format(VkFormat format) {
     if (path_ == TonemapPath::kCompute) {
         return make_error(ErrorCode::kUnsupported, "the compute tonemapping path writes R8G8B8A8_UNORM only");
     }
-    auto pipeline = build(format, settings_.op, settings_.auto_exposure.enabled);
+    auto pipeline = build(format, settings_);
     if (!pipeline) return pipeline.error();
     // The old pipelines are destroyed once the GPU is done with them; the other operators' are
     // rebuilt for the new format when next selected.

@@ -49,6 +49,10 @@ Status write_image(const std::filesystem::path& path, const base::HostImage& ima
 Status write_png_rgba8(const std::filesystem::path& path, uint32_t width, uint32_t height, const uint8_t* rgba,
                        size_t row_stride);
 
+// Writes 16-bit RGB code values (width*height*3, row 0 at the top) to a PNG16 tagged HDR10: a cICP
+// chunk for BT.2020 primaries and the PQ (SMPTE ST 2084) transfer, no sRGB chunk.
+Status write_png_rgb16_hdr10(const std::filesystem::path& path, uint32_t width, uint32_t height, const uint16_t* rgb);
+
 // One layer of an EXR file: channels sharing the name before their last '.'. The unnamed layer
 // (channels "R", "G", ...) has an empty name. In a multi-part file a channel's full name is the
 // part's name, '.', and its channel name (unless the latter already starts with the part's name).

@@ -13,12 +13,24 @@
 
 namespace himalaya::rhi {
 
+// HDR presentation. kAuto takes HDR10 (A2B10G10R10 + VK_COLOR_SPACE_HDR10_ST2084_EXT), else scRGB
+// (R16G16B16A16_SFLOAT + VK_COLOR_SPACE_EXTENDED_SRGB_LINEAR_EXT); any mode falls back to the SDR
+// choice when the surface does not offer it (VK_EXT_swapchain_colorspace, which Context enables
+// when present, is what makes surfaces list these color spaces).
+enum class SwapchainHdr { kOff, kScRgb, kHdr10, kAuto };
+
+// The surface format a swapchain takes: HDR as asked and offered, else sRGB 8-bit formats first,
+// then their UNORM twins (the shader then encodes sRGB), then the first one listed.
+[[nodiscard]] VkSurfaceFormatKHR choose_surface_format(const std::vector<VkSurfaceFormatKHR>& formats,
+                                                       SwapchainHdr hdr);
+
 struct SwapchainOptions {
     VkSurfaceKHR surface = VK_NULL_HANDLE;  // not destroyed by the Swapchain
     VkExtent2D extent{};                    // wanted size; the surface's current extent wins when it has one
     VkPresentModeKHR present_mode = VK_PRESENT_MODE_FIFO_KHR;  // falls back to FIFO when unsupported
     // Usage of the images besides COLOR_ATTACHMENT (TRANSFER_SRC is added only when supported).
     VkImageUsageFlags extra_usage = 0;
+    SwapchainHdr hdr = SwapchainHdr::kOff;
 };
 
 // One image acquired for this frame.

@@ -61,6 +61,13 @@ struct AutoExposureSettings {
     bool operator==(const AutoExposureSettings&) const = default;
 };
 
+// What the pass writes. kSrgb: display values sRGB-encoded (or linear into an sRGB target);
+// kPq: HDR10, BT.2020 primaries and the SMPTE ST 2084 curve, 1.0 of the operator's output at
+// `paper_white_nits` (into a UNORM target: R16G16B16A16 stills, A2B10G10R10 swapchains); kScRgb:
+// linear BT.709 with 1.0 = 80 nits (VK_COLOR_SPACE_EXTENDED_SRGB_LINEAR_EXT, float targets).
+// With an HDR output, kNone keeps values above 1 (up to 10000 nits) instead of clipping them.
+enum class OutputTransform : uint32_t { kSrgb = 0, kPq = 1, kScRgb = 2 };
+
 // What the pass does after exposure. The defaults are the seed's behaviour (ACES, no dithering),
 // so hosts get bit-identical output until they opt in; the `himalaya` tool turns dithering on.
 struct TonemapSettings {
@@ -72,6 +79,8 @@ struct TonemapSettings {
     bool dither = false;
     uint32_t dither_seed = 0;  // noise pattern (a host may vary it per frame for temporal dithering)
     AutoExposureSettings auto_exposure;
+    OutputTransform output = OutputTransform::kSrgb;
+    float paper_white_nits = 203.0f;  // HDR outputs: nits of display value 1.0 (ITU-R BT.2408: 203)
     // kLut: the baked transform (required then). Compared by pointer: a new LUT is a new pointer.
     std::shared_ptr<const DisplayLut> lut;
     bool operator==(const TonemapSettings&) const = default;
@@ -103,6 +112,13 @@ struct Rgb {
 // The exposure the histogram measures for these luminances with instant adaptation (same bins as
 // shaders/common/exposure.glsl; NaN skipped, black and values below 2^min_log2 not counted).
 [[nodiscard]] double auto_exposure_reference(std::span<const float> luminances, const AutoExposureSettings& settings);
+
+// SMPTE ST 2084 (PQ) code value in [0, 1] of a luminance in nits (clamped to [0, 10000]).
+[[nodiscard]] double pq_encode_reference(double nits);
+// Linear BT.709 -> linear BT.2020 (ITU-R BT.2087).
+[[nodiscard]] Rgb rec709_to_rec2020(Rgb c);
+// The whole pass for an HDR output transform (kPq: code values, kScRgb: linear values).
+[[nodiscard]] Rgb tonemap_hdr_reference(Rgb hdr, double exposure, const TonemapSettings& settings);
 
 // 8-bit sRGB code of a display value (base::srgb_encode, rounded to nearest).
 [[nodiscard]] uint8_t srgb8_reference(double display_linear);

@@ -34,7 +34,8 @@ namespace himalaya::passes {
 [[nodiscard]] bool tonemapping_target_is_8bit(VkFormat target_format);
 
 // Graphics: a fullscreen triangle into a color attachment (swapchains, any format).
-// Compute: a compute dispatch into an R8G8B8A8_UNORM storage image, sRGB-encoded in the shader;
+// Compute: a compute dispatch into an R8G8B8A8_UNORM storage image, sRGB-encoded in the shader (SDR
+// output only; HDR outputs use the graphics path into a UNORM16/10-bit or float target);
 // for headless targets on GPUs whose fragment path is narrow (bench tonemap compares both).
 enum class TonemapPath { kGraphics, kCompute };
 
@@ -45,6 +46,9 @@ struct OffscreenTonemapTarget {
     VkFormat format = VK_FORMAT_R8G8B8A8_SRGB;
 };
 [[nodiscard]] OffscreenTonemapTarget preferred_offscreen_target(const rhi::Context& ctx);
+// For an output transform: the above for kSrgb; the graphics path into R16G16B16A16_UNORM (PQ code
+// values, PNG16 stills) for kPq and into R16G16B16A16_SFLOAT for kScRgb.
+[[nodiscard]] OffscreenTonemapTarget preferred_offscreen_target(const rhi::Context& ctx, OutputTransform output);
 
 class TonemappingPass {
 public:
@@ -114,16 +118,18 @@ private:
         uint32_t dither_seed = 0;
         float lut_min_ev = -12.5f;
         float lut_range_ev = 25.0f;
+        float paper_white_nits = 203.0f;
+        float pad = 0.0f;
     };
     [[nodiscard]] Status create_auto_exposure();
     // Uploads `lut` (or, null, a 2^3 placeholder) into lut_image_; frames bind it as they are recorded.
     [[nodiscard]] Status upload_lut(std::shared_ptr<const DisplayLut> lut);
     // Points this slot's Set 3 binding 2 at lut_image_ if it changed.
     void bind_lut(uint32_t slot) const;
-    [[nodiscard]] Result<rhi::Pipeline> build(VkFormat format, TonemapOperator op, bool auto_exposure);
+    [[nodiscard]] Result<rhi::Pipeline> build(VkFormat format, const TonemapSettings& settings);
     [[nodiscard]] PushConstants push_constants() const;
     [[nodiscard]] static size_t pipeline_index(const TonemapSettings& s) {
-        return size_t(s.op) * 2 + (s.auto_exposure.enabled ? 1 : 0);
+        return (size_t(s.op) * 2 + (s.auto_exposure.enabled ? 1 : 0)) * 3 + size_t(s.output);
     }
     [[nodiscard]] const rhi::Pipeline& current() const { return pipelines_[pipeline_index(settings_)]; }
     // Adds the histogram and adaptation passes; returns the exposure buffer for the tonemapping pass.
@@ -138,7 +144,7 @@ private:
     VkFormat format_ = VK_FORMAT_UNDEFINED;
     TonemapPath path_ = TonemapPath::kGraphics;
     TonemapSettings settings_;
-    std::array<rhi::Pipeline, (kTonemapOperators.size() + 1) * 2> pipelines_;  // by pipeline_index, for format_
+    std::array<rhi::Pipeline, (kTonemapOperators.size() + 1) * 2 * 3> pipelines_;  // by pipeline_index, for format_
     uint64_t pipeline_builds_ = 0;
     // Set 3, one per frame in flight: binding 0 the compute path's storage target (rewritten on
     // change), binding 1 the exposure state.
