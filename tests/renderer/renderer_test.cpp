@@ -205,3 +205,41 @@ TEST_F(RendererTest, RasterModeShowsTheForwardHdr) {
     ASSERT_TRUE(hdr) << hdr.error().message;
     EXPECT_EQ(hdr->width, 24u);
 }
+
+TEST_F(RendererTest, DisplayTransformChangesNeverResetAccumulation) {
+    // Operator, look, dithering and automatic exposure change per frame while frames are in flight
+    // into a real target: accumulation goes on, validation stays clean (GpuTest).
+    auto r = make(base_settings(0, false));
+    ASSERT_TRUE(r);
+    auto target =
+        rhi::Image::create(ctx(), {24, 24, VK_FORMAT_R8G8B8A8_SRGB, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT, "t"});
+    ASSERT_TRUE(target);
+    graph::ResourceState state;
+    renderer::FrameHooks hooks;
+    hooks.target = [&](graph::RenderGraph& graph) -> std::optional<graph::ImageId> {
+        return graph.import_image("target", {target->handle(), target->view(), target->format(), {24, 24}}, state,
+                                  {false, std::nullopt});
+    };
+    for (uint32_t i = 0; i < 8; ++i) {
+        renderer::RenderSettings s = r->settings();
+        s.tonemap.op = passes::kTonemapOperators[i % passes::kTonemapOperators.size()];
+        s.tonemap.agx_look = i % 2 ? passes::AgxLook::kPunchy : passes::AgxLook::kNone;
+        s.tonemap.dither = i % 3 == 0;
+        s.tonemap.auto_exposure.enabled = i >= 4;
+        s.ev = float(i % 3) - 1.0f;
+        r->set_settings(s);
+        EXPECT_EQ(r->settings().tonemap.op, s.tonemap.op);
+        auto value = loop_->run(*r, hooks);
+        ASSERT_TRUE(value) << value.error().message;
+        EXPECT_EQ(r->stats().generation, 1u);
+        EXPECT_EQ(r->stats().sample_count, i + 1);
+    }
+    ASSERT_TRUE(ctx().wait_idle());
+    // Invalid settings are refused by the pass; the renderer keeps the previous display transform.
+    renderer::RenderSettings bad = r->settings();
+    const passes::TonemapSettings before = bad.tonemap;
+    bad.tonemap.op = passes::TonemapOperator::kReinhard;
+    bad.tonemap.reinhard_white = -1.0f;
+    r->set_settings(bad);
+    EXPECT_EQ(r->settings().tonemap.op, before.op);
+}
