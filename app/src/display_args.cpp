@@ -77,7 +77,8 @@ Result<passes::TonemapSettings> make_tonemap_settings(const DisplayArgs& args, f
         s.op = passes::TonemapOperator::kLut;
         s.lut = std::make_shared<const passes::DisplayLut>(std::move(*lut));
 #else
-        return make_error(ErrorCode::kUnsupported, "this build has no OpenColorIO (libopencolorio-dev was missing)");
+        return make_error(ErrorCode::kInvalidArgument,
+                          "this build has no OpenColorIO (libopencolorio-dev was missing)");
 #endif
     } else {
         auto op = passes::parse_tonemap_operator(tonemap);
