@@ -22,6 +22,7 @@ void add_render_options(CLI::App* cmd, RenderArgs& args, const char* spp_help) {
     cmd->add_option("--denoise", args.denoise, "on or off (path tracing)")->capture_default_str();
     cmd->add_option("--denoiser", args.denoiser, "atrous, unet or oidn")->capture_default_str();
     cmd->add_option("--weights", args.weights, "UNet weights (.tza file or folder; default HIMALAYA_WEIGHTS)");
+    add_display_options(cmd, args.display);
     add_environment_options(cmd, args.env);
     add_describe_option(cmd, args.describe);
 }
@@ -89,7 +90,10 @@ Result<renderer::RenderSettings> make_render_settings(const RenderArgs& args) {
         return make_error(ErrorCode::kInvalidArgument, "size " + std::to_string(args.width) + "x" +
                                                            std::to_string(args.height) + " is out of range (1..16384)");
     }
+    auto tonemap = make_tonemap_settings(args.display, args.ev);
+    if (!tonemap) return tonemap.error();
     renderer::RenderSettings s;
+    s.tonemap = *tonemap;
     s.mode = args.mode == "pt" ? renderer::RenderMode::kPathTracing : renderer::RenderMode::kRaster;
     s.ev = args.ev;
     s.debug_render_mode = args.debug_mode;

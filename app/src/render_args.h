@@ -3,6 +3,7 @@
 // denoising), declared and validated in one place.
 #include <himalaya/renderer/renderer.h>
 #include <himalaya/scene/scene.h>
+#include "display_args.h"
 
 #include <CLI/CLI.hpp>
 
@@ -33,6 +34,7 @@ struct RenderArgs {
     std::string weights;
     EnvironmentArgs env;
     bool describe = false;  // --describe: print what a random:SEED scene holds and exit
+    DisplayArgs display;
 };
 
 // Declares --env, --env-rotation and --env-intensity on `cmd`.
@@ -43,7 +45,8 @@ void add_environment_options(CLI::App* cmd, EnvironmentArgs& env);
 [[nodiscard]] Result<scene::Scene> load_render_scene(const std::string& scene, const EnvironmentArgs& env);
 
 // Declares --scene --mode --width --height --spp --ev --seed --max-bounces --debug-mode --denoise
-// --denoiser --weights --describe on `cmd`; `spp_help` describes --spp for this command.
+// --denoiser --weights --describe and the display flags (display_args.h) on `cmd`; `spp_help` describes --spp
+// for this command.
 void add_render_options(CLI::App* cmd, RenderArgs& args, const char* spp_help);
 
 // Declares --describe on `cmd` (render, view and bench frame share its meaning).

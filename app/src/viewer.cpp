@@ -30,6 +30,17 @@ namespace himalaya::app {
 
 namespace {
 
+// The output transform a swapchain color space needs.
+passes::OutputTransform output_transform_for(VkColorSpaceKHR space) {
+    if (space == VK_COLOR_SPACE_HDR10_ST2084_EXT) return passes::OutputTransform::kPq;
+    if (space == VK_COLOR_SPACE_EXTENDED_SRGB_LINEAR_EXT) return passes::OutputTransform::kScRgb;
+    return passes::OutputTransform::kSrgb;
+}
+
+}  // namespace
+
+namespace {
+
 glm::vec3 rotate_about(const glm::vec3& v, const glm::vec3& axis, float angle) {
     return glm::vec3(glm::rotate(glm::mat4(1.0f), angle, glm::normalize(axis)) * glm::vec4(v, 0.0f));
 }
@@ -263,7 +274,7 @@ Status Viewer::init(scene::Scene scene) {
     glfwGetFramebufferSize(window_.window, &fb_w, &fb_h);
     present_mode_ = options_.present_mode;
     window_extent_ = {uint32_t(std::max(fb_w, 1)), uint32_t(std::max(fb_h, 1))};
-    auto swapchain = rhi::Swapchain::create(ctx_, {window_.surface, window_extent_, present_mode_, 0});
+    auto swapchain = rhi::Swapchain::create(ctx_, {window_.surface, window_extent_, present_mode_, 0, options_.hdr});
     if (!swapchain) return swapchain.error();
     swapchain_ = std::move(*swapchain);
     if (swapchain_->present_mode() != present_mode_) {
@@ -274,9 +285,19 @@ Status Viewer::init(scene::Scene scene) {
     }
     image_states_.resize(swapchain_->image_count());
 
-    // A UNORM swapchain makes the tonemapping pass encode sRGB itself.
-    auto renderer = renderer::Renderer::create(ctx_, std::move(scene), swapchain_->format(), swapchain_->extent(),
-                                               options_.settings);
+    // A UNORM swapchain makes the tonemapping pass encode sRGB itself; an HDR color space (only
+    // when asked with --hdr and offered by the surface) selects the matching output transform.
+    renderer::RenderSettings settings = options_.settings;
+    settings.tonemap.output = output_transform_for(swapchain_->color_space());
+    if (options_.hdr != rhi::SwapchainHdr::kOff && settings.tonemap.output == passes::OutputTransform::kSrgb) {
+        set_message("the surface offers no HDR color space: presenting SDR", false);
+    }
+    if (settings.tonemap.output != passes::OutputTransform::kSrgb &&
+        settings.tonemap.op == passes::TonemapOperator::kLut) {
+        settings.tonemap.op = passes::TonemapOperator::kNone;  // an OCIO view encodes for an SDR display
+    }
+    auto renderer =
+        renderer::Renderer::create(ctx_, std::move(scene), swapchain_->format(), swapchain_->extent(), settings);
     if (!renderer) return renderer.error();
     renderer_ = std::move(*renderer);
     camera_ = renderer_->camera();
@@ -488,6 +509,11 @@ void Viewer::handle_input(float dt) {
 }
 
 void Viewer::update_stats(double now, double dt) {
+    if (renderer_->settings().tonemap.auto_exposure.enabled) {
+        renderer::RenderSettings s = renderer_->settings();  // temporal adaptation follows real time
+        s.tonemap.auto_exposure.frame_seconds = float(std::clamp(dt, 0.0, 0.25));
+        renderer_->set_settings(s);
+    }
     frame_ms_[frame_cursor_] = float(dt * 1000.0);
     frame_cursor_ = (frame_cursor_ + 1) % kFrameHistory;
     const uint32_t samples = renderer_->stats().sample_count;
@@ -546,6 +572,45 @@ void Viewer::build_panel() {
                                     " is not supported by this surface",
                                 true);
                 }
+            }
+        }
+        if (ImGui::CollapsingHeader("Display", ImGuiTreeNodeFlags_DefaultOpen)) {
+            passes::TonemapSettings& t = s.tonemap;
+            // The analytic operators, and "ocio" when an OpenColorIO LUT was baked (--ocio-*).
+            const size_t analytic = passes::kTonemapOperators.size();
+            const char* names[passes::kTonemapOperators.size() + 1];
+            int current = 0;
+            for (size_t i = 0; i < analytic; ++i) {
+                names[i] = passes::tonemap_operator_name(passes::kTonemapOperators[i]);
+                if (passes::kTonemapOperators[i] == t.op) current = int(i);
+            }
+            names[analytic] = "ocio";
+            if (t.op == passes::TonemapOperator::kLut) current = int(analytic);
+            if (ImGui::Combo("tone mapper", &current, names, int(analytic) + (t.lut ? 1 : 0))) {
+                t.op = size_t(current) < analytic ? passes::kTonemapOperators[size_t(current)]
+                                                  : passes::TonemapOperator::kLut;
+            }
+            if (t.lut) ImGui::TextDisabled("%s", t.lut->description.c_str());
+            if (t.op == passes::TonemapOperator::kAgx) {
+                bool punchy = t.agx_look == passes::AgxLook::kPunchy;
+                ImGui::Checkbox("punchy look", &punchy);
+                t.agx_look = punchy ? passes::AgxLook::kPunchy : passes::AgxLook::kNone;
+            }
+            if (t.op == passes::TonemapOperator::kReinhard) {
+                ImGui::SliderFloat("white point", &t.reinhard_white, 0.5f, 64.0f, "%.2f", ImGuiSliderFlags_Logarithmic);
+                t.reinhard_white = std::max(t.reinhard_white, 0.01f);
+            }
+            ImGui::Checkbox("dither (8-bit targets)", &t.dither);
+            passes::AutoExposureSettings& ae = t.auto_exposure;
+            ImGui::Checkbox("auto exposure (EV above = compensation)", &ae.enabled);
+            if (ae.enabled) {
+                int key = ae.percentile_key ? 1 : 0;
+                const char* keys[] = {"log-average", "percentile"};
+                ImGui::Combo("key", &key, keys, 2);
+                ae.percentile_key = key == 1;
+                if (ae.percentile_key) ImGui::SliderFloat("percentile", &ae.percentile, 0.01f, 0.99f, "%.2f");
+                ImGui::SliderFloat("adaptation (1/s)", &ae.adaptation_rate, 0.0f, 10.0f, "%.2f");
+                ImGui::TextDisabled("0 = instant");
             }
         }
         if (ImGui::CollapsingHeader("Denoising", ImGuiTreeNodeFlags_DefaultOpen)) {
@@ -684,6 +749,9 @@ Status Viewer::render_frame() {
 // Renders one frame into an offscreen image of the swapchain's format (never with the panel) and
 // writes it as PNG. The window misses that one present.
 Status Viewer::save_screenshot(const std::filesystem::path& path) {
+    if (renderer_->settings().tonemap.output != passes::OutputTransform::kSrgb) {
+        return make_error(ErrorCode::kUnsupported, "screenshots need an SDR swapchain (start without --hdr)");
+    }
     const VkExtent2D extent = renderer_->extent();
     const VkFormat format = swapchain_->format();
     if (!shot_target_.valid() || shot_target_.extent().width != extent.width ||

@@ -1,5 +1,7 @@
 #include <himalaya/renderer/renderer.h>
 
+#include <spdlog/spdlog.h>
+
 #include <himalaya/denoise/backends.h>
 
 #include <himalaya/graph/gpu_transfer.h>
@@ -54,12 +56,13 @@ Result<std::unique_ptr<Renderer>> Renderer::create(rhi::Context& ctx, scene::Sce
     r->scene_ = std::move(scene);
     r->camera_ = r->scene_.camera;
     r->settings_ = settings;
+    r->settings_.tonemap.auto_exposure.compensation_ev = settings.ev;
     r->settings_.auto_denoise_interval = std::max(1u, settings.auto_denoise_interval);
     r->extent_ = extent;
     auto resources = graph::FrameResources::create(ctx);
     if (!resources) return resources.error();
     r->resources_ = std::move(*resources);
-    auto tonemap = passes::TonemappingPass::create(ctx, *r->resources_, target_format, tonemap_path);
+    auto tonemap = passes::TonemappingPass::create(ctx, *r->resources_, target_format, tonemap_path, settings.tonemap);
     if (!tonemap) return tonemap.error();
     r->tonemap_ = std::move(*tonemap);
     return r;
@@ -161,6 +164,7 @@ void Renderer::reset_accumulation() {
 
 void Renderer::set_settings(const RenderSettings& settings) {
     RenderSettings next = settings;
+    next.tonemap.auto_exposure.compensation_ev = next.ev;
     next.auto_denoise_interval = std::max(1u, next.auto_denoise_interval);
     if (path_tracing_changed(settings_, next)) reset_pending_ = true;
     if (next.target_samples != 0 && sample_count_ > next.target_samples) reset_pending_ = true;
@@ -170,6 +174,14 @@ void Renderer::set_settings(const RenderSettings& settings) {
     if (denoiser_ && (a.name != b.name || a.weights != b.weights || a.quality != b.quality)) {
         denoiser_->set_backend(b);
         denoised_generation_ = UINT32_MAX;  // the shown result came from the old backend
+    }
+    if (next.tonemap != settings_.tonemap) {
+        // Display only: never resets accumulation. A failure keeps the previous display transform.
+        const Status st = tonemap_->set_settings(next.tonemap);
+        if (!st) {
+            spdlog::warn("tone mapping settings not applied: {}", st.error().message);
+            next.tonemap = tonemap_->settings();
+        }
     }
     settings_ = next;
 }
@@ -199,6 +211,7 @@ Status Renderer::set_scene(scene::Scene scene) {
     scene_ = std::move(scene);
     camera_ = scene_.camera;
     reset_pending_ = true;
+    tonemap_->reset_auto_exposure();  // a new scene adapts at once
     return {};
 }
 

@@ -2,6 +2,10 @@
 // bad-input case they handle (one clear line, non-zero exit, no output file).
 #include <himalaya/base/image_metrics.h>
 #include <himalaya/io/image_io.h>
+#include <himalaya/passes/tonemap_operators.h>
+#ifdef HIMALAYA_HAS_OCIO
+#include <himalaya/passes/ocio_display.h>
+#endif
 
 #include "support/test_paths.h"
 
@@ -145,6 +149,11 @@ TEST(Cli, RenderBadInputs) {
         run_himalaya("render --scene " + (dir / "broken.gltf").string() + " -o " + (dir / "a.png").string()),
         "broken.gltf", dir / "a.png");
     expect_bad_input(run_himalaya("render --bogus-flag"), "bogus");
+    expect_bad_input(run_himalaya("render --tonemap filmic -o " + (dir / "a.png").string()),
+                     "valid: aces, aces-hill, agx, pbr-neutral, reinhard, none", dir / "a.png");
+    EXPECT_EQ(run_himalaya("render --tonemap filmic -o " + (dir / "a.png").string()).code, 2);
+    expect_bad_input(run_himalaya("render --exposure bright -o " + (dir / "a.png").string()), "--exposure",
+                     dir / "a.png");
 }
 
 TEST(Cli, TonemapMatchesTheCpuReference) {
@@ -169,8 +178,290 @@ TEST(Cli, TonemapMatchesTheCpuReference) {
     }
 }
 
+TEST(Cli, TonemapOperatorsMatchTheirCpuReferences) {
+    const fs::path dir = output_dir();
+    himalaya::base::HostImage hdr(16, 4, 3);
+    const float values[] = {0.0f, 0.01f, 0.18f, 1.0f, 4.0f, 100.0f, 1e4f, -1.0f};
+    for (size_t i = 0; i < hdr.pixels.size(); ++i) hdr.pixels[i] = values[i % 8] * float(1 + i % 3) * 0.7f;
+    ASSERT_TRUE(himalaya::io::write_image(dir / "in.exr", hdr));
+    struct Case {
+        std::string flags;
+        himalaya::passes::TonemapSettings settings;
+    };
+    std::vector<Case> cases;
+    for (const auto op : himalaya::passes::kTonemapOperators) {
+        himalaya::passes::TonemapSettings s;
+        s.op = op;
+        cases.push_back({std::string("--tonemap ") + himalaya::passes::tonemap_operator_name(op), s});
+    }
+    cases.push_back({"--tonemap agx --agx-look punchy", cases[2].settings});
+    cases.back().settings.agx_look = himalaya::passes::AgxLook::kPunchy;
+    cases.push_back({"--tonemap reinhard --reinhard-white 9", cases[4].settings});
+    cases.back().settings.reinhard_white = 9.0f;
+    for (const Case& c : cases) {
+        for (const char* dither : {"", " --no-dither"}) {
+            const fs::path out = dir / "op.png";
+            fs::remove(out);
+            const CommandResult r = run_himalaya("tonemap " + (dir / "in.exr").string() + " --ev 1 " + c.flags +
+                                                 dither + " -o " + out.string());
+            ASSERT_EQ(r.code, 0) << c.flags << ": " << r.output;
+            auto png = himalaya::io::read_image(out);
+            ASSERT_TRUE(png);
+            for (uint32_t y = 0; y < hdr.height; ++y) {
+                for (uint32_t x = 0; x < hdr.width; ++x) {
+                    const himalaya::passes::Rgb want = himalaya::passes::tonemap_reference(
+                        {hdr.at(x, y, 0), hdr.at(x, y, 1), hdr.at(x, y, 2)}, 2.0, c.settings);
+                    const double w[3] = {want.r, want.g, want.b};
+                    for (uint32_t ch = 0; ch < 3; ++ch) {
+                        const int got = int(std::lround(png->at(x, y, ch) * 255.0f));
+                        EXPECT_LE(std::abs(int(himalaya::passes::srgb8_reference(w[ch])) - got), 1)
+                            << c.flags << dither << " at " << x << "," << y << "," << ch;
+                    }
+                }
+            }
+        }
+    }
+}
+
+TEST(Cli, TonemapAutoExposureMatchesTheReference) {
+    // A dim image (mean luminance ~0.01): --exposure auto brings its log-average to mid grey, --ev
+    // compensates on top.
+    const fs::path dir = output_dir();
+    himalaya::base::HostImage hdr(40, 24, 3);
+    for (uint32_t y = 0; y < hdr.height; ++y) {
+        for (uint32_t x = 0; x < hdr.width; ++x) {
+            const float v = 0.002f * std::exp2(float(x) / 8.0f) * (1.0f + 0.1f * float(y % 3));
+            hdr.at(x, y, 0) = v;
+            hdr.at(x, y, 1) = v * 0.8f;
+            hdr.at(x, y, 2) = v * 1.3f;
+        }
+    }
+    ASSERT_TRUE(himalaya::io::write_image(dir / "dim.exr", hdr));
+    std::vector<float> lum;
+    for (uint32_t y = 0; y < hdr.height; ++y) {
+        for (uint32_t x = 0; x < hdr.width; ++x) {
+            lum.push_back(himalaya::base::kLuminanceR * hdr.at(x, y, 0) +
+                          himalaya::base::kLuminanceG * hdr.at(x, y, 1) +
+                          himalaya::base::kLuminanceB * hdr.at(x, y, 2));
+        }
+    }
+    for (const float ev : {0.0f, -1.0f}) {
+        const fs::path out = dir / "auto.png";
+        const CommandResult r = run_himalaya("tonemap " + (dir / "dim.exr").string() + " --exposure auto --ev " +
+                                             std::to_string(ev) + " --no-dither -o " + out.string());
+        ASSERT_EQ(r.code, 0) << r.output;
+        auto png = himalaya::io::read_image(out);
+        ASSERT_TRUE(png);
+        himalaya::passes::TonemapSettings s;
+        s.auto_exposure.enabled = true;
+        s.auto_exposure.compensation_ev = ev;
+        const double exposure = himalaya::passes::auto_exposure_reference(lum, s.auto_exposure);
+        EXPECT_GT(exposure, 8.0);  // the image is dim
+        int worst = 0;
+        for (uint32_t y = 0; y < hdr.height; ++y) {
+            for (uint32_t x = 0; x < hdr.width; ++x) {
+                const auto want = himalaya::passes::tonemap_reference(
+                    {hdr.at(x, y, 0), hdr.at(x, y, 1), hdr.at(x, y, 2)}, exposure, s);
+                const double w[3] = {want.r, want.g, want.b};
+                for (uint32_t c = 0; c < 3; ++c) {
+                    const int got = int(std::lround(png->at(x, y, c) * 255.0f));
+                    worst = std::max(worst, std::abs(int(himalaya::passes::srgb8_reference(w[c])) - got));
+                }
+            }
+        }
+        EXPECT_LE(worst, 1) << "ev " << ev;
+    }
+}
+
+TEST(Cli, TonemapPqWritesHdr10Png16) {
+    const fs::path dir = output_dir();
+    himalaya::base::HostImage hdr(16, 4, 3);
+    const float values[] = {0.0f, 0.01f, 0.18f, 1.0f, 4.0f, 20.0f, 100.0f, 1e4f};
+    for (size_t i = 0; i < hdr.pixels.size(); ++i) hdr.pixels[i] = values[i % 8] * (0.5f + 0.25f * float(i % 3));
+    ASSERT_TRUE(himalaya::io::write_image(dir / "in.exr", hdr));
+    const fs::path out = dir / "pq.png";
+    const CommandResult r = run_himalaya("tonemap " + (dir / "in.exr").string() +
+                                         " --output-transform pq --paper-white 100 -o " + out.string());
+    ASSERT_EQ(r.code, 0) << r.output;
+    std::ifstream file(out, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(bytes[24], 16) << "bit depth";
+    const size_t cicp = bytes.find("cICP");
+    ASSERT_NE(cicp, std::string::npos);
+    EXPECT_EQ(bytes.substr(cicp + 4, 4), std::string("\x09\x10\x00\x01", 4));  // BT.2020, PQ, RGB, full
+    auto png = himalaya::io::read_image(out);
+    ASSERT_TRUE(png);
+    himalaya::passes::TonemapSettings s;
+    s.op = himalaya::passes::TonemapOperator::kNone;  // the default with --output-transform pq
+    s.output = himalaya::passes::OutputTransform::kPq;
+    s.paper_white_nits = 100.0f;
+    for (uint32_t y = 0; y < hdr.height; ++y) {
+        for (uint32_t x = 0; x < hdr.width; ++x) {
+            const auto want =
+                himalaya::passes::tonemap_hdr_reference({hdr.at(x, y, 0), hdr.at(x, y, 1), hdr.at(x, y, 2)}, 1.0, s);
+            const double w[3] = {want.r, want.g, want.b};
+            for (uint32_t c = 0; c < 3; ++c) EXPECT_NEAR(png->at(x, y, c), w[c], 4.0 / 65535.0) << x << "," << c;
+        }
+    }
+    expect_bad_input(run_himalaya("tonemap " + (dir / "in.exr").string() + " --output-transform hlg -o " +
+                                  (dir / "bad.png").string()),
+                     "--output-transform", dir / "bad.png");
+    expect_bad_input(run_himalaya("tonemap " + (dir / "in.exr").string() +
+                                  " --output-transform pq --paper-white 0 -o " + (dir / "bad.png").string()),
+                     "--paper-white", dir / "bad.png");
+}
+
+TEST(Cli, RenderDisplayFlagsMatchTheHdrOutput) {
+    // The PNG of `render` is the display transform of the HDR image it would write as EXR.
+    const fs::path dir = output_dir();
+    const std::string common = "render --mode raster --width 48 --height 40 --no-dither ";
+    const CommandResult hdr_run = run_himalaya(common + "-o " + (dir / "r.exr").string());
+    ASSERT_EQ(hdr_run.code, 0) << hdr_run.output;
+    auto hdr = himalaya::io::read_image(dir / "r.exr");
+    ASSERT_TRUE(hdr);
+    std::vector<float> lum;
+    for (uint32_t y = 0; y < hdr->height; ++y) {
+        for (uint32_t x = 0; x < hdr->width; ++x) {
+            lum.push_back(himalaya::base::kLuminanceR * hdr->at(x, y, 0) +
+                          himalaya::base::kLuminanceG * hdr->at(x, y, 1) +
+                          himalaya::base::kLuminanceB * hdr->at(x, y, 2));
+        }
+    }
+    for (const std::string flags : {"--tonemap pbr-neutral --ev 0.5", "--tonemap agx --exposure auto --ev -0.5"}) {
+        const fs::path png = dir / "r.png";
+        const CommandResult r = run_himalaya(common + flags + " -o " + png.string());
+        ASSERT_EQ(r.code, 0) << r.output;
+        auto img = himalaya::io::read_image(png);
+        ASSERT_TRUE(img);
+        himalaya::passes::TonemapSettings s;
+        s.op = flags.find("agx") != std::string::npos ? himalaya::passes::TonemapOperator::kAgx
+                                                      : himalaya::passes::TonemapOperator::kPbrNeutral;
+        double exposure = std::exp2(0.5);
+        if (flags.find("auto") != std::string::npos) {
+            s.auto_exposure.enabled = true;
+            s.auto_exposure.compensation_ev = -0.5f;
+            exposure = himalaya::passes::auto_exposure_reference(lum, s.auto_exposure);
+        }
+        int worst = 0;
+        for (uint32_t y = 0; y < hdr->height; ++y) {
+            for (uint32_t x = 0; x < hdr->width; ++x) {
+                const auto want = himalaya::passes::tonemap_reference(
+                    {hdr->at(x, y, 0), hdr->at(x, y, 1), hdr->at(x, y, 2)}, exposure, s);
+                const double w[3] = {want.r, want.g, want.b};
+                for (uint32_t c = 0; c < 3; ++c) {
+                    worst = std::max(worst, std::abs(int(himalaya::passes::srgb8_reference(w[c])) -
+                                                     int(std::lround(img->at(x, y, c) * 255.0f))));
+                }
+            }
+        }
+        EXPECT_LE(worst, 1) << flags;
+    }
+}
+
+#ifdef HIMALAYA_HAS_OCIO
+namespace {
+const char* const kBlenderConfig = "/usr/share/blender/datafiles/colormanagement/config.ocio";
+}
+
+TEST(Cli, TonemapOcioMatchesOpenColorIoWithin2Lsb) {
+    ASSERT_TRUE(fs::exists(kBlenderConfig)) << "scripts/setup installs blender-data";
+    const fs::path dir = output_dir();
+    himalaya::base::HostImage hdr(32, 8, 3);
+    for (size_t i = 0; i < hdr.pixel_count(); ++i) {
+        const float v = 0.001f * std::exp2(float(i % 32) * 0.6f);
+        hdr.pixels[i * 3] = v;
+        hdr.pixels[i * 3 + 1] = v * (0.3f + 0.1f * float(i / 32));
+        hdr.pixels[i * 3 + 2] = v * 0.5f;
+    }
+    ASSERT_TRUE(himalaya::io::write_image(dir / "in.exr", hdr));
+    const std::string config = std::string("'") + kBlenderConfig + "'";
+    struct Case {
+        std::string flags;
+        himalaya::passes::OcioDisplaySettings settings;
+    };
+    const Case cases[] = {
+        {"--ocio-config " + config + " --ocio-view Filmic --ocio-look 'Medium High Contrast'",
+         {kBlenderConfig, "sRGB", "Filmic", "Medium High Contrast", 65}},
+        {"--tonemap ocio --ocio-config " + config + " --ocio-display sRGB --ocio-view Standard",
+         {kBlenderConfig, "sRGB", "Standard", "", 65}},
+    };
+    for (const Case& c : cases) {
+        const fs::path out = dir / "ocio.png";
+        const CommandResult r = run_himalaya("tonemap " + (dir / "in.exr").string() + " " + c.flags +
+                                             " --ev 1 --no-dither -o " + out.string());
+        ASSERT_EQ(r.code, 0) << r.output;
+        auto png = himalaya::io::read_image(out);
+        ASSERT_TRUE(png);
+        std::vector<float> exposed(hdr.pixels.begin(), hdr.pixels.end());
+        for (float& v : exposed) v *= 2.0f;
+        auto want = himalaya::passes::apply_ocio_display_cpu(c.settings, exposed);
+        ASSERT_TRUE(want) << want.error().message;
+        int worst = 0;
+        for (size_t i = 0; i < hdr.pixel_count(); ++i) {
+            for (int ch = 0; ch < 3; ++ch) {
+                const int w = int(std::lround(std::clamp((*want)[i * 3 + ch], 0.0f, 1.0f) * 255.0f));
+                worst = std::max(worst, std::abs(w - int(std::lround(png->pixels[i * png->channels + ch] * 255.0f))));
+            }
+        }
+        EXPECT_LE(worst, 2) << c.flags;
+    }
+    // $OCIO stands in for --ocio-config.
+    const fs::path out = dir / "env.png";
+    const int env = run_command("OCIO=" + config + " " + himalaya_binary().string() + " tonemap " +
+                                    (dir / "in.exr").string() + " --tonemap ocio -o " + out.string(),
+                                nullptr);
+    EXPECT_EQ(env, 0);
+    EXPECT_TRUE(fs::exists(out));
+}
+
+TEST(Cli, OcioBadInputs) {
+    const fs::path dir = output_dir();
+    himalaya::base::HostImage ok(4, 4, 3, 0.5f);
+    ASSERT_TRUE(himalaya::io::write_image(dir / "ok.exr", ok));
+    const std::string in = (dir / "ok.exr").string() + " -o " + (dir / "o.png").string();
+    const std::string config = std::string(" --ocio-config '") + kBlenderConfig + "'";
+    expect_bad_input(run_himalaya("tonemap " + in + config + " --ocio-view Bogus"),
+                     "valid: Standard, Filmic, Filmic Log, Raw, False Color", dir / "o.png");
+    expect_bad_input(run_himalaya("tonemap " + in + config + " --ocio-display Cinema"), "valid: sRGB, XYZ, None",
+                     dir / "o.png");
+    expect_bad_input(run_himalaya("tonemap " + in + config + " --ocio-look Punchy"), "Medium High Contrast",
+                     dir / "o.png");
+    expect_bad_input(run_himalaya("tonemap " + in + " --ocio-config " + (dir / "ok.exr").string()), "ok.exr",
+                     dir / "o.png");
+    expect_bad_input(run_himalaya("tonemap " + in + " --ocio-config /nonexistent/config.ocio"),
+                     "/nonexistent/config.ocio", dir / "o.png");
+    expect_bad_input(run_himalaya("tonemap " + in + config + " --tonemap agx"), "cannot be combined", dir / "o.png");
+    std::string out;
+    EXPECT_EQ(
+        run_command("env -u OCIO " + himalaya_binary().string() + " tonemap " + in + " --tonemap ocio 2>&1", &out), 2);
+    EXPECT_NE(out.find("$OCIO"), std::string::npos) << out;
+    EXPECT_EQ(run_himalaya("tonemap " + in + config + " --ocio-view Bogus").code, 2);
+    expect_bad_input(run_himalaya("render" + config + " --ocio-view Bogus -o " + (dir / "r.png").string()),
+                     "valid: Standard", dir / "r.png");
+}
+#endif
+
 TEST(Cli, TonemapBadInputs) {
     const fs::path dir = output_dir();
+    {
+        himalaya::base::HostImage ok(4, 4, 3, 0.5f);
+        ASSERT_TRUE(himalaya::io::write_image(dir / "flags.exr", ok));
+        const std::string in = (dir / "flags.exr").string() + " -o " + (dir / "o.png").string();
+        expect_bad_input(run_himalaya("tonemap " + in + " --tonemap bogus"),
+                         "valid: aces, aces-hill, agx, pbr-neutral, reinhard, none", dir / "o.png");
+        expect_bad_input(run_himalaya("tonemap " + in + " --tonemap agx --agx-look golden"), "valid: none, punchy",
+                         dir / "o.png");
+        expect_bad_input(run_himalaya("tonemap " + in + " --tonemap reinhard --reinhard-white 0"), "--reinhard-white",
+                         dir / "o.png");
+        EXPECT_EQ(run_himalaya("tonemap " + in + " --tonemap bogus").code, 2);
+        expect_bad_input(run_himalaya("tonemap " + in + " --exposure sometimes"), "--exposure", dir / "o.png");
+        expect_bad_input(run_himalaya("tonemap " + in + " --exposure auto --exposure-key median"), "--exposure-key",
+                         dir / "o.png");
+        expect_bad_input(run_himalaya("tonemap " + in + " --exposure auto --exposure-percentile 1.5"),
+                         "--exposure-percentile", dir / "o.png");
+        expect_bad_input(run_himalaya("tonemap " + in + " --exposure-adaptation -1"), "--exposure-adaptation",
+                         dir / "o.png");
+    }
     expect_bad_input(run_himalaya("tonemap " + (dir / "none.exr").string() + " -o " + (dir / "o.png").string()),
                      "none.exr", dir / "o.png");
     std::ofstream(dir / "text.exr") << "this is not an EXR file";
@@ -290,6 +581,15 @@ TEST(Cli, BenchPrintsNumbers) {
     ASSERT_EQ(t.code, 0) << t.output;
     EXPECT_NE(t.output.find("copy bandwidth"), std::string::npos);
     EXPECT_NE(t.output.find("R32G32B32A32_SFLOAT"), std::string::npos);
+    const CommandResult all = run_himalaya("bench tonemap --width 64 --height 64 --iterations 3 --tonemap all");
+    ASSERT_EQ(all.code, 0) << all.output;
+    for (const auto op : himalaya::passes::kTonemapOperators) {
+        EXPECT_NE(all.output.find(std::string(" ") + himalaya::passes::tonemap_operator_name(op) + " "),
+                  std::string::npos)
+            << all.output;
+    }
+    EXPECT_NE(all.output.find(" lut "), std::string::npos) << all.output;
+    expect_bad_input(run_himalaya("bench tonemap --tonemap bogus"), "or all");
     const CommandResult f = run_himalaya("bench frame --width 32 --height 32 --frames 2");
     ASSERT_EQ(f.code, 0) << f.output;
     EXPECT_NE(f.output.find("spp/s"), std::string::npos);

@@ -1,16 +1,27 @@
 #pragma once
 // TonemappingPass: one fullscreen triangle that reads Set 2 binding 0 (rt_hdr_color) 1:1, applies
-// the exposure of the GlobalUBO (.w at offset 256) and the Narkowicz 2015 ACES fit, and writes a
+// the exposure of the GlobalUBO (.w at offset 256) and a display transform (default: the seed's
+// Narkowicz 2015 ACES fit; TonemapSettings picks AgX, PBR Neutral, ... and dithering), and writes a
 // linear value to an sRGB target (or encodes sRGB in the shader for a UNORM target). Debug render
 // modes >= 4 pass the HDR value through. NaN and negatives give black, +Inf white.
 //
 // Pipeline: color format = target format, no depth, 1 sample, no vertex input, cull none, depth
-// test off, Sets 0/1/2, no push constants. Changing the source never rebuilds the pipeline; a new
-// target format does (set_target_format).
+// test off, Sets 0/1/2, 16 bytes of push constants (operator parameters, dithering). The operator
+// is a specialization constant: one pipeline per operator, built the first time it is selected and
+// kept; switching operators or their parameters afterwards builds nothing. Changing the source
+// never rebuilds the pipeline; a new target format does (set_target_format). Set 3 (the pass's own)
+// holds the compute path's storage target (binding 0), the automatic-exposure state (binding 1, a
+// uniform buffer) and the kLut atlas (binding 2).
+//
+// Automatic exposure (TonemapSettings::auto_exposure): record(graph) adds "Exposure histogram" and
+// "Exposure adaptation" compute passes before "Tonemapping"; the exposure stays on the GPU and
+// carries over from frame to frame (temporal adaptation) in the pass's own buffers.
 //
 // Threading: render thread only.
 #include <himalaya/graph/frame_resources.h>
 #include <himalaya/graph/render_graph.h>
+#include <himalaya/passes/tonemap_operators.h>
+#include <himalaya/rhi/buffer.h>
 #include <himalaya/rhi/pipeline.h>
 
 #include <memory>
@@ -19,9 +30,12 @@ namespace himalaya::passes {
 
 // True when the shader must encode sRGB itself (the target format does not).
 [[nodiscard]] bool tonemapping_needs_shader_srgb(VkFormat target_format);
+// True for the 8-bit UNORM/sRGB colour formats, the ones TonemapSettings::dither applies to.
+[[nodiscard]] bool tonemapping_target_is_8bit(VkFormat target_format);
 
 // Graphics: a fullscreen triangle into a color attachment (swapchains, any format).
-// Compute: a compute dispatch into an R8G8B8A8_UNORM storage image, sRGB-encoded in the shader;
+// Compute: a compute dispatch into an R8G8B8A8_UNORM storage image, sRGB-encoded in the shader (SDR
+// output only; HDR outputs use the graphics path into a UNORM16/10-bit or float target);
 // for headless targets on GPUs whose fragment path is narrow (bench tonemap compares both).
 enum class TonemapPath { kGraphics, kCompute };
 
@@ -32,6 +46,9 @@ struct OffscreenTonemapTarget {
     VkFormat format = VK_FORMAT_R8G8B8A8_SRGB;
 };
 [[nodiscard]] OffscreenTonemapTarget preferred_offscreen_target(const rhi::Context& ctx);
+// For an output transform: the above for kSrgb; the graphics path into R16G16B16A16_UNORM (PQ code
+// values, PNG16 stills) for kPq and into R16G16B16A16_SFLOAT for kScRgb.
+[[nodiscard]] OffscreenTonemapTarget preferred_offscreen_target(const rhi::Context& ctx, OutputTransform output);
 
 class TonemappingPass {
 public:
@@ -41,10 +58,20 @@ public:
     [[nodiscard]] static Result<std::unique_ptr<TonemappingPass>> create(rhi::Context& ctx,
                                                                          graph::FrameResources& resources,
                                                                          VkFormat target_format,
-                                                                         TonemapPath path = TonemapPath::kGraphics);
+                                                                         TonemapPath path = TonemapPath::kGraphics,
+                                                                         const TonemapSettings& settings = {});
     [[nodiscard]] TonemapPath path() const { return path_; }
     // Usage flags the target image needs for this pass.
     [[nodiscard]] VkImageUsageFlags target_usage() const;
+
+    // Selects the display transform for the frames recorded from now on (frames already recorded
+    // keep theirs). Builds the operator's pipeline the first time it is selected and uploads a new
+    // LUT (waits for the GPU then); on failure (or invalid settings: kInvalidArgument) the previous
+    // settings stay.
+    [[nodiscard]] Status set_settings(const TonemapSettings& settings);
+    [[nodiscard]] const TonemapSettings& settings() const { return settings_; }
+    // Pipelines built so far (tests check that switching settings builds nothing it need not).
+    [[nodiscard]] uint64_t pipeline_builds() const { return pipeline_builds_; }
 
     // Rebuilds the pipeline only if the format differs (e.g. a recreated swapchain); the old one is
     // kept when the rebuild fails.
@@ -53,8 +80,21 @@ public:
 
     // Through the render graph: points this frame's Set 2 binding 0 at frame.hdr_color (only if it
     // changed), and adds the pass "Tonemapping" (graphics: hdr_color sampled in the fragment shader,
-    // target written as the color attachment; compute: sampled and storage-written in compute).
+    // target written as the color attachment; compute: sampled and storage-written in compute),
+    // preceded by the automatic-exposure passes when enabled.
     void record(graph::RenderGraph& graph, const graph::FrameContext& frame) const;
+
+    // The next automatic-exposure frame adapts at once (e.g. after a scene change).
+    void reset_auto_exposure() const { exposure_initialized_ = false; }
+    // The adapted exposure as the GPU last wrote it. Waits for the GPU (tests and tools; a frame
+    // loop never needs it).
+    struct AutoExposureReading {
+        float exposure = 1.0f;
+        float key_luminance = 0.0f;
+        uint32_t counted = 0;  // non-black pixels in the last histogram
+        bool valid = false;    // false until a frame with automatic exposure ran
+    };
+    [[nodiscard]] Result<AutoExposureReading> read_auto_exposure() const;
 
     // Parameters of the plain path.
     struct DirectParams {
@@ -62,7 +102,7 @@ public:
         uint32_t debug_render_mode = 0;
         uint32_t frame_index = 0;  // host's frame-in-flight slot (< Context::frames_in_flight())
     };
-    // For hosts with their own graph (graphics path only): source must be in
+    // For hosts with their own graph (graphics path only, no automatic exposure): source must be in
     // SHADER_READ_ONLY_OPTIMAL and target in COLOR_ATTACHMENT_OPTIMAL; the host records the barriers. Uses the pass's
     // own UBO and sets of `params.frame_index`, which must not be in use by a pending command buffer.
     [[nodiscard]] Status record(VkCommandBuffer cmd, VkImageView source, VkImageView target, VkExtent2D extent,
@@ -70,21 +110,65 @@ public:
 
 private:
     TonemappingPass() = default;
-    [[nodiscard]] Result<rhi::Pipeline> build(VkFormat format) const;
-    void draw(VkCommandBuffer cmd, VkImageView target, VkExtent2D extent,
-              const std::array<VkDescriptorSet, 3>& sets) const;
+    // What the shader's TonemapParams block receives (tonemap_pass.glsl).
+    struct PushConstants {
+        float reinhard_white = 4.0f;
+        uint32_t agx_look = 0;
+        float dither_amplitude = 0.0f;
+        uint32_t dither_seed = 0;
+        float lut_min_ev = -12.5f;
+        float lut_range_ev = 25.0f;
+        float paper_white_nits = 203.0f;
+        float pad = 0.0f;
+    };
+    [[nodiscard]] Status create_auto_exposure();
+    // Uploads `lut` (or, null, a 2^3 placeholder) into lut_image_; frames bind it as they are recorded.
+    [[nodiscard]] Status upload_lut(std::shared_ptr<const DisplayLut> lut);
+    // Points this slot's Set 3 binding 2 at lut_image_ if it changed.
+    void bind_lut(uint32_t slot) const;
+    [[nodiscard]] Result<rhi::Pipeline> build(VkFormat format, const TonemapSettings& settings);
+    [[nodiscard]] PushConstants push_constants() const;
+    [[nodiscard]] static size_t pipeline_index(const TonemapSettings& s) {
+        return (size_t(s.op) * 2 + (s.auto_exposure.enabled ? 1 : 0)) * 3 + size_t(s.output);
+    }
+    [[nodiscard]] const rhi::Pipeline& current() const { return pipelines_[pipeline_index(settings_)]; }
+    // Adds the histogram and adaptation passes; returns the exposure buffer for the tonemapping pass.
+    [[nodiscard]] graph::BufferId record_auto_exposure(graph::RenderGraph& graph,
+                                                       const graph::FrameContext& frame) const;
+    static void draw(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineLayout layout, const PushConstants& push,
+                     VkImageView target, VkExtent2D extent, const std::array<VkDescriptorSet, 4>& sets);
 
     rhi::Context* ctx_ = nullptr;
     graph::FrameResources* resources_ = nullptr;
     std::unique_ptr<graph::FrameResources> direct_;  // own sets for the plain path, made on first use
     VkFormat format_ = VK_FORMAT_UNDEFINED;
     TonemapPath path_ = TonemapPath::kGraphics;
-    rhi::Pipeline pipeline_;
-    // Compute path: Set 3 = the storage target, one set per frame in flight, rewritten on change.
+    TonemapSettings settings_;
+    std::array<rhi::Pipeline, (kTonemapOperators.size() + 1) * 2 * 3> pipelines_;  // by pipeline_index, for format_
+    uint64_t pipeline_builds_ = 0;
+    // Set 3, one per frame in flight: binding 0 the compute path's storage target (rewritten on
+    // change), binding 1 the exposure state.
     rhi::DescriptorSetLayout target_layout_;
     rhi::DescriptorPool target_pool_;
     std::array<VkDescriptorSet, rhi::kMaxFramesInFlight> target_sets_{};
     mutable std::array<VkImageView, rhi::kMaxFramesInFlight> target_views_{};
+    // Automatic exposure: histogram (256 bins) and ExposureState buffers, their graph states, the
+    // set binding both (Set 3 of the histogram pipeline, Set 0 of the adaptation pipeline).
+    rhi::Buffer histogram_;
+    rhi::Buffer exposure_;
+    mutable graph::ResourceState histogram_state_;
+    mutable graph::ResourceState exposure_state_;
+    mutable bool exposure_initialized_ = false;
+    rhi::DescriptorSetLayout exposure_layout_;
+    rhi::DescriptorPool exposure_pool_;
+    VkDescriptorSet exposure_set_ = VK_NULL_HANDLE;
+    rhi::Pipeline histogram_pipeline_;
+    rhi::Pipeline adapt_pipeline_;
+    // kLut: the LUT atlas (N x N*N, RGBA32F) of lut_ (a placeholder until one is set).
+    std::shared_ptr<const DisplayLut> lut_;
+    rhi::Image lut_image_;
+    mutable graph::ResourceState lut_state_;
+    mutable std::array<VkImageView, rhi::kMaxFramesInFlight> lut_views_{};
 };
 
 }  // namespace himalaya::passes

@@ -1,0 +1,129 @@
+// The body of the TonemappingPass shared by its graphics (tonemapping.frag) and compute
+// (tonemapping.comp) variants: operator choice (specialization constant), operator parameters and
+// dithering (push constants), display encoding. The seed's ACES path is tonemap() of tonemap.glsl,
+// unchanged. Push-constant layout mirrored by TonemapPushConstants (tonemapping_pass.cpp).
+#ifndef HIMALAYA_TONEMAP_PASS_GLSL
+#define HIMALAYA_TONEMAP_PASS_GLSL
+
+#include "exposure.glsl"
+#include "tonemap.glsl"
+#include "tonemap_aces_hill.glsl"
+#include "tonemap_agx.glsl"
+#include "tonemap_lut.glsl"
+#include "tonemap_pbr_neutral.glsl"
+#include "tonemap_reinhard.glsl"
+
+// Values of passes::TonemapOperator.
+#define TONEMAP_ACES 0u
+#define TONEMAP_ACES_HILL 1u
+#define TONEMAP_AGX 2u
+#define TONEMAP_PBR_NEUTRAL 3u
+#define TONEMAP_REINHARD 4u
+#define TONEMAP_NONE 5u
+#define TONEMAP_LUT 6u
+
+layout(constant_id = 1) const uint kOperator = TONEMAP_ACES;
+// Automatic exposure: the exposure comes from exposure_adapt.comp's buffer instead of the GlobalUBO.
+layout(constant_id = 2) const bool kAutoExposure = false;
+// Values of passes::OutputTransform.
+#define OUTPUT_SRGB 0u
+#define OUTPUT_PQ 1u
+#define OUTPUT_SCRGB 2u
+layout(constant_id = 3) const uint kOutput = OUTPUT_SRGB;
+layout(set = 3, binding = 1, std140) uniform AutoExposure { ExposureState state; } auto_exposure;
+// TONEMAP_LUT: the baked display transform (display_lut.h), an N x N*N atlas read with texelFetch.
+layout(set = 3, binding = 2) uniform sampler2D display_lut;
+
+// The exposure of this frame: the GlobalUBO's 2^EV, or the adapted one.
+float tonemap_exposure() {
+    return kAutoExposure ? auto_exposure.state.exposure : global.camera_position_and_exposure.w;
+}
+
+layout(push_constant) uniform TonemapParams {
+    float reinhard_white;    // 0: white point of the extended Reinhard curve (exposed units)
+    uint agx_look;           // 4: 0 none, 1 punchy
+    float dither_amplitude;  // 8: 0 = off, else 1/255 (one 8-bit step) for 8-bit targets
+    uint dither_seed;        // 12: varies the noise between frames
+    float lut_min_ev;        // 16: TONEMAP_LUT shaper range, EV around 0.18
+    float lut_range_ev;      // 20
+    float paper_white_nits;  // 24: HDR outputs
+} params;
+
+vec3 srgb_decode(vec3 encoded) {
+    vec3 lo = encoded / 12.92;
+    vec3 hi = pow((encoded + 0.055) / 1.055, vec3(2.4));
+    return mix(hi, lo, lessThanEqual(encoded, vec3(0.04045)));
+}
+
+// The operator's linear display value in [0, 1]. Same input rules as the seed: NaN and negatives
+// black, +Inf white (clamped to a finite limit past every curve's shoulder), debug modes >= 4 pass
+// the HDR value through.
+vec3 tonemap_display(vec3 hdr, float exposure, uint debug_mode) {
+    if (kOperator == TONEMAP_ACES) return tonemap(hdr, exposure, debug_mode);
+    if (debug_mode >= 4u) return tonemap_sanitize(hdr, 1.0);
+    const float inf = 1.0 / 0.0;
+    vec3 x = tonemap_sanitize(tonemap_sanitize(hdr, inf) * exposure, 65504.0);
+    if (kOperator == TONEMAP_ACES_HILL) return aces_hill(x);
+    if (kOperator == TONEMAP_AGX) return agx(x, params.agx_look);
+    if (kOperator == TONEMAP_PBR_NEUTRAL) return pbr_neutral(x);
+    if (kOperator == TONEMAP_REINHARD) return reinhard_extended(x, params.reinhard_white);
+    // The LUT holds display code values: decoded here so that the output encoding restores them.
+    if (kOperator == TONEMAP_LUT) {
+        return srgb_decode(clamp(apply_display_lut(display_lut, x, params.lut_min_ev, params.lut_range_ev), 0.0, 1.0));
+    }
+    // TONEMAP_NONE: clipped for SDR, kept up to 10000 nits for HDR outputs.
+    return kOutput == OUTPUT_SRGB ? clamp(x, 0.0, 1.0) : min(x, vec3(10000.0 / params.paper_white_nits));
+}
+
+// SMPTE ST 2084 (PQ) code values of luminances in nits.
+vec3 pq_encode(vec3 nits) {
+    const float m1 = 2610.0 / 16384.0, m2 = 2523.0 / 4096.0 * 128.0;
+    const float c1 = 3424.0 / 4096.0, c2 = 2413.0 / 4096.0 * 32.0, c3 = 2392.0 / 4096.0 * 32.0;
+    vec3 y = pow(clamp(nits / 10000.0, 0.0, 1.0), vec3(m1));
+    return pow((c1 + c2 * y) / (1.0 + c3 * y), vec3(m2));
+}
+
+// HDR outputs: PQ code values (BT.2020) or scRGB linear values (1.0 = 80 nits) of a display value.
+vec3 tonemap_hdr_output(vec3 display) {
+    if (kOutput == OUTPUT_SCRGB) return display * (params.paper_white_nits / 80.0);
+    // Linear BT.709 -> BT.2020 (ITU-R BT.2087), columns.
+    const mat3 to2020 = mat3(vec3(0.627404, 0.069097, 0.016391), vec3(0.329283, 0.919540, 0.088013),
+                             vec3(0.043313, 0.011362, 0.895595));
+    return pq_encode(max(to2020 * display, vec3(0.0)) * params.paper_white_nits);
+}
+
+// Wellons' lowbias32 integer hash.
+uint tonemap_hash(uint x) {
+    x ^= x >> 16;
+    x *= 0x7feb352du;
+    x ^= x >> 15;
+    x *= 0x846ca68bu;
+    x ^= x >> 16;
+    return x;
+}
+
+// Triangular-PDF noise in (-1, 1): the sum of two independent uniform values in [-1/2, 1/2).
+vec3 tonemap_tpdf_noise(ivec2 p, uint seed) {
+    vec3 n;
+    for (int c = 0; c < 3; ++c) {
+        uint h = tonemap_hash(uint(p.x) * 0x9e3779b9u ^ tonemap_hash(uint(p.y) ^ (seed * 3u + uint(c)) * 0x85ebca6bu));
+        uint h2 = tonemap_hash(h ^ 0x68e31da4u);
+        n[c] = float(h >> 8) * (1.0 / 16777216.0) + float(h2 >> 8) * (1.0 / 16777216.0) - 1.0;
+    }
+    return n;
+}
+
+// What the pass writes for display value `linear` at pixel p: sRGB-encoded when `encode` (UNORM
+// targets), else linear (sRGB targets encode in hardware). With dithering the noise is added in
+// the encoded domain (where the 8-bit steps are), except to exact black and white.
+vec3 tonemap_output(vec3 linear, ivec2 p, bool encode) {
+    if (params.dither_amplitude <= 0.0) return encode ? srgb_encode(linear) : linear;
+    vec3 l = clamp(linear, 0.0, 1.0);
+    vec3 e = srgb_encode(l);
+    vec3 noise = tonemap_tpdf_noise(p, params.dither_seed) * params.dither_amplitude;
+    bvec3 inside = bvec3(l.r > 0.0 && l.r < 1.0, l.g > 0.0 && l.g < 1.0, l.b > 0.0 && l.b < 1.0);
+    e = mix(e, clamp(e + noise, 0.0, 1.0), inside);
+    return encode ? e : srgb_decode(e);
+}
+
+#endif
