@@ -1366,7 +1366,8 @@ void Generator::normalise_lighting() {
         const EnvironmentMap& m = *scene_.environment.map;
         glm::dvec3 mean(0.0);
         for (size_t i = 0; i < m.rgb.size(); i += 3) mean += glm::dvec3(m.rgb[i], m.rgb[i + 1], m.rgb[i + 2]);
-        scene_.environment.radiance = glm::vec3(mean / double(m.rgb.size() / 3)) * env_scale;
+        const size_t texels = m.rgb.size() / 3;
+        scene_.environment.radiance = glm::vec3(mean / double(texels)) * env_scale;
     } else {
         scene_.environment.radiance *= env_scale;
     }

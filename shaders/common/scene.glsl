@@ -482,6 +482,13 @@ vec3 scene_env_from_map(vec3 d) {
     return vec3(c * d.x + s * d.z, d.y, -s * d.x + c * d.z);
 }
 
+// Lat-long coordinates of map-space direction m (EnvironmentMap's convention).
+vec2 scene_env_uv(vec3 m) {
+    float u = atan(m.z, m.x) * (0.5 / 3.14159265358979);
+    if (u < 0.0) u += 1.0;
+    return vec2(u, acos(clamp(m.y, -1.0, 1.0)) / 3.14159265358979);
+}
+
 vec3 scene_env_texel(uint x, uint y) {
     uint i = (y * scene_header.env_width + x) * 3u;
     return vec3(scene_env_texels[i], scene_env_texels[i + 1u], scene_env_texels[i + 2u]);
@@ -490,12 +497,11 @@ vec3 scene_env_texel(uint x, uint y) {
 // Radiance arriving from direction `d` (unit, world space): bilinear in the map (x wraps, y clamps).
 vec3 scene_env_radiance(vec3 d) {
     if ((scene_header.env_flags & SCENE_ENV_HAS_MAP) == 0u) return scene_header.environment_radiance.rgb;
-    vec3 m = scene_env_to_map(d);
-    float u = atan(m.z, m.x) * (0.5 / 3.14159265358979);
-    if (u < 0.0) u += 1.0;
-    float v = acos(clamp(m.y, -1.0, 1.0)) / 3.14159265358979;
+    vec2 uv = scene_env_uv(scene_env_to_map(d));
     uint w = scene_header.env_width;
     uint h = scene_header.env_height;
+    float u = uv.x;
+    float v = uv.y;
     float fx = u * float(w) - 0.5;
     float fy = clamp(v * float(h) - 0.5, 0.0, float(h - 1u));
     float x0f = floor(fx);
@@ -556,13 +562,11 @@ vec3 scene_env_sample(vec2 u, out float pdf) {
 float scene_env_pdf(vec3 d) {
     if ((scene_header.env_flags & SCENE_ENV_SAMPLEABLE) == 0u) return 0.0;
     vec3 m = scene_env_to_map(d);
-    float u = atan(m.z, m.x) * (0.5 / 3.14159265358979);
-    if (u < 0.0) u += 1.0;
-    float v = acos(clamp(m.y, -1.0, 1.0)) / 3.14159265358979;
+    vec2 uv = scene_env_uv(m);
     uint w = scene_header.env_width;
     uint h = scene_header.env_height;
-    uint x = min(uint(u * float(w)), w - 1u);
-    uint y = min(uint(v * float(h)), h - 1u);
+    uint x = min(uint(uv.x * float(w)), w - 1u);
+    uint y = min(uint(uv.y * float(h)), h - 1u);
     float sin_theta = length(m.xz);  // precise near the poles
     if (!(sin_theta > 0.0)) return 0.0;
     return scene_env_probability(true, y) * scene_env_probability(false, y * w + x) * float(w) * float(h) /

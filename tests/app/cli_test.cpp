@@ -370,7 +370,8 @@ TEST(Cli, TonemapOcioMatchesOpenColorIoWithin2Lsb) {
     for (size_t i = 0; i < hdr.pixel_count(); ++i) {
         const float v = 0.001f * std::exp2(float(i % 32) * 0.6f);
         hdr.pixels[i * 3] = v;
-        hdr.pixels[i * 3 + 1] = v * (0.3f + 0.1f * float(i / 32));
+        const size_t row = i / 32;
+        hdr.pixels[i * 3 + 1] = v * (0.3f + 0.1f * float(row));
         hdr.pixels[i * 3 + 2] = v * 0.5f;
     }
     ASSERT_TRUE(himalaya::io::write_image(dir / "in.exr", hdr));

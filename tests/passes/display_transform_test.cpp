@@ -37,7 +37,7 @@ HostImage special_values_image() {
         for (uint32_t x = 0; x < img.width; ++x) {
             for (uint32_t c = 0; c < 3; ++c) {
                 const size_t i = size_t(y) * img.width + x;
-                img.at(x, y, c) = y < 3 ? special[(i + c * 5) % special.size()] : hdr(rng);
+                img.at(x, y, c) = y < 3 ? special[(i + size_t(c) * 5) % special.size()] : hdr(rng);
             }
             img.at(x, y, 3) = 1.0f;
         }
@@ -65,6 +65,7 @@ TonemapSettings make(TonemapOperator op, AgxLook look = AgxLook::kNone, float wh
 
 std::vector<TonemapSettings> all_settings() {
     std::vector<TonemapSettings> v;
+    v.reserve(std::size(passes::kTonemapOperators) + 1);
     for (const TonemapOperator op : passes::kTonemapOperators) v.push_back(make(op));
     v.push_back(make(TonemapOperator::kAgx, AgxLook::kPunchy));
     v.push_back(make(TonemapOperator::kReinhard, AgxLook::kNone, 11.2f));

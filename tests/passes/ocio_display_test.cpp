@@ -40,7 +40,7 @@ HostImage hdr_test_image() {
             const float base = hdr(rng);
             for (uint32_t c = 0; c < 3; ++c) {
                 const size_t i = size_t(y) * img.width + x;
-                img.at(x, y, c) = y < 2 ? special[(i + c * 5) % special.size()] : base * tint(rng);
+                img.at(x, y, c) = y < 2 ? special[(i + size_t(c) * 5) % special.size()] : base * tint(rng);
             }
         }
     }

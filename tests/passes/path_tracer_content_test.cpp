@@ -319,7 +319,7 @@ TEST(EnvironmentDistribution, SixteenKMapKeepsItsPrecision) {
         ASSERT_GT(pdf, 0.0f);
         EXPECT_NEAR(dist.pdf(d), pdf, 2e-3f * pdf);
         const glm::vec2 uv = scene::environment_uv(d);
-        const int x = int(uv.x * map.width), y = int(uv.y * map.height);
+        const int x = int(uv.x * float(map.width)), y = int(uv.y * float(map.height));
         if (std::abs(x - int(bx)) <= 1 && std::abs(y - int(by)) <= 1) ++hits;
     }
     EXPECT_NEAR(double(hits) / n, share, 0.02);

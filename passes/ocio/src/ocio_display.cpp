@@ -42,6 +42,7 @@ Result<Opened> open(const OcioDisplaySettings& settings) {
         return make_error(ErrorCode::kInvalidArgument, "OpenColorIO config '" + o.path + "': " + what);
     }
     std::vector<std::string> displays;
+    displays.reserve(size_t(std::max(0, o.config->getNumDisplays())));
     for (int i = 0; i < o.config->getNumDisplays(); ++i) displays.emplace_back(o.config->getDisplay(i));
     o.display = settings.display.empty() ? o.config->getDefaultDisplay() : settings.display;
     if (std::find(displays.begin(), displays.end(), o.display) == displays.end()) {
@@ -49,6 +50,7 @@ Result<Opened> open(const OcioDisplaySettings& settings) {
                           "unknown OpenColorIO display '" + o.display + "' (valid: " + join(displays) + ")");
     }
     std::vector<std::string> views;
+    views.reserve(size_t(std::max(0, o.config->getNumViews(o.display.c_str()))));
     for (int i = 0; i < o.config->getNumViews(o.display.c_str()); ++i) {
         views.emplace_back(o.config->getView(o.display.c_str(), i));
     }
@@ -59,6 +61,7 @@ Result<Opened> open(const OcioDisplaySettings& settings) {
     }
     if (!settings.look.empty()) {
         std::vector<std::string> looks;
+        looks.reserve(size_t(std::max(0, o.config->getNumLooks())));
         for (int i = 0; i < o.config->getNumLooks(); ++i) looks.emplace_back(o.config->getLookNameByIndex(i));
         if (std::find(looks.begin(), looks.end(), settings.look) == looks.end()) {
             return make_error(ErrorCode::kInvalidArgument,

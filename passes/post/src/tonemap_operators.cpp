@@ -170,8 +170,8 @@ Rgb pbr_neutral_reference(Rgb color) {
     color = each(color, [offset](double c) { return c - offset; });
     const double peak = std::max({color.r, color.g, color.b});
     if (peak < kStartCompression) return each(color, clamp01);
-    constexpr double d = 1.0 - kStartCompression;
-    const double new_peak = 1.0 - d * d / (peak + d - kStartCompression);
+    constexpr double kD = 1.0 - kStartCompression;
+    const double new_peak = 1.0 - kD * kD / (peak + kD - kStartCompression);
     color = each(color, [&](double c) { return c * new_peak / peak; });
     const double g = 1.0 - 1.0 / (kDesaturation * (peak - new_peak) + 1.0);
     return each(color, [&](double c) { return clamp01(c + (new_peak - c) * g); });
@@ -257,10 +257,10 @@ double auto_exposure_reference(std::span<const float> luminances, const AutoExpo
 }
 
 double pq_encode_reference(double nits) {
-    constexpr double m1 = 2610.0 / 16384.0, m2 = 2523.0 / 4096.0 * 128.0;
-    constexpr double c1 = 3424.0 / 4096.0, c2 = 2413.0 / 4096.0 * 32.0, c3 = 2392.0 / 4096.0 * 32.0;
-    const double y = std::pow(std::clamp(nits / 10000.0, 0.0, 1.0), m1);
-    return std::pow((c1 + c2 * y) / (1.0 + c3 * y), m2);
+    constexpr double kM1 = 2610.0 / 16384.0, kM2 = 2523.0 / 4096.0 * 128.0;
+    constexpr double kC1 = 3424.0 / 4096.0, kC2 = 2413.0 / 4096.0 * 32.0, kC3 = 2392.0 / 4096.0 * 32.0;
+    const double y = std::pow(std::clamp(nits / 10000.0, 0.0, 1.0), kM1);
+    return std::pow((kC1 + kC2 * y) / (1.0 + kC3 * y), kM2);
 }
 
 Rgb rec709_to_rec2020(Rgb c) {
