@@ -4,6 +4,9 @@
 # "tonemapping.frag") to its embedded words: `himalaya::shaders_<id>::find(name)`, declared in the
 # generated header <himalaya/shaders_<id>.h>. Each module embeds only its own shaders, inside its
 # own library, so nothing shader-related is exported. No .spv file is ever committed.
+# SPIR-V 1.5 (valid on any Vulkan 1.3 device): glslc's default 1.6 declares every compute
+# workgroup size with LocalSizeId, which needs the maintenance4 feature — a host that did not
+# enable it would get validation errors (examples/embed's device does not).
 function(himalaya_embed_shaders target)
   cmake_parse_arguments(ARG "" "ID" "SOURCES;INCLUDE_DIRS" ${ARGN})
   if(NOT ARG_INCLUDE_DIRS)
@@ -25,7 +28,7 @@ function(himalaya_embed_shaders target)
     set(inc "${out_dir}/${name}.inc")
     add_custom_command(
       OUTPUT "${spv}"
-      COMMAND "${HIMALAYA_GLSLC}" --target-env=vulkan1.3 -O -Werror ${include_flags}
+      COMMAND "${HIMALAYA_GLSLC}" --target-env=vulkan1.3 --target-spv=spv1.5 -O -Werror ${include_flags}
               -MD -MF "${spv}.d" -o "${spv}" "${abs}"
       COMMAND "${HIMALAYA_SPIRV_VAL}" --target-env vulkan1.3 "${spv}"
       DEPENDS "${abs}"
@@ -34,7 +37,7 @@ function(himalaya_embed_shaders target)
       VERBATIM)
     add_custom_command(
       OUTPUT "${inc}"
-      COMMAND "${HIMALAYA_GLSLC}" --target-env=vulkan1.3 -O ${include_flags} -mfmt=num
+      COMMAND "${HIMALAYA_GLSLC}" --target-env=vulkan1.3 --target-spv=spv1.5 -O ${include_flags} -mfmt=num
               -MD -MF "${inc}.d" -o "${inc}" "${abs}"
       DEPENDS "${abs}" "${spv}"
       DEPFILE "${inc}.d"
