@@ -9,7 +9,7 @@
 
 namespace himalaya::scene {
 
-Result<std::shared_ptr<const EnvironmentMap>> load_environment_map(const std::string& path) {
+Result<std::shared_ptr<const EnvironmentMap>> load_environment_map(const std::string& path, size_t* negative_clamped) {
     auto image = io::read_image(path);
     if (!image) return image.error();
     const auto fail = [&](const std::string& what) {
@@ -40,7 +40,9 @@ Result<std::shared_ptr<const EnvironmentMap>> load_environment_map(const std::st
             map->rgb[p * 3 + c] = std::max(v, 0.0f);
         }
     }
-    if (negative > 0) {  // lossy EXR compression leaves small negative values around bright texels
+    if (negative_clamped != nullptr) {
+        *negative_clamped = negative;
+    } else if (negative > 0) {  // lossy EXR compression leaves small negative values around bright texels
         spdlog::warn("environment map '{}': {} negative value(s) clamped to 0", path, negative);
     }
     return std::shared_ptr<const EnvironmentMap>(std::move(map));

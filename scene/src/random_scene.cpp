@@ -1016,36 +1016,8 @@ constexpr std::array<const char*, 18> kHdris = {"apartment", "bridge",  "city", 
                                                 "studio",    "sunrise", "sunset", "venice", "warehouse", "workshop"};
 
 // The HDRIs of @pmndrs/assets are lossy-compressed for the web: each holds a few hundred to a few
-// thousand negative texels (ringing around the sun, down to -3894 next to 29856 in esplanade.exr),
-// which load_environment_map() rightly rejects. Here they are clamped to 0 and counted; everything
-// else is checked as load_environment_map() does.
-Result<std::shared_ptr<const EnvironmentMap>> load_clamped_hdri(const std::filesystem::path& path, size_t* clamped) {
-    auto image = io::read_image(path);
-    if (!image) return image.error();
-    if (image->channels < 3 || image->width != 2 * image->height) {
-        return make_error(ErrorCode::kFormatError,
-                          "environment map '" + path.string() + "': not an RGB lat-long (2:1) image");
-    }
-    auto map = std::make_shared<EnvironmentMap>();
-    map->name = path.string();
-    map->width = image->width;
-    map->height = image->height;
-    map->rgb.resize(size_t(map->width) * map->height * 3);
-    *clamped = 0;
-    for (size_t p = 0; p < image->pixel_count(); ++p) {
-        for (size_t c = 0; c < 3; ++c) {
-            const float v = image->pixels[p * image->channels + c];
-            if (!std::isfinite(v)) {
-                return make_error(ErrorCode::kFormatError, "environment map '" + path.string() + "': texel " +
-                                                               std::to_string(p) + " is not finite");
-            }
-            if (v < 0.0f) ++*clamped;
-            map->rgb[p * 3 + c] = std::max(v, 0.0f);
-        }
-    }
-    return std::shared_ptr<const EnvironmentMap>(std::move(map));
-}
-
+// thousand negative texels (ringing around the sun, down to -3894 next to 29856 in esplanade.exr);
+// load_environment_map() clamps them to 0 and counts them for the description.
 Status Generator::build_environment() {
     Rng& rng = light_rng_;
     const bool want_map = rng.chance(interior_ ? 0.85f : 0.9f);
@@ -1055,7 +1027,7 @@ Status Generator::build_environment() {
     if (want_map) {
         if (const auto path = asset(std::string("hdri/") + hdri + ".exr")) {
             size_t clamped = 0;
-            auto map = load_clamped_hdri(*path, &clamped);
+            auto map = load_environment_map(path->string(), &clamped);
             if (!map) return map.error();
             scene_.environment.map = std::move(*map);
             scene_.environment.rotation_degrees = rotation;

@@ -177,7 +177,9 @@ struct Environment {
 // line naming the file when it cannot be read, is not 2:1 within one texel (any size up to
 // 65536 × 32768), or holds NaN or infinite texels (the first one's position is named). Negative
 // values (lossy EXR compression leaves some around bright texels) are clamped to 0 with a warning.
-[[nodiscard]] Result<std::shared_ptr<const EnvironmentMap>> load_environment_map(const std::string& path);
+// With `negative_clamped` set, the number of clamped values is stored there instead of warned about.
+[[nodiscard]] Result<std::shared_ptr<const EnvironmentMap>> load_environment_map(const std::string& path,
+                                                                                 size_t* negative_clamped = nullptr);
 
 // The raster path's light. The path tracer ignores it (it lights with emitters + environment).
 struct DirectionalLight {
