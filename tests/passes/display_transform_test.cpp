@@ -9,6 +9,7 @@
 #include <himalaya/passes/tonemapping_pass.h>
 #include <himalaya/rhi/commands.h>
 
+#include "passes/special_values_image.h"
 #include "support/gpu_fixture.h"
 
 #include <algorithm>
@@ -26,23 +27,7 @@ using passes::TonemapSettings;
 namespace {
 
 HostImage special_values_image() {
-    const float inf = std::numeric_limits<float>::infinity();
-    const float nan = std::numeric_limits<float>::quiet_NaN();
-    const std::vector<float> special = {0.0f, 1e-6f,    1e-3f, 0.18f, 0.5f,  1.0f, 2.0f,  10.0f,
-                                        1e4f, 65504.0f, inf,   nan,   -1.0f, -inf, 3e-5f, 0.01f};
-    HostImage img(32, 16, 4);
-    std::mt19937 rng(11);
-    std::lognormal_distribution<float> hdr(-1.0f, 2.0f);
-    for (uint32_t y = 0; y < img.height; ++y) {
-        for (uint32_t x = 0; x < img.width; ++x) {
-            for (uint32_t c = 0; c < 3; ++c) {
-                const size_t i = size_t(y) * img.width + x;
-                img.at(x, y, c) = y < 3 ? special[(i + size_t(c) * 5) % special.size()] : hdr(rng);
-            }
-            img.at(x, y, 3) = 1.0f;
-        }
-    }
-    return img;
+    return test::special_values_image(11, 3);
 }
 
 // A grey ramp from 0 to 64 (exposed), logarithmic above 1e-4.

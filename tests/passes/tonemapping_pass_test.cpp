@@ -5,6 +5,7 @@
 #include <himalaya/passes/tonemapping_pass.h>
 #include <himalaya/rhi/commands.h>
 
+#include "passes/special_values_image.h"
 #include "support/gpu_fixture.h"
 
 #include <algorithm>
@@ -35,23 +36,7 @@ uint8_t reference_srgb8(float linear) {
 }
 
 HostImage test_image() {
-    const float inf = std::numeric_limits<float>::infinity();
-    const float nan = std::numeric_limits<float>::quiet_NaN();
-    std::vector<float> special = {0.0f, 1e-6f,    1e-3f, 0.18f, 0.5f,  1.0f, 2.0f,  10.0f,
-                                  1e4f, 65504.0f, inf,   nan,   -1.0f, -inf, 3e-5f, 0.01f};
-    HostImage img(32, 16, 4);
-    std::mt19937 rng(7);
-    std::lognormal_distribution<float> hdr(-1.0f, 2.0f);
-    for (uint32_t y = 0; y < img.height; ++y) {
-        for (uint32_t x = 0; x < img.width; ++x) {
-            for (uint32_t c = 0; c < 3; ++c) {
-                const size_t i = size_t(y) * img.width + x;
-                img.at(x, y, c) = y < 2 ? special[(i + size_t(c) * 5) % special.size()] : hdr(rng);
-            }
-            img.at(x, y, 3) = 1.0f;
-        }
-    }
-    return img;
+    return test::special_values_image(7, 2);
 }
 
 struct Fixture {
