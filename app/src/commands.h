@@ -12,6 +12,7 @@ void add_render_command(CLI::App& app, CommonOptions& common, int* exit_code);
 void add_tonemap_command(CLI::App& app, CommonOptions& common, int* exit_code);
 void add_denoise_command(CLI::App& app, CommonOptions& common, int* exit_code);
 void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code);
+void add_dataset_command(CLI::App& app, CommonOptions& common, int* exit_code);
 void add_view_command(CLI::App& app, CommonOptions& common, int* exit_code);
 
 }  // namespace himalaya::app

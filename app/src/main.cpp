@@ -32,6 +32,7 @@ int run(int argc, char** argv) {
     add_tonemap_command(app, common, &exit_code);
     add_denoise_command(app, common, &exit_code);
     add_bench_command(app, common, &exit_code);
+    add_dataset_command(app, common, &exit_code);
     add_view_command(app, common, &exit_code);
 
     try {

@@ -1021,11 +1021,14 @@ constexpr std::array<const char*, 18> kHdris = {"apartment", "bridge",  "city", 
 Status Generator::build_environment() {
     Rng& rng = light_rng_;
     const bool want_map = rng.chance(interior_ ? 0.85f : 0.9f);
-    const char* hdri = kHdris[rng.below(uint32_t(kHdris.size()))];
+    const std::vector<std::filesystem::path>& files = options_.hdri_files;
+    const uint32_t pick = rng.below(uint32_t(files.empty() ? kHdris.size() : files.size()));
+    const std::string hdri = files.empty() ? std::string(kHdris[pick]) + ".exr" : files[pick].filename().string();
     const float rotation = std::floor(rng.range(0.0f, 360.0f));
     const glm::vec3 sky = hsv(rng.range(0.55f, 0.65f), rng.range(0.1f, 0.5f), 1.0f);
     if (want_map) {
-        if (const auto path = asset(std::string("hdri/") + hdri + ".exr")) {
+        const auto path = files.empty() ? asset("hdri/" + hdri) : std::optional(files[pick]);
+        if (path) {
             size_t clamped = 0;
             auto map = load_environment_map(path->string(), &clamped);
             if (!map) return map.error();
@@ -1038,15 +1041,15 @@ Status Generator::build_environment() {
                 env_lum_[i] = luminance(glm::vec3(m.rgb[i * 3], m.rgb[i * 3 + 1], m.rgb[i * 3 + 2]));
             }
             env_line_ =
-                fmt("environment: HDRI %s.exr (CC0, %ux%u, %zu negative texel values clamped to 0), "
+                fmt("environment: HDRI %s (%s%ux%u, %zu negative texel values clamped to 0), "
                     "rotation %.0f deg",
-                    hdri, m.width, m.height, clamped, double(rotation));
+                    hdri.c_str(), files.empty() ? "CC0, " : "", m.width, m.height, clamped, double(rotation));
             return {};
         }
     }
     scene_.environment.radiance = sky / luminance(sky);
     env_line_ = fmt("environment: uniform sky %s%s", vec_text(scene_.environment.radiance).c_str(),
-                    want_map ? fmt(" (HDRI %s.exr not found)", hdri).c_str() : "");
+                    want_map ? fmt(" (HDRI %s not found)", hdri.c_str()).c_str() : "");
     return {};
 }
 

@@ -36,6 +36,9 @@ struct RandomSceneOptions {
     std::filesystem::path gltf_samples_dir = "/usr/share/assimp/models/glTF2";
     // false: no files at all (procedural shapes and a uniform sky only).
     bool use_assets = true;
+    // Environment maps (.exr or .hdr lat-long files) the generator chooses from instead of the
+    // bundled HDRIs (`himalaya dataset --env-dir`); empty = the bundled list.
+    std::vector<std::filesystem::path> hdri_files;
     // At most this many textures (Set 1 holds 16 on devices without descriptor indexing); a model
     // that would exceed it keeps its geometry with an untextured material.
     uint32_t max_textures = 16;

@@ -1,0 +1,162 @@
+// End-to-end tests of `himalaya dataset` (the real binary on lavapipe): the files and names the
+// trainer reads (oidn-compat.md §6.1), resuming, determinism, the validation split's hard cases and
+// bad input.
+#include <himalaya/io/image_io.h>
+
+#include "support/test_paths.h"
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <iterator>
+#include <set>
+
+namespace fs = std::filesystem;
+using himalaya::test::himalaya_binary;
+using himalaya::test::output_dir;
+using himalaya::test::run_command;
+
+namespace {
+
+int run_dataset(const fs::path& dir, const std::string& extra, std::string* output) {
+    return run_command(himalaya_binary().string() + " --validation dataset -o " + dir.string() +
+                           " --size 24 --spp 1,2,4 --ref-spp 16 --ref-min-psnr 0 " + extra,
+                       output);
+}
+
+std::set<std::string> files_in(const fs::path& dir) {
+    std::set<std::string> names;
+    for (const auto& e : fs::directory_iterator(dir)) names.insert(e.path().filename().string());
+    return names;
+}
+
+std::string bytes_of(const fs::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+
+nlohmann::json json_of(const fs::path& p) {
+    std::ifstream f(p);
+    return nlohmann::json::parse(f);
+}
+
+}  // namespace
+
+TEST(Dataset, WritesExactlyTheTrainersFilesAndResumes) {
+    const fs::path dir = output_dir();
+    std::string out;
+    ASSERT_EQ(run_dataset(dir, "--scenes 2 --valid 1 --seed 5", &out), 0) << out;
+    EXPECT_EQ(out.find("validation messages"), std::string::npos) << out;
+
+    // Exactly: per scene 3 sample counts x (hdr, alb, nrm), the reference's hdr/alb/nrm, the JSON.
+    for (const auto& [split, count] : {std::pair{"train", 2}, std::pair{"valid", 1}}) {
+        std::set<std::string> expected;
+        for (int s = 0; s < count; ++s) {
+            char base[32];
+            std::snprintf(base, sizeof(base), "scene_%06d", s);
+            for (const char* tag : {"0001", "0002", "0004", "ref"}) {
+                for (const char* feature : {"hdr", "alb", "nrm"}) {
+                    expected.insert(std::string(base) + "_" + tag + "." + feature + ".exr");
+                }
+            }
+            expected.insert(std::string(base) + ".json");
+        }
+        EXPECT_EQ(files_in(dir / split), expected) << split;
+    }
+    EXPECT_EQ(files_in(dir), (std::set<std::string>{"dataset.json", "train", "valid"}));
+
+    // Half-float RGB images of the size asked for, finite; normals in [-1, 1], albedo in [0, 1].
+    for (const char* feature : {"hdr", "alb", "nrm"}) {
+        auto img = himalaya::io::read_image(dir / "train" / (std::string("scene_000001_0002.") + feature + ".exr"));
+        ASSERT_TRUE(img) << img.error().message;
+        EXPECT_EQ(img->width, 24u);
+        EXPECT_EQ(img->height, 24u);
+        EXPECT_EQ(img->channels, 3u);
+        double sum = 0.0;
+        for (const float v : img->pixels) {
+            ASSERT_TRUE(std::isfinite(v));
+            if (std::string(feature) == "nrm") {
+                EXPECT_LE(std::abs(v), 1.001f);
+            }
+            if (std::string(feature) == "alb") {
+                EXPECT_GE(v, 0.0f);
+            }
+            sum += std::abs(v);
+        }
+        EXPECT_GT(sum, 0.0) << feature << " is all zero";
+    }
+    // The noisy colour at 1 spp differs from the reference (independent samples).
+    EXPECT_NE(bytes_of(dir / "train/scene_000000_0001.hdr.exr"), bytes_of(dir / "train/scene_000000_ref.hdr.exr"));
+
+    const nlohmann::json scene = json_of(dir / "train/scene_000000.json");
+    EXPECT_EQ(scene["ref_spp"], 16);
+    EXPECT_EQ(scene["split"], "train");
+    EXPECT_EQ(scene["dropped"], false);
+    EXPECT_EQ(scene["exposure"], 1.0);
+    const nlohmann::json manifest = json_of(dir / "dataset.json");
+    EXPECT_EQ(manifest["train"].size(), 2u);
+    EXPECT_EQ(manifest["valid"].size(), 1u);
+    EXPECT_EQ(manifest["dropped"], 0);
+
+    // Resuming renders nothing and leaves the files alone; a removed scene is rendered again, the
+    // same bytes (deterministic per seed).
+    const std::string before = bytes_of(dir / "train/scene_000001_0004.hdr.exr");
+    const auto mtime = fs::last_write_time(dir / "train/scene_000000_ref.hdr.exr");
+    ASSERT_EQ(run_dataset(dir, "--scenes 2 --valid 1 --seed 5", &out), 0) << out;
+    EXPECT_NE(out.find("0 to render (3 already done)"), std::string::npos) << out;
+    EXPECT_EQ(fs::last_write_time(dir / "train/scene_000000_ref.hdr.exr"), mtime);
+    fs::remove(dir / "train/scene_000001.json");
+    ASSERT_EQ(run_dataset(dir, "--scenes 2 --valid 1 --seed 5", &out), 0) << out;
+    EXPECT_NE(out.find("1 to render (2 already done)"), std::string::npos) << out;
+    EXPECT_EQ(bytes_of(dir / "train/scene_000001_0004.hdr.exr"), before);
+}
+
+TEST(Dataset, ValidationSplitCoversTheHardCasesAndNoisyReferencesAreDropped) {
+    const fs::path dir = output_dir();
+    std::string out;
+    // 8 validation scenes chosen for the hard cases; a --ref-min-psnr no 16-spp reference meets drops
+    // every scene (after one longer try) and removes its images.
+    ASSERT_EQ(run_command(himalaya_binary().string() + " dataset -o " + dir.string() +
+                              " --scenes 1 --valid 8 --size 16 --spp 1 --ref-spp 4 --ref-min-psnr 0",
+                          &out),
+              0)
+        << out;
+    EXPECT_NE(out.find("validation covers every hard case"), std::string::npos) << out;
+    const nlohmann::json manifest = json_of(dir / "dataset.json");
+    for (const char* tag :
+         {"glass", "mirror", "glossy", "small-lights", "caustics", "textures", "environment", "dark-interior"}) {
+        EXPECT_GE(manifest["valid_hard_cases"].value(tag, 0), 1) << tag;
+    }
+    const fs::path noisy = output_dir("noisy");
+    ASSERT_EQ(run_command(himalaya_binary().string() + " dataset -o " + noisy.string() +
+                              " --scenes 1 --valid 1 --size 16 --spp 1 --ref-spp 4 --ref-min-psnr 200",
+                          &out),
+              0)
+        << out;
+    EXPECT_NE(out.find("2 dropped"), std::string::npos) << out;
+    EXPECT_EQ(files_in(noisy / "train"), (std::set<std::string>{"scene_000000.json"}));
+    EXPECT_EQ(json_of(noisy / "train/scene_000000.json")["ref_spp"], 12);  // 4, then 8 more
+}
+
+TEST(Dataset, BadArgumentsFailWithOneLineBeforeRendering) {
+    const fs::path dir = output_dir();
+    const std::string base = himalaya_binary().string() + " dataset -o " + (dir / "d").string() + " --scenes 1 ";
+    for (const auto& [args, needle] : std::vector<std::pair<std::string, std::string>>{
+             {"--size 8", "--size must be in [16, 4096]"},
+             {"--spp 4,2", "strictly increasing"},
+             {"--spp 1,x", "'x' is not a sample count"},
+             {"--spp 0", "'0' is not a sample count"},
+             {"--spp 1,64 --ref-spp 64", "--ref-spp must exceed the largest --spp"},
+             {"--env-dir /nonexistent", "is not a folder"},
+             {"--ref-min-psnr nan", "--ref-min-psnr must be finite"},
+         }) {
+        std::string out;
+        const int code = run_command(base + args, &out);
+        EXPECT_EQ(code, 2) << args << ": " << out;
+        EXPECT_NE(out.find(needle), std::string::npos) << args << ": " << out;
+        EXPECT_FALSE(fs::exists(dir / "d")) << args;
+    }
+}
