@@ -25,3 +25,7 @@ install(FILES "${PROJECT_BINARY_DIR}/himalayaConfig.cmake" "${PROJECT_BINARY_DIR
 if(TARGET himalaya)
   install(TARGETS himalaya RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
+if(EXISTS "${PROJECT_SOURCE_DIR}/weights")
+  install(DIRECTORY "${PROJECT_SOURCE_DIR}/weights/" DESTINATION "${CMAKE_INSTALL_DATADIR}/himalaya/weights"
+    FILES_MATCHING PATTERN "*.tza" PATTERN "*.md")
+endif()

@@ -40,6 +40,7 @@ struct DatasetArgs {
     std::string env_dir;
     float ref_min_psnr = 38.0f;
     uint32_t max_bounces = 8;
+    std::string shard;  // "I/N": this process renders the scenes whose position in the list is I mod N
     bool quiet = false;
 };
 
@@ -365,6 +366,14 @@ Status run_dataset(const DatasetArgs& args, const CommonOptions& common) {
         return make_error(ErrorCode::kInvalidArgument, "--ref-min-psnr must be finite");
     auto spp_list = parse_spp_list(args.spp);
     if (!spp_list) return spp_list.error();
+    uint32_t shard_index = 0, shard_count = 1;
+    if (!args.shard.empty()) {
+        char tail = 0;
+        if (std::sscanf(args.shard.c_str(), "%u/%u%c", &shard_index, &shard_count, &tail) != 2 || shard_count == 0 ||
+            shard_index >= shard_count) {
+            return make_error(ErrorCode::kInvalidArgument, "--shard '" + args.shard + "': use I/N with 0 <= I < N");
+        }
+    }
     if (spp_list->back() >= args.ref_spp) {
         return make_error(ErrorCode::kInvalidArgument, "--ref-spp must exceed the largest --spp");
     }
@@ -407,10 +416,12 @@ Status run_dataset(const DatasetArgs& args, const CommonOptions& common) {
     jobs.insert(jobs.end(), valid->begin(), valid->end());
 
     std::vector<const SceneJob*> todo;
-    for (const SceneJob& job : jobs) {
+    for (size_t i = 0; i < jobs.size(); ++i) {
+        if (i % shard_count != shard_index) continue;
+        const SceneJob& job = jobs[i];
         if (!std::filesystem::exists(root / job.split / (job.base() + ".json"))) todo.push_back(&job);
     }
-    const size_t skipped = jobs.size() - todo.size();
+    const size_t skipped = (jobs.size() + shard_count - 1 - shard_index) / shard_count - todo.size();
     if (!args.quiet) {
         std::fprintf(stderr, "himalaya: dataset %s: %u training + %zu validation scenes of %ux%u, %zu to render%s\n",
                      root.string().c_str(), args.scenes, valid->size(), args.size, args.size, todo.size(),
@@ -463,7 +474,18 @@ Status run_dataset(const DatasetArgs& args, const CommonOptions& common) {
         HIMALAYA_TRY(c.wait_idle());
     }
 
-    // The manifest, from the scenes' JSON files (so that it covers resumed runs too).
+    // The manifest, from the scenes' JSON files (so that it covers resumed and sharded runs), once
+    // every scene is done.
+    const size_t unfinished = size_t(std::count_if(jobs.begin(), jobs.end(), [&](const SceneJob& job) {
+        return !std::filesystem::exists(root / job.split / (job.base() + ".json"));
+    }));
+    if (unfinished > 0) {
+        if (!args.quiet) {
+            std::fprintf(stderr, "himalaya: dataset %s: shard done; %zu scenes of other shards still to render\n",
+                         root.string().c_str(), unfinished);
+        }
+        return {};
+    }
     nlohmann::json manifest;
     manifest["seed"] = args.seed;
     manifest["size"] = args.size;
@@ -521,6 +543,7 @@ void add_dataset_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     cmd->add_option("--env-dir", args->env_dir,
                     "environment maps (.exr/.hdr) to choose from instead of the bundled HDRIs");
     cmd->add_option("--max-bounces", args->max_bounces, "path length")->capture_default_str();
+    cmd->add_option("--shard", args->shard, "I/N: render every N-th scene from the I-th (parallel processes)");
     cmd->add_flag("--quiet,-q", args->quiet, "no per-scene lines");
     cmd->callback([args, &common, exit_code] {
         const Status st = run_dataset(*args, common);

@@ -141,6 +141,22 @@ TEST(Dataset, ValidationSplitCoversTheHardCasesAndNoisyReferencesAreDropped) {
     EXPECT_EQ(json_of(noisy / "train/scene_000000.json")["ref_spp"], 12);  // 4, then 8 more
 }
 
+TEST(Dataset, ShardsSplitTheScenesAndTheLastWritesTheManifest) {
+    const fs::path dir = output_dir();
+    std::string out;
+    ASSERT_EQ(run_dataset(dir, "--scenes 2 --valid 1 --shard 0/2", &out), 0) << out;
+    EXPECT_NE(out.find("2 to render"), std::string::npos) << out;  // scenes 0 and 2 of 3
+    EXPECT_NE(out.find("1 scenes of other shards still to render"), std::string::npos) << out;
+    EXPECT_FALSE(fs::exists(dir / "dataset.json"));
+    EXPECT_TRUE(fs::exists(dir / "train/scene_000000.json"));
+    EXPECT_FALSE(fs::exists(dir / "train/scene_000001.json"));
+    EXPECT_TRUE(fs::exists(dir / "valid/scene_000000.json"));
+    ASSERT_EQ(run_dataset(dir, "--scenes 2 --valid 1 --shard 1/2", &out), 0) << out;
+    EXPECT_NE(out.find("1 to render"), std::string::npos) << out;
+    ASSERT_TRUE(fs::exists(dir / "dataset.json"));
+    EXPECT_EQ(json_of(dir / "dataset.json")["train"].size(), 2u);
+}
+
 TEST(Dataset, BadArgumentsFailWithOneLineBeforeRendering) {
     const fs::path dir = output_dir();
     const std::string base = himalaya_binary().string() + " dataset -o " + (dir / "d").string() + " --scenes 1 ";
@@ -152,6 +168,8 @@ TEST(Dataset, BadArgumentsFailWithOneLineBeforeRendering) {
              {"--spp 1,64 --ref-spp 64", "--ref-spp must exceed the largest --spp"},
              {"--env-dir /nonexistent", "is not a folder"},
              {"--ref-min-psnr nan", "--ref-min-psnr must be finite"},
+             {"--shard 2/2", "--shard '2/2': use I/N"},
+             {"--shard 1/x", "--shard '1/x': use I/N"},
          }) {
         std::string out;
         const int code = run_command(base + args, &out);

@@ -480,18 +480,35 @@ private:
     std::optional<std::string> old_;
 };
 
+TEST(UnetBackend, DefaultWeightLocationsInOrder) {
+    const std::filesystem::path env_weights = test::output_dir() / "env.tza";
+    ScopedEnv env("HIMALAYA_WEIGHTS", env_weights.string());
+    const auto places = default_weight_locations();
+    ASSERT_GE(places.size(), 4u);
+    EXPECT_EQ(places[0], env_weights);
+    const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe");
+    EXPECT_EQ(places[1], exe.parent_path() / "weights");
+    EXPECT_EQ(places.back(), std::filesystem::path(HIMALAYA_SOURCE_DIR) / "weights");
+    // Without HIMALAYA_WEIGHTS the shipped folder is found (the source tree's, for this build), or,
+    // where no weights exist, the error lists every place looked in.
+    ScopedEnv unset("HIMALAYA_WEIGHTS", "");
+    auto found = find_default_weights();
+    if (std::filesystem::exists(std::filesystem::path(HIMALAYA_SOURCE_DIR) / "weights")) {
+        ASSERT_TRUE(found) << found.error().message;
+    } else {
+        ASSERT_FALSE(found);
+        EXPECT_EQ(found.error().code, ErrorCode::kNotFound);
+        EXPECT_NE(found.error().message.find((exe.parent_path() / "weights").string()), std::string::npos);
+        EXPECT_NE(found.error().message.find("HIMALAYA_WEIGHTS"), std::string::npos) << found.error().message;
+        EXPECT_NE(found.error().message.find("--weights"), std::string::npos) << found.error().message;
+    }
+}
+
 TEST(UnetBackend, MissingWeightsSayWhatWasLookedFor) {
-    ScopedEnv env("HIMALAYA_WEIGHTS", "");
     DenoiseBackendOptions options;
     options.name = "unet";
-    auto backend = create_unet_backend(options);
-    ASSERT_FALSE(backend);
-    EXPECT_EQ(backend.error().code, ErrorCode::kNotFound);
-    EXPECT_NE(backend.error().message.find("HIMALAYA_WEIGHTS"), std::string::npos) << backend.error().message;
-    EXPECT_NE(backend.error().message.find("--weights"), std::string::npos) << backend.error().message;
-
     options.weights = (test::output_dir() / "nowhere.tza").string();
-    backend = create_unet_backend(options);
+    auto backend = create_unet_backend(options);
     ASSERT_FALSE(backend);
     EXPECT_EQ(backend.error().code, ErrorCode::kNotFound);
     EXPECT_NE(backend.error().message.find("nowhere.tza"), std::string::npos) << backend.error().message;

@@ -2,8 +2,6 @@
 
 #include <himalaya/denoise/unet/unet_denoiser.h>
 
-#include <cstdlib>
-
 namespace himalaya::denoise {
 
 Result<std::unique_ptr<DenoiseBackend>> create_unet_backend(const DenoiseBackendOptions& options) {
@@ -11,13 +9,9 @@ Result<std::unique_ptr<DenoiseBackend>> create_unet_backend(const DenoiseBackend
     UnetDenoiserOptions unet;
     unet.weights = options.weights;
     if (unet.weights.empty()) {
-        const char* env = std::getenv("HIMALAYA_WEIGHTS");
-        if (env && *env) unet.weights = env;
-    }
-    if (unet.weights.empty()) {
-        return make_error(ErrorCode::kNotFound,
-                          "unet: no weights: pass --weights FILE.tza (or a folder of OIDN weights such as "
-                          "rt_hdr_alb_nrm.tza) or set HIMALAYA_WEIGHTS");
+        auto found = find_default_weights();  // HIMALAYA_WEIGHTS, then the shipped weights
+        if (!found) return found.error();
+        unet.weights = *found;
     }
     auto quality = parse_denoise_quality(options.quality);
     if (!quality) return quality.error();

@@ -1,5 +1,7 @@
 #include <himalaya/denoise/unet/unet_weights.h>
 
+#include <cstdlib>
+
 namespace himalaya::denoise {
 
 UnetFeatures UnetFeatures::of(const DenoiseRequest& request) {
@@ -51,6 +53,35 @@ Result<std::filesystem::path> find_unet_weights(const std::filesystem::path& fol
     }
     return make_error(ErrorCode::kNotFound, "unet: no weights for " + features.describe() + " in " + folder.string() +
                                                 " (looked for " + tried + ")");
+}
+
+std::vector<std::filesystem::path> default_weight_locations() {
+    std::vector<std::filesystem::path> places;
+    if (const char* env = std::getenv("HIMALAYA_WEIGHTS"); env && *env) places.emplace_back(env);
+    std::error_code ec;
+    const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+    if (!ec && exe.has_parent_path()) {
+        places.push_back(exe.parent_path() / "weights");
+        places.push_back((exe.parent_path() / ".." / "share" / "himalaya" / "weights").lexically_normal());
+    }
+#ifdef HIMALAYA_WEIGHTS_INSTALL_DIR
+    places.emplace_back(HIMALAYA_WEIGHTS_INSTALL_DIR);
+#endif
+#ifdef HIMALAYA_WEIGHTS_SOURCE_DIR
+    places.emplace_back(HIMALAYA_WEIGHTS_SOURCE_DIR);
+#endif
+    return places;
+}
+
+Result<std::filesystem::path> find_default_weights() {
+    std::string tried;
+    for (const std::filesystem::path& place : default_weight_locations()) {
+        std::error_code ec;
+        if (std::filesystem::exists(place, ec)) return place;
+        tried += (tried.empty() ? "" : ", ") + place.string();
+    }
+    return make_error(ErrorCode::kNotFound, "unet: no weights found (looked in " + tried +
+                                                "); pass --weights FILE.tza or a folder, or set HIMALAYA_WEIGHTS");
 }
 
 }  // namespace himalaya::denoise

@@ -32,4 +32,13 @@ struct UnetFeatures {
 [[nodiscard]] Result<std::filesystem::path> find_unet_weights(const std::filesystem::path& folder,
                                                               const UnetFeatures& features, DenoiseQuality quality);
 
+// Where weights are looked for when none are given (docs/training.md, "Shipped weights"), in
+// order: $HIMALAYA_WEIGHTS (a .tza file or a folder); "weights" next to the running executable;
+// "../share/himalaya/weights" from it (an install tree); the install tree and the source tree
+// this library was built from. Every entry is listed, whether it exists or not.
+[[nodiscard]] std::vector<std::filesystem::path> default_weight_locations();
+
+// The first of default_weight_locations() that exists; kNotFound lists the places looked in.
+[[nodiscard]] Result<std::filesystem::path> find_default_weights();
+
 }  // namespace himalaya::denoise
