@@ -399,11 +399,12 @@ Status run_dataset(const DatasetArgs& args, const CommonOptions& common) {
             return make_error(ErrorCode::kIoError, "cannot create '" + (root / split).string() + "': " + ec.message());
     }
 
-    // The scene list: training scenes by index, then the validation split.
+    // The scene list: the validation split first (a run cut short still has it), then the training
+    // scenes by index.
     const uint32_t valid_count = args.valid ? args.valid : std::max(1u, args.scenes / 8);
     auto valid = choose_validation(args, valid_count, options);
     if (!valid) return valid.error();
-    std::vector<SceneJob> jobs;
+    std::vector<SceneJob> jobs = *valid;
     std::set<uint64_t> valid_seeds;
     for (const SceneJob& v : *valid) valid_seeds.insert(v.seed);
     for (uint32_t i = 0; i < args.scenes; ++i) {
@@ -413,7 +414,6 @@ Status run_dataset(const DatasetArgs& args, const CommonOptions& common) {
         SceneJob job{"train", i, seed, {}, {}};
         jobs.push_back(std::move(job));
     }
-    jobs.insert(jobs.end(), valid->begin(), valid->end());
 
     std::vector<const SceneJob*> todo;
     for (size_t i = 0; i < jobs.size(); ++i) {

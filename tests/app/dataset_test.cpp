@@ -145,12 +145,13 @@ TEST(Dataset, ShardsSplitTheScenesAndTheLastWritesTheManifest) {
     const fs::path dir = output_dir();
     std::string out;
     ASSERT_EQ(run_dataset(dir, "--scenes 2 --valid 1 --shard 0/2", &out), 0) << out;
-    EXPECT_NE(out.find("2 to render"), std::string::npos) << out;  // scenes 0 and 2 of 3
+    // The list is valid 0, train 0, train 1: shard 0 of 2 takes the first and the last.
+    EXPECT_NE(out.find("2 to render"), std::string::npos) << out;
     EXPECT_NE(out.find("1 scenes of other shards still to render"), std::string::npos) << out;
     EXPECT_FALSE(fs::exists(dir / "dataset.json"));
-    EXPECT_TRUE(fs::exists(dir / "train/scene_000000.json"));
-    EXPECT_FALSE(fs::exists(dir / "train/scene_000001.json"));
     EXPECT_TRUE(fs::exists(dir / "valid/scene_000000.json"));
+    EXPECT_FALSE(fs::exists(dir / "train/scene_000000.json"));
+    EXPECT_TRUE(fs::exists(dir / "train/scene_000001.json"));
     ASSERT_EQ(run_dataset(dir, "--scenes 2 --valid 1 --shard 1/2", &out), 0) << out;
     EXPECT_NE(out.find("1 to render"), std::string::npos) << out;
     ASSERT_TRUE(fs::exists(dir / "dataset.json"));
