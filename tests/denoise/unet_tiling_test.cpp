@@ -132,9 +132,20 @@ TEST(UnetWeights, ChoosesTheFileOidnWould) {
         {true, true, false, true, Q::kBalanced, {"rt_hdr_alb.tza"}},  // clean_aux: only with both aux
         {true, true, true, false, Q::kHigh, {"rt_hdr_alb_nrm_large.tza", "rt_hdr_alb_nrm.tza"}},
         {true, true, true, false, Q::kFast, {"rt_hdr_alb_nrm_small.tza", "rt_hdr_alb_nrm.tza"}},
-        {true, true, true, true, Q::kHigh, {"rt_hdr_calb_cnrm_large.tza", "rt_hdr_calb_cnrm.tza"}},
-        {true, true, true, true, Q::kBalanced, {"rt_hdr_calb_cnrm.tza"}},
-        {false, true, true, true, Q::kFast, {"rt_ldr_calb_cnrm_small.tza", "rt_ldr_calb_cnrm.tza"}},
+        // Clean aux falls back to the noisy-aux weights (Himalaya ships only those).
+        {true,
+         true,
+         true,
+         true,
+         Q::kHigh,
+         {"rt_hdr_calb_cnrm_large.tza", "rt_hdr_calb_cnrm.tza", "rt_hdr_alb_nrm_large.tza", "rt_hdr_alb_nrm.tza"}},
+        {true, true, true, true, Q::kBalanced, {"rt_hdr_calb_cnrm.tza", "rt_hdr_alb_nrm.tza"}},
+        {false,
+         true,
+         true,
+         true,
+         Q::kFast,
+         {"rt_ldr_calb_cnrm_small.tza", "rt_ldr_calb_cnrm.tza", "rt_ldr_alb_nrm_small.tza", "rt_ldr_alb_nrm.tza"}},
         {false, false, false, false, Q::kBalanced, {"rt_ldr.tza"}},
     };
     for (const Case& c : cases) {
@@ -174,6 +185,12 @@ TEST(UnetWeights, PicksFromAFolderOfOidnWeights) {
     EXPECT_EQ(pick({true, true, false, true}, Q::kFast), "rt_hdr_alb_small.tza");
     EXPECT_EQ(pick({false, true, true, true}, Q::kHigh), "rt_ldr_calb_cnrm.tza");
     EXPECT_EQ(pick({false, false, false, false}, Q::kFast), "rt_ldr.tza");  // no rt_ldr_small here
+    // Without clean-aux files, clean aux takes the noisy-aux network.
+    for (const char* name : {"rt_hdr_calb_cnrm", "rt_hdr_calb_cnrm_small", "rt_hdr_calb_cnrm_large"}) {
+        std::filesystem::remove(dir / (std::string(name) + ".tza"));
+    }
+    EXPECT_EQ(pick(clean, Q::kHigh), "rt_hdr_alb_nrm.tza");
+    EXPECT_EQ(pick(clean, Q::kFast), "rt_hdr_alb_nrm_small.tza");
 }
 
 TEST(UnetWeights, MissingFileNamesEverythingLookedFor) {

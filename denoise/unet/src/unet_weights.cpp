@@ -34,9 +34,17 @@ Result<std::vector<std::string>> unet_weight_candidates(const UnetFeatures& feat
         slot += "_alb";
     }
     std::vector<std::string> names;
-    if (quality == DenoiseQuality::kHigh) names.push_back(slot + "_large.tza");
-    if (quality == DenoiseQuality::kFast) names.push_back(slot + "_small.tza");
-    names.push_back(slot + ".tza");
+    const auto add_slot = [&](const std::string& base) {
+        if (quality == DenoiseQuality::kHigh) names.push_back(base + "_large.tza");
+        if (quality == DenoiseQuality::kFast) names.push_back(base + "_small.tza");
+        names.push_back(base + ".tza");
+    };
+    add_slot(slot);
+    // Clean aux without clean-aux weights: the noisy-aux network (trained on noisier aux than it
+    // gets, so it does not hallucinate detail from them); Himalaya ships only noisy-aux weights.
+    if (features.albedo && features.normal && features.clean_aux) {
+        add_slot(std::string(features.hdr ? "rt_hdr" : "rt_ldr") + "_alb_nrm");
+    }
     return names;
 }
 
