@@ -192,8 +192,9 @@ Status run_denoise(const DenoiseArgs& args) {
     } else {
         HIMALAYA_TRY(io::write_image(args.output, output));
     }
-    std::fprintf(stderr, "himalaya: denoised %s (%ux%u, %s%s) in %.3f s -> %s\n", color_name.c_str(), color->width,
-                 color->height, std::string((*backend)->name()).c_str(),
+    const std::string detail = (*backend)->detail();
+    std::fprintf(stderr, "himalaya: denoised %s (%ux%u, %s%s%s) in %.3f s -> %s\n", color_name.c_str(), color->width,
+                 color->height, std::string((*backend)->name()).c_str(), detail.empty() ? "" : (", " + detail).c_str(),
                  normal.empty() ? (albedo.empty() ? ", color only" : ", color+albedo") : ", color+albedo+normal",
                  seconds, args.output.c_str());
     return {};

@@ -151,9 +151,12 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
         }
     }
     if (!args.quiet) {
-        std::fprintf(stderr, "himalaya: wrote %s (%ux%u, %s, %u spp, source %s, device %s)\n", output.string().c_str(),
-                     args.common.width, args.common.height, path_tracing ? "path traced" : "raster", stats.sample_count,
-                     renderer::display_source_name(stats.source), c.info().name.c_str());
+        const std::string denoiser =
+            settings.denoise_enabled ? ", denoiser " + describe_denoiser(settings.denoiser) : std::string();
+        std::fprintf(stderr, "himalaya: wrote %s (%ux%u, %s, %u spp, source %s%s, device %s)\n",
+                     output.string().c_str(), args.common.width, args.common.height,
+                     path_tracing ? "path traced" : "raster", stats.sample_count,
+                     renderer::display_source_name(stats.source), denoiser.c_str(), c.info().name.c_str());
     }
     return {};
 }

@@ -1,6 +1,7 @@
 #include "render_args.h"
 
 #include <himalaya/denoise/backends.h>
+#include <himalaya/denoise/unet/unet_weights.h>
 #include <himalaya/scene/random_scene.h>
 
 #include <cmath>
@@ -108,6 +109,15 @@ Result<renderer::RenderSettings> make_render_settings(const RenderArgs& args) {
         if (!probe) return probe.error();
     }
     return s;
+}
+
+std::string describe_denoiser(const denoise::DenoiseBackendOptions& options) {
+    if (options.name != "unet") return options.name;
+    auto quality = denoise::parse_denoise_quality(options.quality);
+    if (!quality) return options.name;
+    // The renderer's requests: HDR colour with the accumulated albedo and normal as clean aux.
+    auto file = denoise::resolve_unet_weights(options.weights, denoise::UnetFeatures{true, true, true, true}, *quality);
+    return file ? "unet, weights " + file->string() : options.name;
 }
 
 }  // namespace himalaya::app

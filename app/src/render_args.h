@@ -61,4 +61,8 @@ void add_describe_option(CLI::App* cmd, bool& describe);
 // denoiser backend so a missing backend fails before any rendering or window.
 [[nodiscard]] Result<renderer::RenderSettings> make_render_settings(const RenderArgs& args);
 
+// "atrous", or "unet, weights <file>" (the file the path tracer's colour + albedo + normal use), for
+// the summary line of render.
+[[nodiscard]] std::string describe_denoiser(const denoise::DenoiseBackendOptions& options);
+
 }  // namespace himalaya::app

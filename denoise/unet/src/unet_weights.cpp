@@ -92,4 +92,17 @@ Result<std::filesystem::path> find_default_weights() {
                                                 "); pass --weights FILE.tza or a folder, or set HIMALAYA_WEIGHTS");
 }
 
+Result<std::filesystem::path> resolve_unet_weights(const std::string& weights, const UnetFeatures& features,
+                                                   DenoiseQuality quality) {
+    std::filesystem::path place = weights;
+    if (place.empty()) {
+        auto found = find_default_weights();
+        if (!found) return found.error();
+        place = *found;
+    }
+    std::error_code ec;
+    if (std::filesystem::is_directory(place, ec)) return find_unet_weights(place, features, quality);
+    return place;
+}
+
 }  // namespace himalaya::denoise

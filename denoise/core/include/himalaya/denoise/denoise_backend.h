@@ -119,6 +119,8 @@ public:
     [[nodiscard]] virtual Status denoise(const DenoiseRequest& request, const DenoiseControl& control) = 0;
     // Floating-point operations for one job of this size, or 0 when not meaningful (benchmarks).
     [[nodiscard]] virtual double flops(uint32_t /*width*/, uint32_t /*height*/) const { return 0.0; }
+    // What the last job ran with beyond the name, for messages (unet: "weights <file>"); may be empty.
+    [[nodiscard]] virtual std::string detail() const { return {}; }
 };
 
 // A function that makes a backend from its options (see <himalaya/denoise/backends.h> for the one

@@ -36,6 +36,10 @@ public:
     // FLOPs of the convolutions actually run for width x height (every tile, overlaps included),
     // for the weights file given or the one used last; 0 before a folder's first request.
     [[nodiscard]] double flops(uint32_t width, uint32_t height) const override;
+    // "weights <file>" of the last request (or of the weights file given).
+    [[nodiscard]] std::string detail() const override {
+        return network_path_.empty() ? std::string() : "weights " + network_path_.string();
+    }
 
     // The tile plan this backend uses for `network` on an image of width x height.
     [[nodiscard]] UnetTilePlan plan(const UnetNetwork& network, uint32_t width, uint32_t height) const;

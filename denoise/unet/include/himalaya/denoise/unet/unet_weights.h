@@ -41,4 +41,9 @@ struct UnetFeatures {
 // The first of default_weight_locations() that exists; kNotFound lists the places looked in.
 [[nodiscard]] Result<std::filesystem::path> find_default_weights();
 
+// The weights file a request with `features` would use given the --weights value `weights` (a
+// file, a folder, or empty for the default locations), for messages before any denoise runs.
+[[nodiscard]] Result<std::filesystem::path> resolve_unet_weights(const std::string& weights,
+                                                                 const UnetFeatures& features, DenoiseQuality quality);
+
 }  // namespace himalaya::denoise
