@@ -1,0 +1,1 @@
+"""Himalaya's denoiser training toolkit (see docs/training.md). Needs only torch and numpy."""

@@ -1,0 +1,347 @@
+"""Dataset discovery (oidn-compat.md §6.1), preprocessing into one fp16 cache per split (§6.2),
+and GPU-side sampling / augmentation (§6.3) and validation tiles.
+
+Layout read (what `himalaya dataset` writes): DIR/<split>/.../<base>_<tag>.<feature>.exr with tag a
+zero-padded spp (`0004`) or `ref`, feature hdr / alb / nrm; groups are (directory, base); tags sort
+as strings and the last is the reference; an optional <base>.json may hold {"exposure": e}.
+
+Cache (written by preprocess_split): OUT/<split>/images.tza with one `hwc` fp16 tensor per image
+named "<group key>_<tag>", channels hdr(3) alb(3) nrm(3) already encoded (PU of hdr * exposure
+clamped to 1; albedo clamped to [0,1]; normal clamped to [-1,1] then * 0.5 + 0.5), and
+OUT/<split>/index.json describing groups and samples.
+"""
+import json
+import os
+import re
+import time
+
+import numpy as np
+import torch
+
+from . import color, exr, tza
+
+NAME_RE = re.compile(r"^(?P<base>.+)_(?P<tag>[0-9]+(?:spp)?|ref|reference|gt|target)"
+                     r"\.(?P<feature>hdr|ldr|sh1[xyz]|alb|nrm|z)\.exr$")
+FEATURES = ("hdr", "alb", "nrm")  # cache channel order
+FEATURE_SLICE = {"hdr": slice(0, 3), "alb": slice(3, 6), "nrm": slice(6, 9)}
+CACHE_VERSION = 1
+
+
+class DatasetError(ValueError):
+    pass
+
+
+class Group:
+    """One image at several sample counts: tags sorted as strings, the last is the reference."""
+
+    def __init__(self, key, directory, base):
+        self.key = key  # "<dir relative to the split>/<base>" with '/' separators
+        self.directory = directory
+        self.base = base
+        self.files = {}  # (tag, feature) -> path
+        self.meta = {}
+
+    @property
+    def tags(self):
+        return sorted({t for t, _ in self.files})
+
+    @property
+    def reference(self):
+        return self.tags[-1]
+
+    @property
+    def inputs(self):
+        return self.tags[:-1]
+
+    def __repr__(self):
+        return "Group(%s, inputs=%s, reference=%s)" % (self.key, self.inputs, self.reference)
+
+
+def discover(split_dir):
+    """Groups under split_dir (recursively), sorted by key. Files not matching the §6.1 pattern
+    are ignored; <base>.json, if present and valid JSON, becomes Group.meta."""
+    if not os.path.isdir(split_dir):
+        raise DatasetError("%s is not a directory" % split_dir)
+    groups = {}
+    for root, dirs, files in os.walk(split_dir):
+        dirs.sort()
+        rel = os.path.relpath(root, split_dir).replace(os.sep, "/")
+        for name in sorted(files):
+            m = NAME_RE.match(name)
+            if not m:
+                continue
+            base = m.group("base")
+            key = base if rel == "." else rel + "/" + base
+            g = groups.get(key)
+            if g is None:
+                g = groups[key] = Group(key, root, base)
+                meta_path = os.path.join(root, base + ".json")
+                if os.path.isfile(meta_path):
+                    try:
+                        with open(meta_path) as f:
+                            g.meta = json.load(f)
+                    except (OSError, ValueError):
+                        g.meta = {}
+            g.files[(m.group("tag"), m.group("feature"))] = os.path.join(root, name)
+    return [groups[k] for k in sorted(groups)]
+
+
+def check_groups(groups, features=FEATURES, ref_features=FEATURES, check_sizes=True):
+    """Problems (strings) with the groups: too few images, missing features, sizes that differ."""
+    problems = []
+    if not groups:
+        problems.append("no images named <base>_<tag>.<feature>.exr found")
+    for g in groups:
+        if len(g.tags) < 2:
+            problems.append("%s: only %s, no noisy input and reference pair" % (g.key, g.tags))
+            continue
+        for tag in g.tags:
+            need = ref_features if tag == g.reference else features
+            for feat in need:
+                if (tag, feat) not in g.files:
+                    problems.append("%s: missing %s_%s.%s.exr" % (g.key, g.base, tag, feat))
+        if check_sizes:
+            sizes = {}
+            for (tag, feat), path in sorted(g.files.items()):
+                try:
+                    sizes[path] = exr.read_size(path)
+                except (OSError, exr.ExrError) as e:
+                    problems.append("%s: %s" % (g.key, e))
+            if len(set(sizes.values())) > 1:
+                problems.append("%s: images differ in size: %s" % (
+                    g.key, ", ".join("%s %dx%d" % (os.path.basename(p), s[1], s[0]) for p, s in sizes.items())))
+    return problems
+
+
+# --------------------------------------------------------------------------------------------------
+# Preprocessing
+
+def metric_exposure(group, auto):
+    e = group.meta.get("exposure") if isinstance(group.meta, dict) else None
+    try:
+        e = float(e)
+        if np.isfinite(e) and e > 0:
+            return e
+    except (TypeError, ValueError):
+        pass
+    return auto
+
+
+def encode_image(files, tag, exposure):
+    """H x W x 9 float16: encoded hdr, alb, nrm of one tag (zeros for features not present)."""
+    parts = []
+    shape = None
+    for feat in FEATURES:
+        path = files.get((tag, feat))
+        if path is None:
+            parts.append(None)
+            continue
+        x = torch.from_numpy(exr.read_rgb(path))
+        shape = x.shape
+        if feat == "hdr":
+            x = color.encode_hdr(x, exposure, clamp_one=True)
+        elif feat == "alb":
+            x = color.encode_albedo(x)
+        else:
+            x = color.encode_normal(x)
+        parts.append(torch.nan_to_num(x, nan=0.0).numpy())
+    parts = [p if p is not None else np.zeros(shape, np.float32) for p in parts]
+    return np.concatenate(parts, axis=2).astype(np.float16)
+
+
+def _preprocess_group(args):
+    key, files, tags, reference, meta = args
+    torch.set_num_threads(1)
+    ref_hdr = exr.read_rgb(files[(reference, "hdr")])
+    exposure = color.autoexposure(ref_hdr)
+    images = {tag: encode_image(files, tag, exposure) for tag in tags}
+    h, w = ref_hdr.shape[:2]
+    return key, exposure, (h, w), images
+
+
+def preprocess_split(split_dir, out_dir, jobs=1, features=FEATURES, ref_features=("hdr",), log=print):
+    """Encodes every group of split_dir into out_dir/images.tza + out_dir/index.json."""
+    groups = discover(split_dir)
+    problems = check_groups(groups, features, ref_features, check_sizes=False)
+    if problems:
+        raise DatasetError("%s:\n  %s" % (split_dir, "\n  ".join(problems)))
+    os.makedirs(out_dir, exist_ok=True)
+    work = [(g.key, dict(g.files), g.tags, g.reference, g.meta) for g in groups]
+    by_key = {g.key: g for g in groups}
+    index = {"version": CACHE_VERSION, "source": os.path.abspath(split_dir), "features": list(FEATURES),
+             "groups": [], "encoding": "hdr: min(PU(max(hdr * exposure, 0)) * %.8f, 1); alb: clamp [0,1]; "
+                                       "nrm: clamp [-1,1] * 0.5 + 0.5" % color.PU_NORM}
+    t0 = time.time()
+
+    def tensors():
+        if jobs > 1:
+            import multiprocessing as mp
+            pool = mp.get_context("fork").Pool(jobs)
+            results = pool.imap(_preprocess_group, work)
+        else:
+            pool, results = None, map(_preprocess_group, work)
+        try:
+            for i, (key, exposure, (h, w), images) in enumerate(results):
+                g = by_key[key]
+                index["groups"].append({
+                    "key": key, "inputs": g.inputs, "reference": g.reference, "height": h, "width": w,
+                    "exposure": exposure, "metric_exposure": metric_exposure(g, exposure),
+                    "aux_in_reference": [f for f in ("alb", "nrm") if (g.reference, f) in g.files]})
+                for tag in g.tags:
+                    yield key + "_" + tag, images[tag], "hwc"
+                if (i + 1) % 10 == 0 or i + 1 == len(work):
+                    log("preprocess %s: %d/%d groups, %.1f s" % (split_dir, i + 1, len(work), time.time() - t0))
+        finally:
+            if pool is not None:
+                pool.close()
+                pool.join()
+
+    tmp = os.path.join(out_dir, "images.tza.tmp")
+    tza.write_tza(tmp, tensors(), dtype="h")
+    os.replace(tmp, os.path.join(out_dir, "images.tza"))
+    with open(os.path.join(out_dir, "index.json"), "w") as f:
+        json.dump(index, f, indent=1)
+    return index
+
+
+# --------------------------------------------------------------------------------------------------
+# The cache in memory (GPU or CPU), sampling and augmentation
+
+def _rand_gen(seed, *salt):
+    g = torch.Generator()
+    v = int(seed)
+    for s in salt:
+        v = (v * 1000003 + int(s) + 1) % (2 ** 63 - 1)
+    g.manual_seed(v)
+    return g
+
+
+class CachedSplit:
+    """A preprocessed split loaded onto `device` as fp16 C x H x W tensors.
+
+    features: input features in order (subset of hdr, alb, nrm; hdr first). clean_aux takes the
+    input's aux features from the reference. spp: optional set of input tags (e.g. {"0004"}) to
+    keep."""
+
+    def __init__(self, cache_dir, device, features=FEATURES, clean_aux=False, spp=None, log=print):
+        with open(os.path.join(cache_dir, "index.json")) as f:
+            self.index = json.load(f)
+        if self.index.get("version") != CACHE_VERSION:
+            raise DatasetError("%s: cache version %s, expected %d (re-run preprocess.py)" %
+                               (cache_dir, self.index.get("version"), CACHE_VERSION))
+        if list(features)[0] != "hdr":
+            raise DatasetError("the first feature must be hdr")
+        self.features = list(features)
+        self.clean_aux = clean_aux
+        self.device = torch.device(device)
+        t0 = time.time()
+        arrays = tza.read_tza(os.path.join(cache_dir, "images.tza"))
+        self.images = {}
+        nbytes = 0
+        pin = self.device.type == "cpu" and torch.cuda.is_available()
+        for name, (arr, layout) in arrays.items():
+            t = torch.from_numpy(np.array(arr)).permute(2, 0, 1).contiguous()
+            if pin:
+                t = t.pin_memory()
+            self.images[name] = t.to(self.device)
+            nbytes += t.numel() * 2
+        self.groups = self.index["groups"]
+        self.samples = []  # (input image name, reference image name, group index)
+        for gi, g in enumerate(self.groups):
+            ref = g["key"] + "_" + g["reference"]
+            for tag in g["inputs"]:
+                if spp is None or tag in spp:
+                    self.samples.append((g["key"] + "_" + tag, ref, gi))
+        self.in_channels = 3 * len(self.features)
+        log("loaded %s: %d groups, %d samples, %.2f GB fp16 on %s in %.1f s" % (
+            cache_dir, len(self.groups), len(self.samples), nbytes / 1e9, self.device, time.time() - t0))
+
+    def _input_channels(self, inp, ref):
+        parts = [inp[0:3]]
+        for feat in self.features[1:]:
+            src = ref if self.clean_aux else inp
+            parts.append(src[FEATURE_SLICE[feat]])
+        return parts
+
+    def train_batch(self, sample_ids, crop, seed, step, device):
+        """Input and target crops (B x C x crop x crop, fp16 on `device`) of the given samples,
+        augmented as oidn-compat §6.3; every random choice comes from (seed, step)."""
+        b = len(sample_ids)
+        g = _rand_gen(seed, step)
+        shrink = torch.rand(b, generator=g) < 0.1
+        shrink_by = torch.randint(0, 16, (b, 2), generator=g)
+        origin = torch.rand(b, 2, generator=g, dtype=torch.float64)
+        flips = torch.rand(b, 3, generator=g) < 0.5  # vertical, horizontal, transpose
+        rgb_perm = torch.argsort(torch.rand(b, 3, generator=g), dim=1)
+        nrm_perm = torch.argsort(torch.rand(b, 3, generator=g), dim=1)
+        blackout = torch.rand(b, generator=g) < 0.01
+        c = self.in_channels
+        x = torch.zeros(b, c, crop, crop, dtype=torch.float16, device=device)
+        y = torch.zeros(b, 3, crop, crop, dtype=torch.float16, device=device)
+        for i, sid in enumerate(sample_ids.tolist()):
+            in_name, ref_name, _ = self.samples[sid]
+            inp, ref = self.images[in_name], self.images[ref_name]
+            h, w = inp.shape[-2:]
+            if h < crop or w < crop:
+                raise DatasetError("%s is %dx%d, smaller than the %d px crop" % (in_name, w, h, crop))
+            ch, cw = crop, crop
+            if shrink[i]:
+                ch, cw = crop - int(shrink_by[i, 0]), crop - int(shrink_by[i, 1])
+            y0 = int(origin[i, 0] * (h - ch + 1))
+            x0 = int(origin[i, 1] * (w - cw + 1))
+            parts = [p[:, y0:y0 + ch, x0:x0 + cw] for p in self._input_channels(inp, ref)]
+            tgt = ref[0:3, y0:y0 + ch, x0:x0 + cw]
+            xi = torch.cat(parts, 0)
+            # Flips and transpose before padding, so padding stays at the bottom/right as at runtime.
+            if flips[i, 0]:
+                xi, tgt = xi.flip(1), tgt.flip(1)
+            if flips[i, 1]:
+                xi, tgt = xi.flip(2), tgt.flip(2)
+            if flips[i, 2]:
+                xi, tgt = xi.transpose(1, 2), tgt.transpose(1, 2)
+            hh, ww = xi.shape[-2:]
+            x[i, :, :hh, :ww] = xi.to(device, non_blocking=True)
+            y[i, :, :hh, :ww] = tgt.to(device, non_blocking=True)
+        # Channel permutations: one RGB permutation shared by hdr, alb and the target; an
+        # independent one for the normal's x, y, z.
+        idx = torch.arange(c).repeat(b, 1)
+        idx[:, 0:3] = rgb_perm
+        for k, feat in enumerate(self.features):
+            if feat == "alb":
+                idx[:, 3 * k:3 * k + 3] = rgb_perm + 3 * k
+            elif feat == "nrm":
+                idx[:, 3 * k:3 * k + 3] = nrm_perm + 3 * k
+        idx = idx.to(device)
+        x = torch.gather(x, 1, idx[:, :, None, None].expand_as(x))
+        y = torch.gather(y, 1, idx[:, 0:3, None, None].expand_as(y))
+        if len(self.features) > 1 and bool(blackout.any()):
+            keep = (~blackout).to(device=device, dtype=x.dtype)[:, None, None, None]
+            x[:, 0:3] *= keep
+            y *= keep
+        return x, y
+
+    def valid_tiles(self, tile):
+        """[(sample index, y0, x0)] of centred non-overlapping tile x tile crops of every sample
+        (one tile of the largest multiple of 16 that fits when an image is smaller than `tile`)."""
+        out = []
+        for sid, (in_name, _, _) in enumerate(self.samples):
+            h, w = self.images[in_name].shape[-2:]
+            t = tile if min(h, w) >= tile else min(h, w) // 16 * 16
+            nh, nw = h // t, w // t
+            oy, ox = (h - nh * t) // 2, (w - nw * t) // 2
+            out += [(sid, oy + i * t, ox + j * t, t) for i in range(nh) for j in range(nw)]
+        return out
+
+    def valid_batch(self, tiles, device):
+        xs, ys = [], []
+        for sid, y0, x0, t in tiles:
+            in_name, ref_name, _ = self.samples[sid]
+            inp, ref = self.images[in_name], self.images[ref_name]
+            xs.append(torch.cat([p[:, y0:y0 + t, x0:x0 + t] for p in self._input_channels(inp, ref)], 0))
+            ys.append(ref[0:3, y0:y0 + t, x0:x0 + t])
+        return torch.stack(xs).to(device), torch.stack(ys).to(device)
+
+    def exposure_ratio(self, sid):
+        """metric exposure / preprocessing exposure of a sample's group (display = data * ratio)."""
+        g = self.groups[self.samples[sid][2]]
+        return g["metric_exposure"] / g["exposure"]
