@@ -67,3 +67,18 @@ foreach(extra IN ITEMS oidn_stub)
     add_subdirectory(${extra})
   endif()
 endforeach()
+
+# The training toolkit (training/, Python + PyTorch on the CPU, Debian's python3-torch): one CTest
+# test per unittest case group so `ctest -j` spreads them. Skipped where that interpreter is absent.
+set(HIMALAYA_TRAINING_PYTHON "/usr/bin/python3" CACHE FILEPATH "Python with torch and numpy for the training tests")
+if(EXISTS "${HIMALAYA_TRAINING_PYTHON}" AND EXISTS "${PROJECT_SOURCE_DIR}/training/tests")
+  foreach(case IN ITEMS test_data test_export test_train.TrainTest.test_loss_decreases_and_resume_is_exact
+                        test_train.TrainTest.test_time_limit)
+    string(REGEX REPLACE "^test_([a-z]+).*\\.test_(.*)$" "\\1.\\2" name "${case}")
+    string(REGEX REPLACE "^test_" "" name "${name}")
+    add_test(NAME training.${name} COMMAND "${HIMALAYA_TRAINING_PYTHON}" -m unittest -v ${case}
+             WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}/training/tests")
+    set_tests_properties(training.${name} PROPERTIES LABELS training TIMEOUT 300
+                         ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;OMP_NUM_THREADS=2")
+  endforeach()
+endif()

@@ -64,6 +64,7 @@ def parse_args(argv):
     ap.add_argument("--no-channels-last", action="store_true")
     ap.add_argument("--time-limit", type=float, help="seconds of wall time for this process; checkpoints and "
                                                      "exits cleanly before it runs out")
+    ap.add_argument("--stop-after", type=int, help="end this piece after this many steps (checkpoint, exit)")
     ap.add_argument("--checkpoint-every", type=float, default=300.0, help="seconds between checkpoints")
     ap.add_argument("--keep", type=int, default=3, help="checkpoints kept (older ones deleted)")
     ap.add_argument("--resume", help="checkpoint file, its directory's 'latest', or a run directory")
@@ -168,6 +169,7 @@ def validate(model, split, cfg, device, amp_dtype, channels_last):
 
 
 def main(argv=None):
+    start = _START if argv is None else time.time()
     a = parse_args(argv)
     if a.threads:
         torch.set_num_threads(a.threads)
@@ -332,7 +334,7 @@ def main(argv=None):
             step, vl, vp, vs, ", ".join("%s %.2f" % (t, p) for t, (p, _) in per_tag.items()), val_tiles, val_s))
 
     run_t0 = time.time()
-    deadline = _START + a.time_limit if a.time_limit else None
+    deadline = start + a.time_limit if a.time_limit else None
     last_ckpt = time.time()
     ckpt_s = 1.0
     step_s = None
@@ -340,7 +342,8 @@ def main(argv=None):
     perm_epoch, perm = -1, None
     stopped_early = False
     model.train()
-    while step < total:
+    stop_at = min(total, step + a.stop_after) if a.stop_after else total
+    while step < stop_at:
         if deadline is not None:
             # Everything the exit needs: a step, validation, a checkpoint, margin.
             est_val = val_s if val_s is not None else (
@@ -386,7 +389,7 @@ def main(argv=None):
                            "lr": "%.4g" % opt.param_groups[0]["lr"], "steps_per_s": "%.3f" % rate,
                            "train_seconds": "%.1f" % (trained_s + now - run_t0)})
             log("step %d/%d epoch %.2f loss %.5f lr %.3g %.2f steps/s (%.1f img/s) elapsed %.0f s" % (
-                step, total, step / spe, lv, opt.param_groups[0]["lr"], rate, rate * batch, now - _START))
+                step, total, step / spe, lv, opt.param_groups[0]["lr"], rate, rate * batch, now - start))
             loss_acc, loss_n, t_log, steps_log = torch.zeros((), device=device), 0, now, 0
         if time.time() - last_ckpt >= a.checkpoint_every and step < total:
             run_validation(step)
@@ -395,12 +398,15 @@ def main(argv=None):
     if step > 0 and not os.path.exists(os.path.join(ckpt_dir, "checkpoint_%08d.pth" % step)):
         run_validation(step)
         ckpt_s = save(step)
-    if stopped_early:
+    if step < total and not stopped_early:
+        log("--stop-after: stopped at step %d of %d; resume with --resume %s" % (
+            step, total, os.path.join(ckpt_dir, "latest")))
+    elif stopped_early:
         log("time limit: stopped at step %d of %d; resume with --resume %s" % (
             step, total, os.path.join(ckpt_dir, "latest")))
     else:
         log("done: %d steps" % step)
-    log("wall %.1f s" % (time.time() - _START))
+    log("wall %.1f s" % (time.time() - start))
     return 0
 
 

@@ -239,11 +239,14 @@ class CachedSplit:
         self.images = {}
         nbytes = 0
         pin = self.device.type == "cpu" and torch.cuda.is_available()
+        # fp16 on a GPU or in pinned memory for one; float32 on a CPU-only machine, whose half
+        # kernels are slow (the tests).
+        self.dtype = torch.float16 if self.device.type == "cuda" or pin else torch.float32
         for name, (arr, layout) in arrays.items():
             t = torch.from_numpy(np.array(arr)).permute(2, 0, 1).contiguous()
             if pin:
                 t = t.pin_memory()
-            self.images[name] = t.to(self.device)
+            self.images[name] = t.to(self.device, self.dtype)
             nbytes += t.numel() * 2
         self.groups = self.index["groups"]
         self.samples = []  # (input image name, reference image name, group index)
@@ -253,7 +256,7 @@ class CachedSplit:
                 if spp is None or tag in spp:
                     self.samples.append((g["key"] + "_" + tag, ref, gi))
         self.in_channels = 3 * len(self.features)
-        log("loaded %s: %d groups, %d samples, %.2f GB fp16 on %s in %.1f s" % (
+        log("loaded %s: %d groups, %d samples, %.2f GB (fp16) on %s in %.1f s" % (
             cache_dir, len(self.groups), len(self.samples), nbytes / 1e9, self.device, time.time() - t0))
 
     def _input_channels(self, inp, ref):
@@ -276,8 +279,8 @@ class CachedSplit:
         nrm_perm = torch.argsort(torch.rand(b, 3, generator=g), dim=1)
         blackout = torch.rand(b, generator=g) < 0.01
         c = self.in_channels
-        x = torch.zeros(b, c, crop, crop, dtype=torch.float16, device=device)
-        y = torch.zeros(b, 3, crop, crop, dtype=torch.float16, device=device)
+        x = torch.zeros(b, c, crop, crop, dtype=self.dtype, device=device)
+        y = torch.zeros(b, 3, crop, crop, dtype=self.dtype, device=device)
         for i, sid in enumerate(sample_ids.tolist()):
             in_name, ref_name, _ = self.samples[sid]
             inp, ref = self.images[in_name], self.images[ref_name]

@@ -1,0 +1,102 @@
+"""A short deterministic training run lowers the loss; a run split in two pieces by --stop-after
+and --resume ends with exactly the weights of an uninterrupted run; --time-limit exits cleanly
+with a resumable checkpoint. CPU, fp32, unet_small, 64 px crops (MS-SSIM with 3 scales)."""
+import contextlib
+import csv
+import io
+import os
+import sys
+import tempfile
+import unittest
+
+import torch
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+TRAINING = os.path.dirname(HERE)
+sys.path.insert(0, TRAINING)
+
+import train  # noqa: E402
+from himalaya_train import data, synthetic  # noqa: E402
+from himalaya_train.loss import l1_msssim  # noqa: E402
+from himalaya_train.model import UNet  # noqa: E402
+
+
+def rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+class TrainTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        torch.set_num_threads(2)
+        cls.tmp = tempfile.TemporaryDirectory()
+        d = cls.tmp.name
+        synthetic.write_dataset(os.path.join(d, "data"), train=4, valid=1, size=(64, 80), spp=(1, 4), seed=7)
+        cls.cache = os.path.join(d, "cache")
+        for split in ("train", "valid"):
+            data.preprocess_split(os.path.join(d, "data", split), os.path.join(cls.cache, split), log=lambda *a: None)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def train(self, name, *extra):
+        args = ["--data", self.cache, "--results-dir", os.path.join(self.tmp.name, "results"), "--name", name,
+                "--model", "unet_small", "--features", "hdr,alb,nrm", "--batch", "4", "--crop", "64",
+                "--lr", "2e-3", "--seed", "11", "--threads", "2", "--log-every", "4", "--device", "cpu"]
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            rc = train.main(args + list(extra))
+        self.assertEqual(rc, 0, out.getvalue())
+        return os.path.join(self.tmp.name, "results", name), out.getvalue()
+
+    def valid_loss(self, model):
+        split = data.CachedSplit(os.path.join(self.cache, "valid"), "cpu", ["hdr", "alb", "nrm"], log=lambda *a: None)
+        x, y = split.valid_batch(split.valid_tiles(64), "cpu")
+        with torch.no_grad():
+            return float(l1_msssim(model(x.float()), y.float()))
+
+    def test_loss_decreases_and_resume_is_exact(self):
+        run, log = self.train("full", "--steps", "16")
+        self.assertIn("done: 16 steps", log)
+        ckpt = torch.load(os.path.join(run, "checkpoints", "checkpoint_00000016.pth"), map_location="cpu")
+        torch.manual_seed(11)
+        initial = UNet(9, 3, "unet_small")
+        final = UNet(9, 3, "unet_small")
+        final.load_state_dict(ckpt["model_state"])
+        before, after = self.valid_loss(initial), self.valid_loss(final)
+        print("validation loss %.4f -> %.4f after 16 steps" % (before, after))
+        self.assertLess(after, 0.85 * before)
+        train_rows = rows(os.path.join(run, "train.csv"))
+        self.assertLess(float(train_rows[-1]["loss"]), float(train_rows[0]["loss"]))
+        v = rows(os.path.join(run, "valid.csv"))
+        self.assertEqual([r["step"] for r in v], ["16"])
+        self.assertGreater(float(v[0]["psnr"]), 0.0)
+
+        # Two pieces: 8 steps, then resume to 16. Same crops, same schedule, same weights.
+        piece, log = self.train("pieces", "--steps", "16", "--stop-after", "8")
+        self.assertIn("stopped at step 8 of 16", log)
+        with open(os.path.join(piece, "checkpoints", "latest")) as f:
+            self.assertEqual(f.read().strip(), "checkpoint_00000008.pth")
+        _, log = self.train("pieces", "--resume", os.path.join(piece, "checkpoints", "latest"))
+        self.assertIn("done: 16 steps", log)
+        resumed = torch.load(os.path.join(piece, "checkpoints", "checkpoint_00000016.pth"), map_location="cpu")
+        for k, v in ckpt["model_state"].items():
+            self.assertTrue(torch.allclose(v, resumed["model_state"][k], atol=1e-6, rtol=0), k)
+        self.assertEqual(ckpt["optimizer_state"]["param_groups"][0]["lr"],
+                         resumed["optimizer_state"]["param_groups"][0]["lr"])
+
+    def test_time_limit(self):
+        run, log = self.train("timed", "--steps", "100000", "--time-limit", "8", "--features", "hdr")
+        self.assertIn("time limit: stopped at step", log)
+        with open(os.path.join(run, "checkpoints", "latest")) as f:
+            name = f.read().strip()
+        ckpt = torch.load(os.path.join(run, "checkpoints", name), map_location="cpu")
+        self.assertGreater(ckpt["step"], 0)
+        self.assertEqual(ckpt["config"]["features"], ["hdr"])
+        self.assertEqual(ckpt["model_state"]["enc_conv0.weight"].shape[1], 3)
+
+
+if __name__ == "__main__":
+    unittest.main()
