@@ -50,9 +50,9 @@ def main(argv=None):
         out = a.output or "random_%s_%d.tza" % (a.model, net.in_channels)
         info = {"random_init": True, "model": a.model, "features": features, "seed": a.seed}
     elif a.checkpoint:
-        from train import resolve_resume
+        from train import load_checkpoint, resolve_resume
         path = resolve_resume(a.checkpoint)
-        ckpt = torch.load(path, map_location="cpu")
+        ckpt = load_checkpoint(path)
         state = ckpt["model_state"]
         cfg = ckpt["config"]
         run_dir = os.path.dirname(os.path.dirname(os.path.abspath(path)))

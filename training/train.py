@@ -93,6 +93,20 @@ def resolve_resume(path):
     return path
 
 
+def load_checkpoint(path):
+    """Our own checkpoints (trusted): torch >= 2.6 defaults torch.load to weights_only."""
+    try:
+        return torch.load(path, map_location="cpu", weights_only=False)
+    except TypeError:  # torch < 1.13 has no weights_only
+        return torch.load(path, map_location="cpu")
+
+
+def scheduler_state(sched):
+    # Without the bound annealing function some torch versions keep in it: the scheduler built
+    # from the config supplies it, and a checkpoint then loads under any torch version.
+    return {k: v for k, v in sched.state_dict().items() if k != "anneal_func"}
+
+
 def autocast(device, dtype):
     if dtype is None:
         return torch.autocast(device_type=device.type, enabled=False) if hasattr(torch, "autocast") \
@@ -182,7 +196,7 @@ def main(argv=None):
     ckpt = None
     if a.resume:
         path = resolve_resume(a.resume)
-        ckpt = torch.load(path, map_location="cpu")
+        ckpt = load_checkpoint(path)
         cfg = dict(ckpt["config"])
         run_dir = os.path.dirname(os.path.dirname(os.path.abspath(path)))
         log("resuming %s from %s (step %d of %d)" % (cfg["name"], path, ckpt["step"], cfg["total_steps"]))
@@ -299,7 +313,7 @@ def main(argv=None):
     def save(step):
         t0 = time.time()
         state = {"epoch": step // spe, "step": step, "model_state": model.state_dict(),
-                 "optimizer_state": opt.state_dict(), "scheduler_state": sched.state_dict(),
+                 "optimizer_state": opt.state_dict(), "scheduler_state": scheduler_state(sched),
                  "config": cfg, "train_seconds": trained_s + (time.time() - run_t0), "torch": torch.__version__}
         if scaler.is_enabled():
             state["scaler_state"] = scaler.state_dict()
