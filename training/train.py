@@ -60,7 +60,9 @@ def parse_args(argv):
                     help="OneCycle stepped every optimizer step (default) or once per epoch (OIDN)")
     ap.add_argument("--precision", default="auto", choices=["auto", "bf16", "fp16", "fp32"],
                     help="autocast dtype (auto: bf16 on CUDA, fp32 on CPU)")
-    ap.add_argument("--compile", action="store_true", help="torch.compile the model (minutes of compile time)")
+    ap.add_argument("--compile", nargs="?", const="default", metavar="MODE",
+                    help="torch.compile the training forward (off by default: minutes of compile time; "
+                         "MODE default, reduce-overhead or max-autotune)")
     ap.add_argument("--no-channels-last", action="store_true")
     ap.add_argument("--time-limit", type=float, help="seconds of wall time for this process; checkpoints and "
                                                      "exits cleanly before it runs out")
@@ -275,7 +277,10 @@ def main(argv=None):
     amp_dtype = {"bf16": torch.bfloat16, "fp16": torch.float16, "fp32": None}[cfg["precision"]]
     if device.type == "cpu" and amp_dtype is torch.float16:
         sys.exit("fp16 autocast is CUDA only")
-    scaler = torch.cuda.amp.GradScaler(enabled=amp_dtype is torch.float16)
+    if hasattr(torch, "amp") and hasattr(torch.amp, "GradScaler"):  # torch >= 2.3
+        scaler = torch.amp.GradScaler(device.type, enabled=amp_dtype is torch.float16)
+    else:
+        scaler = torch.cuda.amp.GradScaler(enabled=amp_dtype is torch.float16)
     step, trained_s = 0, 0.0
     if ckpt is not None:
         model.load_state_dict(ckpt["model_state"])
@@ -287,7 +292,7 @@ def main(argv=None):
     fwd = model
     if a.compile:
         if hasattr(torch, "compile"):
-            fwd = torch.compile(model)
+            fwd = torch.compile(model, mode=a.compile)
         else:
             log("torch.compile is not available in torch %s: running eagerly" % torch.__version__)
 

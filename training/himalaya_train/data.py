@@ -243,10 +243,17 @@ class CachedSplit:
         # kernels are slow (the tests).
         self.dtype = torch.float16 if self.device.type == "cuda" or pin else torch.float32
         for name, (arr, layout) in arrays.items():
-            t = torch.from_numpy(np.array(arr)).permute(2, 0, 1).contiguous()
-            if pin:
-                t = t.pin_memory()
-            self.images[name] = t.to(self.device, self.dtype)
+            if layout != "hwc" or arr.ndim != 3 or arr.shape[2] != 9:
+                raise DatasetError("%s: tensor %s is %s %s, expected hwc with 9 channels" % (
+                    cache_dir, name, layout, arr.shape))
+            t = torch.from_numpy(np.array(arr))  # reads the file
+            if self.device.type == "cuda":
+                t = t.to(self.device).permute(2, 0, 1).contiguous()  # transpose on the GPU
+            else:
+                t = t.permute(2, 0, 1).contiguous().to(self.dtype)
+                if pin:
+                    t = t.pin_memory()
+            self.images[name] = t
             nbytes += t.numel() * 2
         self.groups = self.index["groups"]
         self.samples = []  # (input image name, reference image name, group index)
