@@ -223,7 +223,7 @@ class CachedSplit:
     input's aux features from the reference. spp: optional set of input tags (e.g. {"0004"}) to
     keep."""
 
-    def __init__(self, cache_dir, device, features=FEATURES, clean_aux=False, spp=None, log=print):
+    def __init__(self, cache_dir, device, features=FEATURES, clean_aux=False, spp=None, log=print, stack=True):
         with open(os.path.join(cache_dir, "index.json")) as f:
             self.index = json.load(f)
         if self.index.get("version") != CACHE_VERSION:
@@ -236,24 +236,37 @@ class CachedSplit:
         self.device = torch.device(device)
         t0 = time.time()
         arrays = tza.read_tza(os.path.join(cache_dir, "images.tza"))
-        self.images = {}
-        nbytes = 0
-        pin = self.device.type == "cpu" and torch.cuda.is_available()
-        # fp16 on a GPU or in pinned memory for one; float32 on a CPU-only machine, whose half
-        # kernels are slow (the tests).
-        self.dtype = torch.float16 if self.device.type == "cuda" or pin else torch.float32
         for name, (arr, layout) in arrays.items():
             if layout != "hwc" or arr.ndim != 3 or arr.shape[2] != 9:
                 raise DatasetError("%s: tensor %s is %s %s, expected hwc with 9 channels" % (
                     cache_dir, name, layout, arr.shape))
+        pin = self.device.type == "cpu" and torch.cuda.is_available()
+        # fp16 on a GPU or in pinned memory for one; float32 on a CPU-only machine, whose half
+        # kernels are slow (the tests).
+        self.dtype = torch.float16 if self.device.type == "cuda" or pin else torch.float32
+        # Images of one size go into one N x 9 x H x W tensor, so a batch is one gather
+        # (self.images then holds views of it); otherwise one tensor per image.
+        self.stack, self.stack_index = None, {}
+        if stack and arrays and len({arr.shape for arr, _ in arrays.values()}) == 1:
+            h, w, _ = next(iter(arrays.values()))[0].shape
+            self.stack = torch.empty((len(arrays), 9, h, w), dtype=self.dtype, device=self.device)
+            if pin:
+                self.stack = self.stack.pin_memory()
+        self.images = {}
+        nbytes = 0
+        for i, (name, (arr, _)) in enumerate(arrays.items()):
             t = torch.from_numpy(np.array(arr))  # reads the file
             if self.device.type == "cuda":
-                t = t.to(self.device).permute(2, 0, 1).contiguous()  # transpose on the GPU
+                t = t.to(self.device).permute(2, 0, 1)  # transpose on the GPU
             else:
-                t = t.permute(2, 0, 1).contiguous().to(self.dtype)
-                if pin:
-                    t = t.pin_memory()
-            self.images[name] = t
+                t = t.permute(2, 0, 1)
+            if self.stack is not None:
+                self.stack[i] = t
+                self.images[name] = self.stack[i]
+                self.stack_index[name] = i
+            else:
+                t = t.contiguous().to(self.dtype)
+                self.images[name] = t.pin_memory() if pin else t
             nbytes += t.numel() * 2
         self.groups = self.index["groups"]
         self.samples = []  # (input image name, reference image name, group index)
@@ -273,36 +286,108 @@ class CachedSplit:
             parts.append(src[FEATURE_SLICE[feat]])
         return parts
 
-    def train_batch(self, sample_ids, crop, seed, step, device):
-        """Input and target crops (B x C x crop x crop, fp16 on `device`) of the given samples,
-        augmented as oidn-compat §6.3; every random choice comes from (seed, step)."""
-        b = len(sample_ids)
+    def _draw(self, b, seed, step):
+        """Every random choice of one batch, from (seed, step) alone."""
         g = _rand_gen(seed, step)
-        shrink = torch.rand(b, generator=g) < 0.1
-        shrink_by = torch.randint(0, 16, (b, 2), generator=g)
-        origin = torch.rand(b, 2, generator=g, dtype=torch.float64)
-        flips = torch.rand(b, 3, generator=g) < 0.5  # vertical, horizontal, transpose
-        rgb_perm = torch.argsort(torch.rand(b, 3, generator=g), dim=1)
-        nrm_perm = torch.argsort(torch.rand(b, 3, generator=g), dim=1)
-        blackout = torch.rand(b, generator=g) < 0.01
+        r = {}
+        r["shrink"] = torch.rand(b, generator=g) < 0.1
+        r["shrink_by"] = torch.randint(0, 16, (b, 2), generator=g)
+        r["origin"] = torch.rand(b, 2, generator=g, dtype=torch.float64)
+        r["flips"] = torch.rand(b, 3, generator=g) < 0.5  # vertical, horizontal, transpose
+        r["rgb_perm"] = torch.argsort(torch.rand(b, 3, generator=g), dim=1)
+        r["nrm_perm"] = torch.argsort(torch.rand(b, 3, generator=g), dim=1)
+        r["blackout"] = torch.rand(b, generator=g) < 0.01
+        return r
+
+    def _geometry(self, sample_ids, crop, r):
+        """Per sample: crop height/width and origin (after the shrink rule)."""
+        out = []
+        for i, sid in enumerate(sample_ids.tolist()):
+            in_name = self.samples[sid][0]
+            h, w = self.images[in_name].shape[-2:]
+            if h < crop or w < crop:
+                raise DatasetError("%s is %dx%d, smaller than the %d px crop" % (in_name, w, h, crop))
+            ch, cw = crop, crop
+            if r["shrink"][i]:
+                ch, cw = crop - int(r["shrink_by"][i, 0]), crop - int(r["shrink_by"][i, 1])
+            y0 = int(r["origin"][i, 0] * (h - ch + 1))
+            x0 = int(r["origin"][i, 1] * (w - cw + 1))
+            out.append((ch, cw, y0, x0))
+        return out
+
+    def _source_channels(self, r):
+        """B x C source channel (in the 9-channel cache layout) of every input channel, and B x 3
+        of the target: one RGB permutation for hdr, alb and target, another for the normal."""
+        b = r["rgb_perm"].shape[0]
+        cols = []
+        for feat in self.features:
+            base = FEATURE_SLICE[feat].start
+            cols.append(base + (r["nrm_perm"] if feat == "nrm" else r["rgb_perm"]))
+        return torch.cat(cols, 1), r["rgb_perm"].clone()
+
+    def train_batch(self, sample_ids, crop, seed, step, device):
+        """Input and target crops (B x C x crop x crop on `device`, the cache's dtype) of the given
+        samples, augmented as oidn-compat §6.3; every random choice comes from (seed, step).
+
+        Crop (shrunk by 0..15 per side with p = 0.1), vertical / horizontal flip and transpose
+        (p = 0.5 each) of the crop, then zero padding at the bottom/right back to crop x crop, so
+        the padding is where the runtime puts it; channel permutations; p = 0.01 blackout of the
+        input colour and the target when aux features exist."""
+        if self.stack is not None:
+            return self._train_batch_gather(sample_ids, crop, seed, step, device)
+        return self._train_batch_loop(sample_ids, crop, seed, step, device)
+
+    def _train_batch_gather(self, sample_ids, crop, seed, step, device):
+        # One advanced-indexing gather from the stacked cache for the inputs and one for the
+        # targets: the same crops as _train_batch_loop, without a kernel per sample.
+        b = len(sample_ids)
+        r = self._draw(b, seed, step)
+        geo = torch.tensor(self._geometry(sample_ids, crop, r), dtype=torch.long)  # ch, cw, y0, x0
+        src_ch, tgt_ch = self._source_channels(r)
+        in_img = torch.tensor([self.stack_index[self.samples[s][0]] for s in sample_ids.tolist()])
+        ref_img = torch.tensor([self.stack_index[self.samples[s][1]] for s in sample_ids.tolist()])
+        src_img = in_img[:, None].repeat(1, self.in_channels)
+        if self.clean_aux:
+            src_img[:, 3:] = ref_img[:, None]
+        sdev = self.stack.device
+        geo, flips = geo.to(sdev), r["flips"].to(sdev)
+        ch, cw, y0, x0 = (geo[:, k].view(b, 1, 1) for k in range(4))
+        vf, hf, tr = (flips[:, k].view(b, 1, 1) for k in range(3))
+        ii = torch.arange(crop, device=sdev).view(1, crop, 1)
+        jj = torch.arange(crop, device=sdev).view(1, 1, crop)
+        row = torch.where(tr, jj, ii)  # output (i, j) shows crop pixel (row, col) of the flipped crop
+        col = torch.where(tr, ii, jj)
+        valid = (row < ch) & (col < cw)
+        row = torch.where(vf, ch - 1 - row, row).clamp(min=0)
+        col = torch.where(hf, cw - 1 - col, col).clamp(min=0)
+        ys = (y0 + torch.minimum(row, ch - 1))[:, None]
+        xs = (x0 + torch.minimum(col, cw - 1))[:, None]
+        keep = valid[:, None].to(self.stack.dtype)
+        x = self.stack[src_img.to(sdev)[:, :, None, None], src_ch.to(sdev)[:, :, None, None], ys, xs] * keep
+        y = self.stack[ref_img.to(sdev)[:, None, None, None], tgt_ch.to(sdev)[:, :, None, None], ys, xs] * keep
+        if len(self.features) > 1 and bool(r["blackout"].any()):
+            on = (~r["blackout"]).to(device=sdev, dtype=x.dtype)[:, None, None, None]
+            x[:, 0:3] *= on
+            y *= on
+        return x.to(device, non_blocking=True), y.to(device, non_blocking=True)
+
+    def _train_batch_loop(self, sample_ids, crop, seed, step, device):
+        # Per-sample slicing: works with images of different sizes (and is the reference the
+        # gather path is tested against).
+        b = len(sample_ids)
+        r = self._draw(b, seed, step)
+        geo = self._geometry(sample_ids, crop, r)
+        flips = r["flips"]
         c = self.in_channels
         x = torch.zeros(b, c, crop, crop, dtype=self.dtype, device=device)
         y = torch.zeros(b, 3, crop, crop, dtype=self.dtype, device=device)
         for i, sid in enumerate(sample_ids.tolist()):
             in_name, ref_name, _ = self.samples[sid]
             inp, ref = self.images[in_name], self.images[ref_name]
-            h, w = inp.shape[-2:]
-            if h < crop or w < crop:
-                raise DatasetError("%s is %dx%d, smaller than the %d px crop" % (in_name, w, h, crop))
-            ch, cw = crop, crop
-            if shrink[i]:
-                ch, cw = crop - int(shrink_by[i, 0]), crop - int(shrink_by[i, 1])
-            y0 = int(origin[i, 0] * (h - ch + 1))
-            x0 = int(origin[i, 1] * (w - cw + 1))
+            ch, cw, y0, x0 = geo[i]
             parts = [p[:, y0:y0 + ch, x0:x0 + cw] for p in self._input_channels(inp, ref)]
             tgt = ref[0:3, y0:y0 + ch, x0:x0 + cw]
             xi = torch.cat(parts, 0)
-            # Flips and transpose before padding, so padding stays at the bottom/right as at runtime.
             if flips[i, 0]:
                 xi, tgt = xi.flip(1), tgt.flip(1)
             if flips[i, 1]:
@@ -312,20 +397,15 @@ class CachedSplit:
             hh, ww = xi.shape[-2:]
             x[i, :, :hh, :ww] = xi.to(device, non_blocking=True)
             y[i, :, :hh, :ww] = tgt.to(device, non_blocking=True)
-        # Channel permutations: one RGB permutation shared by hdr, alb and the target; an
-        # independent one for the normal's x, y, z.
-        idx = torch.arange(c).repeat(b, 1)
-        idx[:, 0:3] = rgb_perm
-        for k, feat in enumerate(self.features):
-            if feat == "alb":
-                idx[:, 3 * k:3 * k + 3] = rgb_perm + 3 * k
-            elif feat == "nrm":
-                idx[:, 3 * k:3 * k + 3] = nrm_perm + 3 * k
-        idx = idx.to(device)
+        # Channel permutations, relative to the assembled input [hdr, alb, nrm][:C].
+        src_ch, tgt_ch = self._source_channels(r)
+        offsets = torch.tensor([FEATURE_SLICE[f].start - 3 * k for k, f in enumerate(self.features)
+                                for _ in range(3)])
+        idx = (src_ch - offsets).to(device)
         x = torch.gather(x, 1, idx[:, :, None, None].expand_as(x))
-        y = torch.gather(y, 1, idx[:, 0:3, None, None].expand_as(y))
-        if len(self.features) > 1 and bool(blackout.any()):
-            keep = (~blackout).to(device=device, dtype=x.dtype)[:, None, None, None]
+        y = torch.gather(y, 1, tgt_ch.to(device)[:, :, None, None].expand_as(y))
+        if len(self.features) > 1 and bool(r["blackout"].any()):
+            keep = (~r["blackout"]).to(device=device, dtype=x.dtype)[:, None, None, None]
             x[:, 0:3] *= keep
             y *= keep
         return x, y

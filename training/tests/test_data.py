@@ -193,22 +193,27 @@ class PreprocessAugmentTest(unittest.TestCase):
         np.testing.assert_allclose(arr[..., 6:9].astype(np.float32), np.clip(nrm, -1, 1) * 0.5 + 0.5, atol=1e-3)
         self.assertLessEqual(float(arrays[g["key"] + "_ref"][0][..., 0:3].max()), 1.0)
 
-    def crafted_split(self, features):
-        split = data.CachedSplit(os.path.join(self.cache, "train"), "cpu", features, log=lambda *a: None)
+    def crafted_split(self, features, stack=True):
+        split = data.CachedSplit(os.path.join(self.cache, "train"), "cpu", features, log=lambda *a: None,
+                                 stack=stack)
         # Channel c of every image = 10 c + P(y, x), P in [0.5, 1): the integer part names the
         # channel, the fraction carries the spatial content; input and reference share P.
         rng = np.random.default_rng(4)
         for g in split.groups:
             p = torch.from_numpy(0.5 + 0.5 * rng.random((g["height"], g["width"]))).float()
             for tag in g["inputs"] + [g["reference"]]:
-                split.images[g["key"] + "_" + tag] = (torch.arange(9).float()[:, None, None] * 10 + p).half().to(split.dtype)
+                split.images[g["key"] + "_" + tag][...] = (torch.arange(9).float()[:, None, None] * 10 + p).half()
         return split
 
     def test_augmentation(self):
-        split = self.crafted_split(["hdr", "alb", "nrm"])
+        for stack in (True, False):
+            with self.subTest(stack=stack):
+                self.check_augmentation(self.crafted_split(["hdr", "alb", "nrm"], stack))
+
+    def check_augmentation(self, split):
         ids = torch.arange(6)
         seen = {"shrunk": 0, "perm": set(), "nperm": set()}
-        for step in range(40):
+        for step in range(25):
             x, y = split.train_batch(ids, 64, seed=9, step=step, device="cpu")
             self.assertEqual(tuple(x.shape), (6, 9, 64, 64))
             self.assertEqual(tuple(y.shape), (6, 3, 64, 64))
@@ -248,6 +253,23 @@ class PreprocessAugmentTest(unittest.TestCase):
         c = split.train_batch(ids, 64, seed=9, step=4, device="cpu")
         self.assertTrue(torch.equal(a[0], b[0]) and torch.equal(a[1], b[1]))
         self.assertFalse(torch.equal(a[0], c[0]))
+
+    def test_gather_equals_loop(self):
+        # The one-gather batch path (images of one size, stacked) draws exactly the crops of the
+        # per-sample reference path, for every feature set, with clean aux too.
+        cache = os.path.join(self.cache, "train")
+        for features in (["hdr"], ["hdr", "alb"], ["hdr", "alb", "nrm"]):
+            for clean in (False, True):
+                fast = data.CachedSplit(cache, "cpu", features, clean, log=lambda *a: None)
+                slow = data.CachedSplit(cache, "cpu", features, clean, log=lambda *a: None, stack=False)
+                self.assertIsNotNone(fast.stack)
+                self.assertIsNone(slow.stack)
+                ids = torch.tensor([0, 5, 2, 3, 1, 4, 0, 2])
+                for step in range(6):
+                    xf, yf = fast.train_batch(ids, 48, seed=4, step=step, device="cpu")
+                    xs, ys = slow.train_batch(ids, 48, seed=4, step=step, device="cpu")
+                    self.assertTrue(torch.equal(xf, xs), (features, clean, step))
+                    self.assertTrue(torch.equal(yf, ys), (features, clean, step))
 
     def test_blackout_and_features(self):
         split = self.crafted_split(["hdr", "alb"])
