@@ -70,6 +70,7 @@ def main(argv=None):
     if a.output_dir:
         os.makedirs(a.output_dir, exist_ok=True)
     rows = []
+    scene_tags = {}  # the scene's <base>.json "tags" (glass, caustics, ...), when present
     t0 = time.time()
     for g in groups:
         ref = exr.read_rgb(g.files[(g.reference, "hdr")])
@@ -85,6 +86,8 @@ def main(argv=None):
             alb = exr.read_rgb(g.files[(tag, "alb")]) if (tag, "alb") in g.files else None
             nrm = exr.read_rgb(g.files[(tag, "nrm")]) if (tag, "nrm") in g.files else None
             p, s = metrics(rgb, ref, mexp)
+            hard = g.meta.get("tags", []) if isinstance(g.meta, dict) else []
+            scene_tags[g.key] = [t for t in hard if isinstance(t, str)]
             rows.append({"scene": g.key, "spp": tag, "model": "noisy", "psnr": p, "ssim": s})
             line = ["%s %s: noisy %.2f dB %.4f" % (g.key, tag, p, s)]
             for label, m in models:
@@ -106,6 +109,15 @@ def main(argv=None):
             sel = [r for r in rows if r["spp"] == tag and r["model"] == lbl]
             parts.append("%s %.2f dB %.4f" % (lbl, np.mean([r["psnr"] for r in sel]), np.mean([r["ssim"] for r in sel])))
         print("  spp %s: %s" % (tag, "  ".join(parts)))
+    hard_tags = sorted({t for v in scene_tags.values() for t in v})
+    if hard_tags:
+        print("\nmean over all spp, by scene tag (scenes):")
+        for ht in hard_tags:
+            parts = []
+            for lbl in labels:
+                sel = [r for r in rows if r["model"] == lbl and ht in scene_tags.get(r["scene"], [])]
+                parts.append("%s %.2f dB %.4f" % (lbl, np.mean([r["psnr"] for r in sel]), np.mean([r["ssim"] for r in sel])))
+            print("  %s (%d): %s" % (ht, sum(ht in v for v in scene_tags.values()), "  ".join(parts)))
     if a.csv:
         with open(a.csv, "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=["scene", "spp", "model", "psnr", "ssim"])

@@ -262,6 +262,11 @@ def main(argv=None):
         cfg["total_steps"], cfg["steps_per_epoch"] = total, spe
     elif cfg["steps_per_epoch"] != spe:
         sys.exit("the training cache has changed: %d steps per epoch, the checkpoint had %d" % (spe, cfg["steps_per_epoch"]))
+    if ckpt is not None and cfg.get("train_fingerprint") not in (None, train.fingerprint):
+        log("warning: the training cache differs from the one this run started on (groups, tags or "
+            "exposures; fingerprint %s, was %s): the batches will not be those of an uninterrupted run" % (
+                train.fingerprint, cfg["train_fingerprint"]))
+    cfg.setdefault("train_fingerprint", train.fingerprint)
     total = cfg["total_steps"]
 
     torch.manual_seed(cfg["seed"])

@@ -10,6 +10,7 @@ named "<group key>_<tag>", channels hdr(3) alb(3) nrm(3) already encoded (PU of 
 clamped to 1; albedo clamped to [0,1]; normal clamped to [-1,1] then * 0.5 + 0.5), and
 OUT/<split>/index.json describing groups and samples.
 """
+import hashlib
 import json
 import os
 import re
@@ -199,6 +200,10 @@ def preprocess_split(split_dir, out_dir, jobs=1, features=FEATURES, ref_features
     tmp = os.path.join(out_dir, "images.tza.tmp")
     tza.write_tza(tmp, tensors(), dtype="h")
     os.replace(tmp, os.path.join(out_dir, "images.tza"))
+    size = os.path.getsize(os.path.join(out_dir, "images.tza"))
+    src = sum(os.path.getsize(p) for g in groups for p in g.files.values())
+    index["bytes"] = {"exr": src, "cache": size}
+    log("%s: %.2f GB of EXR -> %.2f GB cache in %.0f s" % (split_dir, src / 1e9, size / 1e9, time.time() - t0))
     with open(os.path.join(out_dir, "index.json"), "w") as f:
         json.dump(index, f, indent=1)
     return index
@@ -276,6 +281,10 @@ class CachedSplit:
                 if spp is None or tag in spp:
                     self.samples.append((g["key"] + "_" + tag, ref, gi))
         self.in_channels = 3 * len(self.features)
+        # What identifies the data a run trained on (checked on resume): groups, tags, exposures.
+        ident = [(g["key"], g["inputs"], g["reference"], g["height"], g["width"], round(g["exposure"], 6))
+                 for g in self.groups]
+        self.fingerprint = hashlib.sha1(json.dumps(ident).encode()).hexdigest()[:16]
         log("loaded %s: %d groups, %d samples, %.2f GB (fp16) on %s in %.1f s" % (
             cache_dir, len(self.groups), len(self.samples), nbytes / 1e9, self.device, time.time() - t0))
 
