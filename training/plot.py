@@ -110,7 +110,7 @@ def _nice_ticks(lo, hi, n=5):
     return [t for t in np.arange(math.ceil(lo / step) * step, hi + step * 0.001, step)]
 
 
-def _panel(img, ox, oy, w, h, xs_list, ys_list, colours, title, ylabel, log_y=False):
+def _panel(img, ox, oy, w, h, xs_list, ys_list, colours, title, ylabel, log_y=False, x_range=None):
     img[oy:oy + h, ox:ox + w] = 255
     left, bottom, top, right = 60, 30, 20, 10
     px0, py0, px1, py1 = ox + left, oy + top, ox + w - right, oy + h - bottom
@@ -119,7 +119,7 @@ def _panel(img, ox, oy, w, h, xs_list, ys_list, colours, title, ylabel, log_y=Fa
     ally = np.concatenate([y for y in ys_list if y.size] or [np.array([0.0, 1.0])])
     if log_y:
         ally = np.log10(np.maximum(ally, 1e-12))
-    x_lo, x_hi = float(allx.min()), float(allx.max())
+    x_lo, x_hi = (float(allx.min()), float(allx.max())) if x_range is None else x_range
     y_lo, y_hi = float(ally.min()), float(ally.max())
     if x_hi <= x_lo:
         x_hi = x_lo + 1
@@ -209,6 +209,7 @@ def plot(run_dir, out, title=None):
         a0.set_ylabel("loss (0.16 L1 + 0.84 (1 - MS-SSIM), PU)")
         a0.legend()
         a1.plot(px, pp, "o-", color="C2")
+        a1.set_xlim(a0.get_xlim())
         a1.set_xlabel("step")
         a1.set_ylabel("validation PSNR (dB, exposure + ACES + sRGB)")
         fig.suptitle(title)
@@ -220,10 +221,12 @@ def plot(run_dir, out, title=None):
     w, h = 1100, 420
     img = np.full((h, w, 3), 245, np.uint8)
     _text(img, 10, 6, title, scale=2)
+    xs = [v for v in (sx, vx, px) if v.size]
+    x_range = (min(float(v.min()) for v in xs), max(float(v.max()) for v in xs)) if xs else None
     _panel(img, 10, 30, w // 2 - 15, h - 40, [sx, vx], [sl, vl], [(31, 119, 180), (214, 39, 40)],
-           "loss: train (blue), validation (red)", "loss", log_y=True)
+           "loss: train (blue), validation (red)", "loss", log_y=True, x_range=x_range)
     _panel(img, w // 2 + 5, 30, w // 2 - 15, h - 40, [px], [pp], [(44, 160, 44)],
-           "validation PSNR (dB), exposure + ACES + sRGB", "PSNR dB")
+           "validation PSNR (dB), exposure + ACES + sRGB", "PSNR dB", x_range=x_range)
     write_png(out, img)
     return "numpy"
 

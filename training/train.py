@@ -74,6 +74,7 @@ def parse_args(argv):
     ap.add_argument("--device", default="auto")
     ap.add_argument("--data-device", default="auto", help="where the cache lives: auto, cuda or cpu")
     ap.add_argument("--threads", type=int, help="CPU threads of torch")
+    ap.add_argument("--valid-at-start", action="store_true", help="validate before the first step too (a baseline)")
     ap.add_argument("--log-every", type=int, default=100, help="steps between progress lines")
     ap.add_argument("--train-spp", help="comma-separated input tags to train on (default all)")
     ap.add_argument("--valid-spp", help="comma-separated input tags to validate on (default all)")
@@ -365,6 +366,8 @@ def main(argv=None):
     loss_acc, loss_n, t_log, steps_log = torch.zeros((), device=device), 0, time.time(), 0
     perm_epoch, perm = -1, None
     stopped_early = False
+    if step == 0 and a.valid_at_start:
+        run_validation(0)
     model.train()
     stop_at = min(total, step + a.stop_after) if a.stop_after else total
     while step < stop_at:

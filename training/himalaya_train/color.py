@@ -100,9 +100,18 @@ def psnr(a, b):
     return 10.0 * torch.log10(1.0 / mse.clamp(min=1e-20))
 
 
+_WINDOWS = {}
+
+
 def _gaussian(size=11, sigma=1.5, dtype=torch.float32, device=None):
-    g = torch.exp(-((torch.arange(size, dtype=torch.float64) - size // 2) ** 2) / (2 * sigma * sigma))
-    return (g / g.sum()).to(dtype=dtype, device=device)
+    # Cached per device and dtype: a fresh host-to-device copy every call would synchronize the
+    # CUDA stream several times per training step.
+    key = (size, sigma, dtype, str(device))
+    g = _WINDOWS.get(key)
+    if g is None:
+        g = torch.exp(-((torch.arange(size, dtype=torch.float64) - size // 2) ** 2) / (2 * sigma * sigma))
+        g = _WINDOWS[key] = (g / g.sum()).to(dtype=dtype, device=device)
+    return g
 
 
 def ssim_maps(x, y, data_range=1.0):

@@ -348,23 +348,38 @@ class CachedSplit:
 
     def _train_batch_gather(self, sample_ids, crop, seed, step, device):
         # One advanced-indexing gather from the stacked cache for the inputs and one for the
-        # targets: the same crops as _train_batch_loop, without a kernel per sample.
+        # targets: the same crops as _train_batch_loop, without a kernel per sample. The per-sample
+        # parameters travel in one pinned, asynchronous copy, so building a batch never waits for
+        # the GPU to finish the previous step.
         b = len(sample_ids)
+        c = self.in_channels
         r = self._draw(b, seed, step)
         geo = torch.tensor(self._geometry(sample_ids, crop, r), dtype=torch.long)  # ch, cw, y0, x0
         src_ch, tgt_ch = self._source_channels(r)
-        in_img = torch.tensor([self.stack_index[self.samples[s][0]] for s in sample_ids.tolist()])
-        ref_img = torch.tensor([self.stack_index[self.samples[s][1]] for s in sample_ids.tolist()])
-        src_img = in_img[:, None].repeat(1, self.in_channels)
+        ids = sample_ids.tolist()
+        in_img = torch.tensor([self.stack_index[self.samples[s][0]] for s in ids])
+        ref_img = torch.tensor([self.stack_index[self.samples[s][1]] for s in ids])
+        src_img = in_img[:, None].repeat(1, c)
         if self.clean_aux:
             src_img[:, 3:] = ref_img[:, None]
+        blackout = r["blackout"] & (len(self.features) > 1)
+        packed = torch.cat([geo, r["flips"].long(), src_img, src_ch, ref_img[:, None], tgt_ch,
+                            (~blackout).long()[:, None]], 1)
         sdev = self.stack.device
-        geo, flips = geo.to(sdev), r["flips"].to(sdev)
-        ch, cw, y0, x0 = (geo[:, k].view(b, 1, 1) for k in range(4))
-        vf, hf, tr = (flips[:, k].view(b, 1, 1) for k in range(3))
+        if sdev.type == "cuda":
+            packed = packed.pin_memory().to(sdev, non_blocking=True)
+        cols = iter(range(packed.shape[1]))
+
+        def take(n):
+            k = [next(cols) for _ in range(n)]
+            return packed[:, k[0]:k[-1] + 1]
+
+        ch, cw, y0, x0 = (t.view(b, 1, 1) for t in take(4).unbind(1))
+        vf, hf, tr = (t.view(b, 1, 1).bool() for t in take(3).unbind(1))
+        src_img, src_ch, ref_img, tgt_ch, on = take(c), take(c), take(1), take(3), take(1)
         ii = torch.arange(crop, device=sdev).view(1, crop, 1)
         jj = torch.arange(crop, device=sdev).view(1, 1, crop)
-        row = torch.where(tr, jj, ii)  # output (i, j) shows crop pixel (row, col) of the flipped crop
+        row = torch.where(tr, jj, ii)  # output (i, j) shows pixel (row, col) of the flipped crop
         col = torch.where(tr, ii, jj)
         valid = (row < ch) & (col < cw)
         row = torch.where(vf, ch - 1 - row, row).clamp(min=0)
@@ -372,12 +387,12 @@ class CachedSplit:
         ys = (y0 + torch.minimum(row, ch - 1))[:, None]
         xs = (x0 + torch.minimum(col, cw - 1))[:, None]
         keep = valid[:, None].to(self.stack.dtype)
-        x = self.stack[src_img.to(sdev)[:, :, None, None], src_ch.to(sdev)[:, :, None, None], ys, xs] * keep
-        y = self.stack[ref_img.to(sdev)[:, None, None, None], tgt_ch.to(sdev)[:, :, None, None], ys, xs] * keep
-        if len(self.features) > 1 and bool(r["blackout"].any()):
-            on = (~r["blackout"]).to(device=sdev, dtype=x.dtype)[:, None, None, None]
-            x[:, 0:3] *= on
-            y *= on
+        x = self.stack[src_img[:, :, None, None], src_ch[:, :, None, None], ys, xs] * keep
+        y = self.stack[ref_img[:, :, None, None], tgt_ch[:, :, None, None], ys, xs] * keep
+        # Blackout (p = 0.01, only with aux features): input colour and target become 0.
+        on = on.to(x.dtype)[:, :, None, None]
+        x[:, 0:3] *= on
+        y *= on
         return x.to(device, non_blocking=True), y.to(device, non_blocking=True)
 
     def _train_batch_loop(self, sample_ids, crop, seed, step, device):
