@@ -15,8 +15,9 @@ TRAINING = os.path.dirname(HERE)
 sys.path.insert(0, TRAINING)
 
 import evaluate  # noqa: E402
+import find_lr  # noqa: E402
 import plot  # noqa: E402
-from himalaya_train import color, exr, synthetic, weights  # noqa: E402
+from himalaya_train import color, data, exr, synthetic, weights  # noqa: E402
 from himalaya_train.model import UNet  # noqa: E402
 
 
@@ -50,6 +51,24 @@ class ToolsTest(unittest.TestCase):
             row = [r for r in rows if r["scene"] == g and r["model"] == "noisy"][0]
             self.assertAlmostEqual(float(row["psnr"]), want, places=3)
             self.assertTrue(os.path.exists(os.path.join(d, "out", g + "_0004.w9.exr")))
+
+    def test_find_lr(self):
+        torch.set_num_threads(2)
+        with tempfile.TemporaryDirectory() as d:
+            synthetic.write_dataset(os.path.join(d, "data"), train=2, valid=0, size=(64, 64), spp=(1, 4), seed=2)
+            data.preprocess_split(os.path.join(d, "data", "train"), os.path.join(d, "cache", "train"),
+                                  log=lambda *a: None)
+            out = io.StringIO()
+            with contextlib.redirect_stdout(out):
+                rc = find_lr.main(["--data", os.path.join(d, "cache"), "--model", "unet_small", "--batch", "2",
+                                   "--crop", "32", "--steps", "14", "--device", "cpu", "-o", os.path.join(d, "f.csv")])
+            self.assertEqual(rc, 0)
+            with open(os.path.join(d, "f.csv")) as f:
+                rows = list(csv.DictReader(f))
+            self.assertEqual(len(rows), 14)
+            self.assertAlmostEqual(float(rows[0]["lr"]), 1e-7)
+            self.assertAlmostEqual(float(rows[-1]["lr"]), 0.1, places=6)
+            self.assertIn("steepest descent at lr", out.getvalue())
 
     def test_plot_without_matplotlib(self):
         with tempfile.TemporaryDirectory() as d:
