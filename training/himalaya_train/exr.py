@@ -184,6 +184,11 @@ def _read_exr_bytes(data):
         if len(raw) != expected:
             raise ExrError("chunk at y=%d decodes to %d bytes, expected %d" % (y, len(raw), expected))
         # Per line: every channel's `width` values in turn.
+        if len({p for _, p in channels}) == 1:  # one pixel type: a single reshape
+            dt = _PIXEL_TYPES[channels[0][1]][0]
+            block = np.frombuffer(raw, dtype=dt).reshape(n, len(channels), width)
+            out[y0:y0 + n] = block.transpose(0, 2, 1)
+            continue
         pos = 0
         for line in range(n):
             for c, (_, ptype) in enumerate(channels):

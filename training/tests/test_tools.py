@@ -14,10 +14,12 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 TRAINING = os.path.dirname(HERE)
 sys.path.insert(0, TRAINING)
 
+import denoise  # noqa: E402
 import evaluate  # noqa: E402
 import find_lr  # noqa: E402
 import plot  # noqa: E402
 from himalaya_train import color, data, exr, synthetic, weights  # noqa: E402
+from himalaya_train.infer import denoise as infer_denoise  # noqa: E402
 from himalaya_train.model import UNet  # noqa: E402
 
 
@@ -51,6 +53,31 @@ class ToolsTest(unittest.TestCase):
             row = [r for r in rows if r["scene"] == g and r["model"] == "noisy"][0]
             self.assertAlmostEqual(float(row["psnr"]), want, places=3)
             self.assertTrue(os.path.exists(os.path.join(d, "out", g + "_0004.w9.exr")))
+
+    def test_denoise_cli(self):
+        torch.set_num_threads(2)
+        with tempfile.TemporaryDirectory() as d:
+            rng = np.random.default_rng(3)
+            imgs = {n: rng.random((20, 36, 3)).astype(np.float32) for n in ("c", "a", "n")}
+            for n, v in imgs.items():
+                v.astype("<f4").tofile(os.path.join(d, n + ".f32"))
+            exr.write_exr(os.path.join(d, "c.exr"), imgs["c"], half=False)
+            torch.manual_seed(1)
+            model = UNet(6, 3, "unet_small")
+            weights.state_to_tza(model.state_dict(), os.path.join(d, "w.tza"))
+            with contextlib.redirect_stdout(io.StringIO()):
+                rc = denoise.main(["--weights", os.path.join(d, "w.tza"), "--width", "36", "--height", "20",
+                                   "--color", os.path.join(d, "c.f32"), "--albedo", os.path.join(d, "a.f32"),
+                                   "--output", os.path.join(d, "o.f32"), "--pu-output", os.path.join(d, "p.f32")])
+            self.assertEqual(rc, 0)
+            want, want_pu, _ = infer_denoise(weights.load_tza_model(os.path.join(d, "w.tza")), imgs["c"], imgs["a"])
+            got = np.fromfile(os.path.join(d, "o.f32"), "<f4").reshape(20, 36, 3)
+            got_pu = np.fromfile(os.path.join(d, "p.f32"), "<f4").reshape(20, 36, 3)
+            np.testing.assert_array_equal(got, want)
+            np.testing.assert_array_equal(got_pu, want_pu)
+            with self.assertRaises(SystemExit):  # 6 inputs need the albedo
+                denoise.main(["--weights", os.path.join(d, "w.tza"), "--color", os.path.join(d, "c.exr"),
+                              "--output", os.path.join(d, "o.exr")])
 
     def test_find_lr(self):
         torch.set_num_threads(2)
