@@ -32,7 +32,7 @@ class TrainTest(unittest.TestCase):
         torch.set_num_threads(2)
         cls.tmp = tempfile.TemporaryDirectory()
         d = cls.tmp.name
-        synthetic.write_dataset(os.path.join(d, "data"), train=4, valid=1, size=(64, 80), spp=(1, 4), seed=7)
+        synthetic.write_dataset(os.path.join(d, "data"), train=4, valid=1, size=(48, 64), spp=(1, 4), seed=7)
         cls.cache = os.path.join(d, "cache")
         for split in ("train", "valid"):
             data.preprocess_split(os.path.join(d, "data", split), os.path.join(cls.cache, split), log=lambda *a: None)
@@ -43,7 +43,7 @@ class TrainTest(unittest.TestCase):
 
     def train(self, name, *extra):
         args = ["--data", self.cache, "--results-dir", os.path.join(self.tmp.name, "results"), "--name", name,
-                "--model", "unet_small", "--features", "hdr,alb,nrm", "--batch", "4", "--crop", "64",
+                "--model", "unet_small", "--features", "hdr,alb,nrm", "--batch", "4", "--crop", "48",
                 "--lr", "2e-3", "--seed", "11", "--threads", "2", "--log-every", "4", "--device", "cpu"]
         out = io.StringIO()
         with contextlib.redirect_stdout(out):
@@ -53,7 +53,7 @@ class TrainTest(unittest.TestCase):
 
     def valid_loss(self, model):
         split = data.CachedSplit(os.path.join(self.cache, "valid"), "cpu", ["hdr", "alb", "nrm"], log=lambda *a: None)
-        x, y = split.valid_batch(split.valid_tiles(64), "cpu")
+        x, y = split.valid_batch(split.valid_tiles(48), "cpu")
         with torch.no_grad():
             return float(l1_msssim(model(x.float()), y.float()))
 
