@@ -121,14 +121,15 @@ def ssim_maps(x, y, data_range=1.0):
     gh = g.view(1, 1, 1, -1).repeat(c, 1, 1, 1)
     gv = g.view(1, 1, -1, 1).repeat(c, 1, 1, 1)
 
-    def blur(t):
-        return F.conv2d(F.conv2d(t, gh, groups=c), gv, groups=c)
-
+    # The five moments in one separable depthwise blur (5C channels): fewer, larger kernels.
+    gh = gh.repeat(5, 1, 1, 1)
+    gv = gv.repeat(5, 1, 1, 1)
+    m = F.conv2d(F.conv2d(torch.cat([x, y, x * x, y * y, x * y], 1), gh, groups=5 * c), gv, groups=5 * c)
+    mx, my, mxx, myy, mxy = m.split(c, 1)
     c1, c2 = (0.01 * data_range) ** 2, (0.03 * data_range) ** 2
-    mx, my = blur(x), blur(y)
-    vx = blur(x * x) - mx * mx
-    vy = blur(y * y) - my * my
-    cxy = blur(x * y) - mx * my
+    vx = mxx - mx * mx
+    vy = myy - my * my
+    cxy = mxy - mx * my
     cs = (2 * cxy + c2) / (vx + vy + c2)
     ssim = ((2 * mx * my + c1) / (mx * mx + my * my + c1)) * cs
     return ssim, cs

@@ -79,6 +79,37 @@ class TransformTest(unittest.TestCase):
         np.testing.assert_allclose(color.pu_inverse(x).numpy(), y.numpy(), rtol=1e-4, atol=1e-9)
 
 
+class MetricTest(unittest.TestCase):
+    def test_ssim_psnr_and_loss(self):
+        # SSIM as base/src/image_metrics.cpp: 11-tap Gaussian (sigma 1.5) moments over every
+        # 'valid' window, C1 = 0.01^2, C2 = 0.03^2, mean over windows, then over channels.
+        rng = np.random.default_rng(8)
+        a = rng.random((3, 17, 23))
+        b = np.clip(a + 0.2 * rng.standard_normal(a.shape), 0, 1)
+        g = np.exp(-((np.arange(11) - 5) ** 2) / (2 * 1.5 ** 2))
+        g /= g.sum()
+        w2 = np.outer(g, g)
+        vals = []
+        for c in range(3):
+            for yy in range(17 - 10):
+                for xx in range(23 - 10):
+                    p, q = a[c, yy:yy + 11, xx:xx + 11], b[c, yy:yy + 11, xx:xx + 11]
+                    mp, mq = (w2 * p).sum(), (w2 * q).sum()
+                    vp, vq = (w2 * p * p).sum() - mp * mp, (w2 * q * q).sum() - mq * mq
+                    cpq = (w2 * p * q).sum() - mp * mq
+                    vals.append((2 * mp * mq + 1e-4) * (2 * cpq + 9e-4) / ((mp * mp + mq * mq + 1e-4) * (vp + vq + 9e-4)))
+        ta, tb = torch.from_numpy(a)[None], torch.from_numpy(b)[None]
+        self.assertAlmostEqual(float(color.ssim(ta, tb)[0]), float(np.mean(vals)), places=10)
+        self.assertAlmostEqual(float(color.psnr(ta, tb)[0]), 10 * np.log10(1 / np.mean((a - b) ** 2)), places=10)
+        # The loss: 0 for identical images, 0.16 L1 + 0.84 (1 - MS-SSIM) otherwise.
+        from himalaya_train.loss import l1_msssim, msssim
+        x = torch.rand(2, 3, 180, 176, generator=torch.Generator().manual_seed(1))
+        self.assertAlmostEqual(float(l1_msssim(x, x)), 0.0, places=6)
+        y = (x + 0.05).clamp(0, 1)
+        self.assertAlmostEqual(float(l1_msssim(x, y)),
+                               0.16 * float((x - y).abs().mean()) + 0.84 * (1 - float(msssim(x, y))), places=6)
+
+
 def make_dataset(root, **kw):
     return synthetic.write_dataset(root, **kw)
 
