@@ -7,14 +7,19 @@ and reports PSNR / SSIM after exposure + ACES (Narkowicz) + sRGB per scene and s
     python3 training/evaluate.py --weights weights/rt_hdr_alb_nrm.tza --data DIR --split valid \
         --spp 0004,0016,0064 [--csv eval.csv] [--output-dir denoised/]
 
-Several --weights may be given (compared side by side). The features come from each model's input
+Several --weights may be given (compared side by side). With --himalaya BIN it also runs the
+CLI's denoisers on the same files (`--cli atrous,unet:w.tza`; albedo and normal passed with
+--noisy-aux) and compares every model with atrous: mean and worst-scene PSNR gain per spp and
+the count of scenes with a higher SSIM (the issue's quality goals). The features come from each model's input
 channels (3: hdr, 6: + alb, 9: + alb + nrm). The metric exposure of a scene is its <base>.json
 "exposure" if present, else the autoexposure of the reference (--metric-exposure overrides: a
 number, 'json' or 'auto')."""
 import argparse
 import csv
 import os
+import subprocess
 import sys
+import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -41,9 +46,25 @@ def metrics(test, ref, exposure):
     return float(color.psnr(a, b)[0]), float(color.ssim(a, b)[0])
 
 
+def run_cli(binary, args, group, tag, tmp, threads):
+    """Denoises one image with `himalaya denoise` and returns its output."""
+    out = os.path.join(tmp, "cli.exr")
+    cmd = [binary, "denoise", "-c", group.files[(tag, "hdr")], "-o", out] + args
+    if (tag, "alb") in group.files:
+        cmd += ["-a", group.files[(tag, "alb")], "--noisy-aux"]
+        if (tag, "nrm") in group.files:
+            cmd += ["-n", group.files[(tag, "nrm")]]
+    if threads:
+        cmd += ["--threads", str(threads)]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit("%s failed:\n%s%s" % (" ".join(cmd), r.stdout, r.stderr))
+    return exr.read_rgb(out)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--weights", action="append", required=True, help=".tza, checkpoint .pth or run directory")
+    ap.add_argument("--weights", action="append", default=[], help=".tza, checkpoint .pth or run directory")
     ap.add_argument("--data", required=True, help="dataset root (as written by `himalaya dataset`)")
     ap.add_argument("--split", default="valid")
     ap.add_argument("--spp", help="comma-separated input tags (default all)")
@@ -53,6 +74,10 @@ def main(argv=None):
     ap.add_argument("--device", default="auto")
     ap.add_argument("--threads", type=int)
     ap.add_argument("--limit", type=int, help="first N scenes only")
+    ap.add_argument("--himalaya", help="the himalaya binary: also run its CLI denoisers on every image")
+    ap.add_argument("--cli", default="atrous", help="comma-separated CLI runs with --himalaya: atrous, and "
+                                                   "unet:<weights.tza> for the C++ unet (default atrous)")
+    ap.add_argument("--baseline", help="label the others are compared with (default cli-atrous if run)")
     a = ap.parse_args(argv)
     if a.threads:
         torch.set_num_threads(a.threads)
@@ -63,6 +88,20 @@ def main(argv=None):
         label = os.path.splitext(os.path.basename(path.rstrip("/")))[0]
         models.append((label, m))
         print("%s: %s, %d inputs" % (label, m.variant, m.in_channels), flush=True)
+    cli = []
+    if a.himalaya:
+        for item in a.cli.split(","):
+            kind, _, w = item.partition(":")
+            if kind == "atrous":
+                cli.append(("cli-atrous", ["--denoiser", "atrous"]))
+            elif kind == "unet" and w:
+                cli.append(("cli-unet-" + os.path.splitext(os.path.basename(w))[0],
+                            ["--denoiser", "unet", "--weights", w]))
+            else:
+                ap.error("--cli: atrous or unet:<weights.tza>, not %r" % item)
+    if not models and not cli:
+        ap.error("give --weights and/or --himalaya")
+    tmp = tempfile.TemporaryDirectory()
     groups = data.discover(os.path.join(a.data, a.split))
     if a.limit:
         groups = groups[:a.limit]
@@ -100,9 +139,14 @@ def main(argv=None):
                 line.append("%s %.2f dB %.4f" % (label, p, s))
                 if a.output_dir:
                     exr.write_exr(os.path.join(a.output_dir, "%s_%s.%s.exr" % (g.key.replace("/", "_"), tag, label)), out)
+            for label, cmd in cli:
+                out = run_cli(a.himalaya, cmd, g, tag, tmp.name, a.threads)
+                p, s = metrics(out, ref, mexp)
+                rows.append({"scene": g.key, "spp": tag, "model": label, "psnr": p, "ssim": s})
+                line.append("%s %.2f dB %.4f" % (label, p, s))
             print("  ".join(line), flush=True)
     print("\nmean over %d scenes (%.0f s):" % (len(groups), time.time() - t0))
-    labels = ["noisy"] + [lbl for lbl, _ in models]
+    labels = ["noisy"] + [lbl for lbl, _ in models] + [lbl for lbl, _ in cli]
     for tag in sorted({r["spp"] for r in rows}):
         parts = []
         for lbl in labels:
@@ -118,6 +162,21 @@ def main(argv=None):
                 sel = [r for r in rows if r["model"] == lbl and ht in scene_tags.get(r["scene"], [])]
                 parts.append("%s %.2f dB %.4f" % (lbl, np.mean([r["psnr"] for r in sel]), np.mean([r["ssim"] for r in sel])))
             print("  %s (%d): %s" % (ht, sum(ht in v for v in scene_tags.values()), "  ".join(parts)))
+    baseline = a.baseline or ("cli-atrous" if any(lbl == "cli-atrous" for lbl, _ in cli) else None)
+    if baseline:
+        print("\nagainst %s, per spp: mean PSNR gain, worst scene's gain, scenes with higher SSIM:" % baseline)
+        base = {(r["scene"], r["spp"]): r for r in rows if r["model"] == baseline}
+        for lbl in labels:
+            if lbl in ("noisy", baseline):
+                continue
+            for tag in sorted({r["spp"] for r in rows}):
+                sel = [r for r in rows if r["model"] == lbl and r["spp"] == tag]
+                gains = [r["psnr"] - base[(r["scene"], tag)]["psnr"] for r in sel]
+                better = sum(r["ssim"] > base[(r["scene"], tag)]["ssim"] for r in sel)
+                worst = min(range(len(sel)), key=lambda k: gains[k])
+                print("  %s spp %s: %+.2f dB mean, worst %+.2f dB (%s), SSIM higher on %d/%d" % (
+                    lbl, tag, np.mean(gains), gains[worst], sel[worst]["scene"], better, len(sel)))
+    tmp.cleanup()
     if a.csv:
         with open(a.csv, "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=["scene", "spp", "model", "psnr", "ssim"])
