@@ -58,7 +58,10 @@ def main(argv=None):
         run_dir = os.path.dirname(os.path.dirname(os.path.abspath(path)))
         out = a.output or os.path.join(run_dir, cfg["name"] + ".tza")
         info = {"checkpoint": os.path.abspath(path), "step": ckpt["step"], "epoch": ckpt.get("epoch"),
-                "train_seconds": ckpt.get("train_seconds"), "config": cfg, "torch": ckpt.get("torch")}
+                "train_seconds": ckpt.get("train_seconds"), "config": cfg, "torch": ckpt.get("torch"),
+                "finished": ckpt["step"] >= cfg.get("total_steps", 0)}
+        if not info["finished"]:
+            print("note: step %d of %d, the schedule has not finished" % (ckpt["step"], cfg.get("total_steps", 0)))
     else:
         ap.error("give --checkpoint or --random-init")
     weights.state_to_tza(state, out, dtype="f" if a.fp32 else "h")

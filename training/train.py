@@ -415,8 +415,9 @@ def main(argv=None):
             train_csv.add({"step": step, "epoch": "%.3f" % (step / spe), "loss": "%.6f" % lv,
                            "lr": "%.4g" % opt.param_groups[0]["lr"], "steps_per_s": "%.3f" % rate,
                            "train_seconds": "%.1f" % (trained_s + now - run_t0)})
-            log("step %d/%d epoch %.2f loss %.5f lr %.3g %.2f steps/s (%.1f img/s) elapsed %.0f s" % (
-                step, total, step / spe, lv, opt.param_groups[0]["lr"], rate, rate * batch, now - start))
+            log("step %d/%d epoch %.2f loss %.5f lr %.3g %.2f steps/s (%.1f img/s) elapsed %.0f s, %.0f s to go" % (
+                step, total, step / spe, lv, opt.param_groups[0]["lr"], rate, rate * batch, now - start,
+                (total - step) / max(rate, 1e-9)))
             loss_acc, loss_n, t_log, steps_log = torch.zeros((), device=device), 0, now, 0
         if time.time() - last_ckpt >= a.checkpoint_every and step < total:
             run_validation(step)
