@@ -54,6 +54,7 @@ def main(argv=None):
     ap.add_argument("--device", default="cpu")
     a = ap.parse_args(argv)
     torch.set_num_threads(a.threads)
+    torch.backends.cudnn.allow_tf32 = False  # full fp32 convolutions on a GPU too: metrics, not speed
     model = weights.load_tza_model(a.weights)
     rgb = read(a.color, a.width, a.height)
     alb = read(a.albedo, a.width, a.height) if a.albedo else None

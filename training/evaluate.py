@@ -82,6 +82,7 @@ def main(argv=None):
     if a.threads:
         torch.set_num_threads(a.threads)
     device = ("cuda" if torch.cuda.is_available() else "cpu") if a.device == "auto" else a.device
+    torch.backends.cudnn.allow_tf32 = False  # full fp32 convolutions on a GPU too: metrics, not speed
     models = []
     for path in a.weights:
         m = load_model(path).to(device).eval()
