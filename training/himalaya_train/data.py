@@ -327,7 +327,6 @@ class CachedSplit:
     def _source_channels(self, r):
         """B x C source channel (in the 9-channel cache layout) of every input channel, and B x 3
         of the target: one RGB permutation for hdr, alb and target, another for the normal."""
-        b = r["rgb_perm"].shape[0]
         cols = []
         for feat in self.features:
             base = FEATURE_SLICE[feat].start

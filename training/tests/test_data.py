@@ -1,7 +1,6 @@
 """EXR reader/writer, dataset discovery, check_dataset.py, preprocessing and GPU-side
 augmentation on a tiny synthetic dataset in the `himalaya dataset` layout (oidn-compat.md §6.1)."""
 import importlib.util
-import json
 import os
 import shutil
 import subprocess
