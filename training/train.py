@@ -45,6 +45,11 @@ def parse_args(argv):
     ap.add_argument("--results-dir", default="results", help="runs live in RESULTS_DIR/<name> (default results)")
     ap.add_argument("--features", default="hdr,alb,nrm", help="hdr | hdr,alb | hdr,alb,nrm")
     ap.add_argument("--clean-aux", action="store_true", help="aux inputs from the reference (clean aux)")
+    ap.add_argument("--runtime-exposure", action="store_true",
+                    help="encode each sample at its noisy input's autoexposure, as the runtime does (OIDN: the "
+                         "reference's); off by default, unmeasured")
+    ap.add_argument("--exposure-jitter", type=float, default=0.0, metavar="EV",
+                    help="scale training colour by 2^U(-EV, EV) per crop (default 0, unmeasured)")
     ap.add_argument("--model", default="unet", choices=["unet", "unet_small"])
     ap.add_argument("--batch", type=int, default=16)
     ap.add_argument("--crop", type=int, default=256)
@@ -220,7 +225,8 @@ def main(argv=None):
                "lr": a.lr or 3.125e-6 * a.batch, "pct_start": a.pct_start, "div_factor": a.div_factor,
                "final_div_factor": a.final_div_factor, "lr_step": a.lr_step, "seed": a.seed,
                "train_spp": a.train_spp, "valid_spp": a.valid_spp, "precision": precision,
-               "data": a.data, "train": a.train, "valid": a.valid, "log_every": a.log_every}
+               "data": a.data, "train": a.train, "valid": a.valid, "log_every": a.log_every,
+               "runtime_exposure": a.runtime_exposure, "exposure_jitter": a.exposure_jitter}
         run_dir = os.path.join(a.results_dir, name)
     train_dir = cfg.get("train") or (os.path.join(cfg["data"], "train") if cfg.get("data") else None)
     valid_dir = cfg.get("valid") or (os.path.join(cfg["data"], "valid") if cfg.get("data") else None)
@@ -244,8 +250,11 @@ def main(argv=None):
 
     tspp = set(cfg["train_spp"].split(",")) if cfg.get("train_spp") else None
     vspp = set(cfg["valid_spp"].split(",")) if cfg.get("valid_spp") else None
-    train = CachedSplit(train_dir, data_device, cfg["features"], cfg["clean_aux"], tspp, log=log)
-    valid = CachedSplit(valid_dir, data_device, cfg["features"], cfg["clean_aux"], vspp, log=log) if valid_dir else None
+    rt, jit = cfg.get("runtime_exposure", False), cfg.get("exposure_jitter", 0.0)
+    train = CachedSplit(train_dir, data_device, cfg["features"], cfg["clean_aux"], tspp, log=log,
+                        runtime_exposure=rt, exposure_jitter=jit)
+    valid = CachedSplit(valid_dir, data_device, cfg["features"], cfg["clean_aux"], vspp, log=log,
+                        runtime_exposure=rt) if valid_dir else None
     if valid is not None and not valid.samples:
         valid = None
     batch = cfg["batch"]

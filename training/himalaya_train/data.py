@@ -129,9 +129,11 @@ def metric_exposure(group, auto):
 
 
 def encode_image(files, tag, exposure):
-    """H x W x 9 float16: encoded hdr, alb, nrm of one tag (zeros for features not present)."""
+    """(H x W x 9 float16: encoded hdr, alb, nrm of one tag (zeros for features not present),
+    autoexposure of the tag's own colour)."""
     parts = []
     shape = None
+    own = 1.0
     for feat in FEATURES:
         path = files.get((tag, feat))
         if path is None:
@@ -140,6 +142,7 @@ def encode_image(files, tag, exposure):
         x = torch.from_numpy(exr.read_rgb(path))
         shape = x.shape
         if feat == "hdr":
+            own = color.autoexposure(x.numpy())
             x = color.encode_hdr(x, exposure, clamp_one=True)
         elif feat == "alb":
             x = color.encode_albedo(x)
@@ -147,7 +150,7 @@ def encode_image(files, tag, exposure):
             x = color.encode_normal(x)
         parts.append(torch.nan_to_num(x, nan=0.0).numpy())
     parts = [p if p is not None else np.zeros(shape, np.float32) for p in parts]
-    return np.concatenate(parts, axis=2).astype(np.float16)
+    return np.concatenate(parts, axis=2).astype(np.float16), own
 
 
 def _preprocess_group(args):
@@ -155,9 +158,11 @@ def _preprocess_group(args):
     torch.set_num_threads(1)
     ref_hdr = exr.read_rgb(files[(reference, "hdr")])
     exposure = color.autoexposure(ref_hdr)
-    images = {tag: encode_image(files, tag, exposure) for tag in tags}
+    encoded = {tag: encode_image(files, tag, exposure) for tag in tags}
+    images = {tag: v[0] for tag, v in encoded.items()}
+    own = {tag: v[1] for tag, v in encoded.items()}
     h, w = ref_hdr.shape[:2]
-    return key, exposure, (h, w), images
+    return key, (exposure, own), (h, w), images
 
 
 def preprocess_split(split_dir, out_dir, jobs=1, features=FEATURES, ref_features=("hdr",), log=print):
@@ -182,11 +187,12 @@ def preprocess_split(split_dir, out_dir, jobs=1, features=FEATURES, ref_features
         else:
             pool, results = None, map(_preprocess_group, work)
         try:
-            for i, (key, exposure, (h, w), images) in enumerate(results):
+            for i, (key, (exposure, own), (h, w), images) in enumerate(results):
                 g = by_key[key]
                 index["groups"].append({
                     "key": key, "inputs": g.inputs, "reference": g.reference, "height": h, "width": w,
                     "exposure": exposure, "metric_exposure": metric_exposure(g, exposure),
+                    "input_exposure": {t: own[t] for t in g.inputs},
                     "aux_in_reference": [f for f in ("alb", "nrm") if (g.reference, f) in g.files]})
                 for tag in g.tags:
                     yield key + "_" + tag, images[tag], "hwc"
@@ -228,7 +234,8 @@ class CachedSplit:
     input's aux features from the reference. spp: optional set of input tags (e.g. {"0004"}) to
     keep."""
 
-    def __init__(self, cache_dir, device, features=FEATURES, clean_aux=False, spp=None, log=print, stack=True):
+    def __init__(self, cache_dir, device, features=FEATURES, clean_aux=False, spp=None, log=print, stack=True,
+                 runtime_exposure=False, exposure_jitter=0.0):
         with open(os.path.join(cache_dir, "index.json")) as f:
             self.index = json.load(f)
         if self.index.get("version") != CACHE_VERSION:
@@ -281,6 +288,18 @@ class CachedSplit:
                 if spp is None or tag in spp:
                     self.samples.append((g["key"] + "_" + tag, ref, gi))
         self.in_channels = 3 * len(self.features)
+        # Optional (default off, OIDN trains at the reference's exposure): per-sample colour scale
+        # = (autoexposure of the noisy input / that of the reference) with runtime_exposure, times
+        # 2^U(-jitter, jitter) in training batches.
+        self.exposure_jitter = float(exposure_jitter)
+        self.sample_scale = torch.ones(len(self.samples), dtype=torch.float64)
+        if runtime_exposure:
+            for sid, (in_name, _, gi) in enumerate(self.samples):
+                g = self.groups[gi]
+                if "input_exposure" not in g:
+                    raise DatasetError("%s: no per-input exposures in the cache (re-run preprocess.py)" % cache_dir)
+                self.sample_scale[sid] = g["input_exposure"][in_name[len(g["key"]) + 1:]] / g["exposure"]
+        self.rescale = runtime_exposure or self.exposure_jitter > 0
         # What identifies the data a run trained on (checked on resume): groups, tags, exposures.
         ident = [(g["key"], g["inputs"], g["reference"], g["height"], g["width"], round(g["exposure"], 6))
                  for g in self.groups]
@@ -306,7 +325,22 @@ class CachedSplit:
         r["rgb_perm"] = torch.argsort(torch.rand(b, 3, generator=g), dim=1)
         r["nrm_perm"] = torch.argsort(torch.rand(b, 3, generator=g), dim=1)
         r["blackout"] = torch.rand(b, generator=g) < 0.01
+        r["jitter"] = torch.rand(b, generator=g, dtype=torch.float64)  # drawn last: earlier draws unchanged
         return r
+
+    def _scales(self, sample_ids, r=None):
+        """Per-sample colour scale of the optional exposure modes (B, float64)."""
+        f = self.sample_scale[sample_ids]
+        if r is not None and self.exposure_jitter > 0:
+            f = f * torch.pow(2.0, (2.0 * r["jitter"] - 1.0) * self.exposure_jitter)
+        return f
+
+    @staticmethod
+    def _rescale_colour(t, f):
+        """Encoded colour t (B x 3 x H x W) of linear c -> encoding of c * f (per sample), in fp32."""
+        f = f.to(device=t.device, dtype=torch.float32)[:, None, None, None]
+        lin = color.pu_inverse(t.float().clamp(min=0.0) * (1.0 / color.PU_NORM))
+        return (color.pu_forward(lin * f) * color.PU_NORM).clamp(0.0, 1.0).to(t.dtype)
 
     def _geometry(self, sample_ids, crop, r):
         """Per sample: crop height/width and origin (after the shrink rule)."""
@@ -342,8 +376,14 @@ class CachedSplit:
         the padding is where the runtime puts it; channel permutations; p = 0.01 blackout of the
         input colour and the target when aux features exist."""
         if self.stack is not None:
-            return self._train_batch_gather(sample_ids, crop, seed, step, device)
-        return self._train_batch_loop(sample_ids, crop, seed, step, device)
+            x, y = self._train_batch_gather(sample_ids, crop, seed, step, device)
+        else:
+            x, y = self._train_batch_loop(sample_ids, crop, seed, step, device)
+        if self.rescale:
+            f = self._scales(sample_ids, self._draw(len(sample_ids), seed, step))
+            x[:, 0:3] = self._rescale_colour(x[:, 0:3], f)
+            y = self._rescale_colour(y, f)
+        return x, y
 
     def _train_batch_gather(self, sample_ids, crop, seed, step, device):
         # One advanced-indexing gather from the stacked cache for the inputs and one for the
@@ -452,9 +492,14 @@ class CachedSplit:
             inp, ref = self.images[in_name], self.images[ref_name]
             xs.append(torch.cat([p[:, y0:y0 + t, x0:x0 + t] for p in self._input_channels(inp, ref)], 0))
             ys.append(ref[0:3, y0:y0 + t, x0:x0 + t])
-        return torch.stack(xs).to(device), torch.stack(ys).to(device)
+        x, y = torch.stack(xs).to(device), torch.stack(ys).to(device)
+        if self.rescale:  # runtime exposure only: validation is never jittered
+            f = self._scales(torch.tensor([t[0] for t in tiles]))
+            x[:, 0:3] = self._rescale_colour(x[:, 0:3], f)
+            y = self._rescale_colour(y, f)
+        return x, y
 
     def exposure_ratio(self, sid):
         """metric exposure / preprocessing exposure of a sample's group (display = data * ratio)."""
         g = self.groups[self.samples[sid][2]]
-        return g["metric_exposure"] / g["exposure"]
+        return g["metric_exposure"] / (g["exposure"] * float(self.sample_scale[sid]))

@@ -321,6 +321,49 @@ class PreprocessAugmentTest(unittest.TestCase):
             _, y = hdr_only.train_batch(ids, 64, seed=1, step=step, device="cpu")
             self.assertGreater(float(y.flatten(1).abs().max(1).values.min()), 0.0)
 
+    def test_runtime_exposure_and_jitter(self):
+        cache = os.path.join(self.cache, "train")
+        d = os.path.join(self.root, "train")
+        plain = data.CachedSplit(cache, "cpu", ["hdr", "alb"], log=lambda *a: None)
+        rt = data.CachedSplit(cache, "cpu", ["hdr", "alb"], log=lambda *a: None, runtime_exposure=True)
+        # Validation tiles at the noisy input's own autoexposure, input and target alike.
+        tiles = [t for t in rt.valid_tiles(64) if t[0] == 1]
+        x, y = rt.valid_batch(tiles, "cpu")
+        in_name, ref_name, gi = rt.samples[1]
+        g = rt.groups[gi]
+        tag = in_name[len(g["key"]) + 1:]
+        noisy = exr.read_rgb(os.path.join(d, in_name + ".hdr.exr"))
+        ref = exr.read_rgb(os.path.join(d, ref_name + ".hdr.exr"))
+        e = color.autoexposure(noisy)
+        self.assertEqual(g["input_exposure"][tag], e)
+        self.assertNotAlmostEqual(e / g["exposure"], 1.0, places=3)
+        _, y0, x0, t = tiles[0]
+        want_x = color.encode_hdr(torch.from_numpy(noisy[y0:y0 + t, x0:x0 + t]), e, True).permute(2, 0, 1)
+        want_y = color.encode_hdr(torch.from_numpy(ref[y0:y0 + t, x0:x0 + t]), e, True).permute(2, 0, 1)
+        self.assertLess(float((x[0, 0:3] - want_x).abs().max()), 2e-3)
+        self.assertLess(float((y[0] - want_y).abs().max()), 2e-3)
+        np.testing.assert_array_equal(x[:, 3:6].numpy(), plain.valid_batch(tiles, "cpu")[0][:, 3:6].numpy())
+        self.assertAlmostEqual(rt.exposure_ratio(1), g["metric_exposure"] / e, places=6)
+        # Jitter: input colour and target scaled by one factor in [2^-1, 2^1] per crop; aux untouched.
+        jit = data.CachedSplit(cache, "cpu", ["hdr", "alb"], log=lambda *a: None, exposure_jitter=1.0)
+        ids = torch.arange(6)
+        xp, yp = plain.train_batch(ids, 48, seed=2, step=5, device="cpu")
+        xj, yj = jit.train_batch(ids, 48, seed=2, step=5, device="cpu")
+        np.testing.assert_array_equal(xp[:, 3:6].numpy(), xj[:, 3:6].numpy())
+        for i in range(6):
+            lin_p = color.pu_inverse(yp[i].float() / color.PU_NORM)
+            lin_j = color.pu_inverse(yj[i].float() / color.PU_NORM)
+            mask = (lin_p > 1e-2) & (lin_p < 100)
+            if not bool(mask.any()):
+                continue  # blacked out
+            ratio = (lin_j[mask] / lin_p[mask])
+            self.assertLess(float(ratio.max() - ratio.min()), 2e-2 * float(ratio.mean()))
+            self.assertTrue(0.49 < float(ratio.mean()) < 2.01)
+            lin_xp = color.pu_inverse(xp[i, 0:3].float() / color.PU_NORM)
+            lin_xj = color.pu_inverse(xj[i, 0:3].float() / color.PU_NORM)
+            mx = (lin_xp > 1e-2) & (lin_xp < 100)
+            self.assertLess(abs(float((lin_xj[mx] / lin_xp[mx]).mean()) - float(ratio.mean())), 2e-2)
+
     def test_valid_tiles(self):
         split = data.CachedSplit(os.path.join(self.cache, "train"), "cpu", ["hdr", "alb", "nrm"],
                                  log=lambda *a: None)
