@@ -172,6 +172,8 @@ def preprocess_split(split_dir, out_dir, jobs=1, features=FEATURES, ref_features
     if problems:
         raise DatasetError("%s:\n  %s" % (split_dir, "\n  ".join(problems)))
     os.makedirs(out_dir, exist_ok=True)
+    if os.path.exists(os.path.join(out_dir, "index.json")):  # no stale index beside a new images.tza
+        os.remove(os.path.join(out_dir, "index.json"))
     work = [(g.key, dict(g.files), g.tags, g.reference, g.meta) for g in groups]
     by_key = {g.key: g for g in groups}
     index = {"version": CACHE_VERSION, "source": os.path.abspath(split_dir), "features": list(FEATURES),
@@ -210,8 +212,9 @@ def preprocess_split(split_dir, out_dir, jobs=1, features=FEATURES, ref_features
     src = sum(os.path.getsize(p) for g in groups for p in g.files.values())
     index["bytes"] = {"exr": src, "cache": size}
     log("%s: %.2f GB of EXR -> %.2f GB cache in %.0f s" % (split_dir, src / 1e9, size / 1e9, time.time() - t0))
-    with open(os.path.join(out_dir, "index.json"), "w") as f:
+    with open(os.path.join(out_dir, "index.json.tmp"), "w") as f:
         json.dump(index, f, indent=1)
+    os.replace(os.path.join(out_dir, "index.json.tmp"), os.path.join(out_dir, "index.json"))
     return index
 
 
@@ -247,7 +250,20 @@ class CachedSplit:
         self.clean_aux = clean_aux
         self.device = torch.device(device)
         t0 = time.time()
+        self.groups = self.index["groups"]
+        self.samples = []  # (input image name, reference image name, group index)
+        for gi, g in enumerate(self.groups):
+            ref = g["key"] + "_" + g["reference"]
+            for tag in g["inputs"]:
+                if spp is None or tag in spp:
+                    self.samples.append((g["key"] + "_" + tag, ref, gi))
         arrays = tza.read_tza(os.path.join(cache_dir, "images.tza"))
+        needed = {n for s in self.samples for n in s[:2]}
+        missing = sorted(needed - set(arrays))
+        if missing:
+            raise DatasetError("%s: images.tza lacks %d images of index.json (%s...): re-run preprocess.py" % (
+                cache_dir, len(missing), missing[0]))
+        arrays = {name: v for name, v in arrays.items() if name in needed}  # only what the samples use
         for name, (arr, layout) in arrays.items():
             if layout != "hwc" or arr.ndim != 3 or arr.shape[2] != 9:
                 raise DatasetError("%s: tensor %s is %s %s, expected hwc with 9 channels" % (
@@ -280,13 +296,6 @@ class CachedSplit:
                 t = t.contiguous().to(self.dtype)
                 self.images[name] = t.pin_memory() if pin else t
             nbytes += t.numel() * 2
-        self.groups = self.index["groups"]
-        self.samples = []  # (input image name, reference image name, group index)
-        for gi, g in enumerate(self.groups):
-            ref = g["key"] + "_" + g["reference"]
-            for tag in g["inputs"]:
-                if spp is None or tag in spp:
-                    self.samples.append((g["key"] + "_" + tag, ref, gi))
         self.in_channels = 3 * len(self.features)
         # Optional (default off, OIDN trains at the reference's exposure): per-sample colour scale
         # = (autoexposure of the noisy input / that of the reference) with runtime_exposure, times

@@ -364,6 +364,13 @@ class PreprocessAugmentTest(unittest.TestCase):
             mx = (lin_xp > 1e-2) & (lin_xp < 100)
             self.assertLess(abs(float((lin_xj[mx] / lin_xp[mx]).mean()) - float(ratio.mean())), 2e-2)
 
+    def test_spp_filter_loads_only_what_it_uses(self):
+        split = data.CachedSplit(os.path.join(self.cache, "train"), "cpu", ["hdr"], spp={"0008"},
+                                 log=lambda *a: None)
+        self.assertEqual(len(split.samples), 3)
+        self.assertEqual(sorted(split.images), sorted(n for s in split.samples for n in s[:2]))
+        self.assertEqual(tuple(split.stack.shape), (6, 9, 72, 80))
+
     def test_valid_tiles(self):
         split = data.CachedSplit(os.path.join(self.cache, "train"), "cpu", ["hdr", "alb", "nrm"],
                                  log=lambda *a: None)
