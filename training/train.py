@@ -208,6 +208,16 @@ def main(argv=None):
         cfg = dict(ckpt["config"])
         run_dir = os.path.dirname(os.path.dirname(os.path.abspath(path)))
         log("resuming %s from %s (step %d of %d)" % (cfg["name"], path, ckpt["step"], cfg["total_steps"]))
+        defaults = vars(parse_args([]))
+        keys = {"features": "features", "model": "model", "batch": "batch", "crop": "crop", "lr": "lr",
+                "precision": "precision", "seed": "seed", "clean_aux": "clean_aux", "lr_step": "lr_step",
+                "runtime_exposure": "runtime_exposure", "exposure_jitter": "exposure_jitter",
+                "steps": "total_steps", "epochs": None, "name": "name"}
+        for arg, key in keys.items():
+            v = getattr(a, arg)
+            if v != defaults[arg]:
+                log("note: --%s is ignored on resume (the run's setting: %s)" % (
+                    arg.replace("_", "-"), cfg.get(key, "from the checkpoint") if key else "total_steps %d" % cfg["total_steps"]))
         for k in ("train", "valid", "data"):  # data may have moved
             if getattr(a, k):
                 cfg[k] = getattr(a, k)
