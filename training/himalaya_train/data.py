@@ -347,7 +347,8 @@ class CachedSplit:
     @staticmethod
     def _rescale_colour(t, f):
         """Encoded colour t (B x 3 x H x W) of linear c -> encoding of c * f (per sample), in fp32."""
-        f = f.to(device=t.device, dtype=torch.float32)[:, None, None, None]
+        f = f.float()
+        f = (f.pin_memory().to(t.device, non_blocking=True) if t.is_cuda else f)[:, None, None, None]
         lin = color.pu_inverse(t.float().clamp(min=0.0) * (1.0 / color.PU_NORM))
         return (color.pu_forward(lin * f) * color.PU_NORM).clamp(0.0, 1.0).to(t.dtype)
 
