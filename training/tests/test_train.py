@@ -87,6 +87,17 @@ class TrainTest(unittest.TestCase):
         self.assertEqual(ckpt["optimizer_state"]["param_groups"][0]["lr"],
                          resumed["optimizer_state"]["param_groups"][0]["lr"])
 
+    def test_bf16_autocast_and_exposure_modes(self):
+        # The CUDA default precision's code path (autocast bf16) on the CPU, with the optional
+        # exposure modes; resumable, and the loss stays finite.
+        run, log = self.train("bf16", "--steps", "4", "--stop-after", "2", "--precision", "bf16",
+                              "--runtime-exposure", "--exposure-jitter", "0.5", "--features", "hdr,alb")
+        self.assertIn("precision bf16", log)
+        _, log = self.train("bf16", "--resume", run)
+        self.assertIn("done: 4 steps", log)
+        losses = [float(r["loss"]) for r in rows(os.path.join(run, "train.csv"))]
+        self.assertTrue(all(0.0 < v < 2.0 for v in losses), losses)
+
     def test_time_limit(self):
         run, log = self.train("timed", "--steps", "100000", "--time-limit", "8", "--features", "hdr")
         self.assertIn("time limit: stopped at step", log)
