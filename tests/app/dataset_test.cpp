@@ -1,6 +1,7 @@
 // End-to-end tests of `himalaya dataset` (the real binary on lavapipe): the files and names the
 // trainer reads (oidn-compat.md §6.1), resuming, determinism, the validation split's hard cases and
 // bad input.
+#include <himalaya/base/host_image.h>
 #include <himalaya/io/image_io.h>
 
 #include "support/test_paths.h"
@@ -156,6 +157,50 @@ TEST(Dataset, ShardsSplitTheScenesAndTheLastWritesTheManifest) {
     EXPECT_NE(out.find("1 to render"), std::string::npos) << out;
     ASSERT_TRUE(fs::exists(dir / "dataset.json"));
     EXPECT_EQ(json_of(dir / "dataset.json")["train"].size(), 2u);
+}
+
+TEST(Dataset, EnvDirMapsLightTheScenesAndDenoiseTableReadsTheSplit) {
+    const fs::path dir = output_dir();
+    fs::create_directories(dir / "maps");
+    himalaya::base::HostImage sky(16, 8, 3);
+    for (uint32_t y = 0; y < 8; ++y) {
+        for (uint32_t x = 0; x < 16; ++x) {
+            for (uint32_t c = 0; c < 3; ++c) sky.at(x, y, c) = y < 4 ? 2.0f + float(c) : 0.2f;
+        }
+    }
+    ASSERT_TRUE(himalaya::io::write_image(dir / "maps/stripes.exr", sky));
+    std::ofstream(dir / "maps/notes.txt") << "not a map";
+    std::string out;
+    ASSERT_EQ(run_dataset(dir / "ds", "--scenes 4 --valid 2 --env-dir " + (dir / "maps").string(), &out), 0) << out;
+    // Scenes that chose a map (most do) name our file instead of a bundled HDRI.
+    int with_map = 0;
+    for (const char* split : {"train", "valid"}) {
+        for (const auto& e : fs::directory_iterator(dir / "ds" / split)) {
+            if (e.path().extension() != ".json") continue;
+            const nlohmann::json scene = json_of(e.path());
+            for (const auto& line : scene["description"]) {
+                const std::string text = line.get<std::string>();
+                if (text.rfind("environment: HDRI", 0) == 0) {
+                    EXPECT_NE(text.find("stripes.exr"), std::string::npos) << text;
+                    ++with_map;
+                }
+            }
+        }
+    }
+    EXPECT_GE(with_map, 1);
+    // An --env-dir without maps fails before anything is written.
+    fs::create_directories(dir / "empty");
+    EXPECT_EQ(run_dataset(dir / "ds2", "--scenes 1 --env-dir " + (dir / "empty").string(), &out), 2) << out;
+    EXPECT_NE(out.find("holds no .exr or .hdr file"), std::string::npos) << out;
+    EXPECT_FALSE(fs::exists(dir / "ds2"));
+
+    // scripts/denoise-table: one row per validation scene and spp, noisy input and atrous.
+    const std::string table = std::string(HIMALAYA_SOURCE_DIR) + "/scripts/denoise-table " + (dir / "ds").string() +
+                              " --spp 4 --denoiser atrous --jobs 2 --himalaya " + himalaya_binary().string();
+    ASSERT_EQ(run_command(table + " 2>/dev/null", &out), 0) << out;
+    EXPECT_NE(out.find("| scene_000000 |"), std::string::npos) << out;
+    EXPECT_NE(out.find("| scene_000001 |"), std::string::npos) << out;
+    EXPECT_NE(out.find("| **mean** |"), std::string::npos) << out;
 }
 
 TEST(Dataset, BadArgumentsFailWithOneLineBeforeRendering) {
