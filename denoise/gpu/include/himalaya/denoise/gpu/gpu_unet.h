@@ -1,0 +1,110 @@
+#pragma once
+// The OIDN UNet (any TZA: unet, unet_small, unet_large, 3/6/9 inputs) run on the GPU with Vulkan
+// compute, portable path: plain shared-memory tiled convolutions (no cooperative matrices), fp32
+// weights, activations and accumulation, so it matches the CPU `unet` backend within fp32 noise.
+// Everything stays on the GPU: autoexposure, input transform, 16 (or 19) convolution dispatches
+// with pooling, upsampling and concatenation fused, the output transform fused into the last one.
+// docs/gpu-unet.md describes the design.
+//
+// Threading: create, add_passes and record on one thread (the render thread); the object is not
+// thread-safe. The GPU work it records must have completed before the object is destroyed (its
+// buffers are released through Context::defer_destroy, so destroying it after recording is fine).
+#include <himalaya/denoise/unet/unet_network.h>
+#include <himalaya/graph/render_graph.h>
+#include <himalaya/rhi/buffer.h>
+#include <himalaya/rhi/descriptors.h>
+#include <himalaya/rhi/pipeline.h>
+
+#include <limits>
+#include <memory>
+#include <vector>
+
+namespace himalaya::denoise {
+
+// An RGBA fp32 image in a storage buffer (usage STORAGE_BUFFER): pixel (x, y) is the vec4 at
+// index first_pixel + y * row_pixels + x. Only RGB is read; the output gets alpha 1.
+struct GpuUnetImage {
+    VkBuffer buffer = VK_NULL_HANDLE;  // VK_NULL_HANDLE: absent (albedo, normal)
+    VkDeviceSize size = 0;             // bytes of the buffer
+    uint32_t first_pixel = 0;
+    uint32_t row_pixels = 0;  // 0: the request's width
+    // Last access of the buffer, carried across frames by its owner (see graph::ResourceState).
+    // Required by add_passes; record() treats null as "made visible by the caller" and leaves
+    // synchronization with later uses to the caller.
+    graph::ResourceState* state = nullptr;
+};
+
+// One denoise. The output may be the color buffer (in place).
+struct GpuUnetRequest {
+    GpuUnetImage color;
+    GpuUnetImage albedo;
+    GpuUnetImage normal;
+    GpuUnetImage output;
+    uint32_t width = 0;
+    uint32_t height = 0;
+    bool hdr = true;    // color is linear HDR (PU transfer); else LDR (sRGB transfer)
+    bool srgb = false;  // LDR color already sRGB-encoded (linear transfer); only with hdr = false
+    // NaN: automatic exposure computed on the GPU (hdr), or 1 (LDR).
+    float input_scale = std::numeric_limits<float>::quiet_NaN();
+};
+
+class GpuUnet {
+public:
+    // Builds the pipelines and uploads the repacked weights (one submission, waited for: creation
+    // is not per frame). kUnsupported when the network's program has a shape this kernel cannot
+    // fuse (never for OIDN's networks).
+    [[nodiscard]] static Result<std::unique_ptr<GpuUnet>> create(rhi::Context& ctx,
+                                                                 std::shared_ptr<const UnetNetwork> network);
+    ~GpuUnet();
+    GpuUnet(const GpuUnet&) = delete;
+    GpuUnet& operator=(const GpuUnet&) = delete;
+
+    // Adds the denoise's compute passes to `graph` (one per dispatch; the graph derives every
+    // barrier). The arena is (re)allocated here when the padded size changes. kInvalidArgument for
+    // a missing image, a missing state, or inputs that do not match the network's channels;
+    // kUnsupported when a buffer exceeds the device's maxStorageBufferRange.
+    [[nodiscard]] Status add_passes(graph::RenderGraph& graph, const GpuUnetRequest& request);
+    // Records the whole denoise into `cmd` through a graph of its own (never submits, never waits).
+    [[nodiscard]] Status record(VkCommandBuffer cmd, const GpuUnetRequest& request);
+
+    [[nodiscard]] const UnetNetwork& network() const { return *network_; }
+    // Bytes of the repacked weights on the device, and of the activation arena last allocated.
+    [[nodiscard]] uint64_t weight_bytes() const { return weights_.size(); }
+    [[nodiscard]] uint64_t arena_bytes() const { return arena_.valid() ? arena_.size() : 0; }
+    // Arena bytes a padded_width x padded_height run (multiples of 16) needs.
+    [[nodiscard]] uint64_t plan_arena_bytes(uint32_t padded_width, uint32_t padded_height) const;
+    // Compute dispatches per denoise (autoexposure included when it runs).
+    [[nodiscard]] size_t dispatch_count(bool autoexposure) const;
+
+    struct Layer;   // one fused convolution (defined in gpu_unet.cpp)
+    struct Tensor;  // one activation tensor of the arena
+
+private:
+    GpuUnet() = default;
+    [[nodiscard]] Status ensure_size(uint32_t padded_width, uint32_t padded_height, uint32_t bins);
+
+    rhi::Context* ctx_ = nullptr;
+    std::shared_ptr<const UnetNetwork> network_;
+    std::vector<Layer> layers_;
+    std::vector<Tensor> tensors_;  // tensors_[0] is the network input
+
+    rhi::DescriptorSetLayout set_layout_;
+    rhi::Pipeline conv_;
+    rhi::Pipeline input_;
+    rhi::Pipeline exposure_bins_;
+    rhi::Pipeline exposure_;
+    rhi::Buffer weights_;
+    graph::ResourceState weights_state_;
+
+    uint32_t padded_width_ = 0;
+    uint32_t padded_height_ = 0;
+    uint32_t bins_ = 0;
+    std::vector<uint64_t> tensor_offsets_;  // floats, per arena tensor, for the current size
+    rhi::Buffer arena_;
+    graph::ResourceState arena_state_;
+    rhi::Buffer state_;  // input/output scale + autoexposure bins
+    graph::ResourceState state_state_;
+    rhi::DescriptorPool pool_;  // of the set last written; replaced (deferred) by the next call
+};
+
+}  // namespace himalaya::denoise

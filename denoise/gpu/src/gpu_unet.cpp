@@ -1,0 +1,488 @@
+#include <himalaya/denoise/gpu/gpu_unet.h>
+
+#include <himalaya/denoise/gpu/arena_plan.h>
+#include <himalaya/denoise/unet/unet_transforms.h>
+#include <himalaya/graph/gpu_transfer.h>
+#include <himalaya/shaders_denoise_gpu.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <span>
+#include <string>
+
+namespace himalaya::denoise {
+
+// One fused convolution of the program.
+struct GpuUnet::Layer {
+    std::string name;
+    uint32_t conv = 0;
+    int src0 = 0;
+    bool up0 = false;  // source 0 is read through a nearest 2x upsample
+    int src1 = -1;     // the skip of a concatenation, or none
+    int dst = -1;      // none for the last layer (it writes the caller's image)
+    bool pool = false;
+    bool final = false;
+    uint32_t scale = 1;  // resolution of the convolution, 1/scale of the padded input
+    uint32_t chunks0 = 0;
+    uint32_t chunks1 = 0;
+    uint32_t out_blocks = 0;
+    uint32_t weights = 0;  // float offsets in the weight buffer
+    uint32_t bias = 0;
+};
+
+struct GpuUnet::Tensor {
+    uint32_t chunks = 0;  // 16-channel blocks
+    uint32_t scale = 1;
+    int first = 0;  // step that writes it (0 = input transform, k + 1 = layer k)
+    int last = 0;   // last step that reads it
+};
+
+namespace {
+
+constexpr uint32_t kChunk = 16;
+constexpr uint32_t kChunkWeights = 9 * kChunk * kChunk;
+constexpr uint32_t kTileW = 16;  // unet_conv.comp / unet_input.comp workgroup
+constexpr uint32_t kTileH = 8;
+constexpr uint32_t kBin = 16;  // OIDN autoexposure bin size
+constexpr uint32_t kStateHeader = 4;
+
+enum Binding : uint32_t { kArena, kWeights, kState, kColor, kAlbedo, kNormal, kOutput, kBindingCount };
+
+// Push constants of the shaders (std430: 4-byte members in order).
+struct ConvPush {
+    uint32_t src0, src1, dst, weights, bias, chunks0, chunks1, up0, width, height, mode;
+    uint32_t out_pixel, out_row, image_width, image_height, transfer, hdr;
+    float rcp_norm_scale;
+};
+struct InputPush {
+    uint32_t color_pixel, color_row, albedo_pixel, albedo_row, normal_pixel, normal_row;
+    uint32_t width, height, padded_width, padded_height, dst, channels, transfer, hdr;
+    float norm_scale;
+};
+struct BinsPush {
+    uint32_t color_pixel, color_row, width, height, bins_x, bins_y;
+};
+struct ExposurePush {
+    uint32_t bins, use_given;
+    float given_scale;
+};
+
+uint32_t chunks_of(uint32_t channels) {
+    return (channels + kChunk - 1) / kChunk;
+}
+
+uint32_t div_up(uint32_t a, uint32_t b) {
+    return (a + b - 1) / b;
+}
+
+Result<rhi::Pipeline> make_pipeline(rhi::Context& ctx, const char* shader, const rhi::DescriptorSetLayout& layout,
+                                    uint32_t push_bytes) {
+    const std::span<const uint32_t> words = shaders_denoise_gpu::find(shader);
+    if (words.empty()) return make_error(ErrorCode::kInternal, std::string("gpu unet: shader ") + shader + " missing");
+    rhi::ComputePipelineDesc desc;
+    desc.shader.spirv = words;
+    desc.set_layouts = {layout.handle()};
+    desc.push_constants = {{VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes}};
+    desc.name = shader;
+    return rhi::Pipeline::create_compute(ctx, desc);
+}
+
+}  // namespace
+
+GpuUnet::~GpuUnet() = default;
+
+size_t GpuUnet::dispatch_count(bool autoexposure) const {
+    return layers_.size() + (autoexposure ? 3 : 2);
+}
+
+Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, std::shared_ptr<const UnetNetwork> network) {
+    if (!network) return make_error(ErrorCode::kInvalidArgument, "gpu unet: no network");
+    std::unique_ptr<GpuUnet> unet(new GpuUnet());
+    unet->ctx_ = &ctx;
+    unet->network_ = network;
+    const UnetNetwork& net = *network;
+    auto unsupported = [&](const std::string& what) {
+        return make_error(ErrorCode::kUnsupported, "gpu unet: " + net.model_name() + ": " + what);
+    };
+
+    // Program: convolutions with their fused pools, upsamples and concatenations. A program
+    // tensor refers to an arena tensor, possibly read through an upsample, plus a concatenated skip.
+    struct Ref {
+        int tensor = -1;
+        bool up = false;
+        int skip = -1;
+    };
+    std::vector<Ref> refs(net.shapes().size());
+    refs[0] = {0, false, -1};
+    unet->tensors_.push_back({chunks_of(net.input_channels()), 1, 0, 0});
+    std::vector<uint32_t> tensor_channels = {net.input_channels()};
+    const std::vector<UnetOp>& ops = net.ops();
+    for (size_t i = 0; i < ops.size(); ++i) {
+        const UnetOp& op = ops[i];
+        const size_t out = i + 1;
+        const Ref src = refs[size_t(op.src0)];
+        switch (op.kind) {
+            case UnetOp::Kind::kConv: {
+                if (src.tensor < 0) return unsupported("a convolution reads an unpooled tensor that is also pooled");
+                const UnetConv& conv = net.convs()[size_t(op.conv)];
+                Layer layer;
+                layer.name = conv.name;
+                layer.conv = uint32_t(op.conv);
+                layer.src0 = src.tensor;
+                layer.up0 = src.up;
+                layer.src1 = src.skip;
+                layer.scale = net.shapes()[out].scale;
+                layer.chunks0 = unet->tensors_[size_t(src.tensor)].chunks;
+                layer.chunks1 = src.skip >= 0 ? unet->tensors_[size_t(src.skip)].chunks : 0;
+                layer.out_blocks = chunks_of(conv.out_channels);
+                const int step = int(unet->layers_.size()) + 1;
+                unet->tensors_[size_t(src.tensor)].last = step;
+                if (src.skip >= 0) unet->tensors_[size_t(src.skip)].last = step;
+                const uint32_t in0 = tensor_channels[size_t(src.tensor)];
+                const uint32_t in1 = src.skip >= 0 ? tensor_channels[size_t(src.skip)] : 0;
+                if (conv.in_channels != in0 + in1) return unsupported(conv.name + ": input channels do not add up");
+                if (i + 1 == ops.size()) {
+                    if (conv.out_channels != 3) return unsupported("the last layer has no 3 outputs");
+                    layer.final = true;
+                } else {
+                    layer.dst = int(unet->tensors_.size());
+                    unet->tensors_.push_back({layer.out_blocks, layer.scale, step, step});
+                    tensor_channels.push_back(conv.out_channels);
+                }
+                refs[out] = {layer.dst, false, -1};
+                unet->layers_.push_back(std::move(layer));
+                break;
+            }
+            case UnetOp::Kind::kPool: {
+                if (unet->layers_.empty() || src.up || src.skip >= 0 || src.tensor != unet->layers_.back().dst ||
+                    unet->layers_.back().pool) {
+                    return unsupported("a pool that does not follow its convolution");
+                }
+                unet->layers_.back().pool = true;
+                unet->tensors_[size_t(src.tensor)].scale = net.shapes()[out].scale;
+                refs[out] = src;
+                refs[size_t(op.src0)] = {};  // the unpooled values exist only inside the kernel
+                break;
+            }
+            case UnetOp::Kind::kUpsample:
+                if (src.tensor < 0 || src.up || src.skip >= 0) return unsupported("an upsample of a derived tensor");
+                refs[out] = {src.tensor, true, -1};
+                break;
+            case UnetOp::Kind::kConcat: {
+                const Ref skip = refs[size_t(op.src1)];
+                if (src.tensor < 0 || src.skip >= 0 || skip.tensor < 0 || skip.up || skip.skip >= 0)
+                    return unsupported("a concatenation of derived tensors");
+                refs[out] = {src.tensor, src.up, skip.tensor};
+                break;
+            }
+        }
+    }
+    if (unet->layers_.empty() || !unet->layers_.back().final) return unsupported("the program ends without a layer");
+
+    // Weights: per layer [N-block][K-chunk][tap][16 in][16 out], each source zero-padded to 16
+    // channels, then the bias padded to 16 per N-block.
+    std::vector<float> packed;
+    for (Layer& layer : unet->layers_) {
+        const UnetConv& conv = net.convs()[layer.conv];
+        const uint32_t in0 = tensor_channels[size_t(layer.src0)];
+        const uint32_t chunks = layer.chunks0 + layer.chunks1;
+        layer.weights = uint32_t(packed.size());
+        packed.resize(packed.size() + size_t(layer.out_blocks) * chunks * kChunkWeights, 0.0f);
+        for (uint32_t nb = 0; nb < layer.out_blocks; ++nb) {
+            for (uint32_t kc = 0; kc < chunks; ++kc) {
+                float* block = packed.data() + layer.weights + size_t(nb * chunks + kc) * kChunkWeights;
+                for (uint32_t ci = 0; ci < kChunk; ++ci) {
+                    uint32_t in = 0;
+                    if (kc < layer.chunks0) {
+                        in = kc * kChunk + ci;
+                        if (in >= in0) continue;
+                    } else {
+                        const uint32_t j = (kc - layer.chunks0) * kChunk + ci;
+                        in = in0 + j;
+                        if (in >= conv.in_channels) continue;
+                    }
+                    for (uint32_t co = 0; co < kChunk; ++co) {
+                        const uint32_t o = nb * kChunk + co;
+                        if (o >= conv.out_channels) continue;
+                        for (uint32_t t = 0; t < 9; ++t) {
+                            block[(t * kChunk + ci) * kChunk + co] =
+                                conv.weights[(size_t(o) * conv.in_channels + in) * 9 + t];
+                        }
+                    }
+                }
+            }
+        }
+        layer.bias = uint32_t(packed.size());
+        packed.resize(packed.size() + size_t(layer.out_blocks) * kChunk, 0.0f);
+        std::copy(conv.bias.begin(), conv.bias.end(), packed.begin() + layer.bias);
+    }
+
+    std::vector<VkDescriptorSetLayoutBinding> bindings;
+    for (uint32_t b = 0; b < kBindingCount; ++b)
+        bindings.push_back({b, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr});
+    auto set_layout = rhi::DescriptorSetLayout::create(ctx, bindings, "gpu unet");
+    if (!set_layout) return set_layout.error();
+    unet->set_layout_ = std::move(*set_layout);
+    auto conv = make_pipeline(ctx, "unet_conv.comp", unet->set_layout_, sizeof(ConvPush));
+    if (!conv) return conv.error();
+    unet->conv_ = std::move(*conv);
+    auto input = make_pipeline(ctx, "unet_input.comp", unet->set_layout_, sizeof(InputPush));
+    if (!input) return input.error();
+    unet->input_ = std::move(*input);
+    auto bins = make_pipeline(ctx, "unet_exposure_bins.comp", unet->set_layout_, sizeof(BinsPush));
+    if (!bins) return bins.error();
+    unet->exposure_bins_ = std::move(*bins);
+    auto exposure = make_pipeline(ctx, "unet_exposure.comp", unet->set_layout_, sizeof(ExposurePush));
+    if (!exposure) return exposure.error();
+    unet->exposure_ = std::move(*exposure);
+
+    const auto bytes = std::as_bytes(std::span<const float>(packed));
+    auto weights = graph::upload_buffer(ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, graph::Use::kStorageReadCompute,
+                                        unet->weights_state_, "gpu unet weights");
+    if (!weights) return weights.error();
+    unet->weights_ = std::move(*weights);
+    return unet;
+}
+
+uint64_t GpuUnet::plan_arena_bytes(uint32_t padded_width, uint32_t padded_height) const {
+    std::vector<ArenaTensor> tensors;
+    for (const Tensor& t : tensors_) {
+        const uint64_t px = uint64_t(padded_width / t.scale) * (padded_height / t.scale);
+        tensors.push_back({px * t.chunks * kChunk * sizeof(float), t.first, t.last});
+    }
+    return plan_arena(tensors, 256).size;
+}
+
+Status GpuUnet::ensure_size(uint32_t padded_width, uint32_t padded_height, uint32_t bins) {
+    if (padded_width == padded_width_ && padded_height == padded_height_ && bins <= bins_ && arena_.valid()) return {};
+    std::vector<ArenaTensor> tensors;
+    for (const Tensor& t : tensors_) {
+        const uint64_t px = uint64_t(padded_width / t.scale) * (padded_height / t.scale);
+        tensors.push_back({px * t.chunks * kChunk * sizeof(float), t.first, t.last});
+    }
+    const ArenaPlan plan = plan_arena(tensors, 256);
+    VkPhysicalDeviceProperties props;
+    vkGetPhysicalDeviceProperties(ctx_->physical_device(), &props);
+    if (plan.size > props.limits.maxStorageBufferRange) {
+        return make_error(ErrorCode::kUnsupported,
+                          "gpu unet: the activation arena of a " + std::to_string(padded_width) + "x" +
+                              std::to_string(padded_height) + " run needs " + std::to_string(plan.size >> 20) +
+                              " MiB, above the device's maxStorageBufferRange (" +
+                              std::to_string(props.limits.maxStorageBufferRange >> 20) + " MiB)");
+    }
+    auto arena = rhi::Buffer::create(
+        *ctx_, {plan.size, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, rhi::MemoryUsage::kGpuOnly, "gpu unet arena"});
+    if (!arena) return arena.error();
+    auto state =
+        rhi::Buffer::create(*ctx_, {(kStateHeader + std::max(bins, 1u)) * sizeof(float),
+                                    VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, rhi::MemoryUsage::kGpuOnly, "gpu unet state"});
+    if (!state) return state.error();
+    arena_ = std::move(*arena);
+    arena_state_ = {};
+    state_ = std::move(*state);
+    state_state_ = {};
+    tensor_offsets_.clear();
+    for (const uint64_t offset : plan.offsets) tensor_offsets_.push_back(offset / sizeof(float));
+    padded_width_ = padded_width;
+    padded_height_ = padded_height;
+    bins_ = std::max(bins, 1u);
+    return {};
+}
+
+Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& request) {
+    const uint32_t ic = network_->input_channels();
+    if (request.width == 0 || request.height == 0)
+        return make_error(ErrorCode::kInvalidArgument, "gpu unet: empty image");
+    if (!request.color.buffer || !request.output.buffer)
+        return make_error(ErrorCode::kInvalidArgument, "gpu unet: color and output are required");
+    if (request.hdr && request.srgb)
+        return make_error(ErrorCode::kInvalidArgument, "gpu unet: hdr and srgb cannot both be set");
+    const bool has_albedo = request.albedo.buffer != VK_NULL_HANDLE;
+    const bool has_normal = request.normal.buffer != VK_NULL_HANDLE;
+    const uint32_t given = 3 + (has_albedo ? 3 : 0) + (has_normal ? 3 : 0);
+    if (given != ic || (has_normal && !has_albedo)) {
+        return make_error(ErrorCode::kInvalidArgument, "gpu unet: weights " + network_->source() + " take " +
+                                                           std::to_string(ic) + " input channels but the request has " +
+                                                           std::to_string(given));
+    }
+    VkPhysicalDeviceProperties props;
+    vkGetPhysicalDeviceProperties(ctx_->physical_device(), &props);
+    const GpuUnetImage* images[] = {&request.color, &request.albedo, &request.normal, &request.output};
+    const char* names[] = {"color", "albedo", "normal", "output"};
+    for (size_t i = 0; i < 4; ++i) {
+        const GpuUnetImage& image = *images[i];
+        if (!image.buffer) continue;
+        if (!image.state)
+            return make_error(ErrorCode::kInvalidArgument, std::string("gpu unet: ") + names[i] + " has no state");
+        const uint32_t row = image.row_pixels ? image.row_pixels : request.width;
+        const uint64_t need = (uint64_t(image.first_pixel) + uint64_t(request.height - 1) * row + request.width) * 16;
+        if (row < request.width || need > image.size) {
+            return make_error(ErrorCode::kInvalidArgument,
+                              std::string("gpu unet: ") + names[i] + " buffer holds " + std::to_string(image.size) +
+                                  " bytes, a " + std::to_string(request.width) + "x" + std::to_string(request.height) +
+                                  " image needs " + std::to_string(need));
+        }
+        if (image.size > props.limits.maxStorageBufferRange)
+            return make_error(ErrorCode::kUnsupported,
+                              std::string("gpu unet: ") + names[i] + " buffer is above maxStorageBufferRange");
+    }
+
+    const uint32_t pw = div_up(request.width, 16) * 16;
+    const uint32_t ph = div_up(request.height, 16) * 16;
+    const bool autoexposure = request.hdr && std::isnan(request.input_scale);
+    const uint32_t bins_x = div_up(request.width, kBin);
+    const uint32_t bins_y = div_up(request.height, kBin);
+    HIMALAYA_TRY(ensure_size(pw, ph, bins_x * bins_y));
+
+    // A fresh descriptor set per call: the previous one may still be in use by the GPU.
+    const rhi::DescriptorSetLayout* layouts[] = {&set_layout_};
+    // Two sets: the last layer's, whose output binding is the caller's image, and everyone
+    // else's, whose output binding is the arena. unet_conv.comp statically writes the output
+    // binding, so the caller's image must not be bound to the passes that do not declare it.
+    auto pool = rhi::DescriptorPool::create(*ctx_, layouts, 2);
+    if (!pool) return pool.error();
+    pool_ = std::move(*pool);
+    VkDescriptorSet sets[2];
+    for (uint32_t k = 0; k < 2; ++k) {
+        auto set_or = pool_.allocate(set_layout_);
+        if (!set_or) return set_or.error();
+        const VkDescriptorSet set = *set_or;
+        rhi::write_storage_buffer(*ctx_, set, kArena, arena_.handle());
+        rhi::write_storage_buffer(*ctx_, set, kWeights, weights_.handle());
+        rhi::write_storage_buffer(*ctx_, set, kState, state_.handle());
+        rhi::write_storage_buffer(*ctx_, set, kColor, request.color.buffer);
+        rhi::write_storage_buffer(*ctx_, set, kAlbedo, has_albedo ? request.albedo.buffer : request.color.buffer);
+        rhi::write_storage_buffer(*ctx_, set, kNormal, has_normal ? request.normal.buffer : request.color.buffer);
+        rhi::write_storage_buffer(*ctx_, set, kOutput, k == 0 ? arena_.handle() : request.output.buffer);
+        sets[k] = set;
+    }
+
+    const graph::BufferId arena = graph.import_buffer("gpu unet arena", arena_.handle(), arena_.size(), arena_state_);
+    const graph::BufferId weights =
+        graph.import_buffer("gpu unet weights", weights_.handle(), weights_.size(), weights_state_);
+    const graph::BufferId state = graph.import_buffer("gpu unet state", state_.handle(), state_.size(), state_state_);
+    // The same buffer twice (in place) is one graph resource, so its read and write stay one chain.
+    std::vector<std::pair<VkBuffer, graph::BufferId>> imported;
+    auto import = [&](const GpuUnetImage& image, const char* name) {
+        for (const auto& [buffer, id] : imported)
+            if (buffer == image.buffer) return id;
+        const graph::BufferId id = graph.import_buffer(name, image.buffer, image.size, *image.state);
+        imported.emplace_back(image.buffer, id);
+        return id;
+    };
+    const graph::BufferId color = import(request.color, "gpu unet color");
+    const graph::BufferId albedo = has_albedo ? import(request.albedo, "gpu unet albedo") : graph::BufferId{};
+    const graph::BufferId normal = has_normal ? import(request.normal, "gpu unet normal") : graph::BufferId{};
+    const graph::BufferId output = import(request.output, "gpu unet output");
+
+    auto row_of = [&](const GpuUnetImage& image) { return image.row_pixels ? image.row_pixels : request.width; };
+    auto bind = [inner = sets[0], last = sets[1]](VkCommandBuffer cmd, const rhi::Pipeline& pipeline, const void* push,
+                                                  uint32_t push_bytes, bool final = false) {
+        const VkDescriptorSet set = final ? last : inner;
+        vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.handle());
+        vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout(), 0, 1, &set, 0, nullptr);
+        vkCmdPushConstants(cmd, pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes, push);
+    };
+
+    if (autoexposure) {
+        const BinsPush push{
+            request.color.first_pixel, row_of(request.color), request.width, request.height, bins_x, bins_y};
+        graph.add_pass("gpu unet exposure bins")
+            .use(color, graph::Use::kStorageReadCompute)
+            .use(state, graph::Use::kStorageWriteCompute)
+            .execute([this, bind, push](VkCommandBuffer cmd) {
+                bind(cmd, exposure_bins_, &push, sizeof(push));
+                vkCmdDispatch(cmd, push.bins_x, push.bins_y, 1);
+            });
+    }
+    ExposurePush exposure_push{bins_x * bins_y, autoexposure ? 0u : 1u,
+                               std::isnan(request.input_scale) ? 1.0f : request.input_scale};
+    graph.add_pass("gpu unet exposure")
+        .use(state, autoexposure ? graph::Use::kStorageReadWriteCompute : graph::Use::kStorageWriteCompute)
+        .execute([this, bind, exposure_push](VkCommandBuffer cmd) {
+            bind(cmd, exposure_, &exposure_push, sizeof(exposure_push));
+            vkCmdDispatch(cmd, 1, 1, 1);
+        });
+
+    const uint32_t transfer = request.hdr ? 0u : request.srgb ? 2u : 1u;
+    const InputPush input_push{request.color.first_pixel,
+                               row_of(request.color),
+                               has_albedo ? request.albedo.first_pixel : 0u,
+                               has_albedo ? row_of(request.albedo) : 0u,
+                               has_normal ? request.normal.first_pixel : 0u,
+                               has_normal ? row_of(request.normal) : 0u,
+                               request.width,
+                               request.height,
+                               pw,
+                               ph,
+                               uint32_t(tensor_offsets_[0]),
+                               ic,
+                               transfer,
+                               request.hdr ? 1u : 0u,
+                               pu_norm_scale()};
+    {
+        graph::PassBuilder pass = graph.add_pass("gpu unet input");
+        pass.use(color, graph::Use::kStorageReadCompute);
+        if (has_albedo) pass.use(albedo, graph::Use::kStorageReadCompute);
+        if (has_normal) pass.use(normal, graph::Use::kStorageReadCompute);
+        pass.use(state, graph::Use::kStorageReadCompute)
+            .use(arena, graph::Use::kStorageWriteCompute)
+            .execute([this, bind, input_push](VkCommandBuffer cmd) {
+                bind(cmd, input_, &input_push, sizeof(input_push));
+                vkCmdDispatch(cmd, div_up(input_push.padded_width, kTileW), div_up(input_push.padded_height, kTileH),
+                              1);
+            });
+    }
+
+    for (const Layer& layer : layers_) {
+        ConvPush push{};
+        push.src0 = uint32_t(tensor_offsets_[size_t(layer.src0)]);
+        push.src1 = layer.src1 >= 0 ? uint32_t(tensor_offsets_[size_t(layer.src1)]) : 0u;
+        push.dst = layer.dst >= 0 ? uint32_t(tensor_offsets_[size_t(layer.dst)]) : 0u;
+        push.weights = layer.weights;
+        push.bias = layer.bias;
+        push.chunks0 = layer.chunks0;
+        push.chunks1 = layer.chunks1;
+        push.up0 = layer.up0 ? 1u : 0u;
+        push.width = pw / layer.scale;
+        push.height = ph / layer.scale;
+        push.mode = layer.final ? 2u : layer.pool ? 1u : 0u;
+        push.out_pixel = request.output.first_pixel;
+        push.out_row = row_of(request.output);
+        push.image_width = request.width;
+        push.image_height = request.height;
+        push.transfer = transfer;
+        push.hdr = request.hdr ? 1u : 0u;
+        push.rcp_norm_scale = pu_rcp_norm_scale();
+        const uint32_t out_blocks = layer.out_blocks;
+        graph::PassBuilder pass = graph.add_pass("gpu unet " + layer.name);
+        pass.use(arena, layer.final ? graph::Use::kStorageReadCompute : graph::Use::kStorageReadWriteCompute)
+            .use(weights, graph::Use::kStorageReadCompute);
+        if (layer.final) pass.use(state, graph::Use::kStorageReadCompute).use(output, graph::Use::kStorageWriteCompute);
+        const bool final = layer.final;
+        pass.execute([this, bind, push, out_blocks, final](VkCommandBuffer cmd) {
+            bind(cmd, conv_, &push, sizeof(push), final);
+            vkCmdDispatch(cmd, div_up(push.width, kTileW), div_up(push.height, kTileH), out_blocks);
+        });
+    }
+    return {};
+}
+
+Status GpuUnet::record(VkCommandBuffer cmd, const GpuUnetRequest& request) {
+    GpuUnetRequest req = request;
+    graph::ResourceState local[4];
+    GpuUnetImage* images[] = {&req.color, &req.albedo, &req.normal, &req.output};
+    for (size_t i = 0; i < 4; ++i) {
+        if (images[i]->buffer && !images[i]->state) images[i]->state = &local[i];
+    }
+    // In place without states: one state for the shared buffer.
+    if (!request.output.state && req.output.buffer == req.color.buffer) req.output.state = req.color.state;
+    graph::RenderGraph graph(ctx_);
+    HIMALAYA_TRY(add_passes(graph, req));
+    HIMALAYA_TRY(graph.compile());
+    graph.execute(cmd);
+    return {};
+}
+
+}  // namespace himalaya::denoise

@@ -1,0 +1,132 @@
+#version 460
+// GPU UNet, portable path: one 3x3 convolution (+ bias, ReLU) as a shared-memory tiled kernel.
+// A workgroup covers 16x8 px x 16 output channels (one N-block, gl_WorkGroupID.z), one pixel per
+// invocation with 16 fp32 accumulators. Per 16-channel K-chunk, the 18x10 px input tile (zero
+// outside the tensor) and the chunk's 9x16x16 weights are staged in shared memory (20.3 KiB).
+// Fusions: a nearest 2x upsample of source 0 is folded into the loads (read at (x/2, y/2)); a
+// concatenation is source 0's chunks followed by source 1's; mode 1 max-pools 2x2 in the epilogue;
+// mode 2 is the last layer: the output transform, written to the caller's image.
+// Weights: [N-block][K-chunk][tap][16 in][16 out] fp32; bias [O padded to 16].
+#include "common/unet.glsl"
+
+layout(local_size_x = 16, local_size_y = 8) in;
+layout(set = 0, binding = 0, std430) buffer Arena { float arena[]; };
+layout(set = 0, binding = 1, std430) readonly buffer Weights { float weights[]; };
+layout(set = 0, binding = 2, std430) readonly buffer State { float state[]; };
+layout(set = 0, binding = 6, std430) writeonly buffer Output { vec4 out_pixels[]; };
+layout(push_constant) uniform Params {
+    uint src0;      // float offset of source 0 in the arena
+    uint src1;      // float offset of source 1 (the skip of a concatenation)
+    uint dst;       // float offset of the destination (modes 0 and 1)
+    uint weights;   // float offset of this layer's weights
+    uint bias;      // float offset of this layer's bias
+    uint chunks0;   // K-chunks read from source 0
+    uint chunks1;   // K-chunks read from source 1
+    uint up0;       // 1: source 0 is at half resolution (nearest 2x upsample)
+    uint width;     // convolution resolution
+    uint height;
+    uint mode;      // 0 store, 1 store 2x2 max-pooled, 2 output transform
+    uint out_pixel; // mode 2: first pixel and row stride (pixels) of the output image
+    uint out_row;
+    uint image_width;  // mode 2: the caller's image size (the crop of the padded tensor)
+    uint image_height;
+    uint transfer;
+    uint hdr;
+    float rcp_norm_scale;
+} pc;
+
+const uint kTileW = 16u;
+const uint kTileH = 8u;
+const uint kHaloW = kTileW + 2u;
+const uint kHaloH = kTileH + 2u;
+const uint kTileFloats = kHaloW * kHaloH * 16u;  // 2880
+const uint kChunkWeights = 9u * 16u * 16u;       // 2304
+const uint kThreads = kTileW * kTileH;
+
+shared float s_in[kTileFloats];
+shared float s_w[kChunkWeights];
+
+void main() {
+    uint lx = gl_LocalInvocationID.x;
+    uint ly = gl_LocalInvocationID.y;
+    uint lid = gl_LocalInvocationIndex;
+    int x0 = int(gl_WorkGroupID.x * kTileW);
+    int y0 = int(gl_WorkGroupID.y * kTileH);
+    uint nb = gl_WorkGroupID.z;
+    int w = int(pc.width);
+    int h = int(pc.height);
+    uint chunks = pc.chunks0 + pc.chunks1;
+
+    float acc[16];
+    for (uint co = 0u; co < 16u; ++co) acc[co] = weights[pc.bias + nb * 16u + co];
+
+    for (uint kc = 0u; kc < chunks; ++kc) {
+        barrier();
+        uint shift = 0u;
+        uint base;
+        if (kc < pc.chunks0) {
+            shift = pc.up0;
+            base = pc.src0 + kc * uint(w >> shift) * uint(h >> shift) * 16u;
+        } else {
+            base = pc.src1 + (kc - pc.chunks0) * uint(w) * uint(h) * 16u;
+        }
+        uint sw = uint(w) >> shift;
+        for (uint i = lid; i < kTileFloats; i += kThreads) {
+            uint p = i >> 4;
+            int gx = x0 + int(p % kHaloW) - 1;
+            int gy = y0 + int(p / kHaloW) - 1;
+            float v = 0.0;
+            if (gx >= 0 && gy >= 0 && gx < w && gy < h)
+                v = arena[base + ((uint(gy) >> shift) * sw + (uint(gx) >> shift)) * 16u + (i & 15u)];
+            s_in[i] = v;
+        }
+        uint wbase = pc.weights + (nb * chunks + kc) * kChunkWeights;
+        for (uint i = lid; i < kChunkWeights; i += kThreads) s_w[i] = weights[wbase + i];
+        barrier();
+        for (uint t = 0u; t < 9u; ++t) {
+            uint sbase = ((ly + t / 3u) * kHaloW + lx + t % 3u) * 16u;
+            uint wrow = t * 256u;
+            for (uint ci = 0u; ci < 16u; ++ci) {
+                float v = s_in[sbase + ci];
+                for (uint co = 0u; co < 16u; ++co) acc[co] += v * s_w[wrow + ci * 16u + co];
+            }
+        }
+    }
+    for (uint co = 0u; co < 16u; ++co) acc[co] = max(acc[co], 0.0);
+
+    int x = x0 + int(lx);
+    int y = y0 + int(ly);
+    if (pc.mode == 0u) {
+        if (x < w && y < h) {
+            uint at = pc.dst + ((nb * uint(h) + uint(y)) * uint(w) + uint(x)) * 16u;
+            for (uint co = 0u; co < 16u; ++co) arena[at + co] = acc[co];
+        }
+    } else if (pc.mode == 1u) {
+        barrier();
+        for (uint co = 0u; co < 16u; ++co) s_in[lid * 16u + co] = acc[co];
+        barrier();
+        if (lx < kTileW / 2u && ly < kTileH / 2u) {
+            uint pw = uint(w) / 2u, ph = uint(h) / 2u;
+            uint px = uint(x0) / 2u + lx, py = uint(y0) / 2u + ly;
+            uint top = (2u * ly * kTileW + 2u * lx) * 16u;
+            uint bottom = top + kTileW * 16u;
+            if (px < pw && py < ph) {
+                uint at = pc.dst + ((nb * ph + py) * pw + px) * 16u;
+                for (uint co = 0u; co < 16u; ++co) {
+                    float m = max(max(s_in[top + co], s_in[top + 16u + co]),
+                                  max(s_in[bottom + co], s_in[bottom + 16u + co]));
+                    arena[at + co] = m;
+                }
+            }
+        }
+    } else {
+        if (x < int(pc.image_width) && y < int(pc.image_height)) {
+            float scale = state[UNET_STATE_OUTPUT_SCALE];
+            bool hdr = pc.hdr != 0u;
+            vec3 rgb = vec3(unet_decode_color(acc[0], scale, pc.transfer, hdr, pc.rcp_norm_scale),
+                            unet_decode_color(acc[1], scale, pc.transfer, hdr, pc.rcp_norm_scale),
+                            unet_decode_color(acc[2], scale, pc.transfer, hdr, pc.rcp_norm_scale));
+            out_pixels[pc.out_pixel + uint(y) * pc.out_row + uint(x)] = vec4(rgb, 1.0);
+        }
+    }
+}

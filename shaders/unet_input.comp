@@ -1,0 +1,52 @@
+#version 460
+// GPU UNet input transform: color (PU / sRGB / linear with the input scale), albedo, normal, NaN
+// and Inf sanitized, written as the 16-channel network input; zero outside the image (padding to
+// a multiple of 16, in the encoded domain).
+#include "common/unet.glsl"
+
+layout(local_size_x = 16, local_size_y = 8) in;
+layout(set = 0, binding = 0, std430) writeonly buffer Arena { float arena[]; };
+layout(set = 0, binding = 2, std430) readonly buffer State { float state[]; };
+layout(set = 0, binding = 3, std430) readonly buffer Color { vec4 color[]; };
+layout(set = 0, binding = 4, std430) readonly buffer Albedo { vec4 albedo[]; };
+layout(set = 0, binding = 5, std430) readonly buffer Normal { vec4 normal[]; };
+layout(push_constant) uniform Params {
+    uint color_pixel;
+    uint color_row;
+    uint albedo_pixel;
+    uint albedo_row;
+    uint normal_pixel;
+    uint normal_row;
+    uint width;   // image
+    uint height;
+    uint padded_width;
+    uint padded_height;
+    uint dst;       // float offset of the input tensor in the arena
+    uint channels;  // 3, 6 or 9
+    uint transfer;
+    uint hdr;
+    float norm_scale;
+} pc;
+
+void main() {
+    uint x = gl_GlobalInvocationID.x;
+    uint y = gl_GlobalInvocationID.y;
+    if (x >= pc.padded_width || y >= pc.padded_height) return;
+    float v[16];
+    for (uint c = 0u; c < 16u; ++c) v[c] = 0.0;
+    if (x < pc.width && y < pc.height) {
+        float scale = state[UNET_STATE_INPUT_SCALE];
+        vec3 rgb = color[pc.color_pixel + y * pc.color_row + x].rgb;
+        for (uint c = 0u; c < 3u; ++c) v[c] = unet_encode_color(rgb[c], scale, pc.transfer, pc.hdr != 0u, pc.norm_scale);
+        if (pc.channels >= 6u) {
+            vec3 a = albedo[pc.albedo_pixel + y * pc.albedo_row + x].rgb;
+            for (uint c = 0u; c < 3u; ++c) v[3u + c] = clamp(unet_nan_to_zero(a[c]), 0.0, 1.0);
+        }
+        if (pc.channels >= 9u) {
+            vec3 n = normal[pc.normal_pixel + y * pc.normal_row + x].rgb;
+            for (uint c = 0u; c < 3u; ++c) v[6u + c] = clamp(unet_nan_to_zero(n[c]), -1.0, 1.0) * 0.5 + 0.5;
+        }
+    }
+    uint at = pc.dst + (y * pc.padded_width + x) * 16u;
+    for (uint c = 0u; c < 16u; ++c) arena[at + c] = v[c];
+}

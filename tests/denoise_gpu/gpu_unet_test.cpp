@@ -1,0 +1,347 @@
+// The GPU UNet (portable path) against the CPU `unet` backend on synthetic weights: unet,
+// unet_small, unet_large; 9, 6 and 3 inputs; HDR with GPU autoexposure and with input_scale;
+// LDR and sRGB; odd sizes; NaN/Inf inputs; in place. Pass rule: OIDN's --ref criterion
+// (oidn-compat.md §7.7). Also the arena planner, GPU-free.
+#include <himalaya/denoise/gpu/arena_plan.h>
+#include <himalaya/denoise/gpu/gpu_unet.h>
+#include <himalaya/denoise/unet/unet_denoiser.h>
+#include <himalaya/denoise/unet/unet_synthetic.h>
+#include <himalaya/rhi/commands.h>
+
+#include "support/gpu_fixture.h"
+#include "support/test_paths.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace himalaya::denoise {
+namespace {
+
+struct Case {
+    const char* variant = "unet";
+    uint32_t channels = 9;
+    uint32_t width = 67;
+    uint32_t height = 45;
+    bool hdr = true;
+    bool srgb = false;
+    float input_scale = std::numeric_limits<float>::quiet_NaN();
+    size_t special = 0;     // pixels set to NaN, +-Inf, negatives, huge values in each input
+    bool in_place = false;  // output = color buffer
+};
+
+// RGBA fp32 images, smooth structure plus noise, HDR range when asked.
+struct Inputs {
+    std::vector<float> color, albedo, normal;
+};
+
+Inputs make_inputs(const Case& c) {
+    std::mt19937 rng(1234);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    const size_t n = size_t(c.width) * c.height * 4;
+    Inputs in{std::vector<float>(n), std::vector<float>(n), std::vector<float>(n)};
+    for (uint32_t y = 0; y < c.height; ++y) {
+        for (uint32_t x = 0; x < c.width; ++x) {
+            const size_t p = (size_t(y) * c.width + x) * 4;
+            const float base = 0.5f + 0.4f * std::sin(0.21f * float(x)) * std::cos(0.17f * float(y));
+            for (uint32_t k = 0; k < 3; ++k) {
+                float v = base * (0.6f + 0.8f * u(rng));
+                if (c.hdr) v *= (x > c.width / 2 ? 8.0f : 1.0f) * (y % 7 == 0 ? 20.0f : 1.0f);
+                in.color[p + k] = v;
+                in.albedo[p + k] = 0.2f + 0.6f * u(rng);
+                in.normal[p + k] = 2.0f * u(rng) - 1.0f;
+            }
+            in.color[p + 3] = in.albedo[p + 3] = in.normal[p + 3] = 1.0f;
+        }
+    }
+    if (c.special > 0) {
+        const float nan = std::numeric_limits<float>::quiet_NaN();
+        const float inf = std::numeric_limits<float>::infinity();
+        const float values[] = {nan, inf, -inf, -3.0f, 1e30f, 3e38f};
+        for (size_t i = 0; i < c.special; ++i) {
+            const size_t p = (size_t(rng()) % (n / 4)) * 4 + rng() % 3;
+            in.color[p] = values[i % 6];
+            in.albedo[(p + 8) % n] = values[(i + 1) % 6];
+            in.normal[(p + 16) % n] = values[(i + 2) % 6];
+        }
+    }
+    return in;
+}
+
+HostImageView view_of(std::vector<float>& v, const Case& c) {
+    HostImageView view;
+    view.data = v.data();
+    view.format = PixelFormat::kFloat4;
+    view.width = c.width;
+    view.height = c.height;
+    return view;
+}
+
+struct RefResult {
+    double mean_rel = 0.0;
+    double max_rel = 0.0;
+    size_t outliers = 0;
+    size_t nonfinite = 0;  // non-finite values that differ
+    size_t infinite = 0;   // non-finite in either
+};
+
+// oidnDenoise --ref: relErr = |e - a| / (|e| + |a| + 0.01); outlier if |e - a| > 0.02 and
+// relErr > 0.05; pass if no outlier and mean relErr <= 0.003.
+RefResult compare(const std::vector<float>& expected, const std::vector<float>& actual) {
+    RefResult r;
+    size_t count = 0;
+    for (size_t i = 0; i < expected.size(); ++i) {
+        if (i % 4 == 3) continue;
+        const double e = expected[i];
+        const double a = actual[i];
+        if (!std::isfinite(a) || !std::isfinite(e)) {
+            if (!(e == a)) ++r.nonfinite;  // +-Inf must match exactly, NaN never
+            ++r.infinite;
+            continue;
+        }
+        const double diff = std::abs(e - a);
+        const double rel = diff / (std::abs(e) + std::abs(a) + 0.01);
+        r.mean_rel += rel;
+        r.max_rel = std::max(r.max_rel, rel);
+        if (diff > 0.02 && rel > 0.05) ++r.outliers;
+        ++count;
+    }
+    r.mean_rel /= double(std::max<size_t>(count, 1));
+    return r;
+}
+
+class GpuUnetTest : public test::GpuTest {
+protected:
+    // Runs one case on the CPU and the GPU and checks the --ref rule.
+    void check(const Case& c) {
+        const auto dir = test::output_dir();
+        const auto weights = dir / "weights.tza";
+        const Status written = write_synthetic_unet_weights(weights, c.variant, c.channels, 11);
+        ASSERT_TRUE(written) << written.error().message;
+        Inputs in = make_inputs(c);
+
+        // CPU reference.
+        UnetDenoiserOptions options;
+        options.weights = weights;
+        options.threads = 2;
+        auto cpu = UnetDenoiser::create(options);
+        ASSERT_TRUE(cpu) << cpu.error().message;
+        std::vector<float> expected(in.color.size(), -1.0f);
+        DenoiseRequest request;
+        request.color = view_of(in.color, c);
+        if (c.channels >= 6) request.albedo = view_of(in.albedo, c);
+        if (c.channels == 9) request.normal = view_of(in.normal, c);
+        request.output = view_of(expected, c);
+        request.hdr = c.hdr;
+        request.srgb = c.srgb;
+        request.input_scale = c.input_scale;
+        const Status cpu_status = (*cpu)->denoise(request, {});
+        ASSERT_TRUE(cpu_status) << cpu_status.error().message;
+
+        // GPU.
+        auto network = UnetNetwork::load(weights);
+        ASSERT_TRUE(network) << network.error().message;
+        auto gpu = GpuUnet::create(ctx(), std::make_shared<const UnetNetwork>(std::move(*network)));
+        ASSERT_TRUE(gpu) << gpu.error().message;
+        const VkDeviceSize bytes = in.color.size() * sizeof(float);
+        auto upload = [&](const std::vector<float>& data, rhi::MemoryUsage memory) {
+            auto buffer = rhi::Buffer::create(ctx(), {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, memory, "test image"});
+            EXPECT_TRUE(buffer);
+            std::memcpy(buffer->mapped(), data.data(), bytes);
+            EXPECT_TRUE(buffer->flush());
+            return std::move(*buffer);
+        };
+        rhi::Buffer color = upload(in.color, c.in_place ? rhi::MemoryUsage::kGpuToCpu : rhi::MemoryUsage::kCpuToGpu);
+        rhi::Buffer albedo = upload(in.albedo, rhi::MemoryUsage::kCpuToGpu);
+        rhi::Buffer normal = upload(in.normal, rhi::MemoryUsage::kCpuToGpu);
+        rhi::Buffer output;
+        if (!c.in_place) output = upload(std::vector<float>(in.color.size(), -1.0f), rhi::MemoryUsage::kGpuToCpu);
+        graph::ResourceState states[4];
+        GpuUnetRequest req;
+        req.color = {color.handle(), bytes, 0, 0, &states[0]};
+        if (c.channels >= 6) req.albedo = {albedo.handle(), bytes, 0, 0, &states[1]};
+        if (c.channels == 9) req.normal = {normal.handle(), bytes, 0, 0, &states[2]};
+        req.output = c.in_place ? req.color : GpuUnetImage{output.handle(), bytes, 0, 0, &states[3]};
+        req.width = c.width;
+        req.height = c.height;
+        req.hdr = c.hdr;
+        req.srgb = c.srgb;
+        req.input_scale = c.input_scale;
+        graph::RenderGraph graph(&ctx());
+        const Status added = (*gpu)->add_passes(graph, req);
+        ASSERT_TRUE(added) << added.error().message;
+        const graph::BufferId out_id = graph.import_buffer("test output", req.output.buffer, bytes, *req.output.state);
+        graph.add_pass("test readback").use(out_id, graph::Use::kHostRead);
+        ASSERT_TRUE(graph.compile());
+        const auto start = std::chrono::steady_clock::now();
+        const Status submitted = rhi::one_time_submit(ctx(), [&](VkCommandBuffer cmd) { graph.execute(cmd); });
+        ASSERT_TRUE(submitted) << submitted.error().message;
+        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        const rhi::Buffer& out = c.in_place ? color : output;
+        ASSERT_TRUE(out.invalidate());
+        std::vector<float> actual(in.color.size());
+        std::memcpy(actual.data(), out.mapped(), bytes);
+
+        const RefResult r = compare(expected, actual);
+        const uint32_t pw = (c.width + 15) / 16 * 16;
+        const uint32_t ph = (c.height + 15) / 16 * 16;
+        std::printf(
+            "%s %u inputs %ux%u %s: mean relErr %.3g, max %.3g, outliers %zu, non-finite %zu; GPU %.2f s (%.2f "
+            "GFLOP/s), "
+            "arena %.2f MiB, weights %.2f MiB\n",
+            c.variant, c.channels, c.width, c.height,
+            c.hdr ? (std::isnan(c.input_scale) ? "hdr auto" : "hdr scale") : (c.srgb ? "srgb" : "ldr"), r.mean_rel,
+            r.max_rel, r.outliers, r.infinite, seconds, (*gpu)->network().flops(pw, ph) / seconds * 1e-9,
+            double((*gpu)->arena_bytes()) / (1 << 20), double((*gpu)->weight_bytes()) / (1 << 20));
+        EXPECT_EQ(r.nonfinite, 0u);
+        EXPECT_EQ(r.outliers, 0u);
+        EXPECT_LE(r.mean_rel, 0.003);
+        EXPECT_EQ(actual[3], 1.0f);  // alpha
+    }
+};
+
+TEST_F(GpuUnetTest, Unet9HdrAutoexposure) {
+    check({});
+}
+
+TEST_F(GpuUnetTest, Unet6HdrInputScale) {
+    Case c;
+    c.channels = 6;
+    c.input_scale = 0.37f;
+    check(c);
+}
+
+TEST_F(GpuUnetTest, Unet3Ldr) {
+    Case c;
+    c.channels = 3;
+    c.hdr = false;
+    check(c);
+}
+
+TEST_F(GpuUnetTest, Unet9Srgb) {
+    Case c;
+    c.hdr = false;
+    c.srgb = true;
+    c.input_scale = 0.8f;
+    check(c);
+}
+
+TEST_F(GpuUnetTest, UnetSmall9Odd201x123) {
+    Case c;
+    c.variant = "unet_small";
+    c.width = 201;
+    c.height = 123;
+    check(c);
+}
+
+TEST_F(GpuUnetTest, UnetSmall3Hdr) {
+    Case c;
+    c.variant = "unet_small";
+    c.channels = 3;
+    c.width = 45;
+    c.height = 67;
+    check(c);
+}
+
+TEST_F(GpuUnetTest, UnetLarge9HdrAutoexposure) {
+    Case c;
+    c.variant = "unet_large";
+    check(c);
+}
+
+TEST_F(GpuUnetTest, UnetLarge6Ldr) {
+    Case c;
+    c.variant = "unet_large";
+    c.channels = 6;
+    c.hdr = false;
+    c.width = 33;
+    c.height = 21;
+    check(c);
+}
+
+TEST_F(GpuUnetTest, Unet9NanInfInputs) {
+    Case c;
+    c.special = 60;
+    c.input_scale = 1.0f;
+    check(c);
+}
+
+// A few +Inf / FLT_MAX pixels in the autoexposure bins: their bins stay finite (sums of
+// luminance / area), as the CPU's double sums do.
+TEST_F(GpuUnetTest, Unet9NanInfAutoexposure) {
+    Case c;
+    c.special = 6;
+    check(c);
+}
+
+TEST_F(GpuUnetTest, Unet9InPlace) {
+    Case c;
+    c.in_place = true;
+    c.width = 40;
+    c.height = 37;
+    check(c);
+}
+
+TEST_F(GpuUnetTest, RejectsMismatchedInputs) {
+    const auto weights = test::output_dir() / "weights.tza";
+    ASSERT_TRUE(write_synthetic_unet_weights(weights, "unet_small", 9, 3));
+    auto network = UnetNetwork::load(weights);
+    ASSERT_TRUE(network);
+    auto gpu = GpuUnet::create(ctx(), std::make_shared<const UnetNetwork>(std::move(*network)));
+    ASSERT_TRUE(gpu) << gpu.error().message;
+    auto buffer =
+        rhi::Buffer::create(ctx(), {1024, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, rhi::MemoryUsage::kGpuOnly, "x"});
+    ASSERT_TRUE(buffer);
+    graph::ResourceState state;
+    GpuUnetRequest req;
+    req.color = req.output = {buffer->handle(), 1024, 0, 0, &state};
+    req.width = req.height = 8;
+    graph::RenderGraph graph(&ctx());
+    const Status missing = (*gpu)->add_passes(graph, req);  // 3 inputs given, 9 needed
+    ASSERT_FALSE(missing);
+    EXPECT_EQ(missing.error().code, ErrorCode::kInvalidArgument);
+    req.albedo = req.normal = req.color;
+    req.width = 9;  // 9x8 px need 1152 bytes
+    const Status small = (*gpu)->add_passes(graph, req);
+    ASSERT_FALSE(small);
+    EXPECT_NE(small.error().message.find("needs"), std::string::npos) << small.error().message;
+}
+
+TEST(GpuUnetArena, LiveTensorsNeverOverlap) {
+    std::mt19937 rng(5);
+    for (int round = 0; round < 200; ++round) {
+        std::vector<ArenaTensor> tensors(1 + rng() % 20);
+        for (ArenaTensor& t : tensors) {
+            t.size = 1 + rng() % 1000;
+            t.first = int(rng() % 20);
+            t.last = t.first + int(rng() % 6);
+        }
+        const ArenaPlan plan = plan_arena(tensors, 16);
+        uint64_t live_peak = 0;
+        for (int step = 0; step < 26; ++step) {
+            uint64_t live = 0;
+            for (const ArenaTensor& t : tensors) live += (t.first <= step && step <= t.last) ? t.size : 0;
+            live_peak = std::max(live_peak, live);
+        }
+        EXPECT_GE(plan.size, live_peak);
+        for (size_t i = 0; i < tensors.size(); ++i) {
+            EXPECT_EQ(plan.offsets[i] % 16, 0u);
+            EXPECT_LE(plan.offsets[i] + tensors[i].size, plan.size);
+            for (size_t j = i + 1; j < tensors.size(); ++j) {
+                const bool live_together = tensors[i].first <= tensors[j].last && tensors[j].first <= tensors[i].last;
+                const bool overlap = plan.offsets[i] < plan.offsets[j] + tensors[j].size &&
+                                     plan.offsets[j] < plan.offsets[i] + tensors[i].size;
+                EXPECT_FALSE(live_together && overlap) << "round " << round << " tensors " << i << ", " << j;
+            }
+        }
+    }
+}
+
+}  // namespace
+}  // namespace himalaya::denoise
