@@ -4,6 +4,7 @@
 // (oidn-compat.md §7.7). Also the arena planner, GPU-free.
 #include <himalaya/denoise/gpu/arena_plan.h>
 #include <himalaya/denoise/gpu/gpu_unet.h>
+#include <himalaya/denoise/gpu/gpu_unet_denoiser.h>
 #include <himalaya/denoise/unet/unet_denoiser.h>
 #include <himalaya/denoise/unet/unet_synthetic.h>
 #include <himalaya/rhi/commands.h>
@@ -311,6 +312,62 @@ TEST_F(GpuUnetTest, RejectsMismatchedInputs) {
     const Status small = (*gpu)->add_passes(graph, req);
     ASSERT_FALSE(small);
     EXPECT_NE(small.error().message.find("needs"), std::string::npos) << small.error().message;
+}
+
+// The DenoiseBackend wrapper on packed float3 host views, in place, against the CPU backend.
+TEST_F(GpuUnetTest, BackendOnHostViewsInPlace) {
+    const auto weights = test::output_dir() / "weights.tza";
+    ASSERT_TRUE(write_synthetic_unet_weights(weights, "unet_small", 6, 21));
+    Case c;
+    c.width = 35;
+    c.height = 19;
+    Inputs in = make_inputs(c);
+    auto packed = [&](const std::vector<float>& rgba) {
+        std::vector<float> rgb;
+        for (size_t i = 0; i < rgba.size(); ++i)
+            if (i % 4 != 3) rgb.push_back(rgba[i]);
+        return rgb;
+    };
+    std::vector<float> color = packed(in.color), albedo = packed(in.albedo), expected(color.size());
+    auto view = [&](std::vector<float>& v) {
+        HostImageView r;
+        r.data = v.data();
+        r.format = PixelFormat::kFloat3;
+        r.width = c.width;
+        r.height = c.height;
+        return r;
+    };
+    UnetDenoiserOptions cpu_options;
+    cpu_options.weights = weights;
+    cpu_options.threads = 2;
+    auto cpu = UnetDenoiser::create(cpu_options);
+    ASSERT_TRUE(cpu);
+    DenoiseRequest request;
+    request.color = view(color);
+    request.albedo = view(albedo);
+    request.output = view(expected);
+    ASSERT_TRUE((*cpu)->denoise(request, {}));
+
+    GpuUnetDenoiserOptions options;
+    options.weights = weights;
+    options.context = &ctx();
+    auto gpu = GpuUnetDenoiser::create(options);
+    ASSERT_TRUE(gpu) << gpu.error().message;
+    request.output = request.color;  // in place
+    const Status status = (*gpu)->denoise(request, {});
+    ASSERT_TRUE(status) << status.error().message;
+    double mean = 0.0;
+    for (size_t i = 0; i < color.size(); ++i) {
+        const double e = expected[i], a = color[i];
+        const double rel = std::abs(e - a) / (std::abs(e) + std::abs(a) + 0.01);
+        EXPECT_FALSE(std::abs(e - a) > 0.02 && rel > 0.05) << i;
+        mean += rel;
+    }
+    mean /= double(color.size());
+    EXPECT_LE(mean, 0.003);
+    EXPECT_GT((*gpu)->flops(c.width, c.height), 0.0);
+    std::printf("backend unet_small 6 inputs %ux%u in place: mean relErr %.3g, GPU timestamps %.1f ms\n", c.width,
+                c.height, mean, (*gpu)->last_gpu_ms());
 }
 
 TEST(GpuUnetArena, LiveTensorsNeverOverlap) {
