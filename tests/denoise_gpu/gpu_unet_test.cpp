@@ -370,6 +370,81 @@ TEST_F(GpuUnetTest, BackendOnHostViewsInPlace) {
                 c.height, mean, (*gpu)->last_gpu_ms());
 }
 
+// record() twice into one command buffer, the second at another size (the arena is reallocated
+// while the first denoise still needs the old one), then both outputs against the CPU.
+TEST_F(GpuUnetTest, RecordTwiceWithResize) {
+    const auto weights = test::output_dir() / "weights.tza";
+    ASSERT_TRUE(write_synthetic_unet_weights(weights, "unet_small", 3, 8));
+    auto network = UnetNetwork::load(weights);
+    ASSERT_TRUE(network);
+    auto gpu = GpuUnet::create(ctx(), std::make_shared<const UnetNetwork>(std::move(*network)));
+    ASSERT_TRUE(gpu) << gpu.error().message;
+    UnetDenoiserOptions cpu_options;
+    cpu_options.weights = weights;
+    cpu_options.threads = 2;
+    auto cpu = UnetDenoiser::create(cpu_options);
+    ASSERT_TRUE(cpu);
+
+    Case sizes[2];
+    sizes[0].width = 24;
+    sizes[0].height = 20;
+    sizes[1].width = 50;
+    sizes[1].height = 18;
+    std::vector<float> expected[2];
+    std::vector<rhi::Buffer> buffers;
+    for (int k = 0; k < 2; ++k) {
+        Case& c = sizes[k];
+        c.channels = 3;
+        Inputs in = make_inputs(c);
+        expected[k].assign(in.color.size(), 0.0f);
+        DenoiseRequest request;
+        request.color = view_of(in.color, c);
+        request.output = view_of(expected[k], c);
+        ASSERT_TRUE((*cpu)->denoise(request, {}));
+        const VkDeviceSize bytes = in.color.size() * sizeof(float);
+        for (int b = 0; b < 2; ++b) {
+            auto buffer = rhi::Buffer::create(
+                ctx(), {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, rhi::MemoryUsage::kGpuToCpu, "t"});
+            ASSERT_TRUE(buffer);
+            std::memcpy(buffer->mapped(), in.color.data(), bytes);
+            ASSERT_TRUE(buffer->flush());
+            buffers.push_back(std::move(*buffer));
+        }
+    }
+    const Status submitted = rhi::one_time_submit(ctx(), [&](VkCommandBuffer cmd) {
+        for (int k = 0; k < 2; ++k) {
+            GpuUnetRequest req;
+            const VkDeviceSize bytes = buffers[size_t(2 * k)].size();
+            req.color = {buffers[size_t(2 * k)].handle(), bytes, 0, 0, nullptr};
+            req.output = {buffers[size_t(2 * k + 1)].handle(), bytes, 0, 0, nullptr};
+            req.width = sizes[k].width;
+            req.height = sizes[k].height;
+            ASSERT_TRUE((*gpu)->record(cmd, req));
+        }
+        VkMemoryBarrier2 barrier{VK_STRUCTURE_TYPE_MEMORY_BARRIER_2};
+        barrier.srcStageMask = VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT;
+        barrier.srcAccessMask = VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT;
+        barrier.dstStageMask = VK_PIPELINE_STAGE_2_HOST_BIT;
+        barrier.dstAccessMask = VK_ACCESS_2_HOST_READ_BIT;
+        VkDependencyInfo dep{VK_STRUCTURE_TYPE_DEPENDENCY_INFO};
+        dep.memoryBarrierCount = 1;
+        dep.pMemoryBarriers = &barrier;
+        vkCmdPipelineBarrier2(cmd, &dep);
+    });
+    ASSERT_TRUE(submitted) << submitted.error().message;
+    for (int k = 0; k < 2; ++k) {
+        const rhi::Buffer& out = buffers[size_t(2 * k + 1)];
+        ASSERT_TRUE(out.invalidate());
+        std::vector<float> actual(expected[k].size());
+        std::memcpy(actual.data(), out.mapped(), out.size());
+        const RefResult r = compare(expected[k], actual);
+        EXPECT_EQ(r.outliers, 0u);
+        EXPECT_EQ(r.nonfinite, 0u);
+        EXPECT_LE(r.mean_rel, 0.003);
+        std::printf("record %ux%u: mean relErr %.3g\n", sizes[k].width, sizes[k].height, r.mean_rel);
+    }
+}
+
 TEST(GpuUnetArena, LiveTensorsNeverOverlap) {
     std::mt19937 rng(5);
     for (int round = 0; round < 200; ++round) {
