@@ -44,7 +44,7 @@ const uint kChunkWeights = 9u * 16u * 16u;       // 2304
 const uint kThreads = kTileW * kTileH;
 
 shared float s_in[kTileFloats];
-shared float s_w[kChunkWeights];
+shared vec4 s_w[kChunkWeights / 4u];  // [tap][16 in][4 x vec4 out]
 
 void main() {
     uint lx = gl_LocalInvocationID.x;
@@ -57,8 +57,12 @@ void main() {
     int h = int(pc.height);
     uint chunks = pc.chunks0 + pc.chunks1;
 
-    float acc[16];
-    for (uint co = 0u; co < 16u; ++co) acc[co] = weights[pc.bias + nb * 16u + co];
+    // Four vec4 accumulators rather than a float[16]: no dynamically indexed array in the hot loop.
+    uint b = pc.bias + nb * 16u;
+    vec4 a0 = vec4(weights[b], weights[b + 1u], weights[b + 2u], weights[b + 3u]);
+    vec4 a1 = vec4(weights[b + 4u], weights[b + 5u], weights[b + 6u], weights[b + 7u]);
+    vec4 a2 = vec4(weights[b + 8u], weights[b + 9u], weights[b + 10u], weights[b + 11u]);
+    vec4 a3 = vec4(weights[b + 12u], weights[b + 13u], weights[b + 14u], weights[b + 15u]);
 
     for (uint kc = 0u; kc < chunks; ++kc) {
         barrier();
@@ -81,17 +85,26 @@ void main() {
             s_in[i] = v;
         }
         uint wbase = pc.weights + (nb * chunks + kc) * kChunkWeights;
-        for (uint i = lid; i < kChunkWeights; i += kThreads) s_w[i] = weights[wbase + i];
+        for (uint i = lid; i < kChunkWeights / 4u; i += kThreads) {
+            uint k = wbase + 4u * i;
+            s_w[i] = vec4(weights[k], weights[k + 1u], weights[k + 2u], weights[k + 3u]);
+        }
         barrier();
         for (uint t = 0u; t < 9u; ++t) {
             uint sbase = ((ly + t / 3u) * kHaloW + lx + t % 3u) * 16u;
-            uint wrow = t * 256u;
+            uint wrow = t * 64u;
             for (uint ci = 0u; ci < 16u; ++ci) {
                 float v = s_in[sbase + ci];
-                for (uint co = 0u; co < 16u; ++co) acc[co] += v * s_w[wrow + ci * 16u + co];
+                uint k = wrow + ci * 4u;
+                a0 += v * s_w[k];
+                a1 += v * s_w[k + 1u];
+                a2 += v * s_w[k + 2u];
+                a3 += v * s_w[k + 3u];
             }
         }
     }
+    float acc[16] = float[16](a0.x, a0.y, a0.z, a0.w, a1.x, a1.y, a1.z, a1.w, a2.x, a2.y, a2.z, a2.w, a3.x, a3.y,
+                              a3.z, a3.w);
     for (uint co = 0u; co < 16u; ++co) acc[co] = max(acc[co], 0.0);
 
     int x = x0 + int(lx);

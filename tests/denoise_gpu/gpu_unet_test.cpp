@@ -445,6 +445,16 @@ TEST_F(GpuUnetTest, RecordTwiceWithResize) {
     }
 }
 
+TEST(GpuUnetBackend, MissingWeightsAreNotFound) {
+    DenoiseBackendOptions options;
+    options.name = "unet";
+    options.weights = (test::output_dir() / "absent.tza").string();
+    auto backend = create_gpu_unet_backend(options);
+    ASSERT_FALSE(backend);
+    EXPECT_EQ(backend.error().code, ErrorCode::kNotFound);
+    EXPECT_NE(backend.error().message.find("absent.tza"), std::string::npos) << backend.error().message;
+}
+
 TEST(GpuUnetArena, LiveTensorsNeverOverlap) {
     std::mt19937 rng(5);
     for (int round = 0; round < 200; ++round) {

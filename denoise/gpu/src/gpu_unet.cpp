@@ -5,11 +5,14 @@
 #include <himalaya/graph/gpu_transfer.h>
 #include <himalaya/shaders_denoise_gpu.h>
 
+#include "unet_conv_kernel.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <span>
 #include <string>
+#include <tuple>
 
 namespace himalaya::denoise {
 
@@ -41,8 +44,7 @@ struct GpuUnet::Tensor {
 namespace {
 
 constexpr uint32_t kChunk = 16;
-constexpr uint32_t kChunkWeights = 9 * kChunk * kChunk;
-constexpr uint32_t kTileW = 16;  // unet_conv.comp / unet_input.comp workgroup
+constexpr uint32_t kTileW = 16;  // unet_input.comp workgroup
 constexpr uint32_t kTileH = 8;
 constexpr uint32_t kBin = 16;  // OIDN autoexposure bin size
 constexpr uint32_t kStateHeader = 4;
@@ -50,11 +52,6 @@ constexpr uint32_t kStateHeader = 4;
 enum Binding : uint32_t { kArena, kWeights, kState, kColor, kAlbedo, kNormal, kOutput, kBindingCount };
 
 // Push constants of the shaders (std430: 4-byte members in order).
-struct ConvPush {
-    uint32_t src0, src1, dst, weights, bias, chunks0, chunks1, up0, width, height, mode;
-    uint32_t out_pixel, out_row, image_width, image_height, transfer, hdr;
-    float rcp_norm_scale;
-};
 struct InputPush {
     uint32_t color_pixel, color_row, albedo_pixel, albedo_row, normal_pixel, normal_row;
     uint32_t width, height, padded_width, padded_height, dst, channels, transfer, hdr;
@@ -76,8 +73,10 @@ uint32_t div_up(uint32_t a, uint32_t b) {
     return (a + b - 1) / b;
 }
 
-Result<rhi::Pipeline> make_pipeline(rhi::Context& ctx, const char* shader, const rhi::DescriptorSetLayout& layout,
-                                    uint32_t push_bytes) {
+}  // namespace
+
+Result<rhi::Pipeline> make_unet_pipeline(rhi::Context& ctx, const char* shader, const rhi::DescriptorSetLayout& layout,
+                                         uint32_t push_bytes) {
     const std::span<const uint32_t> words = shaders_denoise_gpu::find(shader);
     if (words.empty()) return make_error(ErrorCode::kInternal, std::string("gpu unet: shader ") + shader + " missing");
     rhi::ComputePipelineDesc desc;
@@ -87,8 +86,6 @@ Result<rhi::Pipeline> make_pipeline(rhi::Context& ctx, const char* shader, const
     desc.name = shader;
     return rhi::Pipeline::create_compute(ctx, desc);
 }
-
-}  // namespace
 
 GpuUnet::~GpuUnet() = default;
 
@@ -180,60 +177,29 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, std::shared_
     }
     if (unet->layers_.empty() || !unet->layers_.back().final) return unsupported("the program ends without a layer");
 
-    // Weights: per layer [N-block][K-chunk][tap][16 in][16 out], each source zero-padded to 16
-    // channels, then the bias padded to 16 per N-block.
-    std::vector<float> packed;
-    for (Layer& layer : unet->layers_) {
-        const UnetConv& conv = net.convs()[layer.conv];
-        const uint32_t in0 = tensor_channels[size_t(layer.src0)];
-        const uint32_t chunks = layer.chunks0 + layer.chunks1;
-        layer.weights = uint32_t(packed.size());
-        packed.resize(packed.size() + size_t(layer.out_blocks) * chunks * kChunkWeights, 0.0f);
-        for (uint32_t nb = 0; nb < layer.out_blocks; ++nb) {
-            for (uint32_t kc = 0; kc < chunks; ++kc) {
-                float* block = packed.data() + layer.weights + size_t(nb * chunks + kc) * kChunkWeights;
-                for (uint32_t ci = 0; ci < kChunk; ++ci) {
-                    uint32_t in = 0;
-                    if (kc < layer.chunks0) {
-                        in = kc * kChunk + ci;
-                        if (in >= in0) continue;
-                    } else {
-                        const uint32_t j = (kc - layer.chunks0) * kChunk + ci;
-                        in = in0 + j;
-                        if (in >= conv.in_channels) continue;
-                    }
-                    for (uint32_t co = 0; co < kChunk; ++co) {
-                        const uint32_t o = nb * kChunk + co;
-                        if (o >= conv.out_channels) continue;
-                        for (uint32_t t = 0; t < 9; ++t) {
-                            block[(t * kChunk + ci) * kChunk + co] =
-                                conv.weights[(size_t(o) * conv.in_channels + in) * 9 + t];
-                        }
-                    }
-                }
-            }
-        }
-        layer.bias = uint32_t(packed.size());
-        packed.resize(packed.size() + size_t(layer.out_blocks) * kChunk, 0.0f);
-        std::copy(conv.bias.begin(), conv.bias.end(), packed.begin() + layer.bias);
-    }
-
     std::vector<VkDescriptorSetLayoutBinding> bindings;
     for (uint32_t b = 0; b < kBindingCount; ++b)
         bindings.push_back({b, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr});
     auto set_layout = rhi::DescriptorSetLayout::create(ctx, bindings, "gpu unet");
     if (!set_layout) return set_layout.error();
     unet->set_layout_ = std::move(*set_layout);
-    auto conv = make_pipeline(ctx, "unet_conv.comp", unet->set_layout_, sizeof(ConvPush));
+    auto conv = create_portable_conv_kernel(ctx, unet->set_layout_);
     if (!conv) return conv.error();
     unet->conv_ = std::move(*conv);
-    auto input = make_pipeline(ctx, "unet_input.comp", unet->set_layout_, sizeof(InputPush));
+
+    // Weights, repacked once into the kernel's layout, one buffer for the whole network.
+    std::vector<float> packed;
+    for (Layer& layer : unet->layers_) {
+        const ConvShape shape{tensor_channels[size_t(layer.src0)], layer.chunks0, layer.chunks1, layer.out_blocks};
+        std::tie(layer.weights, layer.bias) = unet->conv_->pack(net.convs()[layer.conv], shape, packed);
+    }
+    auto input = make_unet_pipeline(ctx, "unet_input.comp", unet->set_layout_, sizeof(InputPush));
     if (!input) return input.error();
     unet->input_ = std::move(*input);
-    auto bins = make_pipeline(ctx, "unet_exposure_bins.comp", unet->set_layout_, sizeof(BinsPush));
+    auto bins = make_unet_pipeline(ctx, "unet_exposure_bins.comp", unet->set_layout_, sizeof(BinsPush));
     if (!bins) return bins.error();
     unet->exposure_bins_ = std::move(*bins);
-    auto exposure = make_pipeline(ctx, "unet_exposure.comp", unet->set_layout_, sizeof(ExposurePush));
+    auto exposure = make_unet_pipeline(ctx, "unet_exposure.comp", unet->set_layout_, sizeof(ExposurePush));
     if (!exposure) return exposure.error();
     unet->exposure_ = std::move(*exposure);
 
@@ -377,9 +343,9 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
     const graph::BufferId output = import(request.output, "gpu unet output");
 
     auto row_of = [&](const GpuUnetImage& image) { return image.row_pixels ? image.row_pixels : request.width; };
-    auto bind = [inner = sets[0], last = sets[1]](VkCommandBuffer cmd, const rhi::Pipeline& pipeline, const void* push,
-                                                  uint32_t push_bytes, bool final = false) {
-        const VkDescriptorSet set = final ? last : inner;
+    // The transforms' dispatches (the convolutions are recorded by the kernel).
+    auto bind = [set = sets[0]](VkCommandBuffer cmd, const rhi::Pipeline& pipeline, const void* push,
+                                uint32_t push_bytes) {
         vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.handle());
         vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout(), 0, 1, &set, 0, nullptr);
         vkCmdPushConstants(cmd, pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes, push);
@@ -436,7 +402,7 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
     }
 
     for (const Layer& layer : layers_) {
-        ConvPush push{};
+        ConvDispatch push{};
         push.src0 = uint32_t(tensor_offsets_[size_t(layer.src0)]);
         push.src1 = layer.src1 >= 0 ? uint32_t(tensor_offsets_[size_t(layer.src1)]) : 0u;
         push.dst = layer.dst >= 0 ? uint32_t(tensor_offsets_[size_t(layer.dst)]) : 0u;
@@ -447,7 +413,7 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
         push.up0 = layer.up0 ? 1u : 0u;
         push.width = pw / layer.scale;
         push.height = ph / layer.scale;
-        push.mode = layer.final ? 2u : layer.pool ? 1u : 0u;
+        push.mode = layer.final ? ConvMode::kOutput : layer.pool ? ConvMode::kPool : ConvMode::kStore;
         push.out_pixel = request.output.first_pixel;
         push.out_row = row_of(request.output);
         push.image_width = request.width;
@@ -455,16 +421,13 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
         push.transfer = transfer;
         push.hdr = request.hdr ? 1u : 0u;
         push.rcp_norm_scale = pu_rcp_norm_scale();
-        const uint32_t out_blocks = layer.out_blocks;
+        push.out_blocks = layer.out_blocks;
         graph::PassBuilder pass = graph.add_pass("gpu unet " + layer.name);
         pass.use(arena, layer.final ? graph::Use::kStorageReadCompute : graph::Use::kStorageReadWriteCompute)
             .use(weights, graph::Use::kStorageReadCompute);
         if (layer.final) pass.use(state, graph::Use::kStorageReadCompute).use(output, graph::Use::kStorageWriteCompute);
-        const bool final = layer.final;
-        pass.execute([this, bind, push, out_blocks, final](VkCommandBuffer cmd) {
-            bind(cmd, conv_, &push, sizeof(push), final);
-            vkCmdDispatch(cmd, div_up(push.width, kTileW), div_up(push.height, kTileH), out_blocks);
-        });
+        const VkDescriptorSet set = layer.final ? sets[1] : sets[0];
+        pass.execute([this, set, push](VkCommandBuffer cmd) { conv_->record(cmd, set, push); });
     }
     return {};
 }

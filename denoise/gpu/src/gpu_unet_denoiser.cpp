@@ -149,4 +149,23 @@ Status GpuUnetDenoiser::run(const DenoiseRequest& request, const DenoiseControl&
     return {};
 }
 
+Result<std::unique_ptr<DenoiseBackend>> create_gpu_unet_backend(const DenoiseBackendOptions& options,
+                                                                rhi::Context* context) {
+    HIMALAYA_TRY(validate_backend_options(options));
+    GpuUnetDenoiserOptions gpu;
+    gpu.weights = options.weights;
+    if (gpu.weights.empty()) {
+        auto found = find_default_weights();
+        if (!found) return found.error();
+        gpu.weights = *found;
+    }
+    auto quality = parse_denoise_quality(options.quality);
+    if (!quality) return quality.error();
+    gpu.quality = *quality;
+    gpu.context = context;
+    auto denoiser = GpuUnetDenoiser::create(std::move(gpu));
+    if (!denoiser) return denoiser.error();
+    return std::unique_ptr<DenoiseBackend>(std::move(*denoiser));
+}
+
 }  // namespace himalaya::denoise

@@ -21,6 +21,8 @@
 
 namespace himalaya::denoise {
 
+class UnetConvKernel;  // the convolution kernel (internal; the portable one today)
+
 // An RGBA fp32 image in a storage buffer (usage STORAGE_BUFFER): pixel (x, y) is the vec4 at
 // index first_pixel + y * row_pixels + x. Only RGB is read; the output gets alpha 1.
 struct GpuUnetImage {
@@ -89,7 +91,7 @@ private:
     std::vector<Tensor> tensors_;  // tensors_[0] is the network input
 
     rhi::DescriptorSetLayout set_layout_;
-    rhi::Pipeline conv_;
+    std::unique_ptr<UnetConvKernel> conv_;
     rhi::Pipeline input_;
     rhi::Pipeline exposure_bins_;
     rhi::Pipeline exposure_;

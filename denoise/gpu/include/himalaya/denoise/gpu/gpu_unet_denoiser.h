@@ -57,4 +57,11 @@ private:
     double last_gpu_ms_ = 0.0;
 };
 
+// A GpuUnetDenoiser from the common backend options, on a context of its own: weights as
+// create_unet_backend finds them (options.weights, else HIMALAYA_WEIGHTS, else the shipped ones),
+// quality parsed the same way. `context` may name a context to share. Not registered in
+// create_denoise_backend yet (that is for `--denoise-device`, issue 13).
+[[nodiscard]] Result<std::unique_ptr<DenoiseBackend>> create_gpu_unet_backend(const DenoiseBackendOptions& options,
+                                                                              rhi::Context* context = nullptr);
+
 }  // namespace himalaya::denoise

@@ -1,0 +1,57 @@
+#pragma once
+// The convolution kernel behind GpuUnet (internal): how a layer's weights are laid out and how one
+// layer is dispatched. The portable kernel (shaders/unet_conv.comp) is the only one today; the
+// cooperative-matrix fast path of issue 13 implements the same interface and shares everything
+// else (program, arena, transforms, graph passes).
+#include <himalaya/denoise/unet/unet_network.h>
+#include <himalaya/rhi/descriptors.h>
+#include <himalaya/rhi/pipeline.h>
+
+#include <memory>
+#include <utility>
+#include <vector>
+
+namespace himalaya::denoise {
+
+// A layer as the kernel sees it: K-chunks of 16 channels from source 0 (its first `in0` real
+// channels; upsampled or not) then from source 1 (the skip: the remaining input channels), and
+// N-blocks of 16 output channels. Padded channels have zero weights.
+struct ConvShape {
+    uint32_t in0 = 0;
+    uint32_t chunks0 = 0;
+    uint32_t chunks1 = 0;
+    uint32_t out_blocks = 0;
+};
+
+enum class ConvMode : uint32_t { kStore = 0, kPool = 1, kOutput = 2 };
+
+// One dispatch. Arena and weight offsets are in floats; sizes are of the convolution.
+struct ConvDispatch {
+    uint32_t src0, src1, dst, weights, bias, chunks0, chunks1, up0, width, height;
+    ConvMode mode;
+    uint32_t out_pixel, out_row, image_width, image_height, transfer, hdr;  // kOutput only
+    float rcp_norm_scale;
+    uint32_t out_blocks;
+};
+
+class UnetConvKernel {
+public:
+    virtual ~UnetConvKernel() = default;
+    // Appends the layer's weights, then its bias, to `packed` in this kernel's layout; returns
+    // their offsets (floats).
+    virtual std::pair<uint32_t, uint32_t> pack(const UnetConv& conv, const ConvShape& shape,
+                                               std::vector<float>& packed) const = 0;
+    // Binds the kernel and `set` (GpuUnet's set layout) and records one layer.
+    virtual void record(VkCommandBuffer cmd, VkDescriptorSet set, const ConvDispatch& dispatch) const = 0;
+};
+
+// A compute pipeline of this module's embedded shader `shader` with GpuUnet's set layout and a
+// push-constant range of `push_bytes`.
+[[nodiscard]] Result<rhi::Pipeline> make_unet_pipeline(rhi::Context& ctx, const char* shader,
+                                                       const rhi::DescriptorSetLayout& layout, uint32_t push_bytes);
+
+// shaders/unet_conv.comp: shared-memory tiled, fp32 weights, activations and accumulation.
+[[nodiscard]] Result<std::unique_ptr<UnetConvKernel>> create_portable_conv_kernel(
+    rhi::Context& ctx, const rhi::DescriptorSetLayout& layout);
+
+}  // namespace himalaya::denoise
