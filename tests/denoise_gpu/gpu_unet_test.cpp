@@ -266,6 +266,15 @@ TEST_F(GpuUnetTest, UnetLarge6Ldr) {
     check(c);
 }
 
+TEST_F(GpuUnetTest, UnetXl3Hdr) {
+    Case c;
+    c.variant = "unet_xl";
+    c.channels = 3;
+    c.width = 20;
+    c.height = 23;
+    check(c);
+}
+
 TEST_F(GpuUnetTest, Unet9NanInfInputs) {
     Case c;
     c.special = 60;

@@ -7,9 +7,9 @@
 
 namespace himalaya::denoise {
 
-GpuUnetDenoiser::~GpuUnetDenoiser() {
-    if (ctx_) (void)ctx_->wait_idle();
-}
+// Every denoise() waited for its submission, so nothing of ours is in flight; the buffers and the
+// GpuUnet release through the context (declared first, so destroyed last).
+GpuUnetDenoiser::~GpuUnetDenoiser() = default;
 
 Result<std::unique_ptr<GpuUnetDenoiser>> GpuUnetDenoiser::create(GpuUnetDenoiserOptions options) {
     std::error_code ec;
