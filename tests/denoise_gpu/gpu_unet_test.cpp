@@ -454,6 +454,80 @@ TEST_F(GpuUnetTest, RecordTwiceWithResize) {
     }
 }
 
+// Four images in one buffer, each at its own first pixel, rows padded (row_pixels > width).
+TEST_F(GpuUnetTest, StridedImagesInOneBuffer) {
+    const auto weights = test::output_dir() / "weights.tza";
+    ASSERT_TRUE(write_synthetic_unet_weights(weights, "unet_small", 9, 4));
+    Case c;
+    c.width = 29;
+    c.height = 21;
+    Inputs in = make_inputs(c);
+    std::vector<float> expected(in.color.size());
+    UnetDenoiserOptions cpu_options;
+    cpu_options.weights = weights;
+    cpu_options.threads = 2;
+    auto cpu = UnetDenoiser::create(cpu_options);
+    ASSERT_TRUE(cpu);
+    DenoiseRequest request;
+    request.color = view_of(in.color, c);
+    request.albedo = view_of(in.albedo, c);
+    request.normal = view_of(in.normal, c);
+    request.output = view_of(expected, c);
+    ASSERT_TRUE((*cpu)->denoise(request, {}));
+
+    const uint32_t row = 37;
+    const uint32_t first[4] = {3, 3 + row * c.height + 5, 3 + 2 * (row * c.height + 5), 3 + 3 * (row * c.height + 5)};
+    const size_t pixels = first[3] + size_t(row) * c.height;
+    std::vector<float> packed(pixels * 4, -7.0f);
+    const std::vector<float>* sources[3] = {&in.color, &in.albedo, &in.normal};
+    for (int k = 0; k < 3; ++k) {
+        for (uint32_t y = 0; y < c.height; ++y)
+            std::memcpy(&packed[(first[k] + size_t(y) * row) * 4], &(*sources[k])[size_t(y) * c.width * 4],
+                        c.width * 4 * sizeof(float));
+    }
+    const VkDeviceSize bytes = packed.size() * sizeof(float);
+    auto buffer =
+        rhi::Buffer::create(ctx(), {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, rhi::MemoryUsage::kGpuToCpu, "images"});
+    ASSERT_TRUE(buffer);
+    std::memcpy(buffer->mapped(), packed.data(), bytes);
+    ASSERT_TRUE(buffer->flush());
+    auto network = UnetNetwork::load(weights);
+    ASSERT_TRUE(network);
+    auto gpu = GpuUnet::create(ctx(), std::make_shared<const UnetNetwork>(std::move(*network)));
+    ASSERT_TRUE(gpu) << gpu.error().message;
+    graph::ResourceState state;
+    GpuUnetRequest req;
+    req.color = {buffer->handle(), bytes, first[0], row, &state};
+    req.albedo = {buffer->handle(), bytes, first[1], row, &state};
+    req.normal = {buffer->handle(), bytes, first[2], row, &state};
+    req.output = {buffer->handle(), bytes, first[3], row, &state};
+    req.width = c.width;
+    req.height = c.height;
+    graph::RenderGraph graph(&ctx());
+    const Status added = (*gpu)->add_passes(graph, req);
+    ASSERT_TRUE(added) << added.error().message;
+    const graph::BufferId id = graph.import_buffer("images", buffer->handle(), bytes, state);
+    graph.add_pass("test readback").use(id, graph::Use::kHostRead);
+    ASSERT_TRUE(graph.compile());
+    ASSERT_TRUE(rhi::one_time_submit(ctx(), [&](VkCommandBuffer cmd) { graph.execute(cmd); }));
+    ASSERT_TRUE(buffer->invalidate());
+    const float* result = static_cast<const float*>(buffer->mapped());
+    std::vector<float> actual(expected.size());
+    for (uint32_t y = 0; y < c.height; ++y)
+        std::memcpy(&actual[size_t(y) * c.width * 4], result + (first[3] + size_t(y) * row) * 4,
+                    c.width * 4 * sizeof(float));
+    const RefResult r = compare(expected, actual);
+    EXPECT_EQ(r.outliers, 0u);
+    EXPECT_EQ(r.nonfinite, 0u);
+    EXPECT_LE(r.mean_rel, 0.003);
+    // The inputs and the padding between rows are untouched.
+    for (uint32_t y = 0; y < c.height; ++y) {
+        for (uint32_t x = c.width; x < row; ++x) EXPECT_EQ(result[(first[3] + size_t(y) * row + x) * 4], -7.0f);
+    }
+    EXPECT_EQ(0, std::memcmp(result, packed.data(), first[3] * 4 * sizeof(float)));
+    std::printf("strided: mean relErr %.3g\n", r.mean_rel);
+}
+
 TEST(GpuUnetBackend, MissingWeightsAreNotFound) {
     DenoiseBackendOptions options;
     options.name = "unet";
