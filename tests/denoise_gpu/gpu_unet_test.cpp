@@ -528,6 +528,37 @@ TEST_F(GpuUnetTest, StridedImagesInOneBuffer) {
     std::printf("strided: mean relErr %.3g\n", r.mean_rel);
 }
 
+// Speed and memory at 256x256 (unet, 9 inputs): run with
+// --gtest_also_run_disabled_tests --gtest_filter='GpuUnetPerf*'.
+class GpuUnetPerf : public test::GpuTest {};
+
+TEST_F(GpuUnetPerf, DISABLED_Unet9At256) {
+    const auto weights = test::output_dir() / "weights.tza";
+    ASSERT_TRUE(write_synthetic_unet_weights(weights, "unet", 9, 2));
+    Case c;
+    c.width = c.height = 256;
+    Inputs in = make_inputs(c);
+    std::vector<float> output(in.color.size());
+    DenoiseRequest request;
+    request.color = view_of(in.color, c);
+    request.albedo = view_of(in.albedo, c);
+    request.normal = view_of(in.normal, c);
+    request.output = view_of(output, c);
+    GpuUnetDenoiserOptions options;
+    options.weights = weights;
+    options.context = &ctx();
+    auto gpu = GpuUnetDenoiser::create(options);
+    ASSERT_TRUE(gpu) << gpu.error().message;
+    for (int run = 0; run < 2; ++run) {
+        ASSERT_TRUE((*gpu)->denoise(request, {}));
+        const double ms = (*gpu)->last_gpu_ms();
+        std::printf("unet 9 inputs 256x256 on %s: %.1f ms GPU (timestamps), %.2f GFLOP/s, arena %.1f MiB = %.0f B/px\n",
+                    ctx().info().name.c_str(), ms, (*gpu)->flops(256, 256) / (ms * 1e-3) * 1e-9,
+                    double((*gpu)->unet()->arena_bytes()) / (1 << 20),
+                    double((*gpu)->unet()->arena_bytes()) / (256.0 * 256.0));
+    }
+}
+
 TEST(GpuUnetBackend, MissingWeightsAreNotFound) {
     DenoiseBackendOptions options;
     options.name = "unet";
