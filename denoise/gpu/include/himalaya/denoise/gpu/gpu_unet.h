@@ -7,8 +7,8 @@
 // docs/gpu-unet.md describes the design.
 //
 // Threading: create, add_passes and record on one thread (the render thread); the object is not
-// thread-safe. The GPU work it records must have completed before the object is destroyed (its
-// buffers are released through Context::defer_destroy, so destroying it after recording is fine).
+// thread-safe. It may be destroyed while work it recorded is still pending: its buffers,
+// pipelines and descriptor pool are released through Context::defer_destroy.
 #include <himalaya/denoise/unet/unet_network.h>
 #include <himalaya/graph/render_graph.h>
 #include <himalaya/rhi/buffer.h>
