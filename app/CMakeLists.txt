@@ -3,7 +3,7 @@ file(GLOB HIMALAYA_APP_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/sr
 add_executable(himalaya ${HIMALAYA_APP_SOURCES})
 target_include_directories(himalaya PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/src")
 target_link_libraries(himalaya PRIVATE himalaya::renderer himalaya::io himalaya::denoise_backends
-  himalaya::denoise_unet himalaya::warnings CLI11::CLI11 spdlog::spdlog fmt::fmt Threads::Threads
+  himalaya::denoise_unet himalaya::denoise_gpu himalaya::warnings CLI11::CLI11 spdlog::spdlog fmt::fmt Threads::Threads
   nlohmann_json::nlohmann_json)
 if(TARGET himalaya::ocio)
   target_link_libraries(himalaya PRIVATE himalaya::ocio)

@@ -5,6 +5,7 @@
 
 #include <himalaya/base/image_metrics.h>
 #include <himalaya/denoise/backends.h>
+#include <himalaya/denoise/gpu/gpu_unet_denoiser.h>
 #include <himalaya/io/image_io.h>
 
 #include <chrono>
@@ -28,6 +29,7 @@ struct DenoiseArgs {
     std::string ref;
     std::optional<double> max_error;  // --maxerror: finite, >= 0
     uint32_t threads = 0;
+    std::string device = "cpu";  // --denoise-device: cpu, or gpu (the Vulkan UNet, docs/gpu-unet.md)
 };
 
 // RGB float view of a 3- or 4-channel image.
@@ -59,7 +61,15 @@ Result<base::HostImage> to_rgb(base::HostImage img, const std::string& what) {
     return make_error(ErrorCode::kFormatError, what + " has " + std::to_string(img.channels) + " channels");
 }
 
-Status run_denoise(const DenoiseArgs& args) {
+Status run_denoise(const DenoiseArgs& args, const CommonOptions& common) {
+    if (args.device != "cpu" && args.device != "gpu") {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "--denoise-device must be cpu or gpu, not '" + args.device + "'");
+    }
+    if (args.device == "gpu" && args.denoiser != "unet") {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "--denoise-device gpu runs the unet denoiser only (no GPU " + args.denoiser + " yet)");
+    }
     if (args.input.empty() == args.color.empty()) {
         return make_error(ErrorCode::kInvalidArgument, "give either --input FILE.exr or --color FILE");
     }
@@ -141,7 +151,16 @@ Status run_denoise(const DenoiseArgs& args) {
     options.weights = args.weights;
     options.quality = args.quality;
     options.threads = args.threads;
-    auto backend = denoise::create_denoise_backend(options);
+    std::unique_ptr<rhi::Context> gpu;  // outlives the backend
+    Result<std::unique_ptr<denoise::DenoiseBackend>> backend = make_error(ErrorCode::kInternal, "no backend");
+    if (args.device == "gpu") {
+        auto ctx = make_context(common);
+        if (!ctx) return ctx.error();
+        gpu = std::move(*ctx);
+        backend = denoise::create_gpu_unet_backend(options, gpu.get());
+    } else {
+        backend = denoise::create_denoise_backend(options);
+    }
     if (!backend) return backend.error();
 
     // Quality of the input, measured before the backend runs (a backend may sanitize in place).
@@ -202,7 +221,7 @@ Status run_denoise(const DenoiseArgs& args) {
 
 }  // namespace
 
-void add_denoise_command(CLI::App& app, CommonOptions& /*common*/, int* exit_code) {
+void add_denoise_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     auto args = std::make_shared<DenoiseArgs>();
     auto* cmd = app.add_subcommand("denoise", "denoise EXR/PFM images (Blender multilayer EXR or separate files)");
     cmd->add_option("--input,-i", args->input,
@@ -220,8 +239,10 @@ void add_denoise_command(CLI::App& app, CommonOptions& /*common*/, int* exit_cod
     cmd->add_option("--ref", args->ref, "reference image: print PSNR/SSIM/relative MSE");
     cmd->add_option("--maxerror", args->max_error, "fail when the relative MSE against --ref exceeds this");
     cmd->add_option("--threads", args->threads, "worker threads (0 = all)")->capture_default_str();
-    cmd->callback([args, exit_code] {
-        const Status st = run_denoise(*args);
+    cmd->add_option("--denoise-device", args->device, "cpu, or gpu (unet in Vulkan compute on --device)")
+        ->capture_default_str();
+    cmd->callback([args, &common, exit_code] {
+        const Status st = run_denoise(*args, common);
         *exit_code = st ? 0 : report(st.error());
     });
 }
