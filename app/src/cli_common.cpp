@@ -1,5 +1,6 @@
 #include "cli_common.h"
 
+#include <himalaya/base/input_policy.h>
 #include <himalaya/io/image_io.h>
 
 #include <vector>
@@ -30,6 +31,8 @@ int exit_code_for(const Error& error) {
 int report(const Error& error) {
     std::string line = error.message;
     std::replace(line.begin(), line.end(), '\n', ' ');
+    line = base::printable(line);  // names read from files may hold terminal escape sequences
+    std::fflush(stdout);           // what the command printed comes before its error line
     std::fprintf(stderr, "himalaya: %s\n", line.c_str());
     return exit_code_for(error);
 }
@@ -50,13 +53,14 @@ Result<std::unique_ptr<rhi::Context>> make_context(const CommonOptions& options,
     return ctx;
 }
 
-Status write_pq_png(const std::filesystem::path& path, uint32_t width, uint32_t height, const void* rgba16) {
+Status write_pq_png(const std::filesystem::path& path, uint32_t width, uint32_t height, const void* rgba16,
+                    base::FileBatch* batch) {
     const auto* src = static_cast<const uint16_t*>(rgba16);
     std::vector<uint16_t> rgb(size_t(width) * height * 3);
     for (size_t i = 0; i < size_t(width) * height; ++i) {
         for (int c = 0; c < 3; ++c) rgb[i * 3 + c] = src[i * 4 + c];
     }
-    return io::write_png_rgb16_hdr10(path, width, height, rgb.data());
+    return io::write_png_rgb16_hdr10(path, width, height, rgb.data(), batch);
 }
 
 std::string extension_of(const std::filesystem::path& path) {

@@ -1,6 +1,7 @@
 #pragma once
 // Shared pieces of the `himalaya` subcommands: errors as one line + exit code, progress bars,
 // Vulkan context creation from the common flags.
+#include <himalaya/base/atomic_file.h>
 #include <himalaya/rhi/context.h>
 
 #include <chrono>
@@ -27,9 +28,10 @@ struct CommonOptions {
 
 [[nodiscard]] Result<std::unique_ptr<rhi::Context>> make_context(const CommonOptions& options, bool swapchain = false);
 
-// Writes a read-back R16G16B16A16_UNORM image (PQ code values) as an HDR10 PNG16 (alpha dropped).
+// Writes a read-back R16G16B16A16_UNORM image (PQ code values) as an HDR10 PNG16 (alpha dropped),
+// staged in `batch` when given.
 [[nodiscard]] Status write_pq_png(const std::filesystem::path& path, uint32_t width, uint32_t height,
-                                  const void* rgba16);
+                                  const void* rgba16, base::FileBatch* batch = nullptr);
 
 // Lower-cased extension of `path` without the dot ("png", "exr", "pfm").
 std::string extension_of(const std::filesystem::path& path);

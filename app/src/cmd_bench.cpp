@@ -383,6 +383,8 @@ Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
     }
     std::printf("%-8s %-10s %12s %12s %12s %12s %10s %12s %10s\n", "backend", "size", "total ms", "readback ms",
                 "filter ms", "upload ms", "GFLOP/s", "GFLOP/s/core", "MiB");
+    size_t timed = 0;
+    std::string skipped;
     for (const std::string& name : args.denoisers) {
         denoise::DenoiseBackendOptions options;
         options.name = name;
@@ -392,8 +394,10 @@ Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
         auto probe = denoise::create_denoise_backend(options);
         if (!probe) {
             std::printf("%-8s skipped: %s\n", name.c_str(), probe.error().message.c_str());
+            skipped += (skipped.empty() ? "" : ", ") + name;
             continue;
         }
+        ++timed;
         for (const VkExtent2D size : sizes_of(args, {{512, 512}, {1920, 1080}})) {
             renderer::RenderSettings settings;
             settings.target_samples = 2;
@@ -441,6 +445,9 @@ Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
                         double((*renderer)->stats().denoise_memory_bytes) / (1024.0 * 1024.0));
         }
     }
+    if (timed == 0) {
+        return make_error(ErrorCode::kNotFound, "every backend was skipped (" + skipped + "): nothing was timed");
+    }
     return {};
 }
 
@@ -484,6 +491,12 @@ void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code) {
                         "unet_large, unet_xl; 9 inputs); speed only, not quality");
     denoise->add_option("--threads", args->threads, "host worker threads (0 = all)");
     auto run = [args, &common, exit_code](Status (*fn)(rhi::Context&, const BenchArgs&)) {
+        if ((args->width == 0) != (args->height == 0)) {
+            *exit_code = report(make_error(ErrorCode::kInvalidArgument,
+                                           "--width and --height go together (give both, or neither for the "
+                                           "default sizes)"));
+            return;
+        }
         auto ctx = make_context(common);
         if (!ctx) {
             *exit_code = report(ctx.error());

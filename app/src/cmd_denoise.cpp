@@ -80,6 +80,7 @@ Status run_denoise(const DenoiseArgs& args) {
                           "--maxerror must be a finite relative MSE >= 0, not " + std::to_string(*args.max_error));
     }
     if (args.max_error && args.ref.empty()) return make_error(ErrorCode::kInvalidArgument, "--maxerror needs --ref");
+    if (!std::isfinite(args.ev)) return make_error(ErrorCode::kInvalidArgument, "--ev must be finite");
 
     io::DenoiseInputs inputs;
     std::string color_name = args.input.empty() ? args.color : args.input;

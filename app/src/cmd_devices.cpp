@@ -33,15 +33,19 @@ void add_devices_command(CLI::App& app, CommonOptions& common, int* exit_code) {
                         yes(d.features.timestamps), double(d.timestamp_period_ns), yes(d.features.swapchain),
                         yes(d.features.ray_query));
         }
-        if (common.validation) {
-            // Creating a context runs device creation under the validation layer too.
+        if (common.validation || !common.device.empty()) {
+            // Creating a context runs device creation under the validation layer too, and checks
+            // that --device names a usable device (exit 3 when it names none, as everywhere).
             auto ctx = make_context(common);
             if (!ctx) {
                 *exit_code = report(ctx.error());
                 return;
             }
-            std::printf("validation messages: %u\n", (*ctx)->validation_message_count());
-            if ((*ctx)->validation_message_count() != 0) *exit_code = kExitFailure;
+            if (!common.device.empty()) std::printf("selected: %s\n", (*ctx)->info().name.c_str());
+            if (common.validation) {
+                std::printf("validation messages: %u\n", (*ctx)->validation_message_count());
+                if ((*ctx)->validation_message_count() != 0) *exit_code = kExitFailure;
+            }
         }
     });
 }

@@ -63,6 +63,9 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
     if (!args.aov_dir.empty() && !std::filesystem::is_directory(args.aov_dir)) {
         return make_error(ErrorCode::kNotFound, "AOV folder '" + args.aov_dir + "' does not exist");
     }
+    if (!args.aov_dir.empty() && parsed->mode != renderer::RenderMode::kPathTracing) {
+        return make_error(ErrorCode::kInvalidArgument, "--aov needs --mode pt");
+    }
     auto scene = load_render_scene(args.common.scene, args.common.env);
     if (!scene) return scene.error();
 
@@ -120,24 +123,25 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
         return make_error(ErrorCode::kInternal, "denoising failed: " + stats.denoise_error);
     }
 
+    // Every output is staged and committed together once all are written: a failure leaves none.
+    base::FileBatch outputs;
     if (want_png) {
         auto bytes =
             graph::download_texels(c, {target->handle(), target->view(), target->format(), extent}, target_state);
         if (!bytes) return bytes.error();
         if (settings.tonemap.output == passes::OutputTransform::kPq) {
-            HIMALAYA_TRY(write_pq_png(output, args.common.width, args.common.height, bytes->data()));
+            HIMALAYA_TRY(write_pq_png(output, args.common.width, args.common.height, bytes->data(), &outputs));
         } else {
             HIMALAYA_TRY(io::write_png_rgba8(output, args.common.width, args.common.height,
                                              reinterpret_cast<const uint8_t*>(bytes->data()),
-                                             size_t(args.common.width) * 4));
+                                             size_t(args.common.width) * 4, &outputs));
         }
     } else {
         auto hdr = (*renderer)->read_display_hdr();
         if (!hdr) return hdr.error();
-        HIMALAYA_TRY(io::write_image(output, drop_alpha(*hdr)));
+        HIMALAYA_TRY(io::write_image(output, drop_alpha(*hdr), {.batch = &outputs}));
     }
     if (!args.aov_dir.empty()) {
-        if (!path_tracing) return make_error(ErrorCode::kInvalidArgument, "--aov needs --mode pt");
         const std::pair<const char*, renderer::Renderer::Aov> aovs[] = {{"color", renderer::Renderer::Aov::kColor},
                                                                         {"albedo", renderer::Renderer::Aov::kAlbedo},
                                                                         {"normal", renderer::Renderer::Aov::kNormal}};
@@ -146,10 +150,12 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
             if (!img) return img.error();
             const base::HostImage rgb = drop_alpha(*img);
             for (const char* ext : {".exr", ".pfm"}) {
-                HIMALAYA_TRY(io::write_image(std::filesystem::path(args.aov_dir) / (std::string(name) + ext), rgb));
+                HIMALAYA_TRY(io::write_image(std::filesystem::path(args.aov_dir) / (std::string(name) + ext), rgb,
+                                             {.batch = &outputs}));
             }
         }
     }
+    HIMALAYA_TRY(outputs.commit());
     if (!args.quiet) {
         std::fprintf(stderr, "himalaya: wrote %s (%ux%u, %s, %u spp, source %s, device %s)\n", output.string().c_str(),
                      args.common.width, args.common.height, path_tracing ? "path traced" : "raster", stats.sample_count,

@@ -106,6 +106,9 @@ Result<renderer::RenderSettings> make_render_settings(const RenderArgs& args) {
     if (s.denoise_enabled) {
         auto probe = denoise::create_denoise_backend(s.denoiser);
         if (!probe) return probe.error();
+        // The renderer hands every backend colour, albedo and normal: weights for fewer inputs
+        // fail here, before a single sample is rendered.
+        HIMALAYA_TRY((*probe)->check_inputs(true, true));
     }
     return s;
 }

@@ -2,8 +2,11 @@
 
 #include <unistd.h>
 
+#include <array>
 #include <atomic>
+#include <csignal>
 #include <cstdint>
+#include <cstring>
 #include <exception>
 #include <string>
 #include <system_error>
@@ -25,10 +28,70 @@ void remove_quietly(const std::filesystem::path& path) {
     std::filesystem::remove(path, ec);
 }
 
-}  // namespace
+// Temporary files that a signal handler removes: fixed slots, so the handler needs no allocation
+// or lock (async-signal-safe: atomics that are lock-free, unlink). A path too long for a slot, or
+// a write while every slot is taken, is simply not registered.
+constexpr size_t kSlots = 64;
+constexpr size_t kSlotPath = 4096;
+struct TempSlot {
+    std::atomic<int> state{0};  // 0 free, 1 being filled or cleared, 2 holds a path
+    std::array<char, kSlotPath> path{};
+};
+std::array<TempSlot, kSlots> g_slots;
+static_assert(std::atomic<int>::is_always_lock_free);
 
-Status write_file_atomically(const std::filesystem::path& dest,
-                             const std::function<Status(const std::filesystem::path& temp)>& writer) {
+int register_temp(const std::filesystem::path& temp) {
+    const std::string& text = temp.native();
+    if (text.size() >= kSlotPath) return -1;
+    for (size_t i = 0; i < kSlots; ++i) {
+        int expected = 0;
+        if (g_slots[i].state.compare_exchange_strong(expected, 1, std::memory_order_acquire)) {
+            std::memcpy(g_slots[i].path.data(), text.c_str(), text.size() + 1);
+            g_slots[i].state.store(2, std::memory_order_release);
+            return int(i);
+        }
+    }
+    return -1;
+}
+
+void unregister_temp(int slot) {
+    if (slot < 0) return;
+    g_slots[size_t(slot)].state.store(1, std::memory_order_release);
+    g_slots[size_t(slot)].path[0] = '\0';
+    g_slots[size_t(slot)].state.store(0, std::memory_order_release);
+}
+
+struct sigaction g_previous_int {};
+struct sigaction g_previous_term {};
+
+extern "C" void remove_temps_and_reraise(int sig) {
+    for (TempSlot& slot : g_slots) {
+        if (slot.state.load(std::memory_order_acquire) == 2) ::unlink(slot.path.data());
+    }
+    sigaction(sig, sig == SIGINT ? &g_previous_int : &g_previous_term, nullptr);
+    ::raise(sig);
+}
+
+// Runs `writer` on `temp` (registered for signal cleanup), turning exceptions into errors.
+Status run_writer(const std::filesystem::path& dest, const std::filesystem::path& temp, const FileWriter& writer) {
+    const std::string shown = dest.string();
+    Status written;
+    try {
+        written = writer(temp);
+    } catch (const std::exception& e) {
+        written = make_error(ErrorCode::kInternal, "cannot write '" + shown + "': " + e.what());
+    } catch (...) {
+        written = make_error(ErrorCode::kInternal, "cannot write '" + shown + "': unknown exception");
+    }
+    if (!written) return written;
+    std::error_code ec;
+    if (!std::filesystem::exists(temp, ec)) {
+        return make_error(ErrorCode::kInternal, "cannot write '" + shown + "': the writer produced no file");
+    }
+    return {};
+}
+
+Status check_destination(const std::filesystem::path& dest) {
     const std::string shown = dest.string();
     if (dest.empty() || !dest.has_filename()) {
         return make_error(ErrorCode::kInvalidArgument, "cannot write '" + shown + "': not a file name");
@@ -42,29 +105,69 @@ Status write_file_atomically(const std::filesystem::path& dest,
         return make_error(ErrorCode::kNotFound,
                           "cannot write '" + shown + "': folder '" + folder.string() + "' does not exist");
     }
+    return {};
+}
 
-    const std::filesystem::path temp = temp_path_for(dest);
-    Status written;
-    try {
-        written = writer(temp);
-    } catch (const std::exception& e) {
-        written = make_error(ErrorCode::kInternal, "cannot write '" + shown + "': " + e.what());
-    } catch (...) {
-        written = make_error(ErrorCode::kInternal, "cannot write '" + shown + "': unknown exception");
+}  // namespace
+
+Status write_file_atomically(const std::filesystem::path& dest, const FileWriter& writer) {
+    FileBatch batch;
+    HIMALAYA_TRY(batch.write(dest, writer));
+    return batch.commit();
+}
+
+FileBatch::~FileBatch() {
+    for (const Staged& s : staged_) {
+        remove_quietly(s.temp);
+        unregister_temp(s.slot);
     }
-    if (!written) {
-        remove_quietly(temp);
-        return written;
+}
+
+Status FileBatch::write(const std::filesystem::path& dest, const FileWriter& writer) {
+    if (Status st = check_destination(dest); !st) {
+        failed_ = true;
+        return st;
     }
-    if (!std::filesystem::exists(temp, ec)) {
-        return make_error(ErrorCode::kInternal, "cannot write '" + shown + "': the writer produced no file");
+    Staged staged{temp_path_for(dest), dest, -1};
+    staged.slot = register_temp(staged.temp);
+    if (Status st = run_writer(dest, staged.temp, writer); !st) {
+        remove_quietly(staged.temp);
+        unregister_temp(staged.slot);
+        failed_ = true;
+        return st;
     }
-    std::filesystem::rename(temp, dest, ec);
-    if (ec) {
-        remove_quietly(temp);
-        return make_error(ErrorCode::kIoError, "cannot write '" + shown + "': " + ec.message());
+    staged_.push_back(std::move(staged));
+    return {};
+}
+
+Status FileBatch::commit() {
+    if (failed_) {
+        return make_error(ErrorCode::kInvalidOperation, "an output failed to write; nothing was committed");
+    }
+    while (!staged_.empty()) {
+        Staged s = std::move(staged_.front());
+        staged_.erase(staged_.begin());
+        std::error_code ec;
+        std::filesystem::rename(s.temp, s.dest, ec);
+        unregister_temp(s.slot);
+        if (ec) {
+            remove_quietly(s.temp);
+            failed_ = true;
+            return make_error(ErrorCode::kIoError, "cannot write '" + s.dest.string() + "': " + ec.message());
+        }
     }
     return {};
+}
+
+void remove_temporary_files_on_signals() {
+    static std::atomic<bool> installed{false};
+    if (installed.exchange(true)) return;
+    struct sigaction action {};
+    action.sa_handler = &remove_temps_and_reraise;
+    sigemptyset(&action.sa_mask);
+    action.sa_flags = SA_RESETHAND;
+    sigaction(SIGINT, &action, &g_previous_int);
+    sigaction(SIGTERM, &action, &g_previous_term);
 }
 
 }  // namespace himalaya::base

@@ -3,6 +3,9 @@
 #include "io_common.h"
 
 #include <himalaya/base/half.h>
+#include <himalaya/base/input_policy.h>
+
+#include <openexr.h>
 
 #include <Iex.h>
 #include <ImfChannelList.h>
@@ -21,6 +24,7 @@
 #include <exception>
 #include <fstream>
 #include <map>
+#include <mutex>
 #include <new>
 #include <optional>
 #include <utility>
@@ -40,7 +44,7 @@ std::string exr_reason(std::string message) {
     const size_t close = quote == std::string::npos ? quote : message.find("\". ", quote + 1);
     if (close != std::string::npos && close + 3 < message.size()) message.erase(0, close + 3);
     if (message.find("Early end of file") != std::string::npos) message += " (the file is truncated)";
-    return message;
+    return base::printable(message);
 }
 
 // `code` is the code of an exception's Error (kFormatError when reading, kIoError when writing).
@@ -77,7 +81,7 @@ std::string_view short_name(std::string_view full) {
 }
 
 std::string layer_label(const std::string& name) {
-    return name.empty() ? "(unnamed)" : "'" + name + "'";
+    return name.empty() ? "(unnamed)" : "'" + base::printable(name) + "'";
 }
 
 // "'ViewLayer.Combined' (R, G, B, A), (unnamed) (Y)": what a file holds, for error messages.
@@ -89,7 +93,7 @@ std::string describe_layers(const ExrInfo& info) {
         text += layer_label(layer.name) + " (";
         for (size_t i = 0; i < layer.channels.size(); ++i) {
             if (i) text += ", ";
-            text += short_name(layer.channels[i]);
+            text += base::printable(short_name(layer.channels[i]));
         }
         text += ")";
     }
@@ -237,8 +241,9 @@ Result<base::HostImage> read_scanned_layer(Imf::MultiPartInputFile& file, const 
         }
         const Imf::Channel* channel = header.channels().findChannel(refs[index].name);
         if (channel && (channel->xSampling != 1 || channel->ySampling != 1)) {
-            return read_error(ErrorCode::kFormatError, path,
-                              "channel '" + layer.channels[index] + "' is subsampled, which is unsupported");
+            return read_error(
+                ErrorCode::kFormatError, path,
+                "channel '" + base::printable(layer.channels[index]) + "' is subsampled, which is unsupported");
         }
     }
 
@@ -264,6 +269,105 @@ Result<base::HostImage> read_scanned_layer(Imf::MultiPartInputFile& file, const 
     return image;
 }
 
+// OpenEXRCore's messages are kept for ours, never printed (its default handler writes to stderr).
+thread_local std::string t_exr_core_message;
+void keep_exr_error(exr_const_context_t, exr_result_t, const char* message) {
+    if (t_exr_core_message.empty() && message != nullptr) t_exr_core_message = message;
+}
+
+// Checks the file's structure against its real size before OpenEXR's C++ reader sizes any table
+// or buffer from it (that reader trusts a chunk's declared size: a 329-byte file made it allocate
+// 1.8 GB): the headers as OpenEXRCore (the stricter parser) reads them, every flat part's data
+// window within the input policy, at most one chunk per 8 bytes of file, and every chunk of level
+// 0 (scanline blocks, or tiles) inside the file.
+Status check_exr_structure(const fs::path& path, uint64_t file_size) {
+    const base::InputPolicy policy = base::input_policy();
+    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+    init.error_handler_fn = &keep_exr_error;
+    const int side = int(std::min<uint64_t>(policy.max_image_side, uint64_t(INT32_MAX)));
+    init.max_image_width = init.max_image_height = side;
+    init.max_tile_width = init.max_tile_height = side;
+    exr_context_t ctx = nullptr;
+    t_exr_core_message.clear();
+    // A complaint while parsing counts as a failure even when OpenEXRCore goes on (e.g. an
+    // attribute claiming 1.7 GB, which the C++ reader would allocate).
+    if (const exr_result_t r = exr_start_read(&ctx, path.c_str(), &init);
+        r != EXR_ERR_SUCCESS || !t_exr_core_message.empty()) {
+        exr_finish(&ctx);
+        std::string why = t_exr_core_message.empty() ? exr_get_default_error_message(r) : t_exr_core_message;
+        // OpenEXRCore's messages start with the file name: ours names it already.
+        const std::string name = path.string() + ": ";
+        if (why.rfind(name, 0) == 0) why.erase(0, name.size());
+        return read_error(ErrorCode::kFormatError, path, "bad OpenEXR header: " + base::printable(why));
+    }
+    struct Finish {
+        exr_context_t* ctx;
+        ~Finish() { exr_finish(ctx); }
+    } finish{&ctx};
+    const auto bad = [&](const std::string& what) { return read_error(ErrorCode::kFormatError, path, what); };
+    int parts = 0;
+    if (exr_get_count(ctx, &parts) != EXR_ERR_SUCCESS) return {};
+    for (int p = 0; p < parts; ++p) {
+        exr_storage_t storage = EXR_STORAGE_SCANLINE;
+        exr_attr_box2i_t window{};
+        int32_t chunks = 0;
+        if (exr_get_storage(ctx, p, &storage) != EXR_ERR_SUCCESS ||
+            exr_get_data_window(ctx, p, &window) != EXR_ERR_SUCCESS ||
+            exr_get_chunk_count(ctx, p, &chunks) != EXR_ERR_SUCCESS) {
+            return {};
+        }
+        if (storage != EXR_STORAGE_SCANLINE && storage != EXR_STORAGE_TILED) continue;  // deep: not read
+        const int64_t width = int64_t(window.max.x) - window.min.x + 1;
+        const int64_t height = int64_t(window.max.y) - window.min.y + 1;
+        if (width <= 0 || height <= 0) continue;  // read_scanned_layer names the empty window
+        if (Status st = base::check_image_size(uint64_t(width), uint64_t(height), file_size, policy); !st) {
+            return bad(st.error().message);
+        }
+        if (chunks < 0 || uint64_t(chunks) > file_size / 8) {
+            return bad("it declares " + std::to_string(chunks) + " pixel blocks, more than a " +
+                       std::to_string(file_size) + "-byte file can hold (the file is truncated or corrupt)");
+        }
+        exr_chunk_info_t chunk{};
+        const auto check_chunk = [&](exr_result_t r, const std::string& where) -> Status {
+            if (r != EXR_ERR_SUCCESS) {
+                return bad("the pixel block at " + where + " is unreadable (" +
+                           std::string(exr_get_default_error_message(r)) + "; the file is truncated or corrupt)");
+            }
+            if (chunk.data_offset > file_size || chunk.packed_size > file_size - chunk.data_offset) {
+                return bad("the pixel block at " + where + " claims " + std::to_string(chunk.packed_size) +
+                           " bytes at offset " + std::to_string(chunk.data_offset) + " of a " +
+                           std::to_string(file_size) + "-byte file (the file is truncated)");
+            }
+            return {};
+        };
+        if (storage == EXR_STORAGE_SCANLINE) {
+            int32_t lines = 0;
+            if (exr_get_scanlines_per_chunk(ctx, p, &lines) != EXR_ERR_SUCCESS || lines <= 0) return {};
+            for (int64_t y = window.min.y; y <= window.max.y; y += lines) {
+                HIMALAYA_TRY(
+                    check_chunk(exr_read_scanline_chunk_info(ctx, p, int(y), &chunk), "line " + std::to_string(y)));
+            }
+        } else {
+            int32_t tile_w = 0, tile_h = 0, level_w = 0, level_h = 0;
+            if (exr_get_tile_sizes(ctx, p, 0, 0, &tile_w, &tile_h) != EXR_ERR_SUCCESS ||
+                exr_get_level_sizes(ctx, p, 0, 0, &level_w, &level_h) != EXR_ERR_SUCCESS || tile_w <= 0 ||
+                tile_h <= 0) {
+                return {};
+            }
+            const int64_t tiles_x = (int64_t(level_w) + tile_w - 1) / tile_w;
+            const int64_t tiles_y = (int64_t(level_h) + tile_h - 1) / tile_h;
+            if (tiles_x * tiles_y > int64_t(chunks)) return bad("its tiles outnumber its pixel blocks");
+            for (int64_t ty = 0; ty < tiles_y; ++ty) {
+                for (int64_t tx = 0; tx < tiles_x; ++tx) {
+                    HIMALAYA_TRY(check_chunk(exr_read_tile_chunk_info(ctx, p, int(tx), int(ty), 0, 0, &chunk),
+                                             "tile " + std::to_string(tx) + "," + std::to_string(ty)));
+                }
+            }
+        }
+    }
+    return {};
+}
+
 // Opens an EXR file (after checking it exists and carries the OpenEXR magic number) and runs
 // `body(file, scan)`, turning OpenEXR exceptions into errors that name the file.
 template <typename T, typename Body>
@@ -277,7 +381,20 @@ Result<T> with_exr(const fs::path& path, Body&& body) {
             return read_error(ErrorCode::kFormatError, path, "not an OpenEXR file (bad magic number)");
         }
     }
+    std::error_code ec;
+    const uintmax_t file_size = fs::file_size(path, ec);
+    if (ec) return read_error(ErrorCode::kIoError, path, ec.message());
+    HIMALAYA_TRY(check_exr_structure(path, uint64_t(file_size)));
     return guarded<T>(ErrorCode::kFormatError, "cannot read " + quoted(path) + ": ", [&]() -> Result<T> {
+        // OpenEXR's own header sanity check refuses windows and tiles over the policy's side
+        // before it sizes any table. Its limits are unguarded process-wide statics: set once, at
+        // the first read, from the policy of that moment.
+        static std::once_flag once;
+        std::call_once(once, [] {
+            const int side = int(std::min<uint64_t>(base::input_policy().max_image_side, uint64_t(INT32_MAX)));
+            Imf::Header::setMaxImageSize(side, side);
+            Imf::Header::setMaxTileSize(side, side);
+        });
         Imf::MultiPartInputFile file(path.c_str());
         auto scan = scan_exr(file, path);
         if (!scan) return scan.error();
@@ -371,8 +488,9 @@ Result<DenoiseInputs> read_denoise_inputs(const fs::path& path, std::string_view
                 prefix = std::string(view_layer) + ".";
                 if (!find_layer(info, *prefix + "Combined") && !find_layer(info, *prefix + "Noisy Image")) {
                     return read_error(ErrorCode::kNotFound, path,
-                                      "no view layer '" + std::string(view_layer) + "' (no layer '" + *prefix +
-                                          "Combined'); the file has " + describe_layers(info));
+                                      "no view layer '" + base::printable(view_layer) + "' (no layer '" +
+                                          base::printable(*prefix) + "Combined'); the file has " +
+                                          describe_layers(info));
                 }
             } else {
                 std::vector<std::string> views;
@@ -382,7 +500,7 @@ Result<DenoiseInputs> read_denoise_inputs(const fs::path& path, std::string_view
                 if (views.size() > 1) {
                     std::string names;
                     for (const std::string& view : views) {
-                        names += (names.empty() ? "'" : ", '") + view.substr(0, view.size() - 1) + "'";
+                        names += (names.empty() ? "'" : ", '") + base::printable(view.substr(0, view.size() - 1)) + "'";
                     }
                     return read_error(ErrorCode::kInvalidArgument, path,
                                       "it holds several view layers (" + names + "); choose one");
@@ -412,8 +530,9 @@ Result<DenoiseInputs> read_denoise_inputs(const fs::path& path, std::string_view
                 if (!aux) return aux.error();
                 if (aux->width != inputs.color.width || aux->height != inputs.color.height) {
                     return read_error(ErrorCode::kFormatError, path,
-                                      "layer '" + *prefix + pass + "' is " + dims_text(aux->width, aux->height) +
-                                          " but the colour is " + dims_text(inputs.color.width, inputs.color.height));
+                                      "layer '" + base::printable(*prefix) + pass + "' is " +
+                                          dims_text(aux->width, aux->height) + " but the colour is " +
+                                          dims_text(inputs.color.width, inputs.color.height));
                 }
                 out = std::move(*aux);
                 return {};

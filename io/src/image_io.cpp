@@ -56,6 +56,11 @@ Status check_writable(const fs::path& path, const base::HostImage& image) {
     return {};
 }
 
+// Writes through `batch` when given (staged until its commit), else atomically at once.
+Status write_through(const fs::path& path, base::FileBatch* batch, const base::FileWriter& writer) {
+    return batch != nullptr ? batch->write(path, writer) : base::write_file_atomically(path, writer);
+}
+
 }  // namespace
 
 Result<base::HostImage> read_image(const fs::path& path) {
@@ -80,34 +85,37 @@ Status write_image(const fs::path& path, const base::HostImage& image, const Wri
     HIMALAYA_TRY(check_writable(path, image));
     switch (*format) {
         case Format::kExr:
-            return base::write_file_atomically(
-                path, [&](const fs::path& temp) { return write_exr(temp, path, image, options); });
+            return write_through(path, options.batch,
+                                 [&](const fs::path& temp) { return write_exr(temp, path, image, options); });
         case Format::kPfm:
             if (image.channels == 4) {
                 return write_error(ErrorCode::kInvalidArgument, path,
                                    "PFM stores 1 or 3 channels, the image has 4 (drop alpha first)");
             }
-            return base::write_file_atomically(path,
-                                               [&](const fs::path& temp) { return write_pfm(temp, path, image); });
+            return write_through(path, options.batch,
+                                 [&](const fs::path& temp) { return write_pfm(temp, path, image); });
         case Format::kPng:
-            return base::write_file_atomically(
-                path, [&](const fs::path& temp) { return write_png_image(temp, path, image); });
+            return write_through(path, options.batch,
+                                 [&](const fs::path& temp) { return write_png_image(temp, path, image); });
         case Format::kHdr:
             break;  // refused by format_of
     }
     return make_error(ErrorCode::kInternal, "unreachable");
 }
 
-Status write_png_rgb16_hdr10(const fs::path& path, uint32_t width, uint32_t height, const uint16_t* rgb) {
+Status write_png_rgb16_hdr10(const fs::path& path, uint32_t width, uint32_t height, const uint16_t* rgb,
+                             base::FileBatch* batch) {
     if (width == 0 || height == 0 || !rgb) {
         return write_error(ErrorCode::kInvalidArgument, path,
                            "no pixels (" + dims_text(width, height) + (rgb ? ")" : ", null data)"));
     }
-    return base::write_file_atomically(
-        path, [&](const fs::path& temp) { return detail::write_png_rgb16_hdr10(temp, path, width, height, rgb); });
+    return write_through(path, batch, [&](const fs::path& temp) {
+        return detail::write_png_rgb16_hdr10(temp, path, width, height, rgb);
+    });
 }
 
-Status write_png_rgba8(const fs::path& path, uint32_t width, uint32_t height, const uint8_t* rgba, size_t row_stride) {
+Status write_png_rgba8(const fs::path& path, uint32_t width, uint32_t height, const uint8_t* rgba, size_t row_stride,
+                       base::FileBatch* batch) {
     if (width == 0 || height == 0 || !rgba) {
         return write_error(ErrorCode::kInvalidArgument, path,
                            "no pixels (" + dims_text(width, height) + (rgba ? ")" : ", null data)"));
@@ -117,8 +125,9 @@ Status write_png_rgba8(const fs::path& path, uint32_t width, uint32_t height, co
                            "row stride " + std::to_string(row_stride) + " is below 4 x width (" +
                                std::to_string(size_t(width) * 4) + ")");
     }
-    return base::write_file_atomically(
-        path, [&](const fs::path& temp) { return write_png_bytes(temp, path, width, height, 4, rgba, row_stride); });
+    return write_through(path, batch, [&](const fs::path& temp) {
+        return write_png_bytes(temp, path, width, height, 4, rgba, row_stride);
+    });
 }
 
 }  // namespace himalaya::io

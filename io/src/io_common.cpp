@@ -1,5 +1,7 @@
 #include "io_common.h"
 
+#include <himalaya/base/input_policy.h>
+
 #include <cerrno>
 #include <system_error>
 
@@ -28,22 +30,16 @@ std::string dims_text(uint64_t width, uint64_t height) {
 }
 
 std::optional<Error> check_dimensions(const fs::path& path, uint64_t width, uint64_t height) {
-    if (width == 0 || height == 0) {
-        return read_error(ErrorCode::kFormatError, path, "image size " + dims_text(width, height) + " is empty");
-    }
-    if (width > kMaxDimension || height > kMaxDimension || width * height > kMaxPixels) {
-        return read_error(ErrorCode::kFormatError, path,
-                          "image size " + dims_text(width, height) + " exceeds the supported maximum (" +
-                              std::to_string(kMaxDimension) + " a side, " + std::to_string(kMaxPixels) + " pixels)");
-    }
+    std::error_code ec;
+    const uintmax_t size = fs::file_size(path, ec);
+    const Status st = base::check_image_size(width, height, ec ? 0 : uint64_t(size), base::input_policy());
+    if (!st) return read_error(ErrorCode::kFormatError, path, st.error().message);
     return std::nullopt;
 }
 
 Result<FilePtr> open_for_read(const fs::path& path) {
-    std::error_code ec;
-    if (fs::is_directory(path, ec)) {
-        return make_error(ErrorCode::kIoError, "cannot open " + quoted(path) + ": it is a folder");
-    }
+    auto checked = base::check_input_file(path, base::input_policy().max_file_bytes);
+    if (!checked) return checked.error();
     errno = 0;
     std::FILE* file = std::fopen(path.c_str(), "rb");
     if (!file) {

@@ -12,17 +12,14 @@
 
 namespace himalaya::io::detail {
 
-// Largest image any reader accepts: guards allocations against crafted headers.
-constexpr uint64_t kMaxDimension = 65536;
-constexpr uint64_t kMaxPixels = uint64_t(1) << 28;
-
 std::string quoted(const std::filesystem::path& path);
 Error read_error(ErrorCode code, const std::filesystem::path& path, const std::string& what);
 Error write_error(ErrorCode code, const std::filesystem::path& path, const std::string& what);
 std::string errno_text(int error);
 std::string dims_text(uint64_t width, uint64_t height);
 
-// kFormatError when a header's size is zero or beyond what we are willing to allocate.
+// kFormatError when a header's size is zero or beyond what the input policy (input_policy.h)
+// allows for this file's real size: checked before the pixels are allocated.
 std::optional<Error> check_dimensions(const std::filesystem::path& path, uint64_t width, uint64_t height);
 
 struct FileCloser {
@@ -30,7 +27,8 @@ struct FileCloser {
 };
 using FilePtr = std::unique_ptr<std::FILE, FileCloser>;
 
-// Opens a file for binary reading: kNotFound when it does not exist, kIoError otherwise.
+// Opens a regular file of at most the policy's max_file_bytes for binary reading: kNotFound when
+// it does not exist, kIoError for a folder, FIFO or device (never opened: it could block).
 Result<FilePtr> open_for_read(const std::filesystem::path& path);
 // Opens a (temporary) file for binary writing; messages name `shown`, the user's destination.
 Result<FilePtr> open_for_write(const std::filesystem::path& path, const std::filesystem::path& shown);

@@ -39,11 +39,12 @@ Result<uint64_t> parse_pfm_dimension(const fs::path& path, std::string_view toke
     if (!std::all_of(token.begin(), token.end(), [](char c) { return c >= '0' && c <= '9'; })) {
         return bad("is not a number");
     }
-    if (token.size() > 9) return bad("is too large");
+    // Leading zeros are allowed ("0064"); the size limits are check_dimensions' to apply.
+    const std::string_view digits = token.substr(std::min(token.find_first_not_of('0'), token.size()));
+    if (digits.empty()) return bad("is zero");
+    if (digits.size() > 9) return bad("is too large");
     uint64_t value = 0;
-    std::from_chars(token.data(), token.data() + token.size(), value);
-    if (value == 0) return bad("is zero");
-    if (value > kMaxDimension) return bad("is too large");
+    std::from_chars(digits.data(), digits.data() + digits.size(), value);
     return value;
 }
 

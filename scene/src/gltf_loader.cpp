@@ -1,5 +1,7 @@
 #include <himalaya/scene/gltf_loader.h>
 
+#include <himalaya/base/input_policy.h>
+
 #include <spdlog/spdlog.h>
 
 #include <glm/gtc/matrix_inverse.hpp>
@@ -81,6 +83,8 @@ bool keep_encoded_image(tinygltf::Image* image, const int, std::string*, std::st
     return true;
 }
 
+// A regular file of at most the policy's max_file_bytes, read at its real size (a FIFO or
+// /dev/zero is refused before it is opened).
 Result<std::vector<unsigned char>> read_file(const fs::path& path, const std::string& label) {
     std::error_code ec;
     if (!fs::exists(path, ec)) {
@@ -89,11 +93,75 @@ Result<std::vector<unsigned char>> read_file(const fs::path& path, const std::st
     if (fs::is_directory(path, ec)) {
         return make_error(ErrorCode::kIoError, label + ": is a directory, not a file");
     }
+    auto size = base::check_input_file(path, base::input_policy().max_file_bytes);
+    if (!size) return make_error(size.error().code, label + ": " + size.error().message);
     std::ifstream in(path, std::ios::binary);
     if (!in) return make_error(ErrorCode::kIoError, label + ": cannot open for reading");
-    std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    if (in.bad()) return make_error(ErrorCode::kIoError, label + ": read error");
+    std::vector<unsigned char> bytes(*size);
+    in.read(reinterpret_cast<char*>(bytes.data()), std::streamsize(bytes.size()));
+    if (in.bad() || uint64_t(in.gcount()) != *size) return make_error(ErrorCode::kIoError, label + ": read error");
     return bytes;
+}
+
+// tinygltf's file callbacks: buffers are read through read_file (regular files within the size
+// limit) and only from inside the scene's folder unless the policy allows more.
+struct GltfFiles {
+    fs::path folder;
+    base::InputPolicy policy;
+};
+
+bool gltf_file_exists(const std::string& path, void*) {
+    std::error_code ec;
+    return fs::exists(path, ec);
+}
+
+std::string gltf_expand_path(const std::string& path, void*) {
+    return path;
+}
+
+bool gltf_read_whole_file(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user) {
+    const auto* files = static_cast<const GltfFiles*>(user);
+    if (Status inside = base::check_inside_folder(path, files->folder, path, files->policy); !inside) {
+        if (err) *err += "File read error: " + inside.error().message + "\n";
+        return false;
+    }
+    auto bytes = read_file(path, base::printable(path));
+    if (!bytes) {
+        if (err) *err += "File read error: " + bytes.error().message + "\n";
+        return false;
+    }
+    *out = std::move(*bytes);
+    return true;
+}
+
+bool gltf_write_whole_file(std::string*, const std::string&, const std::vector<unsigned char>&, void*) {
+    return false;  // the loader never writes
+}
+
+// tinygltf reads unsigned properties it cannot parse (a negative byteOffset) as absent, i.e. 0:
+// refuse them before it does. `json` is the file's JSON text.
+Status check_unsigned_properties(const std::string& json, const std::string& label) {
+    const nlohmann::json doc = nlohmann::json::parse(json, nullptr, false);
+    if (doc.is_discarded() || !doc.is_object()) return {};  // tinygltf reports the parse error
+    static constexpr const char* kArrays[] = {"accessors", "bufferViews", "buffers"};
+    static constexpr const char* kKeys[] = {"byteOffset", "byteLength", "byteStride", "count"};
+    for (const char* array : kArrays) {
+        const auto it = doc.find(array);
+        if (it == doc.end() || !it->is_array()) continue;
+        for (size_t i = 0; i < it->size(); ++i) {
+            const nlohmann::json& object = (*it)[i];
+            if (!object.is_object()) continue;
+            for (const char* key : kKeys) {
+                const auto value = object.find(key);
+                if (value != object.end() && !value->is_number_unsigned()) {
+                    return make_error(ErrorCode::kFormatError, label + ": " + array + "[" + std::to_string(i) + "]." +
+                                                                   key + " is " + base::printable(value->dump()) +
+                                                                   ", not an integer >= 0");
+                }
+            }
+        }
+    }
+    return {};
 }
 
 const char* mode_name(int mode) {
@@ -231,10 +299,24 @@ private:
         }
         tinygltf::TinyGLTF loader;
         loader.SetImageLoader(&keep_encoded_image, nullptr);
+        files_.folder = path_.parent_path();
+        files_.policy = policy_;
+        loader.SetFsCallbacks(
+            {&gltf_file_exists, &gltf_expand_path, &gltf_read_whole_file, &gltf_write_whole_file, &files_});
         std::string err;
         std::string warn;
         const std::string base_dir = path_.parent_path().string();
         const bool binary = bytes->size() >= 4 && std::memcmp(bytes->data(), "glTF", 4) == 0;
+        // The JSON text: all of a .gltf, the first chunk of a .glb (header 12 bytes, chunk header 8).
+        std::string json;
+        if (!binary) {
+            json.assign(reinterpret_cast<const char*>(bytes->data()), bytes->size());
+        } else if (bytes->size() >= 20) {
+            uint32_t length = 0;
+            std::memcpy(&length, bytes->data() + 12, 4);
+            if (length <= bytes->size() - 20) json.assign(reinterpret_cast<const char*>(bytes->data()) + 20, length);
+        }
+        HIMALAYA_TRY(check_unsigned_properties(json, label_));
         bool ok = false;
         try {
             if (binary) {
@@ -250,6 +332,9 @@ private:
         }
         if (!ok) {
             if (err.empty()) err = "parse error";
+            if (err.find("outside the scene's folder") != std::string::npos) {
+                return fail(ErrorCode::kInvalidArgument, "a buffer it refers to " + one_line(err));
+            }
             const bool missing_file = err.find("File not found") != std::string::npos ||
                                       err.find("File read error") != std::string::npos ||
                                       err.find("File size mismatch") != std::string::npos;
@@ -302,6 +387,11 @@ private:
         if (component_size <= 0 || components <= 0 || acc.componentType == TINYGLTF_COMPONENT_TYPE_DOUBLE) {
             return fail(ErrorCode::kFormatError,
                         name + " has an invalid component type " + std::to_string(acc.componentType));
+        }
+        if (acc.count > policy_.max_accessor_count) {
+            return fail(ErrorCode::kFormatError,
+                        name + " has " + std::to_string(acc.count) + " elements, more than the limit of " +
+                            std::to_string(policy_.max_accessor_count) + " (HIMALAYA_MAX_ACCESSOR_COUNT)");
         }
         AccessorView view;
         view.count = acc.count;
@@ -378,7 +468,8 @@ private:
         const tinygltf::Image& img = model_.images[size_t(index)];
         const std::string name =
             "image " + std::to_string(index) +
-            (img.uri.empty() || img.uri.rfind("data:", 0) == 0 ? std::string() : " ('" + img.uri + "')");
+            (img.uri.empty() || img.uri.rfind("data:", 0) == 0 ? std::string()
+                                                               : " ('" + base::printable(img.uri) + "')");
         const unsigned char* bytes = nullptr;
         size_t size = 0;
         std::vector<unsigned char> file_bytes;
@@ -402,7 +493,10 @@ private:
             size = img.image.size();
         } else if (!img.uri.empty()) {
             const fs::path file = path_.parent_path() / fs::path(percent_decode(img.uri));
-            auto read = read_file(file, file.string());
+            if (Status inside = base::check_inside_folder(file, path_.parent_path(), img.uri, policy_); !inside) {
+                return fail(inside.error().code, name + " cannot be read: " + inside.error().message);
+            }
+            auto read = read_file(file, base::printable(file.string()));
             if (!read) return fail(read.error().code, name + " cannot be read: " + read.error().message);
             file_bytes = std::move(*read);
             bytes = file_bytes.data();
@@ -415,11 +509,19 @@ private:
         int w = 0;
         int h = 0;
         int channels = 0;
+        // The header's size against the policy before stb allocates the pixels.
+        if (stbi_info_from_memory(bytes, int(size), &w, &h, &channels) != 0) {
+            if (Status st = base::check_image_size(uint64_t(std::max(w, 0)), uint64_t(std::max(h, 0)), size, policy_);
+                !st) {
+                return fail(ErrorCode::kFormatError, name + " cannot be decoded: " + st.error().message);
+            }
+        }
         stbi_uc* pixels = stbi_load_from_memory(bytes, int(size), &w, &h, &channels, 4);
         if (pixels == nullptr) {
             const char* reason = stbi_failure_reason();
-            return fail(ErrorCode::kFormatError,
-                        name + " cannot be decoded: " + std::string(reason != nullptr ? reason : "unknown format"));
+            const std::string why = reason != nullptr && *reason != '\0' ? base::printable(reason)
+                                                                         : "not a PNG or JPEG image stb_image can read";
+            return fail(ErrorCode::kFormatError, name + " cannot be decoded: " + why);
         }
         DecodedImage decoded;
         decoded.width = uint32_t(w);
@@ -930,6 +1032,12 @@ private:
         PrimitiveData data;
         HIMALAYA_TRY(read_floats<3>(position_accessor, what + " POSITION", TINYGLTF_TYPE_VEC3, data.positions));
         const size_t vertex_count = data.positions.size();
+        vertices_ += vertex_count;
+        if (vertices_ > policy_.max_scene_vertices) {
+            return fail(ErrorCode::kFormatError, "the scene has more than " +
+                                                     std::to_string(policy_.max_scene_vertices) +
+                                                     " vertices after instancing (HIMALAYA_MAX_SCENE_VERTICES)");
+        }
         auto check_count = [&](size_t count, const char* name) -> Status {
             if (count == vertex_count) return {};
             return fail(ErrorCode::kFormatError, what + " has " + std::to_string(count) + " " + name + " values but " +
@@ -1096,6 +1204,9 @@ private:
 
     fs::path path_;
     std::string label_;
+    base::InputPolicy policy_ = base::input_policy();
+    GltfFiles files_;
+    size_t vertices_ = 0;  // in all primitives read so far (max_scene_vertices)
     tinygltf::Model model_;
     Scene scene_;
     std::map<uint32_t, Mesh> meshes_;  // by material; std::map keeps the order deterministic

@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
 #include <fstream>
 #include <iterator>
 #include <stdexcept>
@@ -142,4 +146,90 @@ TEST(AtomicFile, FolderAsDestinationIsRejected) {
     const Status status = write_file_atomically(dir, [](const fs::path&) -> Status { return {}; });
     ASSERT_FALSE(status);
     EXPECT_EQ(status.error().code, ErrorCode::kInvalidArgument);
+}
+
+// ---- FileBatch: a command's outputs all or none ------------------------------------------------
+
+TEST(FileBatch, NothingAppearsBeforeCommitThenEverything) {
+    const fs::path dir = himalaya::test::output_dir();
+    himalaya::base::FileBatch batch;
+    for (const char* name : {"a.txt", "b.txt"}) {
+        ASSERT_TRUE(batch.write(dir / name, [&](const fs::path& temp) -> Status {
+            put(temp, name);
+            return {};
+        }));
+    }
+    EXPECT_FALSE(fs::exists(dir / "a.txt"));
+    EXPECT_FALSE(fs::exists(dir / "b.txt"));
+    EXPECT_EQ(entries(dir).size(), 2u);  // the two staged temporaries
+    ASSERT_TRUE(batch.commit());
+    EXPECT_EQ(get(dir / "a.txt"), "a.txt");
+    EXPECT_EQ(get(dir / "b.txt"), "b.txt");
+    EXPECT_EQ(entries(dir).size(), 2u);
+}
+
+TEST(FileBatch, AFailedWriteCommitsNothingAndLeavesNoTemporaries) {
+    const fs::path dir = himalaya::test::output_dir();
+    put(dir / "a.txt", "old");
+    {
+        himalaya::base::FileBatch batch;
+        ASSERT_TRUE(batch.write(dir / "a.txt", [&](const fs::path& temp) -> Status {
+            put(temp, "new");
+            return {};
+        }));
+        const Status failed = batch.write(dir / "b.txt", [&](const fs::path& temp) -> Status {
+            put(temp, "partial");
+            return make_error(ErrorCode::kIoError, "disk full");
+        });
+        EXPECT_FALSE(failed);
+        const Status committed = batch.commit();
+        ASSERT_FALSE(committed);
+        EXPECT_EQ(committed.error().code, ErrorCode::kInvalidOperation);
+    }
+    EXPECT_EQ(get(dir / "a.txt"), "old");  // untouched
+    EXPECT_FALSE(fs::exists(dir / "b.txt"));
+    EXPECT_EQ(entries(dir), std::vector<std::string>{"a.txt"});
+}
+
+TEST(FileBatch, AnUncommittedBatchRemovesItsTemporaries) {
+    const fs::path dir = himalaya::test::output_dir();
+    {
+        himalaya::base::FileBatch batch;
+        ASSERT_TRUE(batch.write(dir / "a.txt", [&](const fs::path& temp) -> Status {
+            put(temp, "a");
+            return {};
+        }));
+        // e.g. a --maxerror check failing after the writes: the batch is dropped.
+    }
+    EXPECT_TRUE(entries(dir).empty());
+}
+
+// SIGTERM and SIGINT while a write is in progress (here: from inside the writer, after the
+// temporary file exists) remove the temporaries of every batch, then end the process by that
+// signal. Runs in a child process: the signal is real.
+TEST(FileBatch, SignalsRemoveTemporaryFilesAndStillEndTheProcess) {
+    for (const int sig : {SIGTERM, SIGINT}) {
+        const fs::path dir = himalaya::test::output_dir(std::to_string(sig));
+        const pid_t child = fork();
+        ASSERT_GE(child, 0);
+        if (child == 0) {
+            himalaya::base::remove_temporary_files_on_signals();
+            himalaya::base::FileBatch staged;
+            (void)staged.write(dir / "staged.txt", [&](const fs::path& temp) -> Status {
+                put(temp, "staged");
+                return {};
+            });
+            (void)himalaya::base::write_file_atomically(dir / "writing.txt", [&](const fs::path& temp) -> Status {
+                put(temp, "half");
+                ::raise(sig);
+                return {};
+            });
+            ::_exit(0);  // not reached: the signal ends the process
+        }
+        int status = 0;
+        ASSERT_EQ(::waitpid(child, &status, 0), child);
+        ASSERT_TRUE(WIFSIGNALED(status)) << "exit status " << status;
+        EXPECT_EQ(WTERMSIG(status), sig);
+        EXPECT_TRUE(entries(dir).empty()) << entries(dir).size() << " file(s) left, e.g. " << entries(dir)[0];
+    }
 }

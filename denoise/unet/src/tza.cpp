@@ -2,6 +2,7 @@
 
 #include <himalaya/base/atomic_file.h>
 #include <himalaya/base/half.h>
+#include <himalaya/base/input_policy.h>
 
 #include <bit>
 #include <cstring>
@@ -64,14 +65,23 @@ uint64_t TzaTensor::byte_size() const {
 }
 
 Result<TzaArchive> TzaArchive::load(const std::filesystem::path& path) {
-    std::error_code ec;
-    if (!std::filesystem::exists(path, ec)) {
-        return make_error(ErrorCode::kNotFound, "weights file " + path.string() + " does not exist");
+    // A regular file within the policy's size, read in one piece of its real size (never "until
+    // the end": /dev/zero has none).
+    auto size = base::check_input_file(path, base::input_policy().max_weight_bytes, "weights file",
+                                       "HIMALAYA_MAX_WEIGHT_BYTES");
+    if (!size) {
+        if (size.error().code == ErrorCode::kNotFound) {
+            return make_error(ErrorCode::kNotFound, "weights file " + path.string() + " does not exist");
+        }
+        return size.error();
     }
     std::ifstream file(path, std::ios::binary);
     if (!file) return make_error(ErrorCode::kIoError, "cannot open " + path.string());
-    std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
-    if (file.bad()) return make_error(ErrorCode::kIoError, "cannot read " + path.string());
+    std::vector<uint8_t> bytes(*size);
+    file.read(reinterpret_cast<char*>(bytes.data()), std::streamsize(bytes.size()));
+    if (file.bad() || uint64_t(file.gcount()) != *size) {
+        return make_error(ErrorCode::kIoError, "cannot read " + path.string() + " (it changed while being read?)");
+    }
     return parse(std::move(bytes), path.string());
 }
 
@@ -104,7 +114,7 @@ Result<TzaArchive> TzaArchive::parse(std::vector<uint8_t> bytes, std::string sou
         if (!table.has(name_len + 1)) return fail("truncated table entry of " + which);
         TzaTensor tensor;
         tensor.name = table.read_string(name_len);
-        const std::string label = "tensor '" + tensor.name + "'";
+        const std::string label = "tensor '" + base::printable(tensor.name) + "'";
         if (!names.insert(tensor.name).second) return fail("duplicate " + label);
         const uint64_t rank = table.read_uint(1);
         if (rank == 0 || rank > kMaxRank) return fail(label + " has invalid rank " + std::to_string(rank));

@@ -3,6 +3,7 @@
 #include <himalaya/denoise/unet/unet_transforms.h>
 
 #include <algorithm>
+#include <cmath>
 #include <new>
 
 namespace himalaya::denoise {
@@ -62,6 +63,27 @@ Result<std::shared_ptr<const UnetNetwork>> UnetDenoiser::network_for(const Denoi
                               features.describe() + " (" + std::to_string(features.channels()) + ")");
     }
     return network_;
+}
+
+Status UnetDenoiser::check_inputs(bool albedo, bool normal) const {
+    UnetFeatures features;
+    features.albedo = albedo;
+    features.normal = normal;
+    features.clean_aux = true;
+    if (folder_) {
+        auto path = find_unet_weights(options_.weights, features, options_.quality);
+        if (!path) return path.error();
+        return {};
+    }
+    auto names = unet_weight_candidates(features, options_.quality);  // rejects normal without albedo
+    if (!names) return names.error();
+    if (network_->input_channels() != features.channels()) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "unet: weights " + network_path_.string() + " take " +
+                              channels_text(network_->input_channels()) + " input channels but the request has " +
+                              features.describe() + " (" + std::to_string(features.channels()) + ")");
+    }
+    return {};
 }
 
 UnetTilePlan UnetDenoiser::plan(const UnetNetwork& network, uint32_t width, uint32_t height) const {
@@ -128,6 +150,7 @@ Status UnetDenoiser::run(const DenoiseRequest& request, const DenoiseControl& co
     const uint32_t th = tiles.tile_height;
     const size_t plane = size_t(tw) * th;
     const double tile_share = 1.0 / double(tiles.tiles.size());
+    bool non_finite = false;
     for (size_t k = 0; k < tiles.tiles.size(); ++k) {
         if (control.cancelled()) return make_error(ErrorCode::kCancelled, "unet: denoising cancelled");
         const UnetTile& tile = tiles.tiles[k];
@@ -159,7 +182,9 @@ Status UnetDenoiser::run(const DenoiseRequest& request, const DenoiseControl& co
                 const uint32_t ox = tile.out_x + x;
                 const size_t at = row + (ox - tile.in_x);
                 for (uint32_t c = 0; c < 3; ++c) {
-                    const float v = color.decode(out[c * plane + at]);
+                    const float raw = out[c * plane + at];
+                    const float v = color.decode(raw);
+                    non_finite = non_finite || !std::isfinite(raw) || !std::isfinite(v);
                     if (aliased) {
                         staging[(size_t(oy) * width + ox) * 3 + c] = v;
                     } else {
@@ -168,6 +193,13 @@ Status UnetDenoiser::run(const DenoiseRequest& request, const DenoiseControl& co
                 }
             }
         }
+    }
+    // Finite weights can still overflow (fp16 weights near 65504 give +Inf everywhere): an output
+    // of Inf/NaN is an error, never a silent success.
+    if (non_finite) {
+        return make_error(ErrorCode::kFormatError, "unet: weights " + network_path_.string() +
+                                                       " produce non-finite values (Inf/NaN) on this image; they are "
+                                                       "out of range or corrupt");
     }
     if (aliased) {
         for (uint32_t y = 0; y < height; ++y) {

@@ -85,7 +85,8 @@ Result<UnetNetwork> UnetNetwork::from_archive(const TzaArchive& archive) {
             return fail("tensor '" + w->name + "' has " + std::to_string(w->dims[1]) + " input channels but " +
                         std::to_string(in.channels) + " reach it");
         }
-        if (w->dims[0] == 0 || b->dims.size() != 1 || b->dims[0] != w->dims[0]) {
+        if (w->dims[0] == 0) return fail("tensor '" + w->name + "' has 0 output channels");
+        if (b->dims.size() != 1 || b->dims[0] != w->dims[0]) {
             return fail("tensor '" + b->name + "' has shape " + shape_text(b->dims) + " (expected " +
                         std::to_string(w->dims[0]) + ")");
         }

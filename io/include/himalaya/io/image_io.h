@@ -9,6 +9,7 @@
 // untouched and no temporary file remains. Readers refuse images over 65536 pixels a side or 2^28
 // pixels in all (kFormatError), which guards allocations against crafted headers. All functions
 // are safe to call from several threads at once on different files.
+#include <himalaya/base/atomic_file.h>
 #include <himalaya/base/host_image.h>
 #include <himalaya/base/result.h>
 
@@ -24,6 +25,9 @@ namespace himalaya::io {
 // Options of write_image; each has the default stated.
 struct WriteOptions {
     bool half_float = false;  // EXR: store 16-bit HALF channels instead of 32-bit FLOAT (ignored otherwise)
+    // When set, the file is staged in this batch and appears only at batch->commit() (a command's
+    // outputs all or none); when null it is renamed into place at once.
+    base::FileBatch* batch = nullptr;
 };
 
 // Reads the file chosen by its extension (.exr, .pfm, .png, .hdr; case-insensitive).
@@ -48,13 +52,16 @@ Result<base::HostImage> read_image(const std::filesystem::path& path);
 Status write_image(const std::filesystem::path& path, const base::HostImage& image, const WriteOptions& options = {});
 
 // Writes 8-bit RGBA rows (e.g. an R8G8B8A8_SRGB image read back from the GPU) to a PNG as-is.
-// `row_stride` is the byte distance between rows (≥ 4 × width). The PNG is tagged sRGB.
+// `row_stride` is the byte distance between rows (≥ 4 × width). The PNG is tagged sRGB. `batch`
+// as in WriteOptions.
 Status write_png_rgba8(const std::filesystem::path& path, uint32_t width, uint32_t height, const uint8_t* rgba,
-                       size_t row_stride);
+                       size_t row_stride, base::FileBatch* batch = nullptr);
 
 // Writes 16-bit RGB code values (width*height*3, row 0 at the top) to a PNG16 tagged HDR10: a cICP
-// chunk for BT.2020 primaries and the PQ (SMPTE ST 2084) transfer, no sRGB chunk.
-Status write_png_rgb16_hdr10(const std::filesystem::path& path, uint32_t width, uint32_t height, const uint16_t* rgb);
+// chunk for BT.2020 primaries and the PQ (SMPTE ST 2084) transfer, no sRGB chunk. `batch` as in
+// WriteOptions.
+Status write_png_rgb16_hdr10(const std::filesystem::path& path, uint32_t width, uint32_t height, const uint16_t* rgb,
+                             base::FileBatch* batch = nullptr);
 
 // One layer of an EXR file: channels sharing the name before their last '.'. The unnamed layer
 // (channels "R", "G", ...) has an empty name. In a multi-part file a channel's full name is the

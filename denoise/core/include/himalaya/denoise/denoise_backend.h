@@ -117,6 +117,10 @@ public:
     // Runs one job synchronously. Returns kCancelled if control.cancel was set, kInvalidArgument for
     // inconsistent views, other codes for backend failures. Never throws.
     [[nodiscard]] virtual Status denoise(const DenoiseRequest& request, const DenoiseControl& control) = 0;
+    // Whether requests with these auxiliary images can run (e.g. the unet's weights take that many
+    // input channels), so a mismatch fails before any work; the error is the one denoise() would
+    // return. Default: every combination is accepted.
+    [[nodiscard]] virtual Status check_inputs(bool /*albedo*/, bool /*normal*/) const { return {}; }
     // Floating-point operations for one job of this size, or 0 when not meaningful (benchmarks).
     [[nodiscard]] virtual double flops(uint32_t /*width*/, uint32_t /*height*/) const { return 0.0; }
 };

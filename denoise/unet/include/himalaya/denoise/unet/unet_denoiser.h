@@ -33,6 +33,9 @@ public:
     // Denoises as OIDN's RT filter does; kInvalidArgument when the weights' input channels do not
     // match the request's images, kNotFound when a weights folder lacks the file needed.
     [[nodiscard]] Status denoise(const DenoiseRequest& request, const DenoiseControl& control) override;
+    // kInvalidArgument when the weights file takes another input set, kNotFound when a weights
+    // folder lacks the file for it (as denoise() would fail).
+    [[nodiscard]] Status check_inputs(bool albedo, bool normal) const override;
     // FLOPs of the convolutions actually run for width x height (every tile, overlaps included),
     // for the weights file given or the one used last; 0 before a folder's first request.
     [[nodiscard]] double flops(uint32_t width, uint32_t height) const override;
