@@ -138,12 +138,24 @@ private:
 
 Status Denoiser::Job::execute(const std::stop_token& stop, Denoiser& owner, DenoiseTimings& timings) {
     // 1. Wait for the frame that recorded the readback, in short slices (the value may never be
-    // signalled if that frame is never submitted).
+    // signalled if that frame is never submitted), at most readback_timeout_s.
+    const Clock::time_point deadline =
+        launched + std::chrono::duration_cast<Clock::duration>(
+                       std::chrono::duration<double>(std::min(owner.options_.readback_timeout_s, 1e6)));
     for (;;) {
         if (stopped(stop)) return cancelled_error();
-        const VkResult r = owner.timeline_.wait(wait_value, kWaitSliceNs);
+        const VkResult injected = owner.options_.faults.readback_wait_result;
+        const VkResult r = injected != VK_SUCCESS ? injected : owner.timeline_.wait(wait_value, kWaitSliceNs);
         if (r == VK_SUCCESS) break;
         if (r != VK_TIMEOUT) return vk_error("vkWaitSemaphores (denoise readback)", r);
+        if (Clock::now() >= deadline) {
+            Error e = make_error(ErrorCode::kVulkanError,
+                                 "the frame recording the denoise readback did not complete within " +
+                                     std::to_string(owner.options_.readback_timeout_s) +
+                                     " s (never submitted, or the GPU hangs); job dropped");
+            e.vk_result = VK_TIMEOUT;
+            return e;
+        }
     }
     const Clock::time_point ready = Clock::now();
     // 2. The graph's host-read barrier made the copies available; make them visible to the host.
@@ -247,6 +259,10 @@ void Denoiser::Job::run(const std::stop_token& stop, Denoiser& owner) noexcept {
 }
 
 Result<std::unique_ptr<Denoiser>> Denoiser::create(rhi::Context& ctx, const DenoiserOptions& options) {
+    if (!std::isfinite(options.readback_timeout_s) || options.readback_timeout_s <= 0.0) {
+        return make_error(ErrorCode::kInvalidArgument, "readback_timeout_s must be finite and > 0, got " +
+                                                           std::to_string(options.readback_timeout_s));
+    }
     if (!std::isfinite(options.failure_backoff_s) || options.failure_backoff_s < 0.0) {
         return make_error(ErrorCode::kInvalidArgument, "failure_backoff_s must be finite and >= 0, got " +
                                                            std::to_string(options.failure_backoff_s));
@@ -320,6 +336,12 @@ void Denoiser::reap_worker() {
         const bool cancelled =
             job_->error->code == ErrorCode::kCancelled && job_->cancel.load(std::memory_order_acquire);
         if (!cancelled) report_error(*job_->error, true);
+        if (job_->error->vk_result == VK_TIMEOUT || job_->error->code == ErrorCode::kDeviceLost) {
+            // The readback copy may still land in these buffers (a late or hung GPU): give them to
+            // deferred destruction and allocate fresh ones on the next request.
+            staging_.reset();
+            memory_bytes_.store(0);
+        }
         job_->error.reset();
         return;
     }
@@ -358,6 +380,10 @@ Status Denoiser::ensure_staging(uint32_t width, uint32_t height) {
     staging->width = width;
     staging->height = height;
     const VkDeviceSize pixels = staging->pixels();
+    if (options_.faults.fail_staging_allocation) {
+        return make_error(ErrorCode::kOutOfMemory, "cannot allocate " + std::to_string(staging->bytes() >> 20) +
+                                                       " MiB of denoise staging memory (injected fault)");
+    }
     auto beauty = rhi::Buffer::create(
         *ctx_, {pixels * kBeautyTexel, VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
                 rhi::MemoryUsage::kGpuToCpu, "Denoise Staging Beauty"});
@@ -393,7 +419,12 @@ Result<bool> Denoiser::request_denoise(uint32_t generation, uint32_t sample_coun
         if (state() != DenoiseState::kIdle || worker_running()) return false;
         if (backoff_until_s_ > 0.0 && now_s() < backoff_until_s_) return false;
         if (!ctx_->reached(upload_release_)) return false;
-        HIMALAYA_TRY(ensure_staging(width, height));
+        if (Status staged = ensure_staging(width, height); !staged) {
+            // Out of memory is a failed job, not a failed frame: reported once (last_error,
+            // error_count), backed off, and the caller's path tracing goes on without denoising.
+            report_error(staged.error(), true);
+            return false;
+        }
         generation_ = generation;
         sample_count_ = sample_count;
         width_ = width;

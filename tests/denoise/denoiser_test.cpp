@@ -19,8 +19,10 @@
 #include <condition_variable>
 #include <functional>
 #include <mutex>
+#include <stdexcept>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 using namespace himalaya;
@@ -68,7 +70,8 @@ struct Probe {
     std::atomic<bool> linger_on_cancel{false};  // after seeing cancel, still wait for `released`
     std::atomic<bool> fail{false};              // return an error instead of filtering
     std::atomic<bool> factory_fails{false};
-    float scale = 2.0f;  // output = scale * color
+    std::atomic<bool> throws{false};  // throw from denoise() (a backend breaking its contract)
+    float scale = 2.0f;               // output = scale * color
 
     std::atomic<int> calls{0}, started{0}, cancelled{0}, completed{0}, alive{0}, aux_mismatches{0};
 
@@ -107,6 +110,7 @@ public:
         if (probe_->block && !probe_->wait_released(control, true)) return cancelled();
         if (control.cancelled()) return cancelled();
         if (probe_->fail) return make_error(ErrorCode::kInternal, "probe failure on request");
+        if (probe_->throws) throw std::runtime_error("probe throws from denoise");
         int mismatches = 0;
         for (uint32_t y = 0; y < request.color.height; ++y) {
             for (uint32_t x = 0; x < request.color.width; ++x) {
@@ -770,3 +774,182 @@ TEST_F(DenoiserTest, DenoiserBackendCreationFailureAndSetBackend) {
     const std::lock_guard lock(probe_->mutex);
     EXPECT_EQ(probe_->created, (std::vector<std::string>{"probe", "probe-b", "probe-c"}));
 }
+
+// ---- Faults injected through DenoiserOptions::faults and hostile backends ----------------------
+
+// Staging allocation failure: reported like a worker error (once, with backoff) and the request
+// is refused, so the caller's frame goes on without denoising; nothing is allocated.
+TEST_F(DenoiserTest, DenoiserStagingAllocationFailureIsReportedAndRefused) {
+    denoise::DenoiserOptions options = probe_options();
+    options.faults.fail_staging_allocation = true;
+    options.failure_backoff_s = 0.5;
+    denoise::Denoiser& d = make(options);
+    auto accepted = d.request_denoise(1, 1, kW, kH);
+    ASSERT_TRUE(accepted) << accepted.error().message;  // not a frame error
+    EXPECT_FALSE(*accepted);
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    EXPECT_EQ(d.error_count(), 1u);
+    EXPECT_NE(d.last_error().find("staging memory"), std::string::npos) << d.last_error();
+    EXPECT_EQ(d.memory_bytes(), 0u);
+    EXPECT_DOUBLE_EQ(d.backoff_s(), 0.5);
+    EXPECT_TRUE(refused(d));  // backing off: no second report
+    EXPECT_EQ(d.error_count(), 1u);
+    EXPECT_EQ(probe_->calls, 0);
+    EXPECT_FALSE(d.poll_upload_ready(1));
+}
+
+// A backend that throws (breaking the never-throws contract) is an error, not a crash; the next
+// job with a well-behaved backend works.
+TEST_F(DenoiserTest, DenoiserBackendThatThrowsIsReportedAndTheNextJobWorks) {
+    probe_->throws = true;
+    denoise::Denoiser& d = make(probe_options());
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return !d.worker_running(); }));
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    EXPECT_FALSE(d.poll_upload_ready(1));
+    EXPECT_EQ(d.error_count(), 1u);
+    EXPECT_NE(d.last_error().find("probe throws from denoise"), std::string::npos) << d.last_error();
+    probe_->throws = false;
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+    EXPECT_TRUE(d.poll_upload_ready(1));
+    upload_cycle(d);
+    EXPECT_EQ(d.last_error(), "");
+}
+
+// The readback frame never completes (its GPU work waits on a gate nobody opens): the worker gives
+// up after readback_timeout_s with a clear error instead of waiting forever, and the staging that
+// copy may still write is replaced on the next request.
+TEST_F(DenoiserTest, DenoiserReadbackNeverSignalledTimesOut) {
+    denoise::DenoiserOptions options = probe_options();
+    options.readback_timeout_s = 0.2;
+    denoise::Denoiser& d = make(options);
+    const Clock::time_point start = Clock::now();
+    start_cycle(d, 1, 4, /*gated=*/true);
+    ASSERT_TRUE(wait_until([&] { return !d.worker_running(); }, 5.0));
+    EXPECT_GE(ms_since(start), 200.0);
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    EXPECT_FALSE(d.poll_upload_ready(1));
+    EXPECT_EQ(d.error_count(), 1u);
+    EXPECT_NE(d.last_error().find("did not complete within"), std::string::npos) << d.last_error();
+    EXPECT_EQ(probe_->calls, 0);
+    EXPECT_EQ(d.memory_bytes(), 0u);  // the old staging went to deferred destruction
+    open_gate();
+    ASSERT_TRUE(ctx().wait_idle());
+    start_cycle(d, 1);  // fresh staging: the cycle works
+    EXPECT_EQ(d.staging_allocation_count(), 2u);
+    ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+    EXPECT_TRUE(d.poll_upload_ready(1));
+    upload_cycle(d);
+}
+
+// VK_ERROR_DEVICE_LOST where the worker waits for the readback (what a wait reports once a submit
+// lost the device): a clean error naming it, no hang, the backend never runs.
+TEST_F(DenoiserTest, DenoiserDeviceLostIsACleanErrorWithoutAHang) {
+    denoise::DenoiserOptions options = probe_options();
+    options.faults.readback_wait_result = VK_ERROR_DEVICE_LOST;
+    denoise::Denoiser& d = make(options);
+    start_cycle(d, 1);
+    ASSERT_TRUE(wait_until([&] { return !d.worker_running(); }, 5.0));
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    EXPECT_FALSE(d.poll_upload_ready(1));
+    EXPECT_EQ(d.error_count(), 1u);
+    EXPECT_NE(d.last_error().find("VK_ERROR_DEVICE_LOST"), std::string::npos) << d.last_error();
+    EXPECT_EQ(probe_->calls, 0);
+    d.destroy();  // shutdown after the loss returns
+    EXPECT_EQ(d.memory_bytes(), 0u);
+}
+
+TEST_F(DenoiserTest, DenoiserOptionsRefuseABadReadbackTimeout) {
+    for (const double bad : {0.0, -1.0, std::nan("")}) {
+        denoise::DenoiserOptions options = probe_options();
+        options.readback_timeout_s = bad;
+        auto made = denoise::Denoiser::create(ctx(), options);
+        ASSERT_FALSE(made) << bad;
+        EXPECT_EQ(made.error().code, ErrorCode::kInvalidArgument);
+    }
+}
+
+// Resize, scene change (a new generation), abort and shutdown in every state of a cycle: each
+// returns at once (never waits for a filter or the GPU), leaves the denoiser idle, counts no
+// error, and (but for shutdown) the next cycle runs to an upload.
+enum class CycleAt { kIdle, kReadbackPending, kWaitingForGpu, kFiltering, kUploadPending };
+enum class Interrupt { kResize, kSceneChange, kAbort, kShutdown };
+
+class DenoiserEveryState : public DenoiserTest, public testing::WithParamInterface<std::tuple<CycleAt, Interrupt>> {};
+
+TEST_P(DenoiserEveryState, InterruptLeavesItIdleAndUsable) {
+    const auto [at, interrupt] = GetParam();
+    probe_->block = at == CycleAt::kFiltering;
+    denoise::Denoiser& d = make(probe_options());
+    switch (at) {
+        case CycleAt::kIdle:
+            start_cycle(d, 1);
+            ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+            ASSERT_TRUE(d.poll_upload_ready(1));
+            upload_cycle(d);
+            break;
+        case CycleAt::kReadbackPending:
+            ASSERT_TRUE(*d.request_denoise(1, 1, kW, kH));
+            break;
+        case CycleAt::kWaitingForGpu:
+            start_cycle(d, 1, 4, /*gated=*/true);
+            break;
+        case CycleAt::kFiltering:
+            start_cycle(d, 1);
+            ASSERT_TRUE(wait_until([&] { return probe_->started == 1; }));
+            break;
+        case CycleAt::kUploadPending:
+            start_cycle(d, 1);
+            ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+            ASSERT_TRUE(d.poll_upload_ready(1));
+            break;
+    }
+    const Clock::time_point start = Clock::now();
+    switch (interrupt) {
+        case Interrupt::kResize:
+            d.on_resize(kW + 1, kH);
+            break;
+        case Interrupt::kSceneChange:
+            d.cancel_stale(2);
+            break;
+        case Interrupt::kAbort:
+            d.abort();
+            break;
+        case Interrupt::kShutdown:
+            d.destroy();
+            break;
+    }
+    EXPECT_LT(ms_since(start), 500.0);
+    EXPECT_EQ(d.state(), DenoiseState::kIdle);
+    probe_->release();
+    open_gate();
+    ASSERT_TRUE(wait_until([&] { return !d.worker_running(); }));
+    ASSERT_TRUE(ctx().wait_idle());
+    EXPECT_FALSE(d.poll_upload_ready(2));
+    EXPECT_EQ(d.error_count(), 0u) << d.last_error();
+    if (interrupt == Interrupt::kShutdown) {
+        EXPECT_FALSE(d.request_denoise(2, 1, kW, kH).has_value());
+        EXPECT_EQ(d.memory_bytes(), 0u);
+        return;
+    }
+    start_cycle(d, 2);
+    ASSERT_TRUE(wait_until([&] { return d.state() == DenoiseState::kUploadPending; }));
+    EXPECT_TRUE(d.poll_upload_ready(2));
+    upload_cycle(d);
+    EXPECT_EQ(d.last_timings().sample_count, 4u);
+}
+
+std::string every_state_name(const testing::TestParamInfo<std::tuple<CycleAt, Interrupt>>& info) {
+    static constexpr const char* kAt[] = {"Idle", "ReadbackPending", "WaitingForGpu", "Filtering", "UploadPending"};
+    static constexpr const char* kInterrupt[] = {"Resize", "SceneChange", "Abort", "Shutdown"};
+    return std::string(kAt[int(std::get<0>(info.param))]) + kInterrupt[int(std::get<1>(info.param))];
+}
+
+INSTANTIATE_TEST_SUITE_P(Faults, DenoiserEveryState,
+                         testing::Combine(testing::Values(CycleAt::kIdle, CycleAt::kReadbackPending,
+                                                          CycleAt::kWaitingForGpu, CycleAt::kFiltering,
+                                                          CycleAt::kUploadPending),
+                                          testing::Values(Interrupt::kResize, Interrupt::kSceneChange,
+                                                          Interrupt::kAbort, Interrupt::kShutdown)),
+                         every_state_name);

@@ -85,12 +85,27 @@ struct DenoiseTimings {
     uint32_t height = 0;
 };
 
+// Test seam: faults the engine injects at fixed points, so tests reach every failure path on
+// purpose rather than by luck. All off by default; hosts leave them so.
+struct DenoiserFaults {
+    // request_denoise fails to allocate the staging buffers (kOutOfMemory, as VMA would).
+    bool fail_staging_allocation = false;
+    // Not VK_SUCCESS: the worker's wait for the readback returns this (e.g. VK_ERROR_DEVICE_LOST,
+    // what a wait reports after a submit lost the device) instead of waiting.
+    VkResult readback_wait_result = VK_SUCCESS;
+};
+
 struct DenoiserOptions {
     DenoiseBackendOptions backend;  // which backend; created lazily on the first job
     bool clean_aux = true;          // the path tracer's albedo/normal are accumulated (noise-free)
     // After a backend failure, no new request is accepted for this long (backoff), doubling on
     // each consecutive failure up to 30 s.
     double failure_backoff_s = 1.0;
+    // The worker waits at most this long for the frame that records the readback to complete (a
+    // frame never submitted, or a hung GPU); then the job fails with kVulkanError (VK_TIMEOUT)
+    // instead of waiting forever.
+    double readback_timeout_s = 10.0;
+    DenoiserFaults faults;  // test seam, see DenoiserFaults
     // Required: makes the backend of the first job after creation or set_backend(), on the worker
     // thread, from `backend` (denoise::create_denoise_backend knows every backend by name; a host
     // can plug in one backend's create function or its own DenoiseBackend; tests inject
@@ -116,7 +131,9 @@ public:
     // Starts a cycle for the image of accumulation `generation` holding `sample_count` samples.
     // Pre: state() == kIdle, no cancelled worker still winding down, not backing off, and the last
     // upload frame completed (returns false otherwise, changing nothing). Allocates (or resizes)
-    // the staging buffers for width x height. Error: empty extent, after destroy(), out of memory.
+    // the staging buffers for width x height; failing that (out of memory) is reported like a
+    // worker error (last_error, error_count, backoff) and returns false. Error: empty extent,
+    // after destroy().
     [[nodiscard]] Result<bool> request_denoise(uint32_t generation, uint32_t sample_count, uint32_t width,
                                                uint32_t height);
 
