@@ -68,3 +68,10 @@ foreach(extra IN ITEMS oidn_stub)
     add_subdirectory(${extra})
   endif()
 endforeach()
+
+# Soak (issue 14): frames with auto-denoise and camera changes, memory and validation checked. The
+# short run is part of the suite; docs/reliability.md gives the long command (>= 20,000 frames).
+add_executable(himalaya_soak soak/soak.cpp)
+target_link_libraries(himalaya_soak PRIVATE himalaya_test_support himalaya::renderer himalaya::warnings)
+add_test(NAME soak.Short COMMAND himalaya_soak --frames 1200 --width 32 --height 32 --camera-every 500)
+set_tests_properties(soak.Short PROPERTIES LABELS soak TIMEOUT 600)
