@@ -17,6 +17,12 @@ if(HIMALAYA_ENABLE_ASAN)
   target_compile_options(himalaya_asan_keep_loaded PRIVATE -fsanitize=address,undefined)
   target_link_libraries(himalaya_asan_keep_loaded INTERFACE ${CMAKE_DL_LIBS})
 endif()
+if(HIMALAYA_ENABLE_FUZZ)
+  # Coverage instrumentation for libFuzzer in every module; the fuzz targets add -fsanitize=fuzzer.
+  target_compile_options(himalaya_warnings INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+                                                     -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(himalaya_warnings INTERFACE -fsanitize=address,undefined)
+endif()
 if(HIMALAYA_ENABLE_TSAN)
   target_compile_options(himalaya_warnings INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
   target_link_options(himalaya_warnings INTERFACE -fsanitize=thread)
