@@ -1,5 +1,6 @@
 // Soak test (issue 14): N path-tracing frames of the Cornell box with auto-denoise every 16
-// samples and a camera change every K frames, headless, under the validation layer (with
+// samples and a camera change every K frames (made while a denoise is in flight, when one is
+// within 32 frames, so stale results get discarded), headless, under the validation layer (with
 // synchronization validation). Reports host RSS and GPU memory (VMA heap budgets) after a
 // warm-up and at the end, the denoise cycles (triggered, shown, discarded as stale) and the
 // validation messages; fails (exit 1) on any validation message, denoise error, a camera view
@@ -120,8 +121,13 @@ int main(int argc, char** argv) {
     uint32_t last_generation = UINT32_MAX, last_trigger = 0;
     uint64_t shown_at_view_start = 0;
     const auto t0 = std::chrono::steady_clock::now();
+    uint64_t next_change = o.camera_every;
     for (uint64_t frame = 0; frame < o.frames; ++frame) {
-        if (frame > 0 && frame % o.camera_every == 0) {
+        // A change is due every camera_every frames; it waits (up to 32 frames) for a denoise in
+        // flight, so that changes land mid-denoise and the stale-result path is exercised.
+        const bool in_flight = (*renderer)->stats().denoise_state != denoise::DenoiseState::kIdle;
+        if (frame >= next_change && (in_flight || frame >= next_change + 32)) {
+            next_change += o.camera_every;
             if ((*renderer)->stats().uploads_shown > shown_at_view_start) ++views_shown;
             shown_at_view_start = (*renderer)->stats().uploads_shown;
             scene::Camera camera = home;  // orbit a little: a new accumulation generation
