@@ -36,8 +36,10 @@ std::string unknown_subcommand(const CLI::App& app, int argc, char** argv) {
             for (const CLI::App* candidate : current->get_subcommands([](const CLI::App*) { return true; })) {
                 names += (names.empty() ? "" : ", ") + candidate->get_name();
             }
-            return "unknown subcommand '" + himalaya::base::printable(word) + "'" +
-                   (path.empty() ? std::string() : " of '" + path + "'") + " (expected " + names + ")";
+            std::string message = "unknown subcommand '" + himalaya::base::printable(word) + "'";
+            if (!path.empty()) message += " of '" + path + "'";
+            message += " (expected " + names + ")";
+            return message;
         }
         path += (path.empty() ? "" : " ") + sub->get_name();
         current = sub;

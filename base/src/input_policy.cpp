@@ -138,17 +138,14 @@ std::string printable(std::string_view text) {
     out.reserve(text.size());
     for (size_t i = 0; i < text.size(); ++i) {
         const auto c = static_cast<unsigned char>(text[i]);
-        if (c < 0x20 || c == 0x7f) {
-            out += '?';
-        } else if (c == 0xc2 && i + 1 < text.size() && static_cast<unsigned char>(text[i + 1]) >= 0x80 &&
-                   static_cast<unsigned char>(text[i + 1]) <= 0x9f) {
-            out += '?';  // U+0080..U+009F: C1 controls (U+009B is CSI)
-            ++i;
-        } else if (c >= 0x80 && c <= 0x9f && (i == 0 || static_cast<unsigned char>(text[i - 1]) < 0x80)) {
-            out += '?';  // a raw C1 byte outside any UTF-8 sequence
-        } else {
-            out += char(c);
-        }
+        const bool c0 = c < 0x20 || c == 0x7f;
+        // U+0080..U+009F encoded (C2 80..C2 9F): C1 controls, U+009B is CSI.
+        const bool c1_utf8 = c == 0xc2 && i + 1 < text.size() && static_cast<unsigned char>(text[i + 1]) >= 0x80 &&
+                             static_cast<unsigned char>(text[i + 1]) <= 0x9f;
+        // A raw C1 byte outside any UTF-8 sequence.
+        const bool c1_raw = c >= 0x80 && c <= 0x9f && (i == 0 || static_cast<unsigned char>(text[i - 1]) < 0x80);
+        if (c1_utf8) ++i;
+        out += c0 || c1_utf8 || c1_raw ? '?' : char(c);
     }
     return out;
 }

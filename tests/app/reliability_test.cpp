@@ -380,12 +380,19 @@ TEST(Reliability, MessagesSayWhatIsWrong) {
     EXPECT_EQ(zero.output.find("(expected 0)"), std::string::npos) << zero.output;
     // A zero-padded PFM width is a width, not "too large".
     std::string pfm = "PF\n0008 0004\n-1.0\n";
-    const std::vector<float> pixels(8 * 4 * 3, 0.25f);
+    const std::vector<float> pixels(size_t(8) * 4 * 3, 0.25f);
     pfm.append(reinterpret_cast<const char*>(pixels.data()), pixels.size() * sizeof(float));
     put(dir / "padded.pfm", pfm);
     const CommandResult padded =
         run_himalaya("denoise --color " + (dir / "padded.pfm").string() + " -o " + (dir / "o.exr").string());
     EXPECT_EQ(padded.code, 0) << padded.output;
+    // A truncated PNG texture: stb_image fails with an empty reason, which used to give
+    // "cannot be decoded:  (used by ...".
+    const std::string truncated_png("\x89PNG\r\n\x1a\n\0\0\0\x0dIHDR\0\0\0\x02\0\0\0\x02\x08", 25);
+    put(dir / "texture.gltf", triangle_gltf(data_uri(), "", "data:image/png;base64," + base64(truncated_png)));
+    const CommandResult texture = run_himalaya(render_scene(dir / "texture.gltf", dir / "o.png"));
+    expect_refused(texture, "cannot be decoded: not a PNG or JPEG image stb_image can read", dir / "o.png");
+    EXPECT_EQ(texture.output.find("decoded:  "), std::string::npos) << texture.output;
     // README: 3 for "no usable device", wherever --device stands.
     for (const std::string& args :
          {std::string("--device 99 devices"), std::string("devices --device 99"),

@@ -45,12 +45,12 @@ TEST(InputPolicy, ImageSizeAgainstSidePixelsAndFileSize) {
     EXPECT_FALSE(himalaya::base::check_image_size(65537, 1, 1u << 30, p));
     EXPECT_FALSE(himalaya::base::check_image_size(65536, 65536, uint64_t(1) << 40, p));  // 2^32 pixels
     // 16384 x 16384 = 2^28 pixels: fine from a 256 KiB file (1024 pixels per byte), not from 8 KiB.
-    EXPECT_TRUE(himalaya::base::check_image_size(16384, 16384, 300 * 1024, p));
-    const himalaya::Status tiny = himalaya::base::check_image_size(16384, 16384, 8 * 1024, p);
+    EXPECT_TRUE(himalaya::base::check_image_size(16384, 16384, uint64_t(300) * 1024, p));
+    const himalaya::Status tiny = himalaya::base::check_image_size(16384, 16384, uint64_t(8) * 1024, p);
     ASSERT_FALSE(tiny);
     EXPECT_NE(tiny.error().message.find("HIMALAYA_MAX_PIXELS_PER_BYTE"), std::string::npos);
     p.max_pixels_per_byte = 1u << 20;  // raised: allowed
-    EXPECT_TRUE(himalaya::base::check_image_size(16384, 16384, 8 * 1024, p));
+    EXPECT_TRUE(himalaya::base::check_image_size(16384, 16384, uint64_t(8) * 1024, p));
 }
 
 TEST(InputPolicy, PathsStayInsideTheFolderUnlessAllowed) {
