@@ -749,3 +749,21 @@ TEST(ImageIo, ReadsRadianceHdrFlatAndRunLengthEncoded) {
     EXPECT_NE(bad.error().message.find("not a Radiance HDR file"), std::string::npos) << bad.error().message;
     EXPECT_FALSE(himalaya::io::write_image(dir / "out.hdr", himalaya::base::HostImage(2, 2, 3)));
 }
+
+// Inputs the EXR fuzzer found (tests/fuzz/corpus/exr/regression-*): OpenEXR's C++ reader accepted
+// their headers and allocated 1.7-1.9 GB for an attribute or a pixel block the 329- and 490-byte
+// files claim (13 s each under ASan). OpenEXRCore's stricter parse refuses them first.
+TEST(ImageIo, ExrFuzzFindingsAreRefusedBeforeAllocating) {
+    const fs::path corpus = fs::path(HIMALAYA_SOURCE_DIR) / "tests" / "fuzz" / "corpus" / "exr";
+    for (const char* name : {"regression-huge-chunk.exr", "regression-huge-attribute.exr"}) {
+        SCOPED_TRACE(name);
+        const fs::path path = corpus / name;
+        ASSERT_TRUE(fs::exists(path));
+        auto read = read_image(path);
+        ASSERT_FALSE(read);
+        expect_error(read.error(), ErrorCode::kFormatError, path);
+        EXPECT_NE(read.error().message.find("bad OpenEXR header"), std::string::npos) << read.error().message;
+        EXPECT_FALSE(himalaya::io::read_exr_info(path));
+        EXPECT_FALSE(himalaya::io::read_denoise_inputs(path));
+    }
+}
