@@ -849,7 +849,14 @@ TEST_F(DenoiserTest, DenoiserDeviceLostIsACleanErrorWithoutAHang) {
     denoise::DenoiserOptions options = probe_options();
     options.faults.readback_wait_result = VK_ERROR_DEVICE_LOST;
     denoise::Denoiser& d = make(options);
-    start_cycle(d, 1);
+    // As start_cycle, without expecting kProcessing after the launch: the worker may fail first.
+    ASSERT_TRUE(*d.request_denoise(1, 4, kW, kH));
+    frame([&](graph::RenderGraph& graph, const FrameIds& ids, std::vector<VkSemaphoreSubmitInfo>& signals) {
+        EXPECT_TRUE(d.record_readback(graph, ids.beauty, ids.albedo, ids.normal));
+        auto launched = d.launch_processing();
+        ASSERT_TRUE(launched) << launched.error().message;
+        signals.push_back(launched->submit_info());
+    });
     ASSERT_TRUE(wait_until([&] { return !d.worker_running(); }, 5.0));
     EXPECT_EQ(d.state(), DenoiseState::kIdle);
     EXPECT_FALSE(d.poll_upload_ready(1));
