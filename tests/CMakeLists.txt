@@ -57,8 +57,8 @@ if(TARGET himalaya::ocio)
 endif()
 himalaya_test_suite(renderer himalaya::renderer himalaya::io)
 if(TARGET himalaya)
-  himalaya_test_suite(app himalaya::renderer himalaya::io OpenEXR::OpenEXR nlohmann_json::nlohmann_json
-                     $<TARGET_NAME_IF_EXISTS:himalaya::ocio>)
+  himalaya_test_suite(app himalaya::renderer himalaya::io himalaya::denoise_unet OpenEXR::OpenEXR
+                      nlohmann_json::nlohmann_json $<TARGET_NAME_IF_EXISTS:himalaya::ocio>)
   if(TARGET himalaya::ocio)
     target_compile_definitions(himalaya_app_tests PRIVATE HIMALAYA_HAS_OCIO=1)
   endif()
@@ -84,3 +84,10 @@ if(EXISTS "${HIMALAYA_TRAINING_PYTHON}" AND EXISTS "${PROJECT_SOURCE_DIR}/traini
                          ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;OMP_NUM_THREADS=2")
   endforeach()
 endif()
+
+# Soak (issue 14): frames with auto-denoise and camera changes, memory and validation checked. The
+# short run is part of the suite; docs/reliability.md gives the long command (>= 20,000 frames).
+add_executable(himalaya_soak soak/soak.cpp)
+target_link_libraries(himalaya_soak PRIVATE himalaya_test_support himalaya::renderer himalaya::warnings)
+add_test(NAME soak.Short COMMAND himalaya_soak --frames 1200 --width 32 --height 32 --camera-every 500)
+set_tests_properties(soak.Short PROPERTIES LABELS soak TIMEOUT 600)
