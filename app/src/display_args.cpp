@@ -16,6 +16,8 @@ void add_display_options(CLI::App* cmd, DisplayArgs& args) {
     cmd->add_option("--reinhard-white", args.reinhard_white, "Reinhard: exposed value that maps to white")
         ->capture_default_str();
     cmd->add_flag("--no-dither", args.no_dither, "no dithering of 8-bit output");
+    cmd->add_flag("--static-dither", args.static_dither,
+                  "the same dither noise every frame (view; by default it moves each frame)");
     cmd->add_option("--exposure", args.exposure, "manual (2^--ev) or auto (GPU histogram; --ev compensates)")
         ->capture_default_str();
     cmd->add_option("--exposure-key", args.exposure_key, "auto exposure key: average (log-average) or percentile")
@@ -97,6 +99,7 @@ Result<passes::TonemapSettings> make_tonemap_settings(const DisplayArgs& args, f
                           "--reinhard-white must be a finite value > 0, not " + std::to_string(args.reinhard_white));
     }
     s.dither = !args.no_dither;
+    s.temporal_dither = !args.static_dither;
     if (args.exposure != "manual" && args.exposure != "auto") {
         return make_error(ErrorCode::kInvalidArgument,
                           "--exposure must be 'manual' or 'auto', not '" + args.exposure + "'");

@@ -17,6 +17,7 @@ struct DisplayArgs {
     std::string agx_look = "none";
     float reinhard_white = 4.0f;
     bool no_dither = false;
+    bool static_dither = false;
     std::string exposure = "manual";       // manual (2^--ev) or auto
     std::string exposure_key = "average";  // auto: average (log-average) or percentile
     float exposure_percentile = 0.5f;

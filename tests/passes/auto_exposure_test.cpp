@@ -210,3 +210,51 @@ TEST_F(AutoExposureTest, AdaptsOverFramesInFlightWithoutRebuilding) {
     // The host path refuses automatic exposure (it needs the graph).
     EXPECT_FALSE((*pass)->record(VK_NULL_HANDLE, gd->view(), target->view(), {32, 32}, {1.0f, 0, 0}));
 }
+
+TEST_F(AutoExposureTest, DirectRecordForHostGraphsRunsTheHistogramToo) {
+    // record(cmd, ...) with automatic exposure: two frames into a host's command buffers, the key
+    // against the reference and the pixels driven by it, validation clean.
+    const HostImage src = lognormal_image(40, 24, -1.0f, 5);
+    const std::vector<float> lum = luminances(src);
+    auto resources = graph::FrameResources::create(ctx());
+    ASSERT_TRUE(resources);
+    TonemapSettings s = auto_settings();
+    auto pass =
+        passes::TonemappingPass::create(ctx(), **resources, VK_FORMAT_R8G8B8A8_SRGB, passes::TonemapPath::kGraphics, s);
+    ASSERT_TRUE(pass) << pass.error().message;
+    graph::ResourceState sa, st;
+    auto ga = graph::upload_image(ctx(), src, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, sa, "a");
+    auto target =
+        rhi::Image::create(ctx(), {src.width, src.height, VK_FORMAT_R8G8B8A8_SRGB,
+                                   VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, "t"});
+    ASSERT_TRUE(ga && target);
+    for (uint32_t frame = 0; frame < 2; ++frame) {
+        // The host's own barriers (here from a graph pass of its own): source readable by all shaders.
+        graph::RenderGraph graph(&ctx());
+        const graph::ImageId a = graph.import_image("src", {ga->handle(), ga->view(), ga->format(), ga->extent()}, sa);
+        const graph::ImageId t = graph.import_image(
+            "t", {target->handle(), target->view(), target->format(), target->extent()}, st, {false, std::nullopt});
+        Status recorded;
+        graph.add_pass("host tonemap")
+            .use(a, graph::Use::kSampledAllShaders)
+            .use(t, graph::Use::kColorAttachmentWrite)
+            .execute([&](VkCommandBuffer cmd) {
+                recorded = (*pass)->record(cmd, ga->view(), target->view(), {src.width, src.height}, {1.0f, 0, frame});
+            });
+        ASSERT_TRUE(graph.compile());
+        ASSERT_TRUE(rhi::one_time_submit(ctx(), [&](VkCommandBuffer cmd) { graph.execute(cmd); }));
+        ASSERT_TRUE(recorded) << recorded.error().message;
+    }
+    auto reading = (*pass)->read_auto_exposure();
+    ASSERT_TRUE(reading);
+    ASSERT_TRUE(reading->valid);
+    EXPECT_NEAR(std::log2(reading->exposure), std::log2(passes::auto_exposure_reference(lum, s.auto_exposure)), 1e-3);
+    auto bytes =
+        graph::download_texels(ctx(), {target->handle(), target->view(), target->format(), target->extent()}, st);
+    ASSERT_TRUE(bytes);
+    for (size_t i = 0; i < src.pixel_count(); ++i) {
+        const passes::Rgb y = passes::tonemap_reference(
+            {src.pixels[i * 4], src.pixels[i * 4 + 1], src.pixels[i * 4 + 2]}, reading->exposure, s);
+        ASSERT_LE(std::abs(int(uint8_t((*bytes)[i * 4])) - int(passes::srgb8_reference(y.r))), 1) << "pixel " << i;
+    }
+}

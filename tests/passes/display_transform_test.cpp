@@ -4,6 +4,7 @@
 // and dithering against banding.
 #include <himalaya/graph/frame_resources.h>
 #include <himalaya/graph/gpu_transfer.h>
+#include <himalaya/passes/dither_noise.h>
 #include <himalaya/passes/offscreen_tonemap.h>
 #include <himalaya/passes/tonemap_operators.h>
 #include <himalaya/passes/tonemapping_pass.h>
@@ -157,6 +158,50 @@ TEST(DisplayTransformReference, GreyRampsAreMonotonicPerChannel) {
             last = y;
         }
     }
+}
+
+TEST(DitherNoise, BlueNoiseRanksAreAPermutationWithLittleLowFrequencyEnergy) {
+    const uint32_t n = passes::kDitherNoiseSize, count = n * n;
+    const std::vector<uint32_t> rank = passes::void_and_cluster_ranks(n, 7);
+    ASSERT_EQ(rank.size(), count);
+    std::vector<uint32_t> sorted = rank;
+    std::sort(sorted.begin(), sorted.end());
+    for (uint32_t i = 0; i < count; ++i) ASSERT_EQ(sorted[i], i);
+    // Means of 8x8 blocks of the uniform values: white noise would give a variance of 1/12/64.
+    double sum = 0.0, sum2 = 0.0;
+    for (uint32_t by = 0; by < n; by += 8) {
+        for (uint32_t bx = 0; bx < n; bx += 8) {
+            double m = 0.0;
+            for (uint32_t y = by; y < by + 8; ++y) {
+                for (uint32_t x = bx; x < bx + 8; ++x) m += (rank[y * n + x] + 0.5) / count;
+            }
+            m /= 64.0;
+            sum += m;
+            sum2 += m * m;
+        }
+    }
+    const double blocks = double(count) / 64.0;
+    const double variance = sum2 / blocks - (sum / blocks) * (sum / blocks);
+    EXPECT_LT(variance, 0.1 * (1.0 / 12.0 / 64.0));
+    // The texture: a triangular PDF on (-1, 1) per channel, symmetric, mean 0, alpha 255.
+    const std::span<const uint8_t> texels = passes::dither_noise_rgba8();
+    ASSERT_EQ(texels.size(), size_t(count) * 4);
+    for (int c = 0; c < 3; ++c) {
+        double mean = 0.0, var = 0.0;
+        int inner = 0;
+        for (uint32_t i = 0; i < count; ++i) {
+            const double v = texels[i * 4 + c] * 2.0 / 255.0 - 1.0;
+            ASSERT_LT(std::abs(v), 1.0);
+            mean += v;
+            var += v * v;
+            inner += std::abs(v) < 0.5 ? 1 : 0;
+            ASSERT_EQ(texels[i * 4 + 3], 255);
+        }
+        EXPECT_NEAR(mean / count, 0.0, 1e-3);
+        EXPECT_NEAR(var / count, 1.0 / 6.0, 2e-3);       // variance of the triangular PDF
+        EXPECT_NEAR(double(inner) / count, 0.75, 2e-3);  // P(|n| < 1/2) = 3/4
+    }
+    EXPECT_NEAR(passes::triangular_from_rank(0, 2), -passes::triangular_from_rank(1, 2), 1e-15);
 }
 
 // --- GPU -----------------------------------------------------------------------------------------
@@ -366,8 +411,65 @@ TEST_F(DisplayTransformTest, DitheringRemovesBandsFromASmoothGradient) {
     }
 }
 
+TEST_F(DisplayTransformTest, TemporalDitherMovesTheNoiseEveryFrame) {
+    // A dark gradient on the compute path: with temporal dithering each recorded frame has other
+    // noise, every frame stays within one step of the undithered value, and the average of 16
+    // frames approaches the exact (unquantized) code value; without it every frame is the same.
+    HostImage grad(128, 32, 4, 1.0f);
+    for (uint32_t y = 0; y < grad.height; ++y) {
+        for (uint32_t x = 0; x < grad.width; ++x) {
+            for (uint32_t c = 0; c < 3; ++c) grad.at(x, y, c) = 0.02f + 0.01f * float(x) / float(grad.width - 1);
+        }
+    }
+    const passes::OffscreenTonemapTarget target = passes::preferred_offscreen_target(ctx());
+    TonemapSettings s = make(TonemapOperator::kNone);
+    const std::vector<uint8_t> plain = run(grad, VK_FORMAT_R32G32B32A32_SFLOAT, target.format, target.path, s, 1.0f);
+    ASSERT_EQ(plain.size(), grad.pixel_count() * 4);
+    auto resources = graph::FrameResources::create(ctx());
+    ASSERT_TRUE(resources);
+    graph::ResourceState state;
+    auto gpu =
+        graph::upload_image(ctx(), grad, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, state, "grad");
+    ASSERT_TRUE(gpu);
+    const graph::ImportedImage source{gpu->handle(), gpu->view(), gpu->format(), gpu->extent()};
+    for (const bool temporal : {false, true}) {
+        s.dither = true;
+        s.temporal_dither = temporal;
+        auto pass = passes::TonemappingPass::create(ctx(), **resources, target.format, target.path, s);
+        ASSERT_TRUE(pass);
+        constexpr int kFrames = 16;
+        std::vector<std::vector<uint8_t>> frames;
+        for (int f = 0; f < kFrames; ++f) {
+            auto out = passes::tonemap_offscreen(ctx(), **resources, **pass, source, state, {1.0f, 0});
+            ASSERT_TRUE(out) << out.error().message;
+            ASSERT_EQ(out->size(), plain.size());
+            for (size_t i = 0; i < plain.size(); ++i) ASSERT_LE(std::abs(int(plain[i]) - int((*out)[i])), 1) << i;
+            frames.push_back(std::move(*out));
+        }
+        if (!temporal) {
+            for (int f = 1; f < kFrames; ++f) EXPECT_EQ(frames[f], frames[0]) << "frame " << f;
+            continue;
+        }
+        for (int f = 1; f < kFrames; ++f) EXPECT_NE(frames[f], frames[f - 1]) << "frame " << f;
+        double error_average = 0.0, error_single = 0.0;
+        for (uint32_t x = 0; x < grad.width; ++x) {
+            const double exact = base::srgb_encode(grad.at(x, 0, 0)) * 255.0;
+            for (uint32_t y = 0; y < grad.height; ++y) {
+                const size_t i = (size_t(y) * grad.width + x) * 4;
+                double sum = 0.0;
+                for (const std::vector<uint8_t>& frame : frames) sum += frame[i];
+                error_average += std::abs(sum / kFrames - exact);
+                error_single += std::abs(frames[0][i] - exact);
+            }
+        }
+        error_average /= double(grad.pixel_count());
+        error_single /= double(grad.pixel_count());
+        EXPECT_LT(error_average, 0.5 * error_single) << "single frame " << error_single << " LSB";
+    }
+}
+
 TEST_F(DisplayTransformTest, HdrOutputsMatchTheirReferences) {
-    // PQ (HDR10) into R16G16B16A16_UNORM and scRGB into R16G16B16A16_SFLOAT, graphics path.
+    // PQ (HDR10) into R16G16B16A16_UNORM and scRGB into R16G16B16A16_SFLOAT, graphics and compute paths.
     const HostImage src = special_values_image();
     for (const passes::OutputTransform output : {passes::OutputTransform::kPq, passes::OutputTransform::kScRgb}) {
         for (const TonemapOperator op : {TonemapOperator::kNone, TonemapOperator::kAgx, TonemapOperator::kAces}) {
@@ -375,31 +477,35 @@ TEST_F(DisplayTransformTest, HdrOutputsMatchTheirReferences) {
             s.output = output;
             s.paper_white_nits = 250.0f;
             s.dither = true;  // never applied to HDR outputs
-            const passes::OffscreenTonemapTarget target = passes::preferred_offscreen_target(ctx(), output);
-            ASSERT_EQ(target.path, passes::TonemapPath::kGraphics);
-            const std::vector<uint8_t> out =
-                run(src, VK_FORMAT_R32G32B32A32_SFLOAT, target.format, target.path, s, 2.0f);
-            ASSERT_EQ(out.size(), src.pixel_count() * 8);
-            auto decoded = graph::unpack_texels(reinterpret_cast<const std::byte*>(out.data()), src.width, src.height,
-                                                target.format);
-            std::vector<double> got(src.pixel_count() * 4);
-            if (output == passes::OutputTransform::kPq) {
-                for (size_t i = 0; i < got.size(); ++i) {
-                    got[i] = double(reinterpret_cast<const uint16_t*>(out.data())[i]) / 65535.0;
+            const passes::OffscreenTonemapTarget preferred = passes::preferred_offscreen_target(ctx(), output);
+            ASSERT_EQ(preferred.path, passes::TonemapPath::kCompute);  // lavapipe stores to both formats
+            for (const passes::TonemapPath path : {passes::TonemapPath::kGraphics, passes::TonemapPath::kCompute}) {
+                const passes::OffscreenTonemapTarget target{path, preferred.format};
+                const std::vector<uint8_t> out =
+                    run(src, VK_FORMAT_R32G32B32A32_SFLOAT, target.format, target.path, s, 2.0f);
+                ASSERT_EQ(out.size(), src.pixel_count() * 8);
+                auto decoded = graph::unpack_texels(reinterpret_cast<const std::byte*>(out.data()), src.width,
+                                                    src.height, target.format);
+                std::vector<double> got(src.pixel_count() * 4);
+                if (output == passes::OutputTransform::kPq) {
+                    for (size_t i = 0; i < got.size(); ++i) {
+                        got[i] = double(reinterpret_cast<const uint16_t*>(out.data())[i]) / 65535.0;
+                    }
+                } else {
+                    ASSERT_TRUE(decoded) << decoded.error().message;
+                    for (size_t i = 0; i < got.size(); ++i) got[i] = decoded->pixels[i];
                 }
-            } else {
-                ASSERT_TRUE(decoded) << decoded.error().message;
-                for (size_t i = 0; i < got.size(); ++i) got[i] = decoded->pixels[i];
-            }
-            for (size_t i = 0; i < src.pixel_count(); ++i) {
-                const Rgb want = passes::tonemap_hdr_reference(
-                    {src.pixels[i * 4], src.pixels[i * 4 + 1], src.pixels[i * 4 + 2]}, 2.0, s);
-                const double w[3] = {want.r, want.g, want.b};
-                for (int c = 0; c < 3; ++c) {
-                    const double tol =
-                        output == passes::OutputTransform::kPq ? 4.0 / 65535.0 : 2e-3 * std::max(1.0, w[c]);
-                    ASSERT_NEAR(got[i * 4 + c], w[c], tol) << describe(s) << " output " << int(output) << " pixel " << i
-                                                           << " channel " << c << " input " << src.pixels[i * 4 + c];
+                for (size_t i = 0; i < src.pixel_count(); ++i) {
+                    const Rgb want = passes::tonemap_hdr_reference(
+                        {src.pixels[i * 4], src.pixels[i * 4 + 1], src.pixels[i * 4 + 2]}, 2.0, s);
+                    const double w[3] = {want.r, want.g, want.b};
+                    for (int c = 0; c < 3; ++c) {
+                        const double tol =
+                            output == passes::OutputTransform::kPq ? 4.0 / 65535.0 : 2e-3 * std::max(1.0, w[c]);
+                        ASSERT_NEAR(got[i * 4 + c], w[c], tol)
+                            << describe(s) << " output " << int(output) << " path " << int(path) << " pixel " << i
+                            << " channel " << c << " input " << src.pixels[i * 4 + c];
+                    }
                 }
             }
         }
@@ -408,12 +514,12 @@ TEST_F(DisplayTransformTest, HdrOutputsMatchTheirReferences) {
     EXPECT_NEAR(passes::pq_encode_reference(0.0), 7.3e-7, 1e-6);
     EXPECT_NEAR(passes::pq_encode_reference(100.0), 0.5081, 1e-3);
     EXPECT_NEAR(passes::pq_encode_reference(10000.0), 1.0, 1e-9);
-    // The compute path and LUT transforms refuse HDR outputs.
+    // LUT transforms refuse HDR outputs; the compute path refuses formats it has no shader for.
     auto resources = graph::FrameResources::create(ctx());
     ASSERT_TRUE(resources);
     TonemapSettings pq = make(TonemapOperator::kNone);
     pq.output = passes::OutputTransform::kPq;
-    EXPECT_FALSE(passes::TonemappingPass::create(ctx(), **resources, VK_FORMAT_R8G8B8A8_UNORM,
+    EXPECT_FALSE(passes::TonemappingPass::create(ctx(), **resources, VK_FORMAT_R8G8B8A8_SRGB,
                                                  passes::TonemapPath::kCompute, pq));
     pq.op = TonemapOperator::kLut;
     pq.lut = std::make_shared<const passes::DisplayLut>(passes::make_shaper_display_lut(4));

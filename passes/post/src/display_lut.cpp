@@ -28,26 +28,13 @@ void apply_display_lut_reference(const DisplayLut& lut, const double in[3], doub
         const size_t index = ((size_t(i0[2] + db) * n + size_t(i0[1] + dg)) * n + size_t(i0[0] + dr)) * 3 + c;
         return double(lut.rgb[index]);
     };
-    const double fr = f[0], fg = f[1], fb = f[2];
+    // Trilinear (the shader: two bilinear reads of neighbouring blue slices, mixed).
     for (int c = 0; c < 3; ++c) {
-        const double c000 = at(0, 0, 0, c), c111 = at(1, 1, 1, c);
-        double v;
-        if (fr > fg) {
-            if (fg > fb) {
-                v = (1 - fr) * c000 + (fr - fg) * at(1, 0, 0, c) + (fg - fb) * at(1, 1, 0, c) + fb * c111;
-            } else if (fr > fb) {
-                v = (1 - fr) * c000 + (fr - fb) * at(1, 0, 0, c) + (fb - fg) * at(1, 0, 1, c) + fg * c111;
-            } else {
-                v = (1 - fb) * c000 + (fb - fr) * at(0, 0, 1, c) + (fr - fg) * at(1, 0, 1, c) + fg * c111;
-            }
-        } else {
-            if (fb > fg) {
-                v = (1 - fb) * c000 + (fb - fg) * at(0, 0, 1, c) + (fg - fr) * at(0, 1, 1, c) + fr * c111;
-            } else if (fb > fr) {
-                v = (1 - fg) * c000 + (fg - fb) * at(0, 1, 0, c) + (fb - fr) * at(0, 1, 1, c) + fr * c111;
-            } else {
-                v = (1 - fg) * c000 + (fg - fr) * at(0, 1, 0, c) + (fr - fb) * at(1, 1, 0, c) + fb * c111;
-            }
+        double v = 0.0;
+        for (int corner = 0; corner < 8; ++corner) {
+            const int dr = corner & 1, dg = (corner >> 1) & 1, db = corner >> 2;
+            const double w = (dr ? f[0] : 1.0 - f[0]) * (dg ? f[1] : 1.0 - f[1]) * (db ? f[2] : 1.0 - f[2]);
+            v += w * at(dr, dg, db, c);
         }
         out[c] = v;
     }

@@ -1,5 +1,7 @@
 #include <himalaya/passes/tonemapping_pass.h>
 
+#include <himalaya/passes/dither_noise.h>
+
 #include <himalaya/graph/gpu_transfer.h>
 #include <himalaya/rhi/commands.h>
 #include <himalaya/rhi/image.h>
@@ -51,19 +53,40 @@ bool tonemapping_target_is_8bit(VkFormat target_format) {
     }
 }
 
-OffscreenTonemapTarget preferred_offscreen_target(const rhi::Context& ctx) {
+namespace {
+
+bool storage_capable(const rhi::Context& ctx, VkFormat format) {
     VkFormatProperties props;
-    vkGetPhysicalDeviceFormatProperties(ctx.physical_device(), VK_FORMAT_R8G8B8A8_UNORM, &props);
-    if (props.optimalTilingFeatures & VK_FORMAT_FEATURE_STORAGE_IMAGE_BIT) {
-        return {TonemapPath::kCompute, VK_FORMAT_R8G8B8A8_UNORM};
+    vkGetPhysicalDeviceFormatProperties(ctx.physical_device(), format, &props);
+    return (props.optimalTilingFeatures & VK_FORMAT_FEATURE_STORAGE_IMAGE_BIT) != 0;
+}
+
+// The compute shader writing `format`, or null for formats the compute path does not write.
+const char* compute_shader_for(VkFormat format) {
+    switch (format) {
+        case VK_FORMAT_R8G8B8A8_UNORM:
+            return "tonemapping.comp";
+        case VK_FORMAT_R16G16B16A16_UNORM:
+            return "tonemapping_rgba16.comp";
+        case VK_FORMAT_R16G16B16A16_SFLOAT:
+            return "tonemapping_rgba16f.comp";
+        default:
+            return nullptr;
     }
-    return {TonemapPath::kGraphics, VK_FORMAT_R8G8B8A8_SRGB};
+}
+
+}  // namespace
+
+OffscreenTonemapTarget preferred_offscreen_target(const rhi::Context& ctx) {
+    return preferred_offscreen_target(ctx, OutputTransform::kSrgb);
 }
 
 OffscreenTonemapTarget preferred_offscreen_target(const rhi::Context& ctx, OutputTransform output) {
-    if (output == OutputTransform::kPq) return {TonemapPath::kGraphics, VK_FORMAT_R16G16B16A16_UNORM};
-    if (output == OutputTransform::kScRgb) return {TonemapPath::kGraphics, VK_FORMAT_R16G16B16A16_SFLOAT};
-    return preferred_offscreen_target(ctx);
+    const VkFormat compute = output == OutputTransform::kPq      ? VK_FORMAT_R16G16B16A16_UNORM
+                             : output == OutputTransform::kScRgb ? VK_FORMAT_R16G16B16A16_SFLOAT
+                                                                 : VK_FORMAT_R8G8B8A8_UNORM;
+    if (storage_capable(ctx, compute)) return {TonemapPath::kCompute, compute};
+    return {TonemapPath::kGraphics, output == OutputTransform::kSrgb ? VK_FORMAT_R8G8B8A8_SRGB : compute};
 }
 
 Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& ctx, graph::FrameResources& resources,
@@ -76,12 +99,10 @@ Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& c
     pass->resources_ = &resources;
     pass->path_ = path;
     if (path == TonemapPath::kCompute) {
-        VkFormatProperties props;
-        vkGetPhysicalDeviceFormatProperties(ctx.physical_device(), VK_FORMAT_R8G8B8A8_UNORM, &props);
-        if (target_format != VK_FORMAT_R8G8B8A8_UNORM ||
-            !(props.optimalTilingFeatures & VK_FORMAT_FEATURE_STORAGE_IMAGE_BIT)) {
+        if (!compute_shader_for(target_format) || !storage_capable(ctx, target_format)) {
             return make_error(ErrorCode::kUnsupported,
-                              "the compute tonemapping path needs an R8G8B8A8_UNORM storage target");
+                              "the compute tonemapping path needs an R8G8B8A8_UNORM, R16G16B16A16_UNORM or "
+                              "R16G16B16A16_SFLOAT storage target");
         }
     } else {
         // Own sets for the plain path (record(cmd, ...)), made here so that record() never submits.
@@ -97,6 +118,7 @@ Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& c
     if (path == TonemapPath::kCompute) bindings.push_back({0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, stage, nullptr});
     bindings.push_back({1, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, stage, nullptr});
     bindings.push_back({2, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, stage, nullptr});
+    bindings.push_back({3, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, stage, nullptr});
     auto layout = rhi::DescriptorSetLayout::create(ctx, bindings, "Tonemapping Set 3");
     if (!layout) return layout.error();
     pass->target_layout_ = std::move(*layout);
@@ -104,11 +126,23 @@ Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& c
     auto pool = rhi::DescriptorPool::create(ctx, layouts, ctx.frames_in_flight());
     if (!pool) return pool.error();
     pass->target_pool_ = std::move(*pool);
+    auto sampler = rhi::Sampler::create(ctx, VK_FILTER_LINEAR, VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE);
+    if (!sampler) return sampler.error();
+    pass->lut_sampler_ = std::move(*sampler);
+    base::HostImage noise(kDitherNoiseSize, kDitherNoiseSize, 4);
+    const std::span<const uint8_t> noise_bytes = dither_noise_rgba8();
+    for (size_t i = 0; i < noise_bytes.size(); ++i) noise.pixels[i] = float(noise_bytes[i]) / 255.0f;
+    auto noise_image = graph::upload_image(ctx, noise, VK_FORMAT_R8G8B8A8_UNORM, VK_IMAGE_USAGE_SAMPLED_BIT,
+                                           pass->noise_state_, "dither noise", graph::Use::kSampledAllShaders);
+    if (!noise_image) return noise_image.error();
+    pass->noise_image_ = std::move(*noise_image);
     for (uint32_t slot = 0; slot < ctx.frames_in_flight(); ++slot) {
         auto set = pass->target_pool_.allocate(pass->target_layout_);
         if (!set) return set.error();
         pass->target_sets_[slot] = *set;
         rhi::write_uniform_buffer(ctx, *set, 1, pass->exposure_.handle(), 0, kExposureStateBytes);
+        rhi::write_combined_image(ctx, *set, 3, pass->noise_image_.view(), resources.nearest_sampler(),
+                                  VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
     }
     HIMALAYA_TRY(pass->upload_lut(settings.lut));
     auto pipeline = pass->build(target_format, settings);
@@ -127,7 +161,7 @@ Status TonemappingPass::upload_lut(std::shared_ptr<const DisplayLut> lut) {
         for (int c = 0; c < 3; ++c) atlas.pixels[i * 4 + c] = source.rgb[i * 3 + c];
     }
     graph::ResourceState state;
-    auto image = graph::upload_image(*ctx_, atlas, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, state,
+    auto image = graph::upload_image(*ctx_, atlas, VK_FORMAT_R16G16B16A16_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, state,
                                      "display LUT", graph::Use::kSampledAllShaders);
     if (!image) return image.error();
     lut_image_ = std::move(*image);  // the old one is destroyed once the GPU is done with it
@@ -138,7 +172,7 @@ Status TonemappingPass::upload_lut(std::shared_ptr<const DisplayLut> lut) {
 
 void TonemappingPass::bind_lut(uint32_t slot) const {
     if (lut_views_[slot] == lut_image_.view()) return;
-    rhi::write_combined_image(*ctx_, target_sets_[slot], 2, lut_image_.view(), resources_->nearest_sampler(),
+    rhi::write_combined_image(*ctx_, target_sets_[slot], 2, lut_image_.view(), lut_sampler_.handle(),
                               VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
     lut_views_[slot] = lut_image_.view();
 }
@@ -197,17 +231,18 @@ VkImageUsageFlags TonemappingPass::target_usage() const {
 }
 
 Result<rhi::Pipeline> TonemappingPass::build(VkFormat format, const TonemapSettings& settings) {
-    if (path_ == TonemapPath::kCompute && settings.output != OutputTransform::kSrgb) {
-        return make_error(ErrorCode::kUnsupported, "HDR output transforms need the graphics tonemapping path");
-    }
     ++pipeline_builds_;
     const uint32_t op_value = uint32_t(settings.op);
     const uint32_t ae_value = settings.auto_exposure.enabled ? 1u : 0u;
     const uint32_t output_value = uint32_t(settings.output);
+    const uint32_t dither_value = dithers(settings, format) ? 1u : 0u;
+    const TonemapExperiment& x = g_tonemap_experiment;
     if (path_ == TonemapPath::kCompute) {
         rhi::ComputePipelineDesc desc;
-        desc.shader.spirv = shaders_post::find("tonemapping.comp");
-        desc.shader.constants = {{1, op_value}, {2, ae_value}, {100, resources_->layouts().texture_array_size}};
+        desc.shader.spirv = shaders_post::find(compute_shader_for(format));
+        desc.shader.constants = {{1, op_value},       {2, ae_value}, {3, output_value},
+                                 {4, dither_value},   {20, x.noise}, {21, x.rows},
+                                 {22, x.fast_encode}, {23, x.lut},   {100, resources_->layouts().texture_array_size}};
         const auto layouts = resources_->layouts().handles();
         desc.set_layouts = {layouts[0], layouts[1], layouts[2], target_layout_.handle()};
         desc.push_constants = {{VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushConstants)}};
@@ -221,6 +256,10 @@ Result<rhi::Pipeline> TonemappingPass::build(VkFormat format, const TonemapSetti
                                {1, op_value},
                                {2, ae_value},
                                {3, output_value},
+                               {4, dither_value},
+                               {20, x.noise},
+                               {22, x.fast_encode},
+                               {23, x.lut},
                                {100, resources_->layouts().texture_array_size}};
     const auto layouts = resources_->layouts().handles();
     desc.set_layouts = {layouts[0], layouts[1], layouts[2], target_layout_.handle()};
@@ -244,14 +283,23 @@ Status TonemappingPass::set_settings(const TonemapSettings& settings) {
     return {};
 }
 
+bool TonemappingPass::dithers(const TonemapSettings& settings, VkFormat format) const {
+    return settings.dither && tonemapping_target_is_8bit(format) && settings.output == OutputTransform::kSrgb;
+}
+
 TonemappingPass::PushConstants TonemappingPass::push_constants() const {
     PushConstants push;
     push.reinhard_white = settings_.reinhard_white;
     push.agx_look = uint32_t(settings_.agx_look);
-    push.dither_amplitude = settings_.dither && tonemapping_target_is_8bit(format_) ? 1.0f / 255.0f : 0.0f;
-    push.dither_seed = settings_.dither_seed;
+    push.dither_amplitude = 1.0f / 255.0f;
+    // The noise tile's offset: none for seed 0, else a hash of the seed (x | y << 8, 0..63 each).
+    const uint32_t seed = settings_.dither_seed + (settings_.temporal_dither ? dither_frame_++ : 0u);
+    uint32_t h = seed * 0x9e3779b9u;
+    h ^= h >> 15;
+    h *= 0x846ca68bu;
+    h ^= h >> 16;
+    push.dither_seed = seed == 0 ? 0u : (h & 63u) | (((h >> 8) & 63u) << 8);
     push.paper_white_nits = settings_.paper_white_nits;
-    if (settings_.output != OutputTransform::kSrgb) push.dither_amplitude = 0.0f;
     if (lut_) {
         push.lut_min_ev = lut_->shaper_min_ev;
         push.lut_range_ev = lut_->shaper_max_ev - lut_->shaper_min_ev;
@@ -262,7 +310,7 @@ TonemappingPass::PushConstants TonemappingPass::push_constants() const {
 Status TonemappingPass::set_target_format(VkFormat format) {
     if (format == format_) return {};
     if (path_ == TonemapPath::kCompute) {
-        return make_error(ErrorCode::kUnsupported, "the compute tonemapping path writes R8G8B8A8_UNORM only");
+        return make_error(ErrorCode::kUnsupported, "the compute tonemapping path keeps the format it was created with");
     }
     auto pipeline = build(format, settings_);
     if (!pipeline) return pipeline.error();
@@ -367,6 +415,12 @@ void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContex
                                  {lut_image_.handle(), lut_image_.view(), lut_image_.format(), lut_image_.extent()},
                                  lut_state_);
     }
+    std::optional<graph::ImageId> noise;
+    if (dithers(settings_, format_)) {
+        noise = graph.import_image(
+            "dither noise", {noise_image_.handle(), noise_image_.view(), noise_image_.format(), noise_image_.extent()},
+            noise_state_);
+    }
     const std::array<VkDescriptorSet, 4> sets = {frame.global_set, frame.texture_set, frame.render_target_set, set3};
     const VkPipeline pipeline = current().handle();
     const VkPipelineLayout layout = current().layout();
@@ -377,15 +431,17 @@ void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContex
             target_views_[frame.frame_index] = target.view;
         }
         const VkExtent2D extent = target.extent;
+        const uint32_t rows = 8 * g_tonemap_experiment.rows;  // pixel rows per workgroup (tonemapping.comp)
         graph::PassBuilder pass = graph.add_pass("Tonemapping");
         pass.use(frame.hdr_color, graph::Use::kSampledCompute).use(frame.target, graph::Use::kStorageWriteCompute);
         if (exposure) pass.use(*exposure, graph::Use::kUniformRead);
         if (lut) pass.use(*lut, graph::Use::kSampledCompute);
+        if (noise) pass.use(*noise, graph::Use::kSampledCompute);
         pass.execute([=](VkCommandBuffer cmd) {
             vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline);
             vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout, 0, 4, sets.data(), 0, nullptr);
             vkCmdPushConstants(cmd, layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushConstants), &push);
-            vkCmdDispatch(cmd, (extent.width + 15) / 16, (extent.height + 7) / 8, 1);
+            vkCmdDispatch(cmd, (extent.width + 15) / 16, (extent.height + rows - 1) / rows, 1);
         });
         return;
     }
@@ -393,6 +449,7 @@ void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContex
     pass.use(frame.hdr_color, graph::Use::kSampledFragment).use(frame.target, graph::Use::kColorAttachmentWrite);
     if (exposure) pass.use(*exposure, graph::Use::kUniformRead);
     if (lut) pass.use(*lut, graph::Use::kSampledFragment);
+    if (noise) pass.use(*noise, graph::Use::kSampledFragment);
     pass.execute([=](VkCommandBuffer cmd) { draw(cmd, pipeline, layout, push, target.view, target.extent, sets); });
 }
 
@@ -453,13 +510,33 @@ Status TonemappingPass::record(VkCommandBuffer cmd, VkImageView source, VkImageV
                            1.0f / float(extent.height)};
     direct_->update_globals(params.frame_index, globals);
     direct_->set_render_target(params.frame_index, graph::kRtHdrColor, source);
-    if (settings_.auto_exposure.enabled) {
-        return make_error(ErrorCode::kUnsupported, "automatic exposure needs record(graph, frame)");
-    }
     bind_lut(params.frame_index);  // uploaded in SHADER_READ_ONLY_OPTIMAL; the host adds no barrier for it
     const auto frame_sets = direct_->sets(params.frame_index);
-    draw(cmd, current().handle(), current().layout(), push_constants(), target, extent,
-         {frame_sets[0], frame_sets[1], frame_sets[2], target_sets_[params.frame_index]});
+    const std::array<VkDescriptorSet, 4> sets = {frame_sets[0], frame_sets[1], frame_sets[2],
+                                                 target_sets_[params.frame_index]};
+    const VkPipeline pipeline = current().handle();
+    const VkPipelineLayout layout = current().layout();
+    const PushConstants push = push_constants();
+    if (!settings_.auto_exposure.enabled) {
+        draw(cmd, pipeline, layout, push, target, extent, sets);
+        return {};
+    }
+    // Automatic exposure: the histogram and adaptation passes and the draw through a graph of the
+    // pass's own buffers (their barriers come from it); the host's images need none (the source is
+    // ready for fragment and compute reads, the target for the draw).
+    graph::RenderGraph graph(ctx_);
+    graph::ResourceState source_state = graph::ready_for(graph::Use::kSampledAllShaders);
+    graph::FrameContext frame;
+    direct_->fill(frame, params.frame_index);
+    frame.hdr_color =
+        graph.import_image("host source", {VK_NULL_HANDLE, source, VK_FORMAT_UNDEFINED, extent}, source_state);
+    const graph::BufferId exposure = record_auto_exposure(graph, frame);
+    graph.add_pass("Tonemapping")
+        .use(frame.hdr_color, graph::Use::kSampledFragment)
+        .use(exposure, graph::Use::kUniformRead)
+        .execute([=](VkCommandBuffer c) { draw(c, pipeline, layout, push, target, extent, sets); });
+    HIMALAYA_TRY(graph.compile());
+    graph.execute(cmd);
     return {};
 }
 

@@ -77,7 +77,10 @@ struct TonemapSettings {
     // Triangular-PDF noise of one 8-bit step (two uniform +-1/2 LSB values) added before
     // quantization; applied only to 8-bit UNORM/sRGB targets, never to exact black or white.
     bool dither = false;
-    uint32_t dither_seed = 0;  // noise pattern (a host may vary it per frame for temporal dithering)
+    uint32_t dither_seed = 0;  // noise pattern: the blue-noise tile's offset (0: none)
+    // Temporal dithering: the pass adds the number of frames it has recorded to dither_seed, so the
+    // noise moves every frame (the eye averages it; stills are unaffected: their one frame is 0).
+    bool temporal_dither = false;
     AutoExposureSettings auto_exposure;
     OutputTransform output = OutputTransform::kSrgb;
     float paper_white_nits = 203.0f;  // HDR outputs: nits of display value 1.0 (ITU-R BT.2408: 203)

@@ -28,33 +28,43 @@
 
 namespace himalaya::passes {
 
+// EXPERIMENT (bench only, not to ship): shader variants selected by specialization constants.
+struct TonemapExperiment {
+    uint32_t noise = 2;  // 0 hash9, 1 hash2, 2 blue-noise texture
+    uint32_t rows = 2;   // compute: pixels per invocation
+    uint32_t fast_encode = 0;
+    uint32_t lut = 1;  // 0 tetrahedral texelFetch, 1 two bilinear reads
+};
+inline TonemapExperiment g_tonemap_experiment;
+
 // True when the shader must encode sRGB itself (the target format does not).
 [[nodiscard]] bool tonemapping_needs_shader_srgb(VkFormat target_format);
 // True for the 8-bit UNORM/sRGB colour formats, the ones TonemapSettings::dither applies to.
 [[nodiscard]] bool tonemapping_target_is_8bit(VkFormat target_format);
 
 // Graphics: a fullscreen triangle into a color attachment (swapchains, any format).
-// Compute: a compute dispatch into an R8G8B8A8_UNORM storage image, sRGB-encoded in the shader (SDR
-// output only; HDR outputs use the graphics path into a UNORM16/10-bit or float target);
-// for headless targets on GPUs whose fragment path is narrow (bench tonemap compares both).
+// Compute: a compute dispatch into a storage image: R8G8B8A8_UNORM (sRGB-encoded in the shader),
+// R16G16B16A16_UNORM (PQ stills) or R16G16B16A16_SFLOAT (scRGB); any output transform into any of
+// them. For headless targets on GPUs whose fragment path is narrow (bench tonemap compares both).
 enum class TonemapPath { kGraphics, kCompute };
 
-// Headless output: the compute path into R8G8B8A8_UNORM where the device can store to it, else
+// Headless SDR output: the compute path into R8G8B8A8_UNORM where the device can store to it, else
 // the graphics path into R8G8B8A8_SRGB. Either way the bytes are sRGB-encoded.
 struct OffscreenTonemapTarget {
     TonemapPath path = TonemapPath::kGraphics;
     VkFormat format = VK_FORMAT_R8G8B8A8_SRGB;
 };
 [[nodiscard]] OffscreenTonemapTarget preferred_offscreen_target(const rhi::Context& ctx);
-// For an output transform: the above for kSrgb; the graphics path into R16G16B16A16_UNORM (PQ code
-// values, PNG16 stills) for kPq and into R16G16B16A16_SFLOAT for kScRgb.
+// For an output transform: the above for kSrgb; R16G16B16A16_UNORM (PQ code values, PNG16 stills)
+// for kPq and R16G16B16A16_SFLOAT for kScRgb, through the compute path where the device can store
+// to that format, else the graphics path.
 [[nodiscard]] OffscreenTonemapTarget preferred_offscreen_target(const rhi::Context& ctx, OutputTransform output);
 
 class TonemappingPass {
 public:
     // `resources` provides the set layouts (and, for record(graph), the per-frame sets); it must
     // outlive the pass.
-    // kCompute requires target_format R8G8B8A8_UNORM with storage support on the device.
+    // kCompute requires a target_format of the compute path (above) with storage support on the device.
     [[nodiscard]] static Result<std::unique_ptr<TonemappingPass>> create(rhi::Context& ctx,
                                                                          graph::FrameResources& resources,
                                                                          VkFormat target_format,
@@ -102,9 +112,13 @@ public:
         uint32_t debug_render_mode = 0;
         uint32_t frame_index = 0;  // host's frame-in-flight slot (< Context::frames_in_flight())
     };
-    // For hosts with their own graph (graphics path only, no automatic exposure): source must be in
-    // SHADER_READ_ONLY_OPTIMAL and target in COLOR_ATTACHMENT_OPTIMAL; the host records the barriers. Uses the pass's
-    // own UBO and sets of `params.frame_index`, which must not be in use by a pending command buffer.
+    // For hosts with their own graph (graphics path only): source must be in SHADER_READ_ONLY_OPTIMAL
+    // and target in COLOR_ATTACHMENT_OPTIMAL; the host records the barriers for both (with automatic
+    // exposure the source is also read by compute shaders: the host's barrier must cover them).
+    // Uses the pass's own UBO and sets of `params.frame_index`, which must not be in use by a
+    // pending command buffer. With automatic exposure the histogram and adaptation dispatches (and
+    // the barriers of the pass's own buffers) are recorded into `cmd` before the draw, outside any
+    // render pass instance; the exposure carries over between calls as in record(graph, frame).
     [[nodiscard]] Status record(VkCommandBuffer cmd, VkImageView source, VkImageView target, VkExtent2D extent,
                                 const DirectParams& params);
 
@@ -127,10 +141,13 @@ private:
     // Points this slot's Set 3 binding 2 at lut_image_ if it changed.
     void bind_lut(uint32_t slot) const;
     [[nodiscard]] Result<rhi::Pipeline> build(VkFormat format, const TonemapSettings& settings);
+    // The push constants of the next recorded frame (advances the temporal-dither frame count).
     [[nodiscard]] PushConstants push_constants() const;
     [[nodiscard]] static size_t pipeline_index(const TonemapSettings& s) {
-        return (size_t(s.op) * 2 + (s.auto_exposure.enabled ? 1 : 0)) * 3 + size_t(s.output);
+        return ((size_t(s.op) * 2 + (s.auto_exposure.enabled ? 1 : 0)) * 3 + size_t(s.output)) * 2 + (s.dither ? 1 : 0);
     }
+    // Whether `settings` dithers into this pass's target (8-bit SDR targets only).
+    [[nodiscard]] bool dithers(const TonemapSettings& settings, VkFormat format) const;
     [[nodiscard]] const rhi::Pipeline& current() const { return pipelines_[pipeline_index(settings_)]; }
     // Adds the histogram and adaptation passes; returns the exposure buffer for the tonemapping pass.
     [[nodiscard]] graph::BufferId record_auto_exposure(graph::RenderGraph& graph,
@@ -144,8 +161,9 @@ private:
     VkFormat format_ = VK_FORMAT_UNDEFINED;
     TonemapPath path_ = TonemapPath::kGraphics;
     TonemapSettings settings_;
-    std::array<rhi::Pipeline, (kTonemapOperators.size() + 1) * 2 * 3> pipelines_;  // by pipeline_index, for format_
+    std::array<rhi::Pipeline, (kTonemapOperators.size() + 1) * 2 * 3 * 2> pipelines_;  // by pipeline_index, for format_
     uint64_t pipeline_builds_ = 0;
+    mutable uint32_t dither_frame_ = 0;  // frames recorded with temporal dithering
     // Set 3, one per frame in flight: binding 0 the compute path's storage target (rewritten on
     // change), binding 1 the exposure state.
     rhi::DescriptorSetLayout target_layout_;
@@ -164,9 +182,14 @@ private:
     VkDescriptorSet exposure_set_ = VK_NULL_HANDLE;
     rhi::Pipeline histogram_pipeline_;
     rhi::Pipeline adapt_pipeline_;
-    // kLut: the LUT atlas (N x N*N, RGBA32F) of lut_ (a placeholder until one is set).
+    // kLut: the LUT atlas (N x N*N, RGBA16F, sampled with lut_sampler_) of lut_ (a placeholder
+    // until one is set).
     std::shared_ptr<const DisplayLut> lut_;
     rhi::Image lut_image_;
+    rhi::Sampler lut_sampler_;
+    // Dithering: the blue-noise tile (dither_noise.h), Set 3 binding 3.
+    rhi::Image noise_image_;
+    mutable graph::ResourceState noise_state_;
     mutable graph::ResourceState lut_state_;
     mutable std::array<VkImageView, rhi::kMaxFramesInFlight> lut_views_{};
 };
