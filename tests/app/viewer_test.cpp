@@ -68,10 +68,11 @@ std::string binary() {
     return "'" + himalaya_binary().string() + "'";
 }
 
-// Runs the viewer on the test's X server.
+// Runs the viewer on the test's X server. --static-dither: the viewer's dither noise moves every
+// frame by default; static, it is the noise of `render` (frame 0), so screenshots compare with it.
 int run_view(const std::string& args, std::string* output) {
     return run_command("env -u WAYLAND_DISPLAY DISPLAY=" + XvfbServer::instance().display() + " " + binary() +
-                           " --validation view " + args,
+                           " --validation view --static-dither " + args,
                        output);
 }
 

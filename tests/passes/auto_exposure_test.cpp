@@ -207,8 +207,7 @@ TEST_F(AutoExposureTest, AdaptsOverFramesInFlightWithoutRebuilding) {
         ASSERT_TRUE((*pass)->set_settings(s));
     }
     EXPECT_EQ((*pass)->pipeline_builds(), builds + 1);
-    // The host path refuses automatic exposure (it needs the graph).
-    EXPECT_FALSE((*pass)->record(VK_NULL_HANDLE, gd->view(), target->view(), {32, 32}, {1.0f, 0, 0}));
+    // (The host path, record(cmd, ...), runs automatic exposure too: DirectRecordForHostGraphsRunsTheHistogramToo.)
 }
 
 TEST_F(AutoExposureTest, DirectRecordForHostGraphsRunsTheHistogramToo) {
