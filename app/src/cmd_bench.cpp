@@ -22,7 +22,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <system_error>
@@ -181,98 +180,77 @@ Status bench_tonemap(rhi::Context& ctx, const BenchArgs& args) {
     std::vector<passes::OffscreenTonemapTarget> variants;
     if (args.path != "compute") variants.push_back({passes::TonemapPath::kGraphics, VK_FORMAT_R8G8B8A8_SRGB});
     if (args.path != "graphics" && compute.path == passes::TonemapPath::kCompute) variants.push_back(compute);
-    // EXPERIMENT: HIMALAYA_TM_VARIANTS="noise,rows,fast,lut;..." repeats everything per variant.
-    std::vector<passes::TonemapExperiment> experiments;
-    if (const char* env = std::getenv("HIMALAYA_TM_VARIANTS")) {
-        std::string list = env;
-        size_t at = 0;
-        while (at < list.size()) {
-            const size_t end = std::min(list.find(';', at), list.size());
-            passes::TonemapExperiment x;
-            if (std::sscanf(list.substr(at, end - at).c_str(), "%u,%u,%u,%u", &x.noise, &x.rows, &x.fast_encode,
-                            &x.lut) == 4) {
-                experiments.push_back(x);
+    for (const VkExtent2D size : sizes_of(args, {{1920, 1080}, {3840, 2160}})) {
+        for (const VkFormat format : {VK_FORMAT_R16G16B16A16_SFLOAT, VK_FORMAT_R32G32B32A32_SFLOAT}) {
+            std::vector<Config> configs;
+            for (const passes::OffscreenTonemapTarget& variant : variants) {
+                for (const passes::TonemapOperator op : operators) {
+                    for (const bool dither : dithers) {
+                        passes::TonemapSettings settings;
+                        settings.op = op;
+                        settings.dither = dither;
+                        settings.auto_exposure.enabled = args.auto_exposure;
+                        if (op == passes::TonemapOperator::kLut) settings.lut = lut;
+                        configs.push_back({variant, settings});
+                    }
+                }
             }
-            at = end + 1;
-        }
-    }
-    if (experiments.empty()) experiments.push_back(passes::g_tonemap_experiment);
-    for (const passes::TonemapExperiment& x : experiments) {
-        passes::g_tonemap_experiment = x;
-        std::printf("variant noise=%u rows=%u fast_encode=%u lut=%u\n", x.noise, x.rows, x.fast_encode, x.lut);
-        for (const VkExtent2D size : sizes_of(args, {{1920, 1080}, {3840, 2160}})) {
-            for (const VkFormat format : {VK_FORMAT_R16G16B16A16_SFLOAT, VK_FORMAT_R32G32B32A32_SFLOAT}) {
-                std::vector<Config> configs;
-                for (const passes::OffscreenTonemapTarget& variant : variants) {
-                    for (const passes::TonemapOperator op : operators) {
-                        for (const bool dither : dithers) {
-                            passes::TonemapSettings settings;
-                            settings.op = op;
-                            settings.dither = dither;
-                            settings.auto_exposure.enabled = args.auto_exposure;
-                            if (op == passes::TonemapOperator::kLut) settings.lut = lut;
-                            configs.push_back({variant, settings});
-                        }
-                    }
+            for (const Config& config : configs) {
+                const passes::OffscreenTonemapTarget& variant = config.variant;
+                auto pass =
+                    passes::TonemappingPass::create(ctx, **resources, variant.format, variant.path, config.settings);
+                if (!pass) return pass.error();
+                auto src = rhi::Image::create(
+                    ctx, {size.width, size.height, format, VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT,
+                          "bench source"});
+                auto dst = rhi::Image::create(
+                    ctx, {size.width, size.height, variant.format, (*pass)->target_usage(), "bench target"});
+                if (!src) return src.error();
+                if (!dst) return dst.error();
+                auto timer = rhi::GpuTimer::create(ctx, 2 * args.iterations);
+                if (!timer) return timer.error();
+                graph::ResourceState ss, ds;
+                graph::RenderGraph graph(&ctx);
+                graph::FrameContext frame;
+                (*resources)->fill(frame, 0);
+                frame.hdr_color = graph.import_image("src", {src->handle(), src->view(), format, size}, ss);
+                frame.target = graph.import_image("dst", {dst->handle(), dst->view(), dst->format(), size}, ds,
+                                                  {false, std::nullopt});
+                graph.add_pass("clear")
+                    .use(frame.hdr_color, graph::Use::kTransferDst)
+                    .execute([&](VkCommandBuffer cmd) {
+                        const VkClearColorValue value{{0.5f, 1.0f, 2.0f, 1.0f}};
+                        const VkImageSubresourceRange range{VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+                        vkCmdClearColorImage(cmd, src->handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &value, 1,
+                                             &range);
+                    });
+                for (uint32_t i = 0; i < args.iterations; ++i) {
+                    graph.add_pass("t0").execute(
+                        [&, i](VkCommandBuffer cmd) { timer->write(cmd, 2 * i, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT); });
+                    (*pass)->record(graph, frame);
+                    graph.add_pass("t1").execute([&, i](VkCommandBuffer cmd) {
+                        timer->write(cmd, 2 * i + 1, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
+                    });
                 }
-                for (const Config& config : configs) {
-                    const passes::OffscreenTonemapTarget& variant = config.variant;
-                    auto pass = passes::TonemappingPass::create(ctx, **resources, variant.format, variant.path,
-                                                                config.settings);
-                    if (!pass) return pass.error();
-                    auto src = rhi::Image::create(
-                        ctx, {size.width, size.height, format,
-                              VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT, "bench source"});
-                    auto dst = rhi::Image::create(
-                        ctx, {size.width, size.height, variant.format, (*pass)->target_usage(), "bench target"});
-                    if (!src) return src.error();
-                    if (!dst) return dst.error();
-                    auto timer = rhi::GpuTimer::create(ctx, 2 * args.iterations);
-                    if (!timer) return timer.error();
-                    graph::ResourceState ss, ds;
-                    graph::RenderGraph graph(&ctx);
-                    graph::FrameContext frame;
-                    (*resources)->fill(frame, 0);
-                    frame.hdr_color = graph.import_image("src", {src->handle(), src->view(), format, size}, ss);
-                    frame.target = graph.import_image("dst", {dst->handle(), dst->view(), dst->format(), size}, ds,
-                                                      {false, std::nullopt});
-                    graph.add_pass("clear")
-                        .use(frame.hdr_color, graph::Use::kTransferDst)
-                        .execute([&](VkCommandBuffer cmd) {
-                            const VkClearColorValue value{{0.5f, 1.0f, 2.0f, 1.0f}};
-                            const VkImageSubresourceRange range{VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
-                            vkCmdClearColorImage(cmd, src->handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &value, 1,
-                                                 &range);
-                        });
-                    for (uint32_t i = 0; i < args.iterations; ++i) {
-                        graph.add_pass("t0").execute([&, i](VkCommandBuffer cmd) {
-                            timer->write(cmd, 2 * i, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
-                        });
-                        (*pass)->record(graph, frame);
-                        graph.add_pass("t1").execute([&, i](VkCommandBuffer cmd) {
-                            timer->write(cmd, 2 * i + 1, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
-                        });
-                    }
-                    HIMALAYA_TRY(graph.compile());
-                    HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) {
-                        timer->begin(cmd);
-                        graph.execute(cmd);
-                    }));
-                    auto ticks = timer->read(2 * args.iterations);
-                    if (!ticks) return ticks.error();
-                    std::vector<double> ms;
-                    for (size_t i = 1; i < args.iterations; ++i) {
-                        ms.push_back(timer->ticks_to_ms((*ticks)[2 * i + 1] - (*ticks)[2 * i]));
-                    }
-                    const double gpu = median(ms);
-                    const double bytes = double(size.width) * size.height * (rhi::format_texel_size(format) + 4.0);
-                    const double floor_ms = bytes / *bandwidth * 1e3;
-                    std::printf("%4ux%-5u %-20s %-9s %-12s %-6s %10.4f %10.4f %7.2fx\n", size.width, size.height,
-                                format == VK_FORMAT_R16G16B16A16_SFLOAT ? "R16G16B16A16_SFLOAT" : "R32G32B32A32_SFLOAT",
-                                variant.path == passes::TonemapPath::kCompute ? "compute" : "graphics",
-                                passes::tonemap_operator_name(config.settings.op),
-                                config.settings.dither ? "on" : "off", gpu, floor_ms, gpu / floor_ms);
+                HIMALAYA_TRY(graph.compile());
+                HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) {
+                    timer->begin(cmd);
+                    graph.execute(cmd);
+                }));
+                auto ticks = timer->read(2 * args.iterations);
+                if (!ticks) return ticks.error();
+                std::vector<double> ms;
+                for (size_t i = 1; i < args.iterations; ++i) {
+                    ms.push_back(timer->ticks_to_ms((*ticks)[2 * i + 1] - (*ticks)[2 * i]));
                 }
+                const double gpu = median(ms);
+                const double bytes = double(size.width) * size.height * (rhi::format_texel_size(format) + 4.0);
+                const double floor_ms = bytes / *bandwidth * 1e3;
+                std::printf("%4ux%-5u %-20s %-9s %-12s %-6s %10.4f %10.4f %7.2fx\n", size.width, size.height,
+                            format == VK_FORMAT_R16G16B16A16_SFLOAT ? "R16G16B16A16_SFLOAT" : "R32G32B32A32_SFLOAT",
+                            variant.path == passes::TonemapPath::kCompute ? "compute" : "graphics",
+                            passes::tonemap_operator_name(config.settings.op), config.settings.dither ? "on" : "off",
+                            gpu, floor_ms, gpu / floor_ms);
             }
         }
     }

@@ -9,7 +9,7 @@
 #include "bindings.glsl"
 #include "tonemap_pass.glsl"
 
-layout(constant_id = 21) const int kRows = 2;
+const int kRows = 2;
 
 layout(local_size_x = 16, local_size_y = 8) in;
 layout(set = 3, binding = 0, TONEMAP_TARGET_FORMAT) uniform writeonly image2D target;

@@ -1,45 +1,10 @@
 // A display transform baked into a 3D LUT (passes/display_lut.h; e.g. an OpenColorIO display/view):
-// log2 shaper around 0.18, tetrahedral interpolation of an N x N*N atlas (texel (r, g + N b)),
+// log2 shaper around 0.18, trilinear interpolation of an N x N*N RGBA16F atlas (texel (r, g + N b)),
 // display-encoded code values out. CPU reference: apply_display_lut_reference (display_lut.cpp).
 #ifndef HIMALAYA_TONEMAP_LUT_GLSL
 #define HIMALAYA_TONEMAP_LUT_GLSL
 
-vec3 lut_texel(sampler2D lut, int n, ivec3 i) { return texelFetch(lut, ivec2(i.r, i.g + n * i.b), 0).rgb; }
-
 // `x` exposed linear (sanitized, >= 0); shaper range [min_ev, min_ev + range_ev] around 0.18.
-vec3 apply_display_lut_tetra(sampler2D lut, vec3 x, float min_ev, float range_ev) {
-    int n = textureSize(lut, 0).x;
-    vec3 t = clamp((log2(max(x, vec3(1e-30)) / 0.18) - min_ev) / range_ev, 0.0, 1.0);
-    t = mix(t, vec3(0.0), lessThanEqual(x, vec3(0.0)));
-    vec3 c = t * float(n - 1);
-    ivec3 i = min(ivec3(floor(c)), ivec3(n - 2));
-    vec3 f = c - vec3(i);
-    vec3 c000 = lut_texel(lut, n, i);
-    vec3 c111 = lut_texel(lut, n, i + ivec3(1, 1, 1));
-    if (f.r > f.g) {
-        if (f.g > f.b) {
-            return (1.0 - f.r) * c000 + (f.r - f.g) * lut_texel(lut, n, i + ivec3(1, 0, 0)) +
-                   (f.g - f.b) * lut_texel(lut, n, i + ivec3(1, 1, 0)) + f.b * c111;
-        }
-        if (f.r > f.b) {
-            return (1.0 - f.r) * c000 + (f.r - f.b) * lut_texel(lut, n, i + ivec3(1, 0, 0)) +
-                   (f.b - f.g) * lut_texel(lut, n, i + ivec3(1, 0, 1)) + f.g * c111;
-        }
-        return (1.0 - f.b) * c000 + (f.b - f.r) * lut_texel(lut, n, i + ivec3(0, 0, 1)) +
-               (f.r - f.g) * lut_texel(lut, n, i + ivec3(1, 0, 1)) + f.g * c111;
-    }
-    if (f.b > f.g) {
-        return (1.0 - f.b) * c000 + (f.b - f.g) * lut_texel(lut, n, i + ivec3(0, 0, 1)) +
-               (f.g - f.r) * lut_texel(lut, n, i + ivec3(0, 1, 1)) + f.r * c111;
-    }
-    if (f.b > f.r) {
-        return (1.0 - f.g) * c000 + (f.g - f.b) * lut_texel(lut, n, i + ivec3(0, 1, 0)) +
-               (f.b - f.r) * lut_texel(lut, n, i + ivec3(0, 1, 1)) + f.r * c111;
-    }
-    return (1.0 - f.g) * c000 + (f.g - f.r) * lut_texel(lut, n, i + ivec3(0, 1, 0)) +
-           (f.r - f.b) * lut_texel(lut, n, i + ivec3(1, 1, 0)) + f.b * c111;
-}
-
 // Trilinear: two bilinear (hardware-filtered) reads of the slices b and b + 1, mixed. The green
 // coordinate stays 1/256 texel inside a slice's first and last rows so that the filter footprint
 // never reaches the neighbouring slices (filter weights have 8 fractional bits on common hardware).

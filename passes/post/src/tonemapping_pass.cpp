@@ -236,13 +236,14 @@ Result<rhi::Pipeline> TonemappingPass::build(VkFormat format, const TonemapSetti
     const uint32_t ae_value = settings.auto_exposure.enabled ? 1u : 0u;
     const uint32_t output_value = uint32_t(settings.output);
     const uint32_t dither_value = dithers(settings, format) ? 1u : 0u;
-    const TonemapExperiment& x = g_tonemap_experiment;
     if (path_ == TonemapPath::kCompute) {
         rhi::ComputePipelineDesc desc;
         desc.shader.spirv = shaders_post::find(compute_shader_for(format));
-        desc.shader.constants = {{1, op_value},       {2, ae_value}, {3, output_value},
-                                 {4, dither_value},   {20, x.noise}, {21, x.rows},
-                                 {22, x.fast_encode}, {23, x.lut},   {100, resources_->layouts().texture_array_size}};
+        desc.shader.constants = {{1, op_value},
+                                 {2, ae_value},
+                                 {3, output_value},
+                                 {4, dither_value},
+                                 {100, resources_->layouts().texture_array_size}};
         const auto layouts = resources_->layouts().handles();
         desc.set_layouts = {layouts[0], layouts[1], layouts[2], target_layout_.handle()};
         desc.push_constants = {{VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushConstants)}};
@@ -257,9 +258,6 @@ Result<rhi::Pipeline> TonemappingPass::build(VkFormat format, const TonemapSetti
                                {2, ae_value},
                                {3, output_value},
                                {4, dither_value},
-                               {20, x.noise},
-                               {22, x.fast_encode},
-                               {23, x.lut},
                                {100, resources_->layouts().texture_array_size}};
     const auto layouts = resources_->layouts().handles();
     desc.set_layouts = {layouts[0], layouts[1], layouts[2], target_layout_.handle()};
@@ -431,7 +429,7 @@ void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContex
             target_views_[frame.frame_index] = target.view;
         }
         const VkExtent2D extent = target.extent;
-        const uint32_t rows = 8 * g_tonemap_experiment.rows;  // pixel rows per workgroup (tonemapping.comp)
+        constexpr uint32_t rows = 16;  // pixel rows per workgroup (kRows = 2 per invocation, tonemap_compute.glsl)
         graph::PassBuilder pass = graph.add_pass("Tonemapping");
         pass.use(frame.hdr_color, graph::Use::kSampledCompute).use(frame.target, graph::Use::kStorageWriteCompute);
         if (exposure) pass.use(*exposure, graph::Use::kUniformRead);

@@ -28,15 +28,6 @@
 
 namespace himalaya::passes {
 
-// EXPERIMENT (bench only, not to ship): shader variants selected by specialization constants.
-struct TonemapExperiment {
-    uint32_t noise = 2;  // 0 hash9, 1 hash2, 2 blue-noise texture
-    uint32_t rows = 2;   // compute: pixels per invocation
-    uint32_t fast_encode = 0;
-    uint32_t lut = 1;  // 0 tetrahedral texelFetch, 1 two bilinear reads
-};
-inline TonemapExperiment g_tonemap_experiment;
-
 // True when the shader must encode sRGB itself (the target format does not).
 [[nodiscard]] bool tonemapping_needs_shader_srgb(VkFormat target_format);
 // True for the 8-bit UNORM/sRGB colour formats, the ones TonemapSettings::dither applies to.
