@@ -6,16 +6,18 @@
 // modes >= 4 pass the HDR value through. NaN and negatives give black, +Inf white.
 //
 // Pipeline: color format = target format, no depth, 1 sample, no vertex input, cull none, depth
-// test off, Sets 0/1/2, 16 bytes of push constants (operator parameters, dithering). The operator
-// is a specialization constant: one pipeline per operator, built the first time it is selected and
-// kept; switching operators or their parameters afterwards builds nothing. Changing the source
-// never rebuilds the pipeline; a new target format does (set_target_format). Set 3 (the pass's own)
-// holds the compute path's storage target (binding 0), the automatic-exposure state (binding 1, a
-// uniform buffer) and the kLut atlas (binding 2).
+// test off, Sets 0/1/2/3, 32 bytes of push constants (operator parameters, dithering). The operator,
+// automatic exposure, the output transform and dithering are specialization constants: one
+// pipeline per combination, built the first time it is selected and kept; switching operators or
+// their parameters afterwards builds nothing. Changing the source never rebuilds the pipeline; a
+// new target format does (set_target_format). Set 3 (the pass's own) holds the compute path's
+// storage target (binding 0), the automatic-exposure state (binding 1, a uniform buffer), the kLut
+// atlas (binding 2, RGBA16F, linear filter) and the blue-noise dither tile (binding 3).
 //
 // Automatic exposure (TonemapSettings::auto_exposure): record(graph) adds "Exposure histogram" and
-// "Exposure adaptation" compute passes before "Tonemapping"; the exposure stays on the GPU and
-// carries over from frame to frame (temporal adaptation) in the pass's own buffers.
+// "Exposure adaptation" compute passes before "Tonemapping" (record(cmd, ...) records the same
+// dispatches into the host's command buffer); the exposure stays on the GPU and carries over from
+// frame to frame (temporal adaptation) in the pass's own buffers.
 //
 // Threading: render thread only.
 #include <himalaya/graph/frame_resources.h>
