@@ -48,6 +48,7 @@ struct BenchArgs {
     std::string dither = "both";    // tonemap bench: off, on or both
     uint32_t lut_size = 65;         // tonemap bench: samples per axis of the LUT path's LUT
     bool auto_exposure = false;     // tonemap bench: include the histogram and adaptation passes
+    std::string path = "both";      // tonemap bench: compute, graphics or both
 };
 
 double median(std::vector<double> v) {
@@ -172,8 +173,13 @@ Status bench_tonemap(rhi::Context& ctx, const BenchArgs& args) {
         passes::TonemapSettings settings;
     };
     const passes::OffscreenTonemapTarget compute = passes::preferred_offscreen_target(ctx);
-    std::vector<passes::OffscreenTonemapTarget> variants = {{passes::TonemapPath::kGraphics, VK_FORMAT_R8G8B8A8_SRGB}};
-    if (compute.path == passes::TonemapPath::kCompute) variants.push_back(compute);
+    if (args.path != "compute" && args.path != "graphics" && args.path != "both") {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "--path must be compute, graphics or both, not '" + args.path + "'");
+    }
+    std::vector<passes::OffscreenTonemapTarget> variants;
+    if (args.path != "compute") variants.push_back({passes::TonemapPath::kGraphics, VK_FORMAT_R8G8B8A8_SRGB});
+    if (args.path != "graphics" && compute.path == passes::TonemapPath::kCompute) variants.push_back(compute);
     for (const VkExtent2D size : sizes_of(args, {{1920, 1080}, {3840, 2160}})) {
         for (const VkFormat format : {VK_FORMAT_R16G16B16A16_SFLOAT, VK_FORMAT_R32G32B32A32_SFLOAT}) {
             std::vector<Config> configs;
@@ -471,6 +477,8 @@ void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code) {
         ->capture_default_str();
     tonemap->add_option("--dither", args->dither, "time with dithering off, on or both")->capture_default_str();
     tonemap->add_option("--lut-size", args->lut_size, "LUT path (lut, the OpenColorIO path): samples per axis")
+        ->capture_default_str();
+    tonemap->add_option("--path", args->path, "time the compute path, the graphics path or both")
         ->capture_default_str();
     tonemap->add_flag("--auto-exposure", args->auto_exposure,
                       "include the automatic-exposure histogram and adaptation passes in the time");

@@ -30,9 +30,13 @@ layout(constant_id = 2) const bool kAutoExposure = false;
 #define OUTPUT_PQ 1u
 #define OUTPUT_SCRGB 2u
 layout(constant_id = 3) const uint kOutput = OUTPUT_SRGB;
+// Dithering (8-bit SDR targets): without it the noise code is not compiled in at all.
+layout(constant_id = 4) const bool kDither = false;
 layout(set = 3, binding = 1, std140) uniform AutoExposure { ExposureState state; } auto_exposure;
-// TONEMAP_LUT: the baked display transform (display_lut.h), an N x N*N atlas read with texelFetch.
+// TONEMAP_LUT: the baked display transform (display_lut.h), an N x N*N RGBA16F atlas, linear filter.
 layout(set = 3, binding = 2) uniform sampler2D display_lut;
+// Dithering: 64 x 64 tiled blue noise, triangular PDF per channel (dither_noise.h), UNORM (n + 1) / 2.
+layout(set = 3, binding = 3) uniform sampler2D dither_noise;
 
 // The exposure of this frame: the GlobalUBO's 2^EV, or the adapted one.
 float tonemap_exposure() {
@@ -42,8 +46,8 @@ float tonemap_exposure() {
 layout(push_constant) uniform TonemapParams {
     float reinhard_white;    // 0: white point of the extended Reinhard curve (exposed units)
     uint agx_look;           // 4: 0 none, 1 punchy
-    float dither_amplitude;  // 8: 0 = off, else 1/255 (one 8-bit step) for 8-bit targets
-    uint dither_seed;        // 12: varies the noise between frames
+    float dither_amplitude;  // 8: one 8-bit step (1/255); used only with kDither
+    uint dither_seed;        // 12: tile offset of the noise, x | y << 8 (varies between frames)
     float lut_min_ev;        // 16: TONEMAP_LUT shaper range, EV around 0.18
     float lut_range_ev;      // 20
     float paper_white_nits;  // 24: HDR outputs
@@ -67,9 +71,9 @@ vec3 tonemap_display(vec3 hdr, float exposure, uint debug_mode) {
     if (kOperator == TONEMAP_AGX) return agx(x, params.agx_look);
     if (kOperator == TONEMAP_PBR_NEUTRAL) return pbr_neutral(x);
     if (kOperator == TONEMAP_REINHARD) return reinhard_extended(x, params.reinhard_white);
-    // The LUT holds display code values: decoded here so that the output encoding restores them.
+    // The LUT holds display code values, which tonemap_output() writes as they are.
     if (kOperator == TONEMAP_LUT) {
-        return srgb_decode(clamp(apply_display_lut(display_lut, x, params.lut_min_ev, params.lut_range_ev), 0.0, 1.0));
+        return clamp(apply_display_lut(display_lut, x, params.lut_min_ev, params.lut_range_ev), 0.0, 1.0);
     }
     // TONEMAP_NONE: clipped for SDR, kept up to 10000 nits for HDR outputs.
     return kOutput == OUTPUT_SRGB ? clamp(x, 0.0, 1.0) : min(x, vec3(10000.0 / params.paper_white_nits));
@@ -92,34 +96,25 @@ vec3 tonemap_hdr_output(vec3 display) {
     return pq_encode(max(to2020 * display, vec3(0.0)) * params.paper_white_nits);
 }
 
-// Wellons' lowbias32 integer hash.
-uint tonemap_hash(uint x) {
-    x ^= x >> 16;
-    x *= 0x7feb352du;
-    x ^= x >> 15;
-    x *= 0x846ca68bu;
-    x ^= x >> 16;
-    return x;
+// Triangular-PDF noise in (-1, 1) at pixel p: one texel of the tiled blue-noise table, shifted by
+// the tile offset in `offset` (x | y << 8).
+vec3 tonemap_tpdf_noise(ivec2 p, uint offset) {
+    ivec2 q = (p + ivec2(offset & 63u, (offset >> 8) & 63u)) & 63;
+    return texelFetch(dither_noise, q, 0).rgb * 2.0 - 1.0;
 }
 
-// Triangular-PDF noise in (-1, 1): the sum of two independent uniform values in [-1/2, 1/2).
-vec3 tonemap_tpdf_noise(ivec2 p, uint seed) {
-    vec3 n;
-    for (int c = 0; c < 3; ++c) {
-        uint h = tonemap_hash(uint(p.x) * 0x9e3779b9u ^ tonemap_hash(uint(p.y) ^ (seed * 3u + uint(c)) * 0x85ebca6bu));
-        uint h2 = tonemap_hash(h ^ 0x68e31da4u);
-        n[c] = float(h >> 8) * (1.0 / 16777216.0) + float(h2 >> 8) * (1.0 / 16777216.0) - 1.0;
+// What the pass writes for `display` (tonemap_display) at pixel p: sRGB-encoded when `encode`
+// (UNORM targets), else linear (sRGB targets encode in hardware). The LUT's display values are
+// already code values. With dithering the noise is added in the encoded domain (where the 8-bit
+// steps are), except to exact black and white.
+vec3 tonemap_output(vec3 display, ivec2 p, bool encode) {
+    const bool coded = kOperator == TONEMAP_LUT;
+    if (!kDither) {
+        if (coded) return encode ? display : srgb_decode(display);
+        return encode ? srgb_encode(display) : display;
     }
-    return n;
-}
-
-// What the pass writes for display value `linear` at pixel p: sRGB-encoded when `encode` (UNORM
-// targets), else linear (sRGB targets encode in hardware). With dithering the noise is added in
-// the encoded domain (where the 8-bit steps are), except to exact black and white.
-vec3 tonemap_output(vec3 linear, ivec2 p, bool encode) {
-    if (params.dither_amplitude <= 0.0) return encode ? srgb_encode(linear) : linear;
-    vec3 l = clamp(linear, 0.0, 1.0);
-    vec3 e = srgb_encode(l);
+    vec3 l = clamp(display, 0.0, 1.0);
+    vec3 e = coded ? l : srgb_encode(l);
     vec3 noise = tonemap_tpdf_noise(p, params.dither_seed) * params.dither_amplitude;
     bvec3 inside = bvec3(l.r > 0.0 && l.r < 1.0, l.g > 0.0 && l.g < 1.0, l.b > 0.0 && l.b < 1.0);
     e = mix(e, clamp(e + noise, 0.0, 1.0), inside);
