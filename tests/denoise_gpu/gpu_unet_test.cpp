@@ -423,9 +423,9 @@ TEST_F(GpuUnetTest, RecordTwiceWithResize) {
     const Status submitted = rhi::one_time_submit(ctx(), [&](VkCommandBuffer cmd) {
         for (int k = 0; k < 2; ++k) {
             GpuUnetRequest req;
-            const VkDeviceSize bytes = buffers[size_t(2 * k)].size();
-            req.color = {buffers[size_t(2 * k)].handle(), bytes, 0, 0, nullptr};
-            req.output = {buffers[size_t(2 * k + 1)].handle(), bytes, 0, 0, nullptr};
+            const VkDeviceSize bytes = buffers[2 * size_t(k)].size();
+            req.color = {buffers[2 * size_t(k)].handle(), bytes, 0, 0, nullptr};
+            req.output = {buffers[2 * size_t(k) + 1].handle(), bytes, 0, 0, nullptr};
             req.width = sizes[k].width;
             req.height = sizes[k].height;
             ASSERT_TRUE((*gpu)->record(cmd, req));
@@ -442,7 +442,7 @@ TEST_F(GpuUnetTest, RecordTwiceWithResize) {
     });
     ASSERT_TRUE(submitted) << submitted.error().message;
     for (int k = 0; k < 2; ++k) {
-        const rhi::Buffer& out = buffers[size_t(2 * k + 1)];
+        const rhi::Buffer& out = buffers[2 * size_t(k) + 1];
         ASSERT_TRUE(out.invalidate());
         std::vector<float> actual(expected[k].size());
         std::memcpy(actual.data(), out.mapped(), out.size());
@@ -483,7 +483,7 @@ TEST_F(GpuUnetTest, StridedImagesInOneBuffer) {
     for (int k = 0; k < 3; ++k) {
         for (uint32_t y = 0; y < c.height; ++y)
             std::memcpy(&packed[(first[k] + size_t(y) * row) * 4], &(*sources[k])[size_t(y) * c.width * 4],
-                        c.width * 4 * sizeof(float));
+                        size_t(c.width) * 4 * sizeof(float));
     }
     const VkDeviceSize bytes = packed.size() * sizeof(float);
     auto buffer =
@@ -515,7 +515,7 @@ TEST_F(GpuUnetTest, StridedImagesInOneBuffer) {
     std::vector<float> actual(expected.size());
     for (uint32_t y = 0; y < c.height; ++y)
         std::memcpy(&actual[size_t(y) * c.width * 4], result + (first[3] + size_t(y) * row) * 4,
-                    c.width * 4 * sizeof(float));
+                    size_t(c.width) * 4 * sizeof(float));
     const RefResult r = compare(expected, actual);
     EXPECT_EQ(r.outliers, 0u);
     EXPECT_EQ(r.nonfinite, 0u);
@@ -524,7 +524,7 @@ TEST_F(GpuUnetTest, StridedImagesInOneBuffer) {
     for (uint32_t y = 0; y < c.height; ++y) {
         for (uint32_t x = c.width; x < row; ++x) EXPECT_EQ(result[(first[3] + size_t(y) * row + x) * 4], -7.0f);
     }
-    EXPECT_EQ(0, std::memcmp(result, packed.data(), first[3] * 4 * sizeof(float)));
+    EXPECT_EQ(0, std::memcmp(result, packed.data(), size_t(first[3]) * 4 * sizeof(float)));
     std::printf("strided: mean relErr %.3g\n", r.mean_rel);
 }
 

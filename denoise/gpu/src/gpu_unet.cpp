@@ -93,7 +93,7 @@ size_t GpuUnet::dispatch_count(bool autoexposure) const {
     return layers_.size() + (autoexposure ? 3 : 2);
 }
 
-Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, std::shared_ptr<const UnetNetwork> network) {
+Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::shared_ptr<const UnetNetwork>& network) {
     if (!network) return make_error(ErrorCode::kInvalidArgument, "gpu unet: no network");
     std::unique_ptr<GpuUnet> unet(new GpuUnet());
     unet->ctx_ = &ctx;

@@ -66,10 +66,10 @@ std::vector<uint32_t> void_and_cluster_ranks(uint32_t size, uint32_t seed) {
         const size_t cluster = energy.extreme(initial, true);
         initial[cluster] = 0;
         energy.add(cluster, -1.0);
-        const size_t void_ = energy.extreme(initial, false);
-        initial[void_] = 1;
-        energy.add(void_, 1.0);
-        if (void_ == cluster) break;
+        const size_t hole = energy.extreme(initial, false);
+        initial[hole] = 1;
+        energy.add(hole, 1.0);
+        if (hole == cluster) break;
     }
     std::vector<uint32_t> rank(count, 0);
     // Phase 1: ranks below `ones`, removing the tightest cluster each time (on a copy).
@@ -89,10 +89,10 @@ std::vector<uint32_t> void_and_cluster_ranks(uint32_t size, uint32_t seed) {
     // Phase 2 and 3: the other ranks, filling the largest void each time.
     std::vector<uint8_t> set = initial;
     for (size_t r = ones; r < count; ++r) {
-        const size_t void_ = energy.extreme(set, false);
-        set[void_] = 1;
-        energy.add(void_, 1.0);
-        rank[void_] = uint32_t(r);
+        const size_t hole = energy.extreme(set, false);
+        set[hole] = 1;
+        energy.add(hole, 1.0);
+        rank[hole] = uint32_t(r);
     }
     return rank;
 }

@@ -429,7 +429,8 @@ void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContex
             target_views_[frame.frame_index] = target.view;
         }
         const VkExtent2D extent = target.extent;
-        constexpr uint32_t rows = 16;  // pixel rows per workgroup (kRows = 2 per invocation, tonemap_compute.glsl)
+        constexpr uint32_t kWorkgroupRows =
+            16;  // pixel rows per workgroup (kRows = 2 per invocation, tonemap_compute.glsl)
         graph::PassBuilder pass = graph.add_pass("Tonemapping");
         pass.use(frame.hdr_color, graph::Use::kSampledCompute).use(frame.target, graph::Use::kStorageWriteCompute);
         if (exposure) pass.use(*exposure, graph::Use::kUniformRead);
@@ -439,7 +440,7 @@ void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContex
             vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline);
             vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout, 0, 4, sets.data(), 0, nullptr);
             vkCmdPushConstants(cmd, layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushConstants), &push);
-            vkCmdDispatch(cmd, (extent.width + 15) / 16, (extent.height + rows - 1) / rows, 1);
+            vkCmdDispatch(cmd, (extent.width + 15) / 16, (extent.height + kWorkgroupRows - 1) / kWorkgroupRows, 1);
         });
         return;
     }

@@ -56,7 +56,7 @@ public:
     // is not per frame). kUnsupported when the network's program has a shape this kernel cannot
     // fuse (never for OIDN's networks).
     [[nodiscard]] static Result<std::unique_ptr<GpuUnet>> create(rhi::Context& ctx,
-                                                                 std::shared_ptr<const UnetNetwork> network);
+                                                                 const std::shared_ptr<const UnetNetwork>& network);
     ~GpuUnet();
     GpuUnet(const GpuUnet&) = delete;
     GpuUnet& operator=(const GpuUnet&) = delete;
