@@ -89,5 +89,14 @@ endif()
 # short run is part of the suite; docs/reliability.md gives the long command (>= 20,000 frames).
 add_executable(himalaya_soak soak/soak.cpp)
 target_link_libraries(himalaya_soak PRIVATE himalaya_test_support himalaya::renderer himalaya::warnings)
-add_test(NAME soak.Short COMMAND himalaya_soak --frames 1200 --width 32 --height 32 --camera-every 500)
+if(TARGET himalaya_asan_keep_loaded)
+  target_link_libraries(himalaya_soak PRIVATE himalaya_asan_keep_loaded)  # LSan names lavapipe's frames
+endif()
+# Under ASan freed memory sits in its quarantine (256 MiB by default) before reuse, so host RSS grows
+# by design there: the flat-memory check is the ci build's; the ASan run checks leaks and errors.
+set(_soak_rss_limit "")
+if(HIMALAYA_ENABLE_ASAN)
+  set(_soak_rss_limit --max-rss-growth-mib 512)
+endif()
+add_test(NAME soak.Short COMMAND himalaya_soak --frames 1200 --width 32 --height 32 --camera-every 500 ${_soak_rss_limit})
 set_tests_properties(soak.Short PROPERTIES LABELS soak TIMEOUT 600)
