@@ -16,6 +16,15 @@ std::string channels_text(uint32_t channels) {
                            : std::to_string(channels);
 }
 
+// kInvalidArgument naming the weights when `network` takes another channel count than `features`.
+Status channels_match(const UnetNetwork& network, const std::filesystem::path& path, const UnetFeatures& features) {
+    if (network.input_channels() == features.channels()) return {};
+    return make_error(ErrorCode::kInvalidArgument, "unet: weights " + path.string() + " take " +
+                                                       channels_text(network.input_channels()) +
+                                                       " input channels but the request has " + features.describe() +
+                                                       " (" + std::to_string(features.channels()) + ")");
+}
+
 }  // namespace
 
 Result<std::unique_ptr<UnetDenoiser>> UnetDenoiser::create(UnetDenoiserOptions options) {
@@ -56,12 +65,7 @@ Result<std::shared_ptr<const UnetNetwork>> UnetDenoiser::network_for(const Denoi
         auto names = unet_weight_candidates(features, options_.quality);  // rejects normal without albedo
         if (!names) return names.error();
     }
-    if (network_->input_channels() != features.channels()) {
-        return make_error(ErrorCode::kInvalidArgument,
-                          "unet: weights " + network_path_.string() + " take " +
-                              channels_text(network_->input_channels()) + " input channels but the request has " +
-                              features.describe() + " (" + std::to_string(features.channels()) + ")");
-    }
+    HIMALAYA_TRY(channels_match(*network_, network_path_, features));
     return network_;
 }
 
@@ -77,13 +81,7 @@ Status UnetDenoiser::check_inputs(bool albedo, bool normal) const {
     }
     auto names = unet_weight_candidates(features, options_.quality);  // rejects normal without albedo
     if (!names) return names.error();
-    if (network_->input_channels() != features.channels()) {
-        return make_error(ErrorCode::kInvalidArgument,
-                          "unet: weights " + network_path_.string() + " take " +
-                              channels_text(network_->input_channels()) + " input channels but the request has " +
-                              features.describe() + " (" + std::to_string(features.channels()) + ")");
-    }
-    return {};
+    return channels_match(*network_, network_path_, features);
 }
 
 UnetTilePlan UnetDenoiser::plan(const UnetNetwork& network, uint32_t width, uint32_t height) const {
