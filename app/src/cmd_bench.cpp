@@ -7,7 +7,9 @@
 #include "commands.h"
 #include "render_args.h"
 
+#include <himalaya/denoise/gpu/gpu_unet.h>
 #include <himalaya/denoise/unet/unet_synthetic.h>
+#include <himalaya/denoise/unet/unet_weights.h>
 #include <himalaya/graph/frame_resources.h>
 #include <himalaya/graph/gpu_transfer.h>
 #include <himalaya/passes/tonemapping_pass.h>
@@ -42,6 +44,7 @@ struct BenchArgs {
     std::string weights;
     std::string synthetic_weights;  // denoise bench: OIDN network to fake when no --weights ("" = none)
     uint32_t threads = 0;
+    std::string denoise_device = "cpu";  // denoise bench: cpu (engine, host backends), gpu, or both
     std::string scene = "cornell";  // frame bench: the scene traced and rasterized
     bool describe = false;          // frame bench: print the random scene's description and exit
     std::string tonemap = "aces";   // tonemap bench: an operator name or "all"
@@ -363,6 +366,74 @@ struct TempFile {
     }
 };
 
+// The GPU UNet alone (docs/gpu-unet.md): device-local RGBA fp32 images, the network's passes
+// recorded between two timestamps, one submission per run; nothing is uploaded or read back inside
+// the timed span. The image content does not change the work, so the inputs are constant.
+Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::filesystem::path& weights) {
+    auto network = denoise::UnetNetwork::load(weights);
+    if (!network) return network.error();
+    auto unet = denoise::GpuUnet::create(ctx, std::make_shared<const denoise::UnetNetwork>(std::move(*network)));
+    if (!unet) return unet.error();
+    auto timer = rhi::GpuTimer::create(ctx, 2);
+    if (!timer) return timer.error();
+    const uint32_t inputs = (*unet)->network().input_channels();
+    const uint32_t iterations = std::max(1u, args.iterations);
+    for (const VkExtent2D size : sizes_of(args, {{1920, 1080}, {3840, 2160}})) {
+        const VkDeviceSize bytes = VkDeviceSize(size.width) * size.height * 4 * sizeof(float);
+        rhi::Buffer images[4];
+        graph::ResourceState states[4];
+        denoise::GpuUnetRequest req;
+        req.width = size.width;
+        req.height = size.height;
+        for (uint32_t i = 0; i < 4; ++i) {
+            if (i > 0 && i < 3 && inputs < 3 * (i + 1)) continue;
+            auto b = rhi::Buffer::create(ctx, {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
+                                               rhi::MemoryUsage::kGpuOnly, "bench unet-gpu image"});
+            if (!b) return b.error();
+            images[i] = std::move(*b);
+            const denoise::GpuUnetImage image{images[i].handle(), bytes, 0, 0, &states[i]};
+            (i == 0 ? req.color : i == 1 ? req.albedo : i == 2 ? req.normal : req.output) = image;
+        }
+        // 0.25 in every channel of every input (0x3E800000), before the first run.
+        HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) {
+            for (uint32_t i = 0; i < 3; ++i) {
+                if (images[i].valid()) vkCmdFillBuffer(cmd, images[i].handle(), 0, VK_WHOLE_SIZE, 0x3E800000u);
+            }
+            const VkMemoryBarrier2 barrier{VK_STRUCTURE_TYPE_MEMORY_BARRIER_2, nullptr,
+                                           VK_PIPELINE_STAGE_2_CLEAR_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT,
+                                           VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT};
+            const VkDependencyInfo dep{VK_STRUCTURE_TYPE_DEPENDENCY_INFO, nullptr, 0, 1, &barrier, 0, nullptr, 0, nullptr};
+            vkCmdPipelineBarrier2(cmd, &dep);
+        }));
+        std::vector<double> ms;
+        for (uint32_t it = 0; it < iterations + 2; ++it) {  // two warm-up runs (arena allocation, caches)
+            Status recorded;
+            HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) {
+                timer->begin(cmd);
+                timer->write(cmd, 0);
+                recorded = (*unet)->record(cmd, req);
+                timer->write(cmd, 1);
+            }));
+            HIMALAYA_TRY(recorded);
+            auto ticks = timer->read(2);
+            if (!ticks) return ticks.error();
+            if (it >= 2) ms.push_back(timer->ticks_to_ms((*ticks)[1] - (*ticks)[0]));
+        }
+        const uint32_t pw = (size.width + 15) / 16 * 16;
+        const uint32_t ph = (size.height + 15) / 16 * 16;
+        const double flops = (*unet)->network().flops(pw, ph);
+        const double t = median(ms);
+        const double arena = double((*unet)->arena_bytes());
+        std::printf("%-8s %4ux%-5u %9.3f ms GPU (p10 %.3f, p90 %.3f, %u runs), %7.2f TFLOP/s, %zu dispatches, "
+                    "weights %.2f MiB, activations %.1f MiB (%.0f B/px)\n",
+                    "unet-gpu", size.width, size.height, t, percentile(ms, 0.1), percentile(ms, 0.9), iterations,
+                    t > 0.0 ? flops / (t * 1e-3) * 1e-12 : 0.0, (*unet)->dispatch_count(true),
+                    double((*unet)->weight_bytes()) / (1024.0 * 1024.0), arena / (1024.0 * 1024.0),
+                    arena / (double(size.width) * size.height));
+    }
+    return {};
+}
+
 Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
     std::printf("device: %s, host threads: %u\n", ctx.info().name.c_str(), std::thread::hardware_concurrency());
     // Random weights of the named OIDN network (9 inputs) for the unet backend when no real ones are given.
@@ -391,7 +462,9 @@ Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
                 "filter ms", "upload ms", "GFLOP/s", "GFLOP/s/core", "MiB");
     size_t timed = 0;
     std::string skipped;
-    for (const std::string& name : args.denoisers) {
+    const bool on_cpu = args.denoise_device != "gpu";
+    const bool on_gpu = args.denoise_device != "cpu";
+    for (const std::string& name : on_cpu ? args.denoisers : std::vector<std::string>{}) {
         denoise::DenoiseBackendOptions options;
         options.name = name;
         options.weights = name == "unet" && !synthetic.path.empty() ? synthetic.path.string() : args.weights;
@@ -451,6 +524,26 @@ Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
                         double((*renderer)->stats().denoise_memory_bytes) / (1024.0 * 1024.0));
         }
     }
+    for (const std::string& name : on_gpu ? args.denoisers : std::vector<std::string>{}) {
+        if (name != "unet") {
+            std::printf("%-8s skipped on the GPU: only unet runs there (GPU %s is not built yet)\n", name.c_str(),
+                        name.c_str());
+            skipped += (skipped.empty() ? "" : ", ") + name + " (gpu)";
+            continue;
+        }
+        denoise::UnetFeatures features;  // the engine's request: HDR colour, albedo, normal, clean aux
+        features.albedo = features.normal = features.clean_aux = true;
+        Result<std::filesystem::path> weights = denoise::resolve_unet_weights(
+            !synthetic.path.empty() ? synthetic.path.string() : args.weights, features, denoise::DenoiseQuality::kHigh);
+        if (!weights) {
+            std::printf("%-8s skipped: %s\n", "unet-gpu", weights.error().message.c_str());
+            skipped += (skipped.empty() ? "" : ", ") + std::string("unet-gpu");
+            continue;
+        }
+        std::printf("unet-gpu weights %s\n", weights->string().c_str());
+        HIMALAYA_TRY(bench_gpu_unet(ctx, args, *weights));
+        ++timed;
+    }
     if (timed == 0) {
         return make_error(ErrorCode::kNotFound, "every backend was skipped (" + skipped + "): nothing was timed");
     }
@@ -498,6 +591,14 @@ void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code) {
                         "without --weights: time unet on random weights of this OIDN network (unet, unet_small, "
                         "unet_large, unet_xl; 9 inputs); speed only, not quality");
     denoise->add_option("--threads", args->threads, "host worker threads (0 = all)");
+    denoise
+        ->add_option("--denoise-device", args->denoise_device,
+                     "cpu: the engine's host backends (end-to-end latency); gpu: the GPU backends alone (unet, "
+                     "GPU timestamps, default sizes 1080p and 4K); both")
+        ->check(CLI::IsMember({"cpu", "gpu", "both"}))
+        ->capture_default_str();
+    denoise->add_option("--iterations", args->iterations, "timed runs per size of the GPU backends")
+        ->capture_default_str();
     auto run = [args, &common, exit_code](Status (*fn)(rhi::Context&, const BenchArgs&)) {
         if ((args->width == 0) != (args->height == 0)) {
             *exit_code = report(make_error(ErrorCode::kInvalidArgument,

@@ -1,22 +1,40 @@
 #!/bin/bash
-# device call B: resume the three variants (warm machine), export, quality table through the CLI
-source .devbin/common.sh
+# Device call B, on the still-warm machine of call A (train.sh): tonemap bench while the GPU is idle
+# (optional, TM=1: tonemap and GPU UNet benches), then --resume of the better of the two 9-input runs (last validation PSNR) and of
+# the 6- and 3-input runs for TL seconds, export (the 9-input winner as rt_hdr_alb_nrm.tza), and the
+# validation table through the CLI.
+source ${COMMON_SH:-.devbin/common.sh}
 if [ ! -d $D/results/rt_hdr_alb_nrm ]; then echo "COLD MACHINE: no results; nothing to resume"; exit 3; fi
-TL=${TL:-420}
+TL=${TL:-400}
+last_psnr() { tail -n 1 $D/results/$1/valid.csv | cut -d, -f5; }
 {
-for v in rt_hdr_alb_nrm rt_hdr_alb rt_hdr; do
+if [ -n "$TM" ]; then
+  $H bench tonemap --tonemap all --dither both --iterations 50 > $OUT/tm.log 2>&1
+  $H bench tonemap --tonemap aces --dither on --auto-exposure --iterations 50 >> $OUT/tm.log 2>&1
+  timeout 120 $H bench denoise --denoise-device gpu --denoiser unet --synthetic-weights unet --iterations 10 >> $OUT/tm.log 2>&1
+  echo "tonemap bench ended at $(el) s"; TL=$(( TL - $(el) ))
+fi
+NINE=rt_hdr_alb_nrm
+if [ -d $D/results/rt_hdr_alb_nrm_lr4 ]; then
+  a=$(last_psnr rt_hdr_alb_nrm); b=$(last_psnr rt_hdr_alb_nrm_lr4)
+  echo "9-input validation PSNR: max_lr 5e-5 $a dB, 2e-4 $b dB"
+  python3 -c "import sys; sys.exit(0 if float('$b') > float('$a') else 1)" && NINE=rt_hdr_alb_nrm_lr4
+fi
+echo "resuming $NINE rt_hdr_alb rt_hdr for $TL s"
+for v in $NINE rt_hdr_alb rt_hdr; do
   python3 $TR/train.py --resume $D/results/$v --time-limit $TL > $D/trainB_$v.log 2>&1 &
 done; wait
-for v in rt_hdr_alb_nrm rt_hdr_alb rt_hdr; do
-  tail -2 $D/trainB_$v.log
-  python3 $TR/export.py --checkpoint $D/results/$v -o $D/results/$v/$v.tza --provenance $D/results/$v/provenance.json 2>&1 | tail -1
-  cp $D/results/$v/checkpoints/$(cat $D/results/$v/checkpoints/latest) $OUT/$v.pth
+mkdir -p $D/w
+for v in $NINE rt_hdr_alb rt_hdr; do
+  tail -n 2 $D/trainB_$v.log
+  n=$v; [ $v = $NINE ] && n=rt_hdr_alb_nrm
+  python3 $TR/export.py --checkpoint $D/results/$v -o $D/w/$n.tza --provenance $D/w/$n.json 2>&1 | tail -n 1
+  cp $D/results/$v/checkpoints/$(cat $D/results/$v/checkpoints/latest) $OUT/$n.pth
 done
 echo "training ended at $(el) s"
-mkdir -p $D/w && cp $D/results/*/*.tza $D/w/
-python3 .devbin/denoise-table $D/ds --spp 4,16,64 --denoiser atrous --denoiser unet:$D/w --himalaya $H --jobs 8 --csv $D/table.csv > $D/table.md 2>$D/table.err || tail -3 $D/table.err
+timeout ${EVAL_TIME:-70} python3 .devbin/denoise-table $D/ds --spp 4,16,64 --denoiser atrous --denoiser unet:$D/w/rt_hdr_alb_nrm.tza --himalaya $H --jobs 8 --csv $D/table.csv > $D/table.md 2>$D/table.err || tail -n 3 $D/table.err
 cat $D/table.md
 echo "end at $(el) s"
 } 2>&1 | tee $D/callB.log
-tar -C $D -czf $OUT/logsB.tgz callB.log table.md table.csv $(cd $D && ls trainB_*.log results/*/*.csv results/*/*.json results/*/*.tza 2>/dev/null) 2>/dev/null
+tar -C $D -czf $OUT/logsB.tgz callB.log table.md table.csv $(cd $D && ls trainB_*.log w/* results/*/*.csv results/*/*.json 2>/dev/null) 2>/dev/null
 ls -la $OUT
