@@ -7,9 +7,9 @@
 layout(local_size_x = 16, local_size_y = 8) in;
 layout(set = 0, binding = 0, std430) writeonly buffer Arena { float arena[]; };
 layout(set = 0, binding = 2, std430) readonly buffer State { float state[]; };
-layout(set = 0, binding = 3, std430) readonly buffer Color { vec4 color[]; };
-layout(set = 0, binding = 4, std430) readonly buffer Albedo { vec4 albedo[]; };
-layout(set = 0, binding = 5, std430) readonly buffer Normal { vec4 normal[]; };
+layout(set = 0, binding = 3, std430) readonly buffer Color { uint color[]; };
+layout(set = 0, binding = 4, std430) readonly buffer Albedo { uint albedo[]; };
+layout(set = 0, binding = 5, std430) readonly buffer Normal { uint normal[]; };
 layout(push_constant) uniform Params {
     uint color_pixel;
     uint color_row;
@@ -26,6 +26,7 @@ layout(push_constant) uniform Params {
     uint transfer;
     uint hdr;
     float norm_scale;
+    uint formats;  // UNET_HALF_* bits
 } pc;
 
 void main() {
@@ -36,14 +37,14 @@ void main() {
     for (uint c = 0u; c < 16u; ++c) v[c] = 0.0;
     if (x < pc.width && y < pc.height) {
         float scale = state[UNET_STATE_INPUT_SCALE];
-        vec3 rgb = color[pc.color_pixel + y * pc.color_row + x].rgb;
+        vec3 rgb = UNET_LOAD_RGB(color, pc.color_pixel + y * pc.color_row + x, (pc.formats & UNET_HALF_COLOR) != 0u);
         for (uint c = 0u; c < 3u; ++c) v[c] = unet_encode_color(rgb[c], scale, pc.transfer, pc.hdr != 0u, pc.norm_scale);
         if (pc.channels >= 6u) {
-            vec3 a = albedo[pc.albedo_pixel + y * pc.albedo_row + x].rgb;
+            vec3 a = UNET_LOAD_RGB(albedo, pc.albedo_pixel + y * pc.albedo_row + x, (pc.formats & UNET_HALF_ALBEDO) != 0u);
             for (uint c = 0u; c < 3u; ++c) v[3u + c] = clamp(unet_nan_to_zero(a[c]), 0.0, 1.0);
         }
         if (pc.channels >= 9u) {
-            vec3 n = normal[pc.normal_pixel + y * pc.normal_row + x].rgb;
+            vec3 n = UNET_LOAD_RGB(normal, pc.normal_pixel + y * pc.normal_row + x, (pc.formats & UNET_HALF_NORMAL) != 0u);
             for (uint c = 0u; c < 3u; ++c) v[6u + c] = clamp(unet_nan_to_zero(n[c]), -1.0, 1.0) * 0.5 + 0.5;
         }
     }

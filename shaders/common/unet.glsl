@@ -27,6 +27,17 @@ float unet_linear_from_srgb(float x) {
     return x <= 0.04045 ? x / 12.92 : pow((x + 0.055) / 1.055, 2.4);
 }
 
+// Caller images are raw uint buffers: RGBA fp32 (4 words per pixel) or RGBA fp16 (2 words), per
+// image, so the engine's RGBA16F aux and denoised images travel without a conversion pass.
+#define UNET_LOAD_RGB(buf, idx, half)                                                                   \
+    ((half) ? vec3(unpackHalf2x16(buf[(idx) * 2u]), unpackHalf2x16(buf[(idx) * 2u + 1u]).x)           \
+            : vec3(uintBitsToFloat(buf[(idx) * 4u]), uintBitsToFloat(buf[(idx) * 4u + 1u]),              \
+                   uintBitsToFloat(buf[(idx) * 4u + 2u])))
+// Format bits of the push constants' `formats`: set = RGBA fp16.
+#define UNET_HALF_COLOR 1u
+#define UNET_HALF_ALBEDO 2u
+#define UNET_HALF_NORMAL 4u
+
 float unet_nan_to_zero(float v) {
     return isnan(v) ? 0.0 : v;
 }

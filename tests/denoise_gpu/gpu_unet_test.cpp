@@ -2,6 +2,7 @@
 // unet_small, unet_large; 9, 6 and 3 inputs; HDR with GPU autoexposure and with input_scale;
 // LDR and sRGB; odd sizes; NaN/Inf inputs; in place. Pass rule: OIDN's --ref criterion
 // (oidn-compat.md §7.7). Also the arena planner, GPU-free.
+#include <himalaya/base/half.h>
 #include <himalaya/denoise/gpu/arena_plan.h>
 #include <himalaya/denoise/gpu/gpu_unet.h>
 #include <himalaya/denoise/gpu/gpu_unet_denoiser.h>
@@ -14,6 +15,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -35,6 +37,7 @@ struct Case {
     float input_scale = std::numeric_limits<float>::quiet_NaN();
     size_t special = 0;     // pixels set to NaN, +-Inf, negatives, huge values in each input
     bool in_place = false;  // output = color buffer
+    bool half = false;      // every image RGBA fp16 (the engine's aux and denoised images)
 };
 
 // RGBA fp32 images, smooth structure plus noise, HDR range when asked.
@@ -126,6 +129,10 @@ protected:
         const Status written = write_synthetic_unet_weights(weights, c.variant, c.channels, 11);
         ASSERT_TRUE(written) << written.error().message;
         Inputs in = make_inputs(c);
+        if (c.half) {  // the CPU reference sees exactly the fp16 values the GPU reads
+            for (std::vector<float>* v : {&in.color, &in.albedo, &in.normal})
+                for (float& f : *v) f = base::half_to_float(base::float_to_half(f));
+        }
 
         // CPU reference.
         UnetDenoiserOptions options;
@@ -150,11 +157,16 @@ protected:
         ASSERT_TRUE(network) << network.error().message;
         auto gpu = GpuUnet::create(ctx(), std::make_shared<const UnetNetwork>(std::move(*network)));
         ASSERT_TRUE(gpu) << gpu.error().message;
-        const VkDeviceSize bytes = in.color.size() * sizeof(float);
+        const VkDeviceSize bytes = in.color.size() * (c.half ? sizeof(uint16_t) : sizeof(float));
         auto upload = [&](const std::vector<float>& data, rhi::MemoryUsage memory) {
             auto buffer = rhi::Buffer::create(ctx(), {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, memory, "test image"});
             EXPECT_TRUE(buffer);
-            std::memcpy(buffer->mapped(), data.data(), bytes);
+            if (c.half) {
+                auto* dst = static_cast<uint16_t*>(buffer->mapped());
+                for (size_t i = 0; i < data.size(); ++i) dst[i] = base::float_to_half(data[i]);
+            } else {
+                std::memcpy(buffer->mapped(), data.data(), bytes);
+            }
             EXPECT_TRUE(buffer->flush());
             return std::move(*buffer);
         };
@@ -165,10 +177,10 @@ protected:
         if (!c.in_place) output = upload(std::vector<float>(in.color.size(), -1.0f), rhi::MemoryUsage::kGpuToCpu);
         graph::ResourceState states[4];
         GpuUnetRequest req;
-        req.color = {color.handle(), bytes, 0, 0, &states[0]};
-        if (c.channels >= 6) req.albedo = {albedo.handle(), bytes, 0, 0, &states[1]};
-        if (c.channels == 9) req.normal = {normal.handle(), bytes, 0, 0, &states[2]};
-        req.output = c.in_place ? req.color : GpuUnetImage{output.handle(), bytes, 0, 0, &states[3]};
+        req.color = {color.handle(), bytes, 0, 0, &states[0], c.half};
+        if (c.channels >= 6) req.albedo = {albedo.handle(), bytes, 0, 0, &states[1], c.half};
+        if (c.channels == 9) req.normal = {normal.handle(), bytes, 0, 0, &states[2], c.half};
+        req.output = c.in_place ? req.color : GpuUnetImage{output.handle(), bytes, 0, 0, &states[3], c.half};
         req.width = c.width;
         req.height = c.height;
         req.hdr = c.hdr;
@@ -187,7 +199,14 @@ protected:
         const rhi::Buffer& out = c.in_place ? color : output;
         ASSERT_TRUE(out.invalidate());
         std::vector<float> actual(in.color.size());
-        std::memcpy(actual.data(), out.mapped(), bytes);
+        if (c.half) {
+            const auto* src = static_cast<const uint16_t*>(out.mapped());
+            for (size_t i = 0; i < actual.size(); ++i) actual[i] = base::half_to_float(src[i]);
+            // fp16 output: the CPU result rounded the same way (finite: clamped to +-65504).
+            for (float& f : expected) f = base::half_to_float(base::float_to_half(std::clamp(f, -65504.0f, 65504.0f)));
+        } else {
+            std::memcpy(actual.data(), out.mapped(), bytes);
+        }
 
         const RefResult r = compare(expected, actual);
         const uint32_t pw = (c.width + 15) / 16 * 16;
@@ -200,6 +219,14 @@ protected:
             c.hdr ? (std::isnan(c.input_scale) ? "hdr auto" : "hdr scale") : (c.srgb ? "srgb" : "ldr"), r.mean_rel,
             r.max_rel, r.outliers, r.infinite, seconds, (*gpu)->network().flops(pw, ph) / seconds * 1e-9,
             double((*gpu)->arena_bytes()) / (1 << 20), double((*gpu)->weight_bytes()) / (1 << 20));
+        // Not a flat image (a zero or constant output would match trivially).
+        float lo = std::numeric_limits<float>::max(), hi = -lo;
+        for (size_t i = 0; i < expected.size(); i += 4) {
+            lo = std::min(lo, expected[i]);
+            hi = std::max(hi, expected[i]);
+        }
+        std::printf("expected red channel in [%g, %g]\n", lo, hi);
+        EXPECT_GT(hi - lo, 1e-3f * std::max(1.0f, std::abs(hi)));
         EXPECT_EQ(r.nonfinite, 0u);
         EXPECT_EQ(r.outliers, 0u);
         EXPECT_LE(r.mean_rel, 0.003);
@@ -295,6 +322,26 @@ TEST_F(GpuUnetTest, Unet9InPlace) {
     c.in_place = true;
     c.width = 40;
     c.height = 37;
+    check(c);
+}
+
+// The engine's formats: RGBA fp16 albedo, normal and output (and colour), special values included.
+TEST_F(GpuUnetTest, Unet9HalfImagesNanInf) {
+    Case c;
+    c.half = true;
+    c.special = 6;  // huge finite fp32 values become +Inf in fp16: a given scale keeps the image unsaturated
+    c.input_scale = 0.5f;
+    check(c);
+}
+
+TEST_F(GpuUnetTest, UnetSmall6HalfInPlaceOdd) {
+    Case c;
+    c.variant = "unet_small";
+    c.channels = 6;
+    c.width = 37;
+    c.height = 29;
+    c.half = true;
+    c.in_place = true;
     check(c);
 }
 

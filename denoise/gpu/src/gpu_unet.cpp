@@ -56,10 +56,13 @@ struct InputPush {
     uint32_t color_pixel, color_row, albedo_pixel, albedo_row, normal_pixel, normal_row;
     uint32_t width, height, padded_width, padded_height, dst, channels, transfer, hdr;
     float norm_scale;
+    uint32_t formats;  // kHalf* bits
 };
 struct BinsPush {
-    uint32_t color_pixel, color_row, width, height, bins_x, bins_y;
+    uint32_t color_pixel, color_row, width, height, bins_x, bins_y, formats;
 };
+// Format bits (shaders/common/unet.glsl UNET_HALF_*).
+constexpr uint32_t kHalfColor = 1, kHalfAlbedo = 2, kHalfNormal = 4;
 struct ExposurePush {
     uint32_t bins, use_given;
     float given_scale;
@@ -282,7 +285,9 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
         if (!image.state)
             return make_error(ErrorCode::kInvalidArgument, std::string("gpu unet: ") + names[i] + " has no state");
         const uint32_t row = image.row_pixels ? image.row_pixels : request.width;
-        const uint64_t need = (uint64_t(image.first_pixel) + uint64_t(request.height - 1) * row + request.width) * 16;
+        const uint64_t texel = image.half ? 8 : 16;
+        const uint64_t need =
+            (uint64_t(image.first_pixel) + uint64_t(request.height - 1) * row + request.width) * texel;
         if (row < request.width || need > image.size) {
             return make_error(ErrorCode::kInvalidArgument,
                               std::string("gpu unet: ") + names[i] + " buffer holds " + std::to_string(image.size) +
@@ -294,6 +299,9 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
                               std::string("gpu unet: ") + names[i] + " buffer is above maxStorageBufferRange");
     }
 
+    const uint32_t formats = (request.color.half ? kHalfColor : 0u) |
+                             (has_albedo && request.albedo.half ? kHalfAlbedo : 0u) |
+                             (has_normal && request.normal.half ? kHalfNormal : 0u);
     const uint32_t pw = div_up(request.width, 16) * 16;
     const uint32_t ph = div_up(request.height, 16) * 16;
     const bool autoexposure = request.hdr && std::isnan(request.input_scale);
@@ -353,7 +361,7 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
 
     if (autoexposure) {
         const BinsPush push{
-            request.color.first_pixel, row_of(request.color), request.width, request.height, bins_x, bins_y};
+            request.color.first_pixel, row_of(request.color), request.width, request.height, bins_x, bins_y, formats};
         graph.add_pass("gpu unet exposure bins")
             .use(color, graph::Use::kStorageReadCompute)
             .use(state, graph::Use::kStorageWriteCompute)
@@ -386,7 +394,8 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
                                ic,
                                transfer,
                                request.hdr ? 1u : 0u,
-                               pu_norm_scale()};
+                               pu_norm_scale(),
+                               formats};
     {
         graph::PassBuilder pass = graph.add_pass("gpu unet input");
         pass.use(color, graph::Use::kStorageReadCompute);
@@ -421,6 +430,7 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
         push.transfer = transfer;
         push.hdr = request.hdr ? 1u : 0u;
         push.rcp_norm_scale = pu_rcp_norm_scale();
+        push.out_half = request.output.half ? 1u : 0u;
         push.out_blocks = layer.out_blocks;
         graph::PassBuilder pass = graph.add_pass("gpu unet " + layer.name);
         pass.use(arena, layer.final ? graph::Use::kStorageReadCompute : graph::Use::kStorageReadWriteCompute)

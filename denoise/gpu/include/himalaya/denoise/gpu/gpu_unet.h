@@ -23,8 +23,10 @@ namespace himalaya::denoise {
 
 class UnetConvKernel;  // the convolution kernel (internal; the portable one today)
 
-// An RGBA fp32 image in a storage buffer (usage STORAGE_BUFFER): pixel (x, y) is the vec4 at
-// index first_pixel + y * row_pixels + x. Only RGB is read; the output gets alpha 1.
+// An RGBA image in a storage buffer (usage STORAGE_BUFFER), fp32 (16 B/px) or fp16 (`half`, 8 B/px:
+// the layout of a copy of an R16G16B16A16_SFLOAT image): pixel (x, y) is the texel at index
+// first_pixel + y * row_pixels + x. Only RGB is read; the output gets alpha 1 (fp16 output is
+// clamped to the finite range, so it never holds Inf).
 struct GpuUnetImage {
     VkBuffer buffer = VK_NULL_HANDLE;  // VK_NULL_HANDLE: absent (albedo, normal)
     VkDeviceSize size = 0;             // bytes of the buffer
@@ -34,6 +36,7 @@ struct GpuUnetImage {
     // Required by add_passes; record() treats null as "made visible by the caller" and leaves
     // synchronization with later uses to the caller.
     graph::ResourceState* state = nullptr;
+    bool half = false;  // RGBA fp16 texels instead of RGBA fp32
 };
 
 // One denoise. The output may be the color buffer (in place).
