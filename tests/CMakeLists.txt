@@ -50,7 +50,7 @@ himalaya_test_suite(io himalaya::io OpenEXR::OpenEXR PNG::PNG)
 himalaya_test_suite(scene himalaya::scene)
 himalaya_test_suite(denoise himalaya::denoise himalaya::denoise_backends himalaya::denoise_atrous
                     himalaya::denoise_unet himalaya::denoise_oidn himalaya::io OpenEXR::OpenEXR DNNL::dnnl)
-himalaya_test_suite(denoise_gpu himalaya::denoise_gpu himalaya::denoise_unet himalaya::graph)
+himalaya_test_suite(denoise_gpu himalaya::denoise_gpu himalaya::denoise_unet himalaya::denoise_backends himalaya::graph)
 himalaya_test_suite(passes himalaya::post himalaya::sources himalaya::io $<TARGET_NAME_IF_EXISTS:himalaya::ocio>)
 if(TARGET himalaya::ocio)
   target_compile_definitions(himalaya_passes_tests PRIVATE HIMALAYA_HAS_OCIO=1)

@@ -267,6 +267,7 @@ Result<std::unique_ptr<Denoiser>> Denoiser::create(rhi::Context& ctx, const Deno
         return make_error(ErrorCode::kInvalidArgument, "failure_backoff_s must be finite and >= 0, got " +
                                                            std::to_string(options.failure_backoff_s));
     }
+    HIMALAYA_TRY(validate_denoise_device(options.backend.device));
     if (!options.backend_factory) {
         return make_error(ErrorCode::kInvalidArgument,
                           "DenoiserOptions::backend_factory is empty (e.g. denoise::create_denoise_backend from "
@@ -418,8 +419,10 @@ Result<bool> Denoiser::request_denoise(uint32_t generation, uint32_t sample_coun
         reap_worker();
         if (state() != DenoiseState::kIdle || worker_running()) return false;
         if (backoff_until_s_ > 0.0 && now_s() < backoff_until_s_) return false;
-        if (!ctx_->reached(upload_release_)) return false;
-        if (Status staged = ensure_staging(width, height); !staged) {
+        if (!ensure_device()) return false;
+        // GPU: the next job's passes are ordered after the upload copy by the graph's states.
+        if (mode_ == Mode::kCpu && !ctx_->reached(upload_release_)) return false;
+        if (Status staged = mode_ == Mode::kGpu ? Status{} : ensure_staging(width, height); !staged) {
             // Out of memory is a failed job, not a failed frame: reported once (last_error,
             // error_count), backed off, and the caller's path tracing goes on without denoising.
             report_error(staged.error(), true);
@@ -441,7 +444,7 @@ Result<bool> Denoiser::request_denoise(uint32_t generation, uint32_t sample_coun
 
 Status Denoiser::record_readback(graph::RenderGraph& graph, graph::ImageId beauty, graph::ImageId albedo,
                                  graph::ImageId normal) {
-    if (state() != DenoiseState::kReadbackPending || !staging_ || readback_recorded_) {
+    if (state() != DenoiseState::kReadbackPending || (mode_ != Mode::kGpu && !staging_) || readback_recorded_) {
         return make_error(ErrorCode::kInvalidOperation,
                           std::string("record_readback in state ") + denoise_state_name(state()) +
                               (readback_recorded_ ? " (already recorded)" : " (call request_denoise first)"));
@@ -450,8 +453,8 @@ Status Denoiser::record_readback(graph::RenderGraph& graph, graph::ImageId beaut
         const graph::ImportedImage& b = graph.image(beauty);
         const graph::ImportedImage& a = graph.image(albedo);
         const graph::ImportedImage& n = graph.image(normal);
-        const uint32_t w = staging_->width;
-        const uint32_t h = staging_->height;
+        const uint32_t w = width_;
+        const uint32_t h = height_;
         std::string problem;
         if (b.format != VK_FORMAT_R32G32B32A32_SFLOAT)
             problem = "the beauty image is not R32G32B32A32_SFLOAT";
@@ -468,6 +471,18 @@ Status Denoiser::record_readback(graph::RenderGraph& graph, graph::ImageId beaut
             report_error(error, false);
             cancel_job("bad readback images");
             return error;
+        }
+        if (mode_ == Mode::kGpu) {
+            if (Status added = gpu_stage_->add_denoise(graph, {beauty, albedo, normal, w, h}); !added) {
+                Error error = added.error();
+                error.message = std::string(gpu_stage_->name()) + ": " + error.message;
+                report_error(error, true);
+                cancel_job("GPU denoise not recorded");
+                return error;
+            }
+            memory_bytes_.store(gpu_stage_->memory_bytes());
+            readback_recorded_ = true;
+            return {};
         }
         const graph::BufferId bb = graph.import_buffer("Denoise Staging Beauty", staging_->beauty.handle(),
                                                        staging_->beauty.size(), beauty_state_);
@@ -543,6 +558,12 @@ Result<TimelineSignal> Denoiser::launch_processing() {
                               (state() == DenoiseState::kReadbackPending ? " without a recorded readback" : ""));
     }
     try {
+        if (mode_ == Mode::kGpu) {
+            gpu_wait_value_ = ++timeline_value_;
+            gpu_launched_ = Clock::now();
+            state_.store(DenoiseState::kProcessing, std::memory_order_release);
+            return TimelineSignal{timeline_.handle(), gpu_wait_value_};
+        }
         if (worker_.joinable()) worker_.join();  // finished (request_denoise checked); returns at once
         auto job = std::make_shared<Job>();
         job->staging = staging_;
@@ -568,11 +589,12 @@ Result<TimelineSignal> Denoiser::launch_processing() {
 bool Denoiser::poll_upload_ready(uint32_t current_generation) {
     try {
         reap_worker();
-        const DenoiseState s = state();
-        if (s == DenoiseState::kProcessing && generation_ != current_generation) {
+        if (state() == DenoiseState::kProcessing && generation_ != current_generation) {
             cancel_job("generation changed");
             return false;
         }
+        if (mode_ == Mode::kGpu && state() == DenoiseState::kProcessing) poll_gpu_job();
+        const DenoiseState s = state();
         if (s != DenoiseState::kUploadPending) return false;
         if (generation_ != current_generation) {
             spdlog::debug("denoiser: discarding stale result (generation {} vs current {})", generation_,
@@ -588,15 +610,16 @@ bool Denoiser::poll_upload_ready(uint32_t current_generation) {
 }
 
 Status Denoiser::record_upload(graph::RenderGraph& graph, graph::ImageId denoised) {
-    if (state() != DenoiseState::kUploadPending || !upload_ready_ || upload_recorded_ || !staging_) {
+    if (state() != DenoiseState::kUploadPending || !upload_ready_ || upload_recorded_ ||
+        (mode_ != Mode::kGpu && !staging_)) {
         return make_error(ErrorCode::kInvalidOperation, std::string("record_upload in state ") +
                                                             denoise_state_name(state()) +
                                                             " without a ready result (poll_upload_ready first)");
     }
     try {
         const graph::ImportedImage& image = graph.image(denoised);
-        const uint32_t w = staging_->width;
-        const uint32_t h = staging_->height;
+        const uint32_t w = width_;
+        const uint32_t h = height_;
         if (image.format != VK_FORMAT_R16G16B16A16_SFLOAT || !same_extent(image, w, h)) {
             Error error = make_error(ErrorCode::kInvalidArgument,
                                      "record_upload: the denoised image must be R16G16B16A16_SFLOAT and " +
@@ -604,6 +627,15 @@ Status Denoiser::record_upload(graph::RenderGraph& graph, graph::ImageId denoise
             report_error(error, false);
             cancel_job("bad upload image");
             return error;
+        }
+        if (mode_ == Mode::kGpu) {
+            if (Status added = gpu_stage_->add_copy_result(graph, denoised); !added) {
+                report_error(added.error(), false);
+                cancel_job("GPU result copy not recorded");
+                return added;
+            }
+            upload_recorded_ = true;
+            return {};
         }
         const graph::BufferId buffer = graph.import_buffer("Denoise Staging Beauty", staging_->beauty.handle(),
                                                            staging_->beauty.size(), beauty_state_);
@@ -672,6 +704,7 @@ void Denoiser::set_backend(const DenoiseBackendOptions& backend) {
         slot->factory = options_.backend_factory;
         options_.backend = backend;
         backend_ = std::move(slot);  // the old backend dies with the last job that uses it
+        drop_gpu_stage();
         consecutive_failures_ = 0;
         backoff_s_ = 0.0;
         backoff_until_s_ = 0.0;
@@ -696,12 +729,132 @@ void Denoiser::destroy() {
     destroyed_ = true;
     cancel_job("destroy");
     stop_worker();
+    drop_gpu_stage();
+    gpu_retired_.clear();  // waits for abandoned stage creations (they use the context)
     job_.reset();
     staging_.reset();  // deferred destruction: after every submission made so far
     backend_.reset();
     timeline_.reset();
     memory_bytes_.store(0);
     upload_release_ = {};
+}
+
+bool Denoiser::ensure_device() {
+    for (auto it = gpu_retired_.begin(); it != gpu_retired_.end();) {  // forget finished abandoned creations
+        it = it->wait_for(std::chrono::seconds(0)) == std::future_status::ready ? gpu_retired_.erase(it) : it + 1;
+    }
+    if (mode_ == Mode::kCpu || mode_ == Mode::kGpu) return true;
+    const std::string& device = options_.backend.device;
+    if (mode_ == Mode::kUndecided) {
+        const bool cpu_device = ctx_->info().type == VK_PHYSICAL_DEVICE_TYPE_CPU;
+        if (device == "cpu" || (device == "auto" && (cpu_device || !options_.gpu_stage_factory))) {
+            mode_ = Mode::kCpu;
+            return true;
+        }
+        if (!options_.gpu_stage_factory) {
+            report_error(make_error(ErrorCode::kUnsupported,
+                                    "denoise device gpu: this Denoiser has no GPU stage factory "
+                                    "(DenoiserOptions::gpu_stage_factory)"),
+                         true);
+            return false;
+        }
+        GpuStageFactory factory = options_.gpu_stage_factory;
+        DenoiseBackendOptions backend = options_.backend;
+        rhi::Context* ctx = ctx_;
+        const bool clean_aux = options_.clean_aux;
+        gpu_creating_ = std::async(std::launch::async,
+                                   [factory = std::move(factory), backend = std::move(backend), ctx,
+                                    clean_aux]() -> Result<std::unique_ptr<GpuDenoiseStage>> {
+                                       try {
+                                           return factory(*ctx, backend, clean_aux);
+                                       } catch (const std::exception& e) {
+                                           return internal_error("GPU stage creation", &e);
+                                       }
+                                   });
+        mode_ = Mode::kGpuCreating;
+    }
+    if (gpu_creating_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return false;
+    Result<std::unique_ptr<GpuDenoiseStage>> created = gpu_creating_.get();
+    if (created && *created) {
+        gpu_stage_ = std::move(*created);
+        mode_ = Mode::kGpu;
+        staging_.reset();  // the CPU path's memory is not needed (a winding-down worker keeps its own)
+        memory_bytes_.store(gpu_stage_->memory_bytes());
+        spdlog::info("denoiser: {} on the GPU ({})", gpu_stage_->name(), gpu_stage_->detail());
+        return true;
+    }
+    const Error error =
+        created ? make_error(ErrorCode::kInternal, "GPU stage factory returned nothing") : created.error();
+    if (device == "auto" && error.code == ErrorCode::kUnsupported) {
+        spdlog::info("denoiser: '{}' runs on the CPU ({})", options_.backend.name, error.message);
+        mode_ = Mode::kCpu;
+        return true;
+    }
+    mode_ = Mode::kUndecided;  // tried again after the backoff
+    Error e = error;
+    e.message = "cannot create the GPU denoiser '" + options_.backend.name + "': " + e.message;
+    report_error(e, true);
+    return false;
+}
+
+void Denoiser::poll_gpu_job() {
+    const VkResult injected = options_.faults.readback_wait_result;
+    const VkResult r = injected != VK_SUCCESS ? injected : timeline_.wait(gpu_wait_value_, 0);
+    if (r == VK_TIMEOUT) {
+        if (ms_between(gpu_launched_, Clock::now()) < options_.readback_timeout_s * 1000.0) return;
+        Error e = make_error(ErrorCode::kVulkanError, "the frame recording the GPU denoise did not complete within " +
+                                                          std::to_string(options_.readback_timeout_s) +
+                                                          " s (never submitted, or the GPU hangs); job dropped");
+        e.vk_result = VK_TIMEOUT;
+        report_error(e, true);
+        cancel_job("GPU denoise timed out");
+        drop_gpu_stage();  // its memory may still be written by a late GPU: deferred, fresh next time
+        return;
+    }
+    if (r != VK_SUCCESS) {
+        report_error(vk_error("vkWaitSemaphores (GPU denoise)", r), true);
+        cancel_job("GPU denoise failed");
+        drop_gpu_stage();
+        return;
+    }
+    DenoiseTimings t;
+    t.filter_ms = gpu_stage_->last_gpu_ms();
+    t.total_ms = ms_between(gpu_launched_, Clock::now());
+    t.sample_count = sample_count_;
+    t.width = width_;
+    t.height = height_;
+    {
+        const std::lock_guard lock(info_mutex_);
+        timings_ = t;
+        last_error_.clear();
+    }
+    consecutive_failures_ = 0;
+    backoff_s_ = 0.0;
+    backoff_until_s_ = 0.0;
+    progress_.store(1.0f, std::memory_order_relaxed);
+    state_.store(DenoiseState::kUploadPending, std::memory_order_release);
+}
+
+void Denoiser::drop_gpu_stage() {
+    gpu_stage_.reset();  // its memory goes through the context's deferred destruction
+    if (gpu_creating_.valid()) gpu_retired_.push_back(std::move(gpu_creating_));
+    memory_bytes_.store(staging_ ? staging_->bytes() : 0);
+    mode_ = Mode::kUndecided;
+}
+
+void Denoiser::release_memory() {
+    cancel_job("memory released");
+    drop_gpu_stage();
+    staging_.reset();  // a worker winding down keeps its own reference
+    memory_bytes_.store(0);
+}
+
+std::string_view Denoiser::device() const {
+    return mode_ == Mode::kCpu ? "cpu" : mode_ == Mode::kGpu ? "gpu" : "";
+}
+
+std::string Denoiser::gpu_detail() const {
+    return gpu_stage_ ? std::string(gpu_stage_->name()) + ", " + gpu_stage_->detail() : std::string();
 }
 
 }  // namespace himalaya::denoise

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <himalaya/denoise/backends.h>
+#include <himalaya/denoise/gpu/gpu_unet_stage.h>
 
 #include <himalaya/graph/gpu_transfer.h>
 
@@ -83,6 +84,7 @@ Status Renderer::ensure_pt_images() {
         denoise::DenoiserOptions options;
         options.backend = settings_.denoiser;
         options.backend_factory = denoise::create_denoise_backend;
+        options.gpu_stage_factory = denoise::create_gpu_denoise_stage;
         if (options.backend.threads == 0) {
             // Leave one hardware thread to the render thread: the worker must never slow frames.
             options.backend.threads = std::max(1u, std::thread::hardware_concurrency() - 1);
@@ -168,10 +170,10 @@ void Renderer::set_settings(const RenderSettings& settings) {
     next.auto_denoise_interval = std::max(1u, next.auto_denoise_interval);
     if (path_tracing_changed(settings_, next)) reset_pending_ = true;
     if (next.target_samples != 0 && sample_count_ > next.target_samples) reset_pending_ = true;
-    if (!next.denoise_enabled && denoiser_) denoiser_->abort();  // cancels work in flight
+    if (!next.denoise_enabled && denoiser_) denoiser_->release_memory();  // cancels work in flight, frees memory
     const auto& a = settings_.denoiser;
     const auto& b = next.denoiser;
-    if (denoiser_ && (a.name != b.name || a.weights != b.weights || a.quality != b.quality)) {
+    if (denoiser_ && (a.name != b.name || a.weights != b.weights || a.quality != b.quality || a.device != b.device)) {
         denoiser_->set_backend(b);
         denoised_generation_ = UINT32_MAX;  // the shown result came from the old backend
     }

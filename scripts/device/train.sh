@@ -1,7 +1,8 @@
 #!/bin/bash
 # Device run (docs/training.md, "Running on the GPU machine"): tonemap bench of a second bundle
-# (optional), dataset in 8 shards, preprocess, a throughput probe, then the training runs of RUNS
-# concurrently with a schedule sized to the time left, export, and the validation table.
+# (optional), this bundle's tonemap and GPU UNet benches (BENCH=1), dataset in 8 shards,
+# preprocess, a throughput probe, then the training runs of RUNS concurrently with a schedule
+# sized to the time left, export, and the validation table.
 # Copy to .devbin/ with the bundle (scripts/device-bundle), training/ and scripts/denoise-table.
 source ${COMMON_SH:-.devbin/common.sh}
 {
@@ -12,6 +13,12 @@ if [ -z "$SKIP_TM" ] && [ -f .devbin/tm/bundle.tar.xz ]; then  # the tonemap bra
   LD_LIBRARY_PATH=/tmp/t/lib /tmp/t/bin/himalaya bench tonemap --tonemap all --dither both --iterations 50 > $OUT/tm.log 2>&1
   LD_LIBRARY_PATH=/tmp/t/lib /tmp/t/bin/himalaya bench tonemap --tonemap aces --dither on --auto-exposure --iterations 50 >> $OUT/tm.log 2>&1
   echo "tonemap bench done at $(el) s"
+fi
+if [ -n "$BENCH" ]; then  # this bundle's benches while the GPU is idle (issues 13, 15)
+  timeout 90 $H bench tonemap --tonemap all --dither both --iterations 50 > $OUT/bench.log 2>&1
+  timeout 30 $H bench tonemap --tonemap aces --dither on --auto-exposure --iterations 50 >> $OUT/bench.log 2>&1
+  timeout 90 $H bench denoise --denoise-device gpu --denoiser unet --synthetic-weights unet --iterations 10 >> $OUT/bench.log 2>&1
+  echo "benches done at $(el) s"
 fi
 DS=${DS:-"--scenes 120 --valid 12 --seed 1 --size 384 --ref-spp 4096"}
 echo "dataset: $DS"

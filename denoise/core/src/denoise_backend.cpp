@@ -93,7 +93,14 @@ Result<DenoiseQuality> parse_denoise_quality(std::string_view name) {
                       "unknown denoise quality '" + std::string(name) + "' (available: fast, balanced, high)");
 }
 
+Status validate_denoise_device(std::string_view device) {
+    if (device == "cpu" || device == "gpu" || device == "auto") return {};
+    return make_error(ErrorCode::kInvalidArgument,
+                      "unknown denoise device '" + std::string(device) + "' (expected cpu, gpu or auto)");
+}
+
 Status validate_backend_options(const DenoiseBackendOptions& options) {
+    HIMALAYA_TRY(validate_denoise_device(options.device));
     if (options.threads > kMaxDenoiseThreads) {
         return make_error(ErrorCode::kInvalidArgument, "--threads " + std::to_string(options.threads) +
                                                            " is more than the " + std::to_string(kMaxDenoiseThreads) +

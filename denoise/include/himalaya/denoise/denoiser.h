@@ -40,6 +40,15 @@
 // Allocated on the first request, not at creation; reallocated only when the extent changes.
 // vmaInvalidateAllocation after the GPU readback, vmaFlushAllocation before the upload copy.
 //
+// GPU backends (backend.device "gpu", or "auto" on a GPU whose backend has a GPU stage): the same
+// states and calls, but record_readback records the stage's denoise passes into that frame (no
+// staging memory, no worker thread), poll_upload_ready moves Processing -> UploadPending once the
+// timeline shows that frame completed (never waits; a frame that does not complete within
+// readback_timeout_s fails the job), and record_upload records the copy of the stage's result.
+// The stage is created on a helper thread on the first request (request_denoise returns false
+// until it exists). Cancellation only forgets the job: its passes still run, into the stage's
+// memory, ordered before the next job's by the graph's resource states.
+//
 // Threading: every public function is main-thread only except state(), last_timings(),
 // last_error(), error_count(), memory_bytes() and progress(), which any thread may call. At most one
 // worker (std::jthread) exists at a time. It touches only its Job (the staging buffers and the
@@ -56,18 +65,22 @@
 // flag inside its steps) and exits promptly; request_denoise() returns false until it has.
 // destroy() joins, so it blocks for at most one backend step or one 5 ms semaphore-wait slice.
 #include <himalaya/denoise/denoise_backend.h>
+#include <himalaya/denoise/gpu_denoise_stage.h>
 #include <himalaya/graph/render_graph.h>
 #include <himalaya/rhi/buffer.h>
 #include <himalaya/rhi/commands.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <functional>
+#include <future>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 namespace himalaya::denoise {
 
@@ -112,6 +125,10 @@ struct DenoiserOptions {
     // controllable ones). A failure counts as a worker error (reported at the next poll, backs
     // off). Must be callable from any thread. Empty: Denoiser::create fails with kInvalidArgument.
     BackendFactory backend_factory;
+    // Makes the GPU stage of a backend for backend.device "gpu" or "auto" (denoise_gpu's
+    // create_gpu_denoise_stage; see gpu_denoise_stage.h). Empty: "gpu" fails (reported like a
+    // worker error), "auto" runs on the CPU.
+    GpuStageFactory gpu_stage_factory;
 };
 
 // What launch_processing returns: put it in this frame's vkQueueSubmit2 signal list.
@@ -203,6 +220,14 @@ public:
     [[nodiscard]] double backoff_s() const { return backoff_s_; }
     // How many times the staging buffers were (re)allocated: once per real extent change. Main thread.
     [[nodiscard]] uint32_t staging_allocation_count() const { return staging_allocations_; }
+    // Cancels the job in flight and frees the staging memory and the GPU stage (denoising turned
+    // off); the next request allocates again. Main thread.
+    void release_memory();
+    // Where the current backend runs: "cpu", "gpu", or "" until the first request decided it (and
+    // while its GPU stage is being created). Main thread.
+    [[nodiscard]] std::string_view device() const;
+    // The GPU stage's name and detail (device, weights) once created, else empty. Main thread.
+    [[nodiscard]] std::string gpu_detail() const;
 
     struct Job;          // shared with the worker
     struct Staging;      // the three mapped readback buffers of one extent
@@ -222,6 +247,13 @@ private:
     void reap_worker();
     // Keeps, counts and logs (once) an error; `back_off` starts or doubles the failure backoff.
     void report_error(const Error& error, bool back_off);
+    // GPU mode: decides the device for the current backend, creates the stage; true when ready.
+    [[nodiscard]] bool ensure_device();
+    // GPU mode: Processing -> UploadPending once the job's frame completed (or the job fails).
+    void poll_gpu_job();
+    void drop_gpu_stage();
+
+    enum class Mode : uint8_t { kUndecided, kCpu, kGpuCreating, kGpu };
 
     rhi::Context* ctx_;
     DenoiserOptions options_;
@@ -253,6 +285,13 @@ private:
     bool upload_recorded_ = false;    // record_upload ran in this cycle
     bool destroyed_ = false;
     std::atomic<float> progress_{0.0f};
+    // GPU backends (main thread only).
+    Mode mode_ = Mode::kUndecided;
+    std::unique_ptr<GpuDenoiseStage> gpu_stage_;
+    std::future<Result<std::unique_ptr<GpuDenoiseStage>>> gpu_creating_;
+    std::vector<std::future<Result<std::unique_ptr<GpuDenoiseStage>>>> gpu_retired_;  // abandoned creations
+    uint64_t gpu_wait_value_ = 0;
+    std::chrono::steady_clock::time_point gpu_launched_;
 };
 
 }  // namespace himalaya::denoise

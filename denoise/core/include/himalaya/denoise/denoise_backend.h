@@ -100,7 +100,15 @@ struct DenoiseBackendOptions {
     std::string quality = "high";  // "fast", "balanced", "high"
     uint32_t threads = 0;          // 0 = all hardware threads
     size_t max_memory_mb = 0;      // 0 = backend default (tiling cap)
+    // Where the engine's Denoiser runs it: "cpu" (this backend on host images, the worker thread),
+    // "gpu" (its GPU stage recorded into the frame, DenoiserOptions::gpu_stage_factory; an error
+    // if it has none), "auto" (the GPU stage on a discrete/integrated/virtual GPU when the backend
+    // has one, else the CPU). Backends on host images ignore it.
+    std::string device = "cpu";
 };
+
+// "cpu", "gpu" or "auto"; kInvalidArgument lists the accepted names.
+[[nodiscard]] Status validate_denoise_device(std::string_view device);
 
 // Most worker threads a backend accepts (DenoiseBackendOptions::threads): beyond this, thread
 // pools fail to start (oneDNN's OpenMP pool crashed at 65536 before the limit existed).
