@@ -44,14 +44,16 @@ struct BenchArgs {
     std::string weights;
     std::string synthetic_weights;  // denoise bench: OIDN network to fake when no --weights ("" = none)
     uint32_t threads = 0;
-    std::string denoise_device = "cpu";  // denoise bench: cpu (engine, host backends), gpu, or both
-    std::string scene = "cornell";       // frame bench: the scene traced and rasterized
-    bool describe = false;               // frame bench: print the random scene's description and exit
-    std::string tonemap = "aces";        // tonemap bench: an operator name or "all"
-    std::string dither = "both";         // tonemap bench: off, on or both
-    uint32_t lut_size = 65;              // tonemap bench: samples per axis of the LUT path's LUT
-    bool auto_exposure = false;          // tonemap bench: include the histogram and adaptation passes
-    std::string path = "both";           // tonemap bench: compute, graphics or both
+    std::string denoise_device =
+        "cpu";  // denoise bench: cpu (engine, host backends), gpu, or both; frame: auto/gpu/cpu
+    std::string frame_denoiser = "atrous";  // frame bench --denoise: the backend
+    std::string scene = "cornell";          // frame bench: the scene traced and rasterized
+    bool describe = false;                  // frame bench: print the random scene's description and exit
+    std::string tonemap = "aces";           // tonemap bench: an operator name or "all"
+    std::string dither = "both";            // tonemap bench: off, on or both
+    uint32_t lut_size = 65;                 // tonemap bench: samples per axis of the LUT path's LUT
+    bool auto_exposure = false;             // tonemap bench: include the histogram and adaptation passes
+    std::string path = "both";              // tonemap bench: compute, graphics or both
 };
 
 double median(std::vector<double> v) {
@@ -326,11 +328,14 @@ Status bench_frame(rhi::Context& ctx, const BenchArgs& args) {
             settings.target_samples = 0;
             settings.auto_denoise = true;
             settings.auto_denoise_interval = 16;
+            settings.denoiser.name = args.frame_denoiser;
+            settings.denoiser.weights = args.weights;
+            settings.denoiser.device = args.denoise_device == "both" ? "auto" : args.denoise_device;
             auto renderer = renderer::Renderer::create(ctx, bench_scene, VK_FORMAT_R8G8B8A8_SRGB, size, settings);
             if (!renderer) return renderer.error();
             auto loop = renderer::FrameLoop::create(ctx);
             if (!loop) return loop.error();
-            std::vector<double> busy, idle;
+            std::vector<double> busy, idle, all;
             const uint32_t frames = args.frames ? args.frames * 4 : 240;
             for (uint32_t f = 0; f < frames; ++f) {
                 const auto t0 = std::chrono::steady_clock::now();
@@ -338,7 +343,10 @@ Status bench_frame(rhi::Context& ctx, const BenchArgs& args) {
                 const double ms =
                     std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
                 const auto state = (*renderer)->stats().denoise_state;
-                if (f >= 4) (state == denoise::DenoiseState::kProcessing ? busy : idle).push_back(ms);
+                if (f >= 4) {
+                    (state == denoise::DenoiseState::kProcessing ? busy : idle).push_back(ms);
+                    all.push_back(ms);
+                }
             }
             HIMALAYA_TRY(ctx.wait_idle());
             std::printf(
@@ -347,8 +355,13 @@ Status bench_frame(rhi::Context& ctx, const BenchArgs& args) {
                 size.width, size.height, percentile(idle, 0.5), percentile(idle, 0.99), idle.size(),
                 percentile(busy, 0.5), percentile(busy, 0.99), busy.size());
             const auto stats = (*renderer)->stats();
-            std::printf("denoiser staging memory at %ux%u: %.1f MiB\n", size.width, size.height,
-                        double(stats.denoise_memory_bytes) / (1024.0 * 1024.0));
+            std::printf(
+                "all frames p50 %.3f / p99 %.3f ms; denoiser %s on the %s, %llu results shown, last %.2f ms "
+                "(filter), memory %.1f MiB%s%s\n",
+                percentile(all, 0.5), percentile(all, 0.99), args.frame_denoiser.c_str(),
+                stats.denoise_device == "gpu" ? "GPU" : "CPU", (unsigned long long)stats.uploads_shown,
+                stats.denoise_timings.filter_ms, double(stats.denoise_memory_bytes) / (1024.0 * 1024.0),
+                stats.denoise_error.empty() ? "" : "; error: ", stats.denoise_error.c_str());
         }
     }
     return {};
@@ -586,6 +599,11 @@ void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     add_describe_option(frame, args->describe);
     frame->add_option("--frames", args->frames, "frames to time");
     frame->add_flag("--denoise", args->denoise, "also main-thread frame times with and without a denoise in flight");
+    frame->add_option("--denoiser", args->frame_denoiser, "with --denoise: atrous, unet or oidn")
+        ->capture_default_str();
+    frame->add_option("--weights", args->weights, "with --denoise: UNet weights (.tza or folder)");
+    frame->add_option("--denoise-device", args->denoise_device, "with --denoise: auto, gpu or cpu")
+        ->check(CLI::IsMember({"auto", "gpu", "cpu"}));
     auto* denoise = bench->add_subcommand("denoise", "end-to-end denoise latency per backend");
     add_size(denoise);
     denoise->add_option("--denoiser", args->denoisers, "backends to time (default: atrous unet oidn)");

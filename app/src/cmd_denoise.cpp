@@ -29,7 +29,7 @@ struct DenoiseArgs {
     std::string ref;
     std::optional<double> max_error;  // --maxerror: finite, >= 0
     uint32_t threads = 0;
-    std::string device = "cpu";  // --denoise-device: cpu, or gpu (the Vulkan UNet, docs/gpu-unet.md)
+    std::string device = "auto";  // --denoise-device: auto, gpu (the Vulkan UNet, docs/gpu-unet.md) or cpu
 };
 
 // RGB float view of a 3- or 4-channel image.
@@ -62,9 +62,9 @@ Result<base::HostImage> to_rgb(base::HostImage img, const std::string& what) {
 }
 
 Status run_denoise(const DenoiseArgs& args, const CommonOptions& common) {
-    if (args.device != "cpu" && args.device != "gpu") {
+    if (args.device != "cpu" && args.device != "gpu" && args.device != "auto") {
         return make_error(ErrorCode::kInvalidArgument,
-                          "--denoise-device must be cpu or gpu, not '" + args.device + "'");
+                          "--denoise-device must be auto, gpu or cpu, not '" + args.device + "'");
     }
     if (args.device == "gpu" && args.denoiser != "unet") {
         return make_error(ErrorCode::kInvalidArgument,
@@ -154,10 +154,21 @@ Status run_denoise(const DenoiseArgs& args, const CommonOptions& common) {
     options.threads = args.threads;
     std::unique_ptr<rhi::Context> gpu;  // outlives the backend
     Result<std::unique_ptr<denoise::DenoiseBackend>> backend = make_error(ErrorCode::kInternal, "no backend");
-    if (args.device == "gpu") {
+    bool on_gpu = args.device == "gpu";
+    if (args.device == "auto" && args.denoiser == "unet") {
+        // The GPU when the device is one (not a CPU implementation such as lavapipe); no device: the CPU.
         auto ctx = make_context(common);
-        if (!ctx) return ctx.error();
-        gpu = std::move(*ctx);
+        if (ctx && (*ctx)->info().type != VK_PHYSICAL_DEVICE_TYPE_CPU) {
+            gpu = std::move(*ctx);
+            on_gpu = true;
+        }
+    }
+    if (on_gpu) {
+        if (!gpu) {
+            auto ctx = make_context(common);
+            if (!ctx) return ctx.error();
+            gpu = std::move(*ctx);
+        }
         backend = denoise::create_gpu_unet_backend(options, gpu.get());
     } else {
         backend = denoise::create_denoise_backend(options);
@@ -240,7 +251,9 @@ void add_denoise_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     cmd->add_option("--ref", args->ref, "reference image: print PSNR/SSIM/relative MSE");
     cmd->add_option("--maxerror", args->max_error, "fail when the relative MSE against --ref exceeds this");
     cmd->add_option("--threads", args->threads, "worker threads (0 = all)")->capture_default_str();
-    cmd->add_option("--denoise-device", args->device, "cpu, or gpu (unet in Vulkan compute on --device)")
+    cmd->add_option("--denoise-device", args->device,
+                    "auto (gpu for unet when --device is a GPU, else cpu), gpu (unet in Vulkan compute on --device) "
+                    "or cpu")
         ->capture_default_str();
     cmd->callback([args, &common, exit_code] {
         const Status st = run_denoise(*args, common);

@@ -157,8 +157,10 @@ Status run_render(const RenderCommandArgs& args, const CommonOptions& common) {
     }
     HIMALAYA_TRY(outputs.commit());
     if (!args.quiet) {
-        const std::string denoiser =
+        std::string denoiser =
             settings.denoise_enabled ? ", denoiser " + describe_denoiser(settings.denoiser) : std::string();
+        if (settings.denoise_enabled && !stats.denoise_device.empty())
+            denoiser += stats.denoise_device == "gpu" ? " on the GPU" : " on the CPU";
         std::fprintf(stderr, "himalaya: wrote %s (%ux%u, %s, %u spp, source %s%s, device %s)\n",
                      output.string().c_str(), args.common.width, args.common.height,
                      path_tracing ? "path traced" : "raster", stats.sample_count,

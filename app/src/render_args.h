@@ -31,6 +31,7 @@ struct RenderArgs {
     uint32_t debug_mode = 0;
     std::string denoise = "on";
     std::string denoiser = "atrous";
+    std::string denoise_device = "auto";  // --denoise-device: auto, gpu or cpu
     std::string weights;
     EnvironmentArgs env;
     bool describe = false;  // --describe: print what a random:SEED scene holds and exit

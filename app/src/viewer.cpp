@@ -627,6 +627,13 @@ void Viewer::build_panel() {
             }
             if (ImGui::Combo("backend", &backend, kBackends, IM_ARRAYSIZE(kBackends)))
                 s.denoiser.name = kBackends[backend];
+            static const char* const kDevices[] = {"auto", "gpu", "cpu"};
+            int device = 0;
+            for (int i = 0; i < 3; ++i) {
+                if (s.denoiser.device == kDevices[i]) device = i;
+            }
+            if (ImGui::Combo("device", &device, kDevices, IM_ARRAYSIZE(kDevices))) s.denoiser.device = kDevices[device];
+            ImGui::TextDisabled("auto: the GPU for unet on a GPU device; gpu: unet only");
             if (ImGui::InputText("weights", weights_buf_.data(), weights_buf_.size(),
                                  ImGuiInputTextFlags_EnterReturnsTrue)) {
                 s.denoiser.weights = weights_buf_.data();
@@ -637,9 +644,15 @@ void Viewer::build_panel() {
                         renderer::display_source_name(stats.source));
             if (stats.denoised_sample_count > 0) ImGui::Text("denoised image: %u spp", stats.denoised_sample_count);
             const auto& t = stats.denoise_timings;
-            ImGui::Text("last: readback wait %.1f ms, filter %.1f ms, upload %.1f ms", t.readback_wait_ms, t.filter_ms,
-                        t.upload_ms);
-            ImGui::Text("staging memory: %s", format_bytes(stats.denoise_memory_bytes).c_str());
+            if (stats.denoise_device == "gpu") {
+                ImGui::Text("running on the GPU: %.2f ms GPU time, result after %.1f ms", t.filter_ms, t.total_ms);
+                ImGui::Text("GPU memory: %s", format_bytes(stats.denoise_memory_bytes).c_str());
+            } else {
+                ImGui::Text("last: readback wait %.1f ms, filter %.1f ms, upload %.1f ms", t.readback_wait_ms,
+                            t.filter_ms, t.upload_ms);
+                ImGui::Text("staging memory: %s%s", format_bytes(stats.denoise_memory_bytes).c_str(),
+                            stats.denoise_device.empty() ? "" : " (on the CPU)");
+            }
             if (!stats.denoise_error.empty()) {
                 ImGui::PushTextWrapPos(0.0f);
                 ImGui::TextColored(ImVec4(1.0f, 0.4f, 0.4f, 1.0f), "denoiser error: %s", stats.denoise_error.c_str());

@@ -348,6 +348,7 @@ RendererStats Renderer::stats() const {
         s.denoise_timings = denoiser_->last_timings();
         s.denoise_error = denoiser_->last_error();
         s.denoise_memory_bytes = denoiser_->memory_bytes();
+        s.denoise_device = std::string(denoiser_->device());
     }
     return s;
 }

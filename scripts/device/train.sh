@@ -64,6 +64,13 @@ mkdir -p $D/w
 R=$D/results
 timeout ${EVAL_TIME:-70} python3 .devbin/denoise-table $D/ds --spp 4,16,64 --denoiser atrous --denoiser unet:$R/rt_hdr_alb_nrm/rt_hdr_alb_nrm.tza --denoiser unet:$R/rt_hdr_alb_nrm_lr4/rt_hdr_alb_nrm_lr4.tza --himalaya $H --jobs 8 --csv $D/table.csv > $D/table.md 2>$D/table.err || tail -n 3 $D/table.err
 cat $D/table.md
+if [ -n "$BENCH" ]; then  # the render thread with the trained UNet every 16 samples, GPU stage vs CPU worker
+  W9=$R/rt_hdr_alb_nrm/rt_hdr_alb_nrm.tza
+  for dev in gpu cpu; do
+    timeout 40 $H bench frame --scene cornell --width 1920 --height 1080 --denoise --denoiser unet --weights $W9 --denoise-device $dev >> $OUT/bench.log 2>&1
+  done
+  echo "frame benches done at $(el) s"
+fi
 echo "end at $(el) s"
 } 2>&1 | tee $D/callA.log
 tar -C $D -czf $OUT/logsA.tgz callA.log ds_0.log table.md table.csv $(cd $D && ls train_*.log) $(cd $D && ls results/*/*.csv results/*/*.json results/*/*.tza 2>/dev/null) 2>/dev/null

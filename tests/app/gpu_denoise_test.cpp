@@ -1,5 +1,6 @@
-// `himalaya denoise --denoise-device gpu` (the Vulkan UNet of denoise/gpu) through the real binary:
-// the same image as the CPU unet within OIDN's --ref rule, and its bad-argument cases.
+// `himalaya denoise --denoise-device gpu` and `render --denoise-device gpu` (the Vulkan UNet of
+// denoise/gpu, alone and as the engine's GPU stage) through the real binary: the same image as the
+// CPU unet within OIDN's --ref rule, and the bad-argument cases.
 #include <himalaya/io/image_io.h>
 
 #include "support/test_paths.h"
@@ -66,8 +67,52 @@ TEST(GpuDenoise, BadDeviceChoicesFailWithOneLine) {
     const std::string base =
         himalaya_binary().string() + " denoise -c " + (dir / "none.exr").string() + " -o " + (dir / "o.exr").string();
     EXPECT_EQ(run_command(base + " --denoise-device tpu", &out), 2) << out;
-    EXPECT_NE(out.find("--denoise-device must be cpu or gpu"), std::string::npos) << out;
+    EXPECT_NE(out.find("--denoise-device must be auto, gpu or cpu"), std::string::npos) << out;
     EXPECT_EQ(run_command(base + " --denoise-device gpu --denoiser atrous", &out), 2) << out;
     EXPECT_NE(out.find("runs the unet denoiser only"), std::string::npos) << out;
     EXPECT_FALSE(fs::exists(dir / "o.exr"));
+}
+
+// `render --denoise-device gpu`: the frame's GPU stage gives the CPU worker's image (same weights,
+// same samples), the summary says where it ran, and bad choices fail with one line before rendering.
+TEST(GpuDenoise, RenderOnTheGpuMatchesTheCpu) {
+    const fs::path dir = output_dir();
+    std::string out;
+    ASSERT_EQ(
+        run_command("/usr/bin/python3 " + std::string(HIMALAYA_SOURCE_DIR) +
+                        "/training/export.py --random-init --model unet_small --features hdr,alb,nrm --seed 4 -o " +
+                        (dir / "w.tza").string(),
+                    &out),
+        0)
+        << out;
+    const std::string render = himalaya_binary().string() + " --validation render --width 40 --height 28 --spp 4 " +
+                               "--denoiser unet --weights " + (dir / "w.tza").string();
+    ASSERT_EQ(run_command(render + " --denoise-device gpu -o " + (dir / "gpu.exr").string(), &out), 0) << out;
+    EXPECT_NE(out.find("source denoised"), std::string::npos) << out;
+    EXPECT_NE(out.find("on the GPU"), std::string::npos) << out;
+    EXPECT_EQ(out.find("validation layer"), std::string::npos) << out;
+    ASSERT_EQ(run_command(render + " --denoise-device cpu -o " + (dir / "cpu.exr").string(), &out), 0) << out;
+    EXPECT_NE(out.find("on the CPU"), std::string::npos) << out;
+    // auto on lavapipe (a CPU device): the CPU.
+    ASSERT_EQ(run_command(render + " -o " + (dir / "auto.exr").string(), &out), 0) << out;
+    EXPECT_NE(out.find("on the CPU"), std::string::npos) << out;
+
+    auto gpu = himalaya::io::read_image(dir / "gpu.exr");
+    auto cpu = himalaya::io::read_image(dir / "cpu.exr");
+    ASSERT_TRUE(gpu && cpu);
+    ASSERT_EQ(gpu->pixels.size(), cpu->pixels.size());
+    double sum = 0.0;
+    for (size_t i = 0; i < cpu->pixels.size(); ++i) {
+        const double e = cpu->pixels[i], a = gpu->pixels[i];
+        sum += std::abs(e - a) / (std::abs(e) + std::abs(a) + 0.01);
+    }
+    EXPECT_LE(sum / double(cpu->pixels.size()), 0.003);
+
+    const std::string bad =
+        himalaya_binary().string() + " render --width 8 --height 8 --spp 1 -o " + (dir / "bad.png").string();
+    EXPECT_EQ(run_command(bad + " --denoise-device npu", &out), 2) << out;
+    EXPECT_NE(out.find("unknown denoise device 'npu' (expected cpu, gpu or auto)"), std::string::npos) << out;
+    EXPECT_EQ(run_command(bad + " --denoise-device gpu --denoiser atrous", &out), 2) << out;
+    EXPECT_NE(out.find("runs the unet denoiser only"), std::string::npos) << out;
+    EXPECT_FALSE(fs::exists(dir / "bad.png"));
 }

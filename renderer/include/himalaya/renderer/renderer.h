@@ -54,6 +54,7 @@ struct RendererStats {
     denoise::DenoiseTimings denoise_timings;
     std::string denoise_error;
     uint64_t denoise_memory_bytes = 0;
+    std::string denoise_device;  // where the denoiser runs: "cpu", "gpu", "" (not decided yet)
     uint64_t uploads_shown = 0;  // denoised results uploaded so far (all generations)
 };
 
