@@ -119,6 +119,7 @@ constexpr const char* kDebugModes[] = {"0 full PBR",
                                        "6 roughness (passthrough)",
                                        "7 AO (passthrough)"};
 constexpr const char* kBackends[] = {"atrous", "unet", "oidn"};
+constexpr const char* kDenoiseDevices[] = {"auto", "gpu", "cpu"};
 constexpr VkPresentModeKHR kPresentModes[] = {VK_PRESENT_MODE_FIFO_KHR, VK_PRESENT_MODE_MAILBOX_KHR,
                                               VK_PRESENT_MODE_IMMEDIATE_KHR};
 constexpr size_t kFrameHistory = 120;
@@ -627,12 +628,12 @@ void Viewer::build_panel() {
             }
             if (ImGui::Combo("backend", &backend, kBackends, IM_ARRAYSIZE(kBackends)))
                 s.denoiser.name = kBackends[backend];
-            static const char* const kDevices[] = {"auto", "gpu", "cpu"};
             int device = 0;
             for (int i = 0; i < 3; ++i) {
-                if (s.denoiser.device == kDevices[i]) device = i;
+                if (s.denoiser.device == kDenoiseDevices[i]) device = i;
             }
-            if (ImGui::Combo("device", &device, kDevices, IM_ARRAYSIZE(kDevices))) s.denoiser.device = kDevices[device];
+            if (ImGui::Combo("device", &device, kDenoiseDevices, IM_ARRAYSIZE(kDenoiseDevices)))
+                s.denoiser.device = kDenoiseDevices[device];
             ImGui::TextDisabled("auto: the GPU for unet on a GPU device; gpu: unet only");
             if (ImGui::InputText("weights", weights_buf_.data(), weights_buf_.size(),
                                  ImGuiInputTextFlags_EnterReturnsTrue)) {
