@@ -45,13 +45,13 @@ struct BenchArgs {
     std::string synthetic_weights;  // denoise bench: OIDN network to fake when no --weights ("" = none)
     uint32_t threads = 0;
     std::string denoise_device = "cpu";  // denoise bench: cpu (engine, host backends), gpu, or both
-    std::string scene = "cornell";  // frame bench: the scene traced and rasterized
-    bool describe = false;          // frame bench: print the random scene's description and exit
-    std::string tonemap = "aces";   // tonemap bench: an operator name or "all"
-    std::string dither = "both";    // tonemap bench: off, on or both
-    uint32_t lut_size = 65;         // tonemap bench: samples per axis of the LUT path's LUT
-    bool auto_exposure = false;     // tonemap bench: include the histogram and adaptation passes
-    std::string path = "both";      // tonemap bench: compute, graphics or both
+    std::string scene = "cornell";       // frame bench: the scene traced and rasterized
+    bool describe = false;               // frame bench: print the random scene's description and exit
+    std::string tonemap = "aces";        // tonemap bench: an operator name or "all"
+    std::string dither = "both";         // tonemap bench: off, on or both
+    uint32_t lut_size = 65;              // tonemap bench: samples per axis of the LUT path's LUT
+    bool auto_exposure = false;          // tonemap bench: include the histogram and adaptation passes
+    std::string path = "both";           // tonemap bench: compute, graphics or both
 };
 
 double median(std::vector<double> v) {
@@ -387,8 +387,9 @@ Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::files
         req.height = size.height;
         for (uint32_t i = 0; i < 4; ++i) {
             if (i > 0 && i < 3 && inputs < 3 * (i + 1)) continue;
-            auto b = rhi::Buffer::create(ctx, {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
-                                               rhi::MemoryUsage::kGpuOnly, "bench unet-gpu image"});
+            auto b =
+                rhi::Buffer::create(ctx, {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
+                                          rhi::MemoryUsage::kGpuOnly, "bench unet-gpu image"});
             if (!b) return b.error();
             images[i] = std::move(*b);
             const denoise::GpuUnetImage image{images[i].handle(), bytes, 0, 0, &states[i]};
@@ -399,10 +400,11 @@ Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::files
             for (uint32_t i = 0; i < 3; ++i) {
                 if (images[i].valid()) vkCmdFillBuffer(cmd, images[i].handle(), 0, VK_WHOLE_SIZE, 0x3E800000u);
             }
-            const VkMemoryBarrier2 barrier{VK_STRUCTURE_TYPE_MEMORY_BARRIER_2, nullptr,
-                                           VK_PIPELINE_STAGE_2_CLEAR_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT,
+            const VkMemoryBarrier2 barrier{VK_STRUCTURE_TYPE_MEMORY_BARRIER_2,     nullptr,
+                                           VK_PIPELINE_STAGE_2_CLEAR_BIT,          VK_ACCESS_2_TRANSFER_WRITE_BIT,
                                            VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT};
-            const VkDependencyInfo dep{VK_STRUCTURE_TYPE_DEPENDENCY_INFO, nullptr, 0, 1, &barrier, 0, nullptr, 0, nullptr};
+            const VkDependencyInfo dep{
+                VK_STRUCTURE_TYPE_DEPENDENCY_INFO, nullptr, 0, 1, &barrier, 0, nullptr, 0, nullptr};
             vkCmdPipelineBarrier2(cmd, &dep);
         }));
         std::vector<double> ms;
@@ -424,12 +426,13 @@ Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::files
         const double flops = (*unet)->network().flops(pw, ph);
         const double t = median(ms);
         const double arena = double((*unet)->arena_bytes());
-        std::printf("%-8s %4ux%-5u %9.3f ms GPU (p10 %.3f, p90 %.3f, %u runs), %7.2f TFLOP/s, %zu dispatches, "
-                    "weights %.2f MiB, activations %.1f MiB (%.0f B/px)\n",
-                    "unet-gpu", size.width, size.height, t, percentile(ms, 0.1), percentile(ms, 0.9), iterations,
-                    t > 0.0 ? flops / (t * 1e-3) * 1e-12 : 0.0, (*unet)->dispatch_count(true),
-                    double((*unet)->weight_bytes()) / (1024.0 * 1024.0), arena / (1024.0 * 1024.0),
-                    arena / (double(size.width) * size.height));
+        std::printf(
+            "%-8s %4ux%-5u %9.3f ms GPU (p10 %.3f, p90 %.3f, %u runs), %7.2f TFLOP/s, %zu dispatches, "
+            "weights %.2f MiB, activations %.1f MiB (%.0f B/px)\n",
+            "unet-gpu", size.width, size.height, t, percentile(ms, 0.1), percentile(ms, 0.9), iterations,
+            t > 0.0 ? flops / (t * 1e-3) * 1e-12 : 0.0, (*unet)->dispatch_count(true),
+            double((*unet)->weight_bytes()) / (1024.0 * 1024.0), arena / (1024.0 * 1024.0),
+            arena / (double(size.width) * size.height));
     }
     return {};
 }
