@@ -53,6 +53,12 @@ Result<std::unique_ptr<rhi::Context>> make_context(const CommonOptions& options,
     return ctx;
 }
 
+Status check_width_and_height(bool width_given, bool height_given, const char* neither) {
+    if (width_given == height_given) return {};
+    return make_error(ErrorCode::kInvalidArgument,
+                      std::string("--width and --height go together (give both, or neither for ") + neither + ")");
+}
+
 Status write_pq_png(const std::filesystem::path& path, uint32_t width, uint32_t height, const void* rgba16,
                     base::FileBatch* batch) {
     const auto* src = static_cast<const uint16_t*>(rgba16);

@@ -28,6 +28,10 @@ struct CommonOptions {
 
 [[nodiscard]] Result<std::unique_ptr<rhi::Context>> make_context(const CommonOptions& options, bool swapchain = false);
 
+// --width and --height are given together or not at all (one alone used to be ignored): fails
+// with kInvalidArgument "--width and --height go together (give both, or neither for <neither>)".
+[[nodiscard]] Status check_width_and_height(bool width_given, bool height_given, const char* neither);
+
 // Writes a read-back R16G16B16A16_UNORM image (PQ code values) as an HDR10 PNG16 (alpha dropped),
 // staged in `batch` when given.
 [[nodiscard]] Status write_pq_png(const std::filesystem::path& path, uint32_t width, uint32_t height,

@@ -603,10 +603,8 @@ void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     denoise->add_option("--iterations", args->iterations, "timed runs per size of the GPU backends")
         ->capture_default_str();
     auto run = [args, &common, exit_code](Status (*fn)(rhi::Context&, const BenchArgs&)) {
-        if ((args->width == 0) != (args->height == 0)) {
-            *exit_code = report(make_error(ErrorCode::kInvalidArgument,
-                                           "--width and --height go together (give both, or neither for the "
-                                           "default sizes)"));
+        if (const Status st = check_width_and_height(args->width != 0, args->height != 0, "the default sizes"); !st) {
+            *exit_code = report(st.error());
             return;
         }
         auto ctx = make_context(common);

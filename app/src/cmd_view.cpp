@@ -105,6 +105,8 @@ Status run_view(const ViewArgs& args, const CommonOptions& common) {
 #else
 Status run_view(const ViewArgs& args, const CommonOptions&) {
     if (args.common.describe) return print_scene_description(args.common.scene, args.common.env);
+    auto settings = make_render_settings(args.common);  // bad flags are reported as in a build with a viewer
+    if (!settings) return settings.error();
     return make_error(ErrorCode::kUnsupported,
                       "this build has no viewer (GLFW or Dear ImGui were missing); use `himalaya render` instead");
 }

@@ -1,5 +1,7 @@
 #include "render_args.h"
 
+#include "cli_common.h"
+
 #include <himalaya/denoise/backends.h>
 #include <himalaya/denoise/unet/unet_weights.h>
 #include <himalaya/scene/random_scene.h>
@@ -13,8 +15,8 @@ void add_render_options(CLI::App* cmd, RenderArgs& args, const char* spp_help) {
     cmd->add_option("--scene", args.scene, "cornell, furnace, random:SEED, or a .gltf/.glb file")
         ->capture_default_str();
     cmd->add_option("--mode", args.mode, "pt (path tracing) or raster")->capture_default_str();
-    cmd->add_option("--width", args.width, "image width")->capture_default_str();
-    cmd->add_option("--height", args.height, "image height")->capture_default_str();
+    args.width_option = cmd->add_option("--width", args.width, "image width (with --height)")->capture_default_str();
+    args.height_option = cmd->add_option("--height", args.height, "image height (with --width)")->capture_default_str();
     cmd->add_option("--spp", args.spp, spp_help)->capture_default_str();
     cmd->add_option("--ev", args.ev, "exposure in EV (multiplier 2^EV)")->capture_default_str();
     cmd->add_option("--seed", args.seed, "random seed of the path tracer")->capture_default_str();
@@ -87,6 +89,8 @@ Result<renderer::RenderSettings> make_render_settings(const RenderArgs& args) {
     if (args.denoise != "on" && args.denoise != "off") {
         return make_error(ErrorCode::kInvalidArgument, "--denoise must be 'on' or 'off', not '" + args.denoise + "'");
     }
+    const auto given = [](const CLI::Option* option) { return option != nullptr && option->count() > 0; };
+    HIMALAYA_TRY(check_width_and_height(given(args.width_option), given(args.height_option), "the default size"));
     if (args.width == 0 || args.height == 0 || args.width > 16384 || args.height > 16384) {
         return make_error(ErrorCode::kInvalidArgument, "size " + std::to_string(args.width) + "x" +
                                                            std::to_string(args.height) + " is out of range (1..16384)");

@@ -35,6 +35,9 @@ struct RenderArgs {
     EnvironmentArgs env;
     bool describe = false;  // --describe: print what a random:SEED scene holds and exit
     DisplayArgs display;
+    // Set by add_render_options: whether --width / --height were given (one alone is an error).
+    const CLI::Option* width_option = nullptr;
+    const CLI::Option* height_option = nullptr;
 };
 
 // Declares --env, --env-rotation and --env-intensity on `cmd`.

@@ -135,7 +135,8 @@ TEST(Cli, RenderBadInputs) {
     expect_bad_input(run_himalaya("render -o " + (dir / "a.jpg").string()), "unsupported extension", dir / "a.jpg");
     expect_bad_input(run_himalaya("render -o " + (dir / "missing" / "a.png").string()), "does not exist");
     expect_bad_input(run_himalaya("render --spp 0 -o " + (dir / "a.png").string()), "spp", dir / "a.png");
-    expect_bad_input(run_himalaya("render --width 0 -o " + (dir / "a.png").string()), "out of range", dir / "a.png");
+    expect_bad_input(run_himalaya("render --width 0 --height 8 -o " + (dir / "a.png").string()), "out of range",
+                     dir / "a.png");
     expect_bad_input(run_himalaya("render --mode magic -o " + (dir / "a.png").string()), "--mode", dir / "a.png");
     expect_bad_input(run_himalaya("render --denoiser nope -o " + (dir / "a.png").string()), "nope", dir / "a.png");
     expect_bad_input(run_himalaya("render --denoiser unet --weights " + (dir / "none.tza").string() + " -o " +

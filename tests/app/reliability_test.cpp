@@ -289,6 +289,16 @@ TEST(Reliability, SilentPassesNowFail) {
         EXPECT_NE(view.code, 0) << view.output;
         EXPECT_NE(last_line(view.output).find("himalaya: "), std::string::npos) << view.output;
     }
+    // One of --width / --height alone (render and view kept their default size for the other).
+    expect_refused(run_himalaya("render --width 16 --spp 1 -o " + (dir / "o.png").string()),
+                   "--width and --height go together", dir / "o.png");
+    expect_refused(run_himalaya("render --height 16 --spp 1 -o " + (dir / "o.png").string()),
+                   "--width and --height go together", dir / "o.png");
+    expect_refused(run_himalaya("view --frames 1 --width 64"), "--width and --height go together");
+    expect_refused(run_himalaya("view --frames 1 --height 64"), "--width and --height go together");
+    ASSERT_EQ(run_himalaya("render --width 16 --height 8 --spp 1 -o " + (dir / "o.png").string()).code, 0);
+    EXPECT_TRUE(fs::exists(dir / "o.png"));
+    fs::remove(dir / "o.png");
     expect_refused(run_himalaya("bench frame --width 32 --frames 1"), "--width and --height go together");
     expect_refused(run_himalaya("bench denoise --height 32"), "--width and --height go together");
     // Every backend skipped (unet without weights, oidn not installed): nothing timed is a failure.
@@ -401,3 +411,4 @@ TEST(Reliability, MessagesSayWhatIsWrong) {
         EXPECT_EQ(r.code, 3) << args << ": " << r.output;
     }
 }
+
