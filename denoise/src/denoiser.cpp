@@ -117,6 +117,7 @@ struct Denoiser::Job {
     std::shared_ptr<Staging> staging;
     std::shared_ptr<BackendSlot> backend;  // touched only by this job's worker while it runs
     bool clean_aux = true;
+    VkResult injected_wait_result = VK_SUCCESS;  // DenoiserFaults::readback_wait_result at launch
     uint64_t wait_value = 0;
     uint32_t generation = 0;
     uint32_t sample_count = 0;
@@ -144,8 +145,8 @@ Status Denoiser::Job::execute(const std::stop_token& stop, Denoiser& owner, Deno
                        std::chrono::duration<double>(std::min(owner.options_.readback_timeout_s, 1e6)));
     for (;;) {
         if (stopped(stop)) return cancelled_error();
-        const VkResult injected = owner.options_.faults.readback_wait_result;
-        const VkResult r = injected != VK_SUCCESS ? injected : owner.timeline_.wait(wait_value, kWaitSliceNs);
+        const VkResult r =
+            injected_wait_result != VK_SUCCESS ? injected_wait_result : owner.timeline_.wait(wait_value, kWaitSliceNs);
         if (r == VK_SUCCESS) break;
         if (r != VK_TIMEOUT) return vk_error("vkWaitSemaphores (denoise readback)", r);
         if (Clock::now() >= deadline) {
@@ -548,6 +549,7 @@ Result<TimelineSignal> Denoiser::launch_processing() {
         job->staging = staging_;
         job->backend = backend_;
         job->clean_aux = options_.clean_aux;
+        job->injected_wait_result = options_.faults.readback_wait_result;
         job->wait_value = ++timeline_value_;
         job->generation = generation_;
         job->sample_count = sample_count_;
@@ -662,6 +664,10 @@ void Denoiser::on_resize(uint32_t width, uint32_t height) {
     cancel_job("resize");
     width_ = width;
     height_ = height;
+}
+
+void Denoiser::set_faults(const DenoiserFaults& faults) {
+    options_.faults = faults;
 }
 
 void Denoiser::set_backend(const DenoiseBackendOptions& backend) {

@@ -83,6 +83,7 @@ Status Renderer::ensure_pt_images() {
         denoise::DenoiserOptions options;
         options.backend = settings_.denoiser;
         options.backend_factory = denoise::create_denoise_backend;
+        options.faults = settings_.denoiser_faults;
         if (options.backend.threads == 0) {
             // Leave one hardware thread to the render thread: the worker must never slow frames.
             options.backend.threads = std::max(1u, std::thread::hardware_concurrency() - 1);
@@ -175,6 +176,7 @@ void Renderer::set_settings(const RenderSettings& settings) {
         denoiser_->set_backend(b);
         denoised_generation_ = UINT32_MAX;  // the shown result came from the old backend
     }
+    if (denoiser_ && next.denoiser_faults != settings_.denoiser_faults) denoiser_->set_faults(next.denoiser_faults);
     if (next.tonemap != settings_.tonemap) {
         // Display only: never resets accumulation. A failure keeps the previous display transform.
         const Status st = tonemap_->set_settings(next.tonemap);

@@ -243,3 +243,59 @@ TEST_F(RendererTest, DisplayTransformChangesNeverResetAccumulation) {
     r->set_settings(bad);
     EXPECT_EQ(r->settings().tonemap.op, before.op);
 }
+
+// Issue 14: the denoiser's staging allocation fails (DenoiserFaults through the settings). The
+// error is in the stats, path tracing goes on accumulating, nothing denoised is shown; once the
+// fault is cleared, the first request after the backoff allocates and a denoised image is shown.
+TEST_F(RendererTest, StagingAllocationFailureKeepsTracingAndRecoversWhenCleared) {
+    renderer::RenderSettings s = base_settings(0, true);  // unlimited accumulation
+    s.auto_denoise_interval = 2;
+    s.denoiser_faults.fail_staging_allocation = true;
+    auto r = make(s);
+    ASSERT_TRUE(r);
+    ASSERT_TRUE(run_until(
+        *r, [&] { return !r->stats().denoise_error.empty(); }, 10));
+    EXPECT_NE(r->stats().denoise_error.find("staging memory"), std::string::npos) << r->stats().denoise_error;
+    const uint32_t before = r->stats().sample_count;
+    for (int i = 0; i < 8; ++i) frame(*r);
+    renderer::RendererStats st = r->stats();
+    EXPECT_EQ(st.sample_count, before + 8) << "path tracing goes on";
+    EXPECT_EQ(st.source, renderer::DisplaySource::kAccumulation);
+    EXPECT_EQ(st.denoised_sample_count, 0u);
+    EXPECT_EQ(st.uploads_shown, 0u);
+    EXPECT_EQ(st.last_trigger_sample_count, 0u) << "no request was accepted";
+    EXPECT_EQ(st.denoise_state, denoise::DenoiseState::kIdle);
+    EXPECT_EQ(st.denoise_memory_bytes, 0u);
+    EXPECT_FALSE(st.denoise_error.empty()) << "kept until a job succeeds";
+
+    s.denoiser_faults = {};
+    r->set_settings(s);
+    EXPECT_EQ(r->stats().generation, st.generation) << "clearing a fault is no reset";
+    const auto start = std::chrono::steady_clock::now();
+    while (r->stats().uploads_shown == 0 && std::chrono::steady_clock::now() - start < std::chrono::seconds(20)) {
+        frame(*r);
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    ASSERT_GT(r->stats().uploads_shown, 0u) << "no denoised image after the fault was cleared";
+    frame(*r);
+    st = r->stats();
+    EXPECT_EQ(st.source, renderer::DisplaySource::kDenoised);
+    EXPECT_EQ(st.denoise_error, "");
+    EXPECT_GT(st.denoise_memory_bytes, 0u);
+    EXPECT_GT(st.denoised_sample_count, before);
+}
+
+// With the fault on and a sample target, the renderer still finishes (the raw accumulation is
+// final), so `himalaya render` never waits for a denoise that cannot come.
+TEST_F(RendererTest, StagingAllocationFailureStillFinishesAtTheTarget) {
+    renderer::RenderSettings s = base_settings(6, true);
+    s.denoiser_faults.fail_staging_allocation = true;
+    auto r = make(s);
+    ASSERT_TRUE(r);
+    ASSERT_TRUE(run_until(
+        *r, [&] { return r->finished(); }, 50));
+    EXPECT_EQ(r->stats().sample_count, 6u);
+    EXPECT_EQ(r->stats().source, renderer::DisplaySource::kAccumulation);
+    EXPECT_NE(r->stats().denoise_error.find("staging memory"), std::string::npos);
+}
+

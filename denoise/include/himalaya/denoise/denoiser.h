@@ -93,6 +93,7 @@ struct DenoiserFaults {
     // Not VK_SUCCESS: the worker's wait for the readback returns this (e.g. VK_ERROR_DEVICE_LOST,
     // what a wait reports after a submit lost the device) instead of waiting.
     VkResult readback_wait_result = VK_SUCCESS;
+    bool operator==(const DenoiserFaults&) const = default;
 };
 
 struct DenoiserOptions {
@@ -193,6 +194,9 @@ public:
     // Changes the backend (takes effect for the next job; cancels the current one). The new backend
     // is created lazily; the failure backoff is reset (it belonged to the old backend).
     void set_backend(const DenoiseBackendOptions& backend);
+    // Test seam: replaces DenoiserOptions::faults; takes effect from the next request (a running
+    // job keeps the faults it was launched with).
+    void set_faults(const DenoiserFaults& faults);
 
     // Progress of the last job as reported by its backend, 0..1 (reset to 0 by a new request).
     [[nodiscard]] float progress() const { return progress_.load(std::memory_order_relaxed); }

@@ -33,6 +33,7 @@ struct RenderSettings {
     bool auto_denoise = true;
     uint32_t auto_denoise_interval = 64;  // clamped to >= 1
     denoise::DenoiseBackendOptions denoiser;
+    denoise::DenoiserFaults denoiser_faults;  // test seam (DenoiserFaults); applied from the next request
 };
 
 // What the frame needs from the caller's submit.
