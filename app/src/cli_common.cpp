@@ -8,7 +8,10 @@
 #include <unistd.h>
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <cstdio>
+#include <cstdlib>
+#include <string_view>
 
 namespace himalaya::app {
 
@@ -42,6 +45,19 @@ Result<std::unique_ptr<rhi::Context>> make_context(const CommonOptions& options,
     ctx_options.device = options.device;
     ctx_options.validation = options.validation;
     ctx_options.require_swapchain = swapchain;
+    // Test seam (tests/app): HIMALAYA_TEST_DEVICE_LOST_AT_SUBMIT=N makes the N-th queue submission
+    // and every later one fail with VK_ERROR_DEVICE_LOST (rhi::ContextFaults).
+    if (const char* text = std::getenv("HIMALAYA_TEST_DEVICE_LOST_AT_SUBMIT"); text != nullptr && *text != '\0') {
+        const std::string_view s(text);
+        uint64_t value = 0;
+        const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+        if (ec != std::errc() || end != s.data() + s.size() || value == 0) {
+            const std::string shown = base::printable(s);
+            return make_error(ErrorCode::kInvalidArgument,
+                              "HIMALAYA_TEST_DEVICE_LOST_AT_SUBMIT must be a positive integer, not '" + shown + "'");
+        }
+        ctx_options.faults.device_lost_at_submit = value;
+    }
     auto ctx = rhi::Context::create(ctx_options);
     if (!ctx) {
         // No usable device (none, none matching --device, no validation layer asked for): exit 3.

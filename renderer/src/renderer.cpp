@@ -83,6 +83,7 @@ Status Renderer::ensure_pt_images() {
         denoise::DenoiserOptions options;
         options.backend = settings_.denoiser;
         options.backend_factory = denoise::create_denoise_backend;
+        options.readback_timeout_s = settings_.denoise_readback_timeout_s;
         options.faults = settings_.denoiser_faults;
         if (options.backend.threads == 0) {
             // Leave one hardware thread to the render thread: the worker must never slow frames.

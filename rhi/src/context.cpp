@@ -239,6 +239,7 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
     }
     std::unique_ptr<Context> ctx(new Context());
     ctx->frames_in_flight_ = options.frames_in_flight;
+    ctx->faults_ = options.faults;
 
     VkDebugUtilsMessengerCreateInfoEXT messenger_info{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
     messenger_info.messageSeverity =
@@ -489,7 +490,13 @@ Result<uint64_t> Context::submit(std::span<const VkCommandBufferSubmitInfo> comm
     info.pCommandBufferInfos = command_buffers.data();
     info.signalSemaphoreInfoCount = uint32_t(all_signals.size());
     info.pSignalSemaphoreInfos = all_signals.data();
-    HIMALAYA_VK(vkQueueSubmit2(queue_, 1, &info, VK_NULL_HANDLE));
+    const bool injected = faults_.device_lost_at_submit != 0 && value >= faults_.device_lost_at_submit;
+    const VkResult r = injected ? VK_ERROR_DEVICE_LOST : vkQueueSubmit2(queue_, 1, &info, VK_NULL_HANDLE);
+    if (r != VK_SUCCESS) {
+        Error e = vk_error("vkQueueSubmit2", r);
+        if (injected) e.message += " (injected fault)";
+        return e;
+    }
     submitted_.store(value);
     return value;
 }

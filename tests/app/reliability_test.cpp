@@ -412,3 +412,20 @@ TEST(Reliability, MessagesSayWhatIsWrong) {
     }
 }
 
+// Issue 14: a queue submission that loses the device (HIMALAYA_TEST_DEVICE_LOST_AT_SUBMIT, the
+// rhi::ContextFaults seam), in the set-up (the first submission) or in the frame loop: one
+// line naming it, exit 1 (a runtime failure), no output file, no hang.
+TEST(Reliability, DeviceLostAtSubmitIsOneLineAndExit1) {
+    const fs::path dir = output_dir();
+    const std::string render = "render --width 16 --height 16 --spp 200 -o " + (dir / "o.png").string();
+    for (const char* at : {"1", "30"}) {
+        const CommandResult r = run_himalaya(render, std::string("HIMALAYA_TEST_DEVICE_LOST_AT_SUBMIT=") + at);
+        expect_refused(r, "vkQueueSubmit2 failed: VK_ERROR_DEVICE_LOST", dir / "o.png", 1);
+        std::string output = r.output;
+        while (!output.empty() && output.back() == '\n') output.pop_back();
+        EXPECT_EQ(output.find('\n'), std::string::npos) << "more than one line: " << r.output;
+        EXPECT_LT(r.seconds, 30.0);
+    }
+    expect_refused(run_himalaya(render, "HIMALAYA_TEST_DEVICE_LOST_AT_SUBMIT=x"),
+                   "HIMALAYA_TEST_DEVICE_LOST_AT_SUBMIT must be a positive integer", dir / "o.png");
+}

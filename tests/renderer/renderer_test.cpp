@@ -49,6 +49,31 @@ protected:
         return s;
     }
 
+    // The submission the device-lost tests lose the device at (rhi::ContextFaults).
+    static constexpr uint64_t kDeviceLostAt = 40;
+    // Replaces the context by one that loses the device at submission kDeviceLostAt, and runs a
+    // path-tracing renderer (denoising on, no auto requests) up to the frame before it.
+    std::unique_ptr<renderer::Renderer> make_before_device_lost(double readback_timeout_s) {
+        rhi::ContextOptions options;
+        options.faults.device_lost_at_submit = kDeviceLostAt;
+        ctx_ = test::make_test_context(options);
+        if (!ctx_) return nullptr;
+        renderer::RenderSettings s = base_settings(0, true);
+        s.auto_denoise = false;
+        s.denoise_readback_timeout_s = readback_timeout_s;
+        auto r = make(s);
+        if (!r) return nullptr;
+        frame(*r);  // the first frame also uploads the scene
+        if (ctx().last_submitted_value() + 1 >= kDeviceLostAt) {
+            ADD_FAILURE() << "setup took " << ctx().last_submitted_value() << " submissions: raise kDeviceLostAt";
+            return nullptr;
+        }
+        for (int i = 0; i < 100 && ctx().last_submitted_value() + 1 < kDeviceLostAt; ++i) frame(*r);
+        EXPECT_EQ(ctx().last_submitted_value() + 1, kDeviceLostAt);
+        EXPECT_EQ(r->stats().denoise_state, denoise::DenoiseState::kIdle);
+        return r;
+    }
+
     void TearDown() override {
         loop_.reset();  // command pools go before the device
         test::GpuTest::TearDown();
@@ -299,3 +324,56 @@ TEST_F(RendererTest, StagingAllocationFailureStillFinishesAtTheTarget) {
     EXPECT_NE(r->stats().denoise_error.find("staging memory"), std::string::npos);
 }
 
+// Issue 14: vkQueueSubmit2 returns VK_ERROR_DEVICE_LOST (ContextFaults) for the frame that records
+// a denoise readback. The frame loop returns kDeviceLost naming it, every later frame fails the
+// same way at once, the worker waiting for the lost frame's signal gives up after its bounded
+// wait, and destroying everything afterwards is prompt and validation-clean (TearDown).
+TEST_F(RendererTest, DeviceLostAtSubmitIsACleanErrorWithoutAHang) {
+    auto r = make_before_device_lost(0.5);
+    ASSERT_TRUE(r);
+
+    r->request_manual_denoise();
+    const auto lost_at = std::chrono::steady_clock::now();
+    auto lost = loop_->run(*r);
+    ASSERT_FALSE(lost) << "the submission did not fail";
+    EXPECT_EQ(lost.error().code, ErrorCode::kDeviceLost);
+    EXPECT_NE(lost.error().message.find("VK_ERROR_DEVICE_LOST"), std::string::npos) << lost.error().message;
+    EXPECT_EQ(r->stats().denoise_state, denoise::DenoiseState::kProcessing) << "the readback frame was recorded";
+    EXPECT_EQ(ctx().last_submitted_value(), kDeviceLostAt - 1);
+
+    int failed_frames = 0;
+    while (r->stats().denoise_error.empty() && std::chrono::steady_clock::now() - lost_at < std::chrono::seconds(10)) {
+        auto again = loop_->run(*r);
+        ASSERT_FALSE(again);
+        EXPECT_EQ(again.error().code, ErrorCode::kDeviceLost);
+        ++failed_frames;
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - lost_at).count();
+    EXPECT_GT(failed_frames, 0);
+    EXPECT_NE(r->stats().denoise_error.find("did not complete within"), std::string::npos) << r->stats().denoise_error;
+    EXPECT_LT(waited, 5.0) << "the worker's wait is bounded by denoise_readback_timeout_s (0.5 s)";
+    EXPECT_EQ(r->stats().denoise_state, denoise::DenoiseState::kIdle);
+    EXPECT_EQ(r->stats().uploads_shown, 0u);
+
+    const auto destroy_start = std::chrono::steady_clock::now();
+    r.reset();
+    loop_.reset();
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - destroy_start).count(), 2.0);
+}
+
+// The same, destroyed while the worker still waits for the lost frame: destroy() stops it at once
+// instead of waiting out the readback timeout.
+TEST_F(RendererTest, DeviceLostThenDestroyedWhileTheWorkerWaits) {
+    auto r = make_before_device_lost(60.0);
+    ASSERT_TRUE(r);
+    r->request_manual_denoise();
+    auto lost = loop_->run(*r);
+    ASSERT_FALSE(lost);
+    EXPECT_EQ(lost.error().code, ErrorCode::kDeviceLost);
+    ASSERT_EQ(r->stats().denoise_state, denoise::DenoiseState::kProcessing);
+    const auto destroy_start = std::chrono::steady_clock::now();
+    r.reset();
+    loop_.reset();
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - destroy_start).count(), 2.0);
+}

@@ -179,6 +179,39 @@ TEST_F(ContextTest, FrameRingAlternatesSlots) {
     EXPECT_EQ(ring->frame_number(), 5u);
 }
 
+// The device-lost seam (ContextFaults): the N-th submission and every later one fail as a lost
+// device would, nothing is submitted (the timeline stays where it was), and waiting and
+// destruction afterwards are clean.
+TEST(ContextFaults, DeviceLostAtSubmitFailsThatSubmissionAndEveryLaterOne) {
+    rhi::ContextOptions options;
+    options.faults.device_lost_at_submit = 3;
+    auto ctx = himalaya::test::make_test_context(options);
+    ASSERT_TRUE(ctx);
+    {
+        auto ring = rhi::FrameRing::create(*ctx);
+        ASSERT_TRUE(ring);
+        for (uint64_t i = 1; i <= 4; ++i) {
+            ASSERT_TRUE(ring->begin());
+            auto value = ring->submit();
+            if (i < 3) {
+                ASSERT_TRUE(value) << value.error().message;
+                EXPECT_EQ(*value, i);
+                continue;
+            }
+            ASSERT_FALSE(value);
+            EXPECT_EQ(value.error().code, ErrorCode::kDeviceLost);
+            EXPECT_EQ(value.error().vk_result, int32_t(VK_ERROR_DEVICE_LOST));
+            EXPECT_NE(value.error().message.find("vkQueueSubmit2 failed: VK_ERROR_DEVICE_LOST"), std::string::npos)
+                << value.error().message;
+        }
+        EXPECT_EQ(ctx->last_submitted_value(), 2u);
+        EXPECT_FALSE(rhi::one_time_submit(*ctx, [](VkCommandBuffer) {}));
+        ASSERT_TRUE(ctx->wait(2));
+        ASSERT_TRUE(ctx->wait_idle());
+    }
+    EXPECT_EQ(ctx->validation_message_count(), 0u) << ctx->last_validation_message();
+}
+
 TEST_F(ContextTest, TimestampsMeasureWork) {
     auto timer = rhi::GpuTimer::create(ctx(), 2);
     ASSERT_TRUE(timer) << timer.error().message;

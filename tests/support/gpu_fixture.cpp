@@ -13,9 +13,8 @@ bool test_validation_enabled() {
     return v == nullptr || std::string_view(v) != "0";
 }
 
-std::unique_ptr<rhi::Context> make_test_context() {
+std::unique_ptr<rhi::Context> make_test_context(rhi::ContextOptions options) {
     ensure_test_environment();
-    rhi::ContextOptions options;
     options.validation = test_validation_enabled();
     options.validation_from_env = false;
     auto ctx = rhi::Context::create(options);

@@ -18,8 +18,9 @@ protected:
     std::unique_ptr<rhi::Context> ctx_;
 };
 
-// A shared context creation for tests that need their own options.
-std::unique_ptr<rhi::Context> make_test_context();
+// A shared context creation for tests that need their own options (validation is set as for
+// every test; the rest of `options`, e.g. faults, is kept).
+std::unique_ptr<rhi::Context> make_test_context(rhi::ContextOptions options = {});
 // Validation is on unless HIMALAYA_TEST_VALIDATION=0 (the ThreadSanitizer run: the validation
 // layer's own worker threads are uninstrumented and flood TSan with reports about its internals;
 // the regular run keeps validation and synchronization validation on for every GPU test).

@@ -33,6 +33,10 @@ struct RenderSettings {
     bool auto_denoise = true;
     uint32_t auto_denoise_interval = 64;  // clamped to >= 1
     denoise::DenoiseBackendOptions denoiser;
+    // DenoiserOptions::readback_timeout_s: how long the denoiser's worker waits for the frame that
+    // records its readback (never submitted, hung or lost GPU). Read when the denoiser is created
+    // (the first path-traced frame with denoising on).
+    double denoise_readback_timeout_s = 10.0;
     denoise::DenoiserFaults denoiser_faults;  // test seam (DenoiserFaults); applied from the next request
 };
 

@@ -52,6 +52,16 @@ struct DeviceInfo {
 // Human-readable device type ("discrete GPU", "CPU", ...).
 const char* device_type_name(VkPhysicalDeviceType type);
 
+// Test seam: faults the context injects at fixed points, so tests reach failure paths on purpose.
+// All off by default; hosts leave them so (the cost when off is one compare per submit()).
+struct ContextFaults {
+    // Not 0: the submit() that would signal timeline value N (the N-th successful submission of the
+    // context) and every later one return VK_ERROR_DEVICE_LOST (kDeviceLost) without submitting, as
+    // a vkQueueSubmit2 that lost the device does. Nothing is signalled, so whatever waits on that
+    // submission's signals (e.g. the Denoiser's readback) waits for a value that never comes.
+    uint64_t device_lost_at_submit = 0;
+};
+
 struct ContextOptions {
     std::string app_name = "himalaya";
     // Khronos validation + synchronization validation + debug messenger. Default: the
@@ -66,6 +76,7 @@ struct ContextOptions {
     // Frames the CPU may record ahead of the GPU (1..kMaxFramesInFlight): the size of every
     // per-frame ring (command pools, uniform buffers, descriptor sets).
     uint32_t frames_in_flight = 2;
+    ContextFaults faults;  // test seam, see ContextFaults
 };
 
 // Handles owned by a host application; wrap() never destroys them. The device must be Vulkan 1.3
@@ -192,6 +203,7 @@ private:
     std::mutex deferred_mutex_;
     std::vector<std::pair<SubmissionPoint, std::function<void()>>> deferred_;
     uint32_t frames_in_flight_ = 2;
+    ContextFaults faults_;
     std::atomic<uint64_t> host_pending_{0};   // value of the host frame being recorded / last submitted
     std::atomic<uint64_t> host_reported_{0};  // host_completed()
     std::atomic<VkSemaphore> host_timeline_{VK_NULL_HANDLE};
