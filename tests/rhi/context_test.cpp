@@ -58,7 +58,8 @@ TEST(Devices, SelectByIndexAndName) {
 class ContextTest : public GpuTest {};
 
 TEST_F(ContextTest, CreatesVulkan13DeviceWithValidation) {
-    EXPECT_TRUE(ctx().validation_enabled());
+    // On in every run but the ThreadSanitizer one (test_validation_enabled says why).
+    EXPECT_EQ(ctx().validation_enabled(), himalaya::test::test_validation_enabled());
     EXPECT_GE(ctx().info().api_version, VK_API_VERSION_1_3);
     EXPECT_NE(ctx().allocator(), VK_NULL_HANDLE);
 }

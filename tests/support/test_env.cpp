@@ -21,6 +21,8 @@ void ensure_test_environment() {
         // about the layer's own internals; the regular run keeps validation on for every GPU test.
         setenv("HIMALAYA_TEST_VALIDATION", "0", 0);
         setenv("HIMALAYA_VALIDATION", "0", 1);
+        // The `himalaya` children of the app tests (built with TSan too) read their options here.
+        setenv("TSAN_OPTIONS", "halt_on_error=1 second_deadlock_stack=1 suppressions=" HIMALAYA_TSAN_SUPPRESSIONS, 0);
 #endif
     });
 }
