@@ -44,8 +44,8 @@ struct BenchArgs {
     std::string weights;
     std::string synthetic_weights;  // denoise bench: OIDN network to fake when no --weights ("" = none)
     uint32_t threads = 0;
-    std::string denoise_device =
-        "cpu";  // denoise bench: cpu (engine, host backends), gpu, or both; frame: auto/gpu/cpu
+    // denoise bench: cpu (engine, host backends), gpu, or both; frame bench --denoise: auto, gpu or cpu
+    std::string denoise_device = "cpu";
     std::string frame_denoiser = "atrous";  // frame bench --denoise: the backend
     std::string scene = "cornell";          // frame bench: the scene traced and rasterized
     bool describe = false;                  // frame bench: print the random scene's description and exit
@@ -621,10 +621,8 @@ void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     denoise->add_option("--iterations", args->iterations, "timed runs per size of the GPU backends")
         ->capture_default_str();
     auto run = [args, &common, exit_code](Status (*fn)(rhi::Context&, const BenchArgs&)) {
-        if ((args->width == 0) != (args->height == 0)) {
-            *exit_code = report(make_error(ErrorCode::kInvalidArgument,
-                                           "--width and --height go together (give both, or neither for the "
-                                           "default sizes)"));
+        if (const Status st = check_width_and_height(args->width != 0, args->height != 0, "the default sizes"); !st) {
+            *exit_code = report(st.error());
             return;
         }
         auto ctx = make_context(common);

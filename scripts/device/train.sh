@@ -62,7 +62,9 @@ done
 echo "training ended at $(el) s"
 mkdir -p $D/w
 R=$D/results
-timeout ${EVAL_TIME:-70} python3 .devbin/denoise-table $D/ds --spp 4,16,64 --denoiser atrous --denoiser unet:$R/rt_hdr_alb_nrm/rt_hdr_alb_nrm.tza --denoiser unet:$R/rt_hdr_alb_nrm_lr4/rt_hdr_alb_nrm_lr4.tza --himalaya $H --jobs 8 --csv $D/table.csv > $D/table.md 2>$D/table.err || tail -n 3 $D/table.err
+TABLE=""  # the 9-input runs (the table's images carry albedo and normal)
+for r in $RUNS; do IFS=: read n v lr <<< "$r"; [ "$v" = hdr,alb,nrm ] && TABLE="$TABLE --denoiser unet:$R/$n/$n.tza"; done
+timeout ${EVAL_TIME:-70} python3 .devbin/denoise-table $D/ds --spp 4,16,64 --denoiser atrous $TABLE --himalaya $H --jobs 8 --csv $D/table.csv > $D/table.md 2>$D/table.err || tail -n 3 $D/table.err
 cat $D/table.md
 if [ -n "$BENCH" ]; then  # the render thread with the trained UNet every 16 samples, GPU stage vs CPU worker
   W9=$R/rt_hdr_alb_nrm/rt_hdr_alb_nrm.tza

@@ -289,6 +289,16 @@ TEST(Reliability, SilentPassesNowFail) {
         EXPECT_NE(view.code, 0) << view.output;
         EXPECT_NE(last_line(view.output).find("himalaya: "), std::string::npos) << view.output;
     }
+    // One of --width / --height alone (render and view kept their default size for the other).
+    expect_refused(run_himalaya("render --width 16 --spp 1 -o " + (dir / "o.png").string()),
+                   "--width and --height go together", dir / "o.png");
+    expect_refused(run_himalaya("render --height 16 --spp 1 -o " + (dir / "o.png").string()),
+                   "--width and --height go together", dir / "o.png");
+    expect_refused(run_himalaya("view --frames 1 --width 64"), "--width and --height go together");
+    expect_refused(run_himalaya("view --frames 1 --height 64"), "--width and --height go together");
+    ASSERT_EQ(run_himalaya("render --width 16 --height 8 --spp 1 -o " + (dir / "o.png").string()).code, 0);
+    EXPECT_TRUE(fs::exists(dir / "o.png"));
+    fs::remove(dir / "o.png");
     expect_refused(run_himalaya("bench frame --width 32 --frames 1"), "--width and --height go together");
     expect_refused(run_himalaya("bench denoise --height 32"), "--width and --height go together");
     // Every backend skipped (unet without weights, oidn not installed): nothing timed is a failure.
@@ -400,4 +410,22 @@ TEST(Reliability, MessagesSayWhatIsWrong) {
         const CommandResult r = run_himalaya(args);
         EXPECT_EQ(r.code, 3) << args << ": " << r.output;
     }
+}
+
+// Issue 14: a queue submission that loses the device (HIMALAYA_TEST_DEVICE_LOST_AT_SUBMIT, the
+// rhi::ContextFaults seam), in the set-up (the first submission) or in the frame loop: one
+// line naming it, exit 1 (a runtime failure), no output file, no hang.
+TEST(Reliability, DeviceLostAtSubmitIsOneLineAndExit1) {
+    const fs::path dir = output_dir();
+    const std::string render = "render --width 16 --height 16 --spp 200 -o " + (dir / "o.png").string();
+    for (const char* at : {"1", "30"}) {
+        const CommandResult r = run_himalaya(render, std::string("HIMALAYA_TEST_DEVICE_LOST_AT_SUBMIT=") + at);
+        expect_refused(r, "vkQueueSubmit2 failed: VK_ERROR_DEVICE_LOST", dir / "o.png", 1);
+        std::string output = r.output;
+        while (!output.empty() && output.back() == '\n') output.pop_back();
+        EXPECT_EQ(output.find('\n'), std::string::npos) << "more than one line: " << r.output;
+        EXPECT_LT(r.seconds, 30.0);
+    }
+    expect_refused(run_himalaya(render, "HIMALAYA_TEST_DEVICE_LOST_AT_SUBMIT=x"),
+                   "HIMALAYA_TEST_DEVICE_LOST_AT_SUBMIT must be a positive integer", dir / "o.png");
 }

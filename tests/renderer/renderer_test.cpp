@@ -49,6 +49,31 @@ protected:
         return s;
     }
 
+    // The submission the device-lost tests lose the device at (rhi::ContextFaults).
+    static constexpr uint64_t kDeviceLostAt = 40;
+    // Replaces the context by one that loses the device at submission kDeviceLostAt, and runs a
+    // path-tracing renderer (denoising on, no auto requests) up to the frame before it.
+    std::unique_ptr<renderer::Renderer> make_before_device_lost(double readback_timeout_s) {
+        rhi::ContextOptions options;
+        options.faults.device_lost_at_submit = kDeviceLostAt;
+        ctx_ = test::make_test_context(options);
+        if (!ctx_) return nullptr;
+        renderer::RenderSettings s = base_settings(0, true);
+        s.auto_denoise = false;
+        s.denoise_readback_timeout_s = readback_timeout_s;
+        auto r = make(s);
+        if (!r) return nullptr;
+        frame(*r);  // the first frame also uploads the scene
+        if (ctx().last_submitted_value() + 1 >= kDeviceLostAt) {
+            ADD_FAILURE() << "setup took " << ctx().last_submitted_value() << " submissions: raise kDeviceLostAt";
+            return nullptr;
+        }
+        for (int i = 0; i < 100 && ctx().last_submitted_value() + 1 < kDeviceLostAt; ++i) frame(*r);
+        EXPECT_EQ(ctx().last_submitted_value() + 1, kDeviceLostAt);
+        EXPECT_EQ(r->stats().denoise_state, denoise::DenoiseState::kIdle);
+        return r;
+    }
+
     void TearDown() override {
         loop_.reset();  // command pools go before the device
         test::GpuTest::TearDown();
@@ -242,4 +267,113 @@ TEST_F(RendererTest, DisplayTransformChangesNeverResetAccumulation) {
     bad.tonemap.reinhard_white = -1.0f;
     r->set_settings(bad);
     EXPECT_EQ(r->settings().tonemap.op, before.op);
+}
+
+// Issue 14: the denoiser's staging allocation fails (DenoiserFaults through the settings). The
+// error is in the stats, path tracing goes on accumulating, nothing denoised is shown; once the
+// fault is cleared, the first request after the backoff allocates and a denoised image is shown.
+TEST_F(RendererTest, StagingAllocationFailureKeepsTracingAndRecoversWhenCleared) {
+    renderer::RenderSettings s = base_settings(0, true);  // unlimited accumulation
+    s.auto_denoise_interval = 2;
+    s.denoiser_faults.fail_staging_allocation = true;
+    auto r = make(s);
+    ASSERT_TRUE(r);
+    ASSERT_TRUE(run_until(
+        *r, [&] { return !r->stats().denoise_error.empty(); }, 10));
+    EXPECT_NE(r->stats().denoise_error.find("staging memory"), std::string::npos) << r->stats().denoise_error;
+    const uint32_t before = r->stats().sample_count;
+    for (int i = 0; i < 8; ++i) frame(*r);
+    renderer::RendererStats st = r->stats();
+    EXPECT_EQ(st.sample_count, before + 8) << "path tracing goes on";
+    EXPECT_EQ(st.source, renderer::DisplaySource::kAccumulation);
+    EXPECT_EQ(st.denoised_sample_count, 0u);
+    EXPECT_EQ(st.uploads_shown, 0u);
+    EXPECT_EQ(st.last_trigger_sample_count, 0u) << "no request was accepted";
+    EXPECT_EQ(st.denoise_state, denoise::DenoiseState::kIdle);
+    EXPECT_EQ(st.denoise_memory_bytes, 0u);
+    EXPECT_FALSE(st.denoise_error.empty()) << "kept until a job succeeds";
+
+    s.denoiser_faults = {};
+    r->set_settings(s);
+    EXPECT_EQ(r->stats().generation, st.generation) << "clearing a fault is no reset";
+    const auto start = std::chrono::steady_clock::now();
+    while (r->stats().uploads_shown == 0 && std::chrono::steady_clock::now() - start < std::chrono::seconds(20)) {
+        frame(*r);
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    ASSERT_GT(r->stats().uploads_shown, 0u) << "no denoised image after the fault was cleared";
+    frame(*r);
+    st = r->stats();
+    EXPECT_EQ(st.source, renderer::DisplaySource::kDenoised);
+    EXPECT_EQ(st.denoise_error, "");
+    EXPECT_GT(st.denoise_memory_bytes, 0u);
+    EXPECT_GT(st.denoised_sample_count, before);
+}
+
+// With the fault on and a sample target, the renderer still finishes (the raw accumulation is
+// final), so `himalaya render` never waits for a denoise that cannot come.
+TEST_F(RendererTest, StagingAllocationFailureStillFinishesAtTheTarget) {
+    renderer::RenderSettings s = base_settings(6, true);
+    s.denoiser_faults.fail_staging_allocation = true;
+    auto r = make(s);
+    ASSERT_TRUE(r);
+    ASSERT_TRUE(run_until(
+        *r, [&] { return r->finished(); }, 50));
+    EXPECT_EQ(r->stats().sample_count, 6u);
+    EXPECT_EQ(r->stats().source, renderer::DisplaySource::kAccumulation);
+    EXPECT_NE(r->stats().denoise_error.find("staging memory"), std::string::npos);
+}
+
+// Issue 14: vkQueueSubmit2 returns VK_ERROR_DEVICE_LOST (ContextFaults) for the frame that records
+// a denoise readback. The frame loop returns kDeviceLost naming it, every later frame fails the
+// same way at once, the worker waiting for the lost frame's signal gives up after its bounded
+// wait, and destroying everything afterwards is prompt and validation-clean (TearDown).
+TEST_F(RendererTest, DeviceLostAtSubmitIsACleanErrorWithoutAHang) {
+    auto r = make_before_device_lost(0.5);
+    ASSERT_TRUE(r);
+
+    r->request_manual_denoise();
+    const auto lost_at = std::chrono::steady_clock::now();
+    auto lost = loop_->run(*r);
+    ASSERT_FALSE(lost) << "the submission did not fail";
+    EXPECT_EQ(lost.error().code, ErrorCode::kDeviceLost);
+    EXPECT_NE(lost.error().message.find("VK_ERROR_DEVICE_LOST"), std::string::npos) << lost.error().message;
+    EXPECT_EQ(r->stats().denoise_state, denoise::DenoiseState::kProcessing) << "the readback frame was recorded";
+    EXPECT_EQ(ctx().last_submitted_value(), kDeviceLostAt - 1);
+
+    int failed_frames = 0;
+    while (r->stats().denoise_error.empty() && std::chrono::steady_clock::now() - lost_at < std::chrono::seconds(10)) {
+        auto again = loop_->run(*r);
+        ASSERT_FALSE(again);
+        EXPECT_EQ(again.error().code, ErrorCode::kDeviceLost);
+        ++failed_frames;
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - lost_at).count();
+    EXPECT_GT(failed_frames, 0);
+    EXPECT_NE(r->stats().denoise_error.find("did not complete within"), std::string::npos) << r->stats().denoise_error;
+    EXPECT_LT(waited, 5.0) << "the worker's wait is bounded by denoise_readback_timeout_s (0.5 s)";
+    EXPECT_EQ(r->stats().denoise_state, denoise::DenoiseState::kIdle);
+    EXPECT_EQ(r->stats().uploads_shown, 0u);
+
+    const auto destroy_start = std::chrono::steady_clock::now();
+    r.reset();
+    loop_.reset();
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - destroy_start).count(), 2.0);
+}
+
+// The same, destroyed while the worker still waits for the lost frame: destroy() stops it at once
+// instead of waiting out the readback timeout.
+TEST_F(RendererTest, DeviceLostThenDestroyedWhileTheWorkerWaits) {
+    auto r = make_before_device_lost(60.0);
+    ASSERT_TRUE(r);
+    r->request_manual_denoise();
+    auto lost = loop_->run(*r);
+    ASSERT_FALSE(lost);
+    EXPECT_EQ(lost.error().code, ErrorCode::kDeviceLost);
+    ASSERT_EQ(r->stats().denoise_state, denoise::DenoiseState::kProcessing);
+    const auto destroy_start = std::chrono::steady_clock::now();
+    r.reset();
+    loop_.reset();
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - destroy_start).count(), 2.0);
 }
