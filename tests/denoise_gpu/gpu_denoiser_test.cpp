@@ -420,3 +420,40 @@ TEST_F(GpuDenoiserTest, MissingWeightsAreReported) {
 
 }  // namespace
 }  // namespace himalaya::denoise
+
+namespace himalaya::denoise {
+namespace {
+
+// A host that records into its own command buffers (the command-buffer overloads, no render graph
+// of its own): the images in the layouts the header comment names, its barriers before; the GPU
+// stage's passes and the result copy go into those command buffers.
+TEST_F(GpuDenoiserTest, HostCommandBuffers) {
+    Denoiser& d = make(gpu_options());
+    ASSERT_TRUE(request(d, 1));
+    // The host's barriers: a graph of the fixture stands in for them (inputs -> TRANSFER_SRC).
+    frame([&](graph::RenderGraph& graph, const Ids& ids, std::vector<VkSemaphoreSubmitInfo>& signals) {
+        graph.add_pass("host: inputs to transfer source")
+            .use(ids.beauty, graph::Use::kTransferSrc)
+            .use(ids.albedo, graph::Use::kTransferSrc)
+            .use(ids.normal, graph::Use::kTransferSrc)
+            .execute([&](VkCommandBuffer cmd) {
+                ASSERT_TRUE(d.record_readback(cmd, beauty_.handle(), albedo_.handle(), normal_.handle()));
+                auto signal = d.launch_processing();
+                ASSERT_TRUE(signal) << signal.error().message;
+                signals.push_back(signal->submit_info());
+            });
+    });
+    ASSERT_TRUE(ctx().wait_idle());
+    ASSERT_TRUE(d.poll_upload_ready(1)) << d.last_error();
+    frame([&](graph::RenderGraph& graph, const Ids& ids, std::vector<VkSemaphoreSubmitInfo>&) {
+        graph.add_pass("host: denoised to transfer destination")
+            .use(ids.denoised, graph::Use::kTransferDst)
+            .execute([&](VkCommandBuffer cmd) { ASSERT_TRUE(d.record_upload(cmd, denoised_.handle())); });
+    });
+    ASSERT_TRUE(d.complete_upload());
+    EXPECT_LE(mean_rel_error(read_denoised(), cpu_reference()), 0.003);
+    EXPECT_TRUE(d.last_error().empty());
+}
+
+}  // namespace
+}  // namespace himalaya::denoise
