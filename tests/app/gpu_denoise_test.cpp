@@ -14,17 +14,26 @@ using himalaya::test::himalaya_binary;
 using himalaya::test::output_dir;
 using himalaya::test::run_command;
 
+namespace {
+
+// Random-init weights in OIDN's layout (training/export.py): `unet_small`, 9 inputs.
+void write_random_weights(const fs::path& path, int seed) {
+    std::string out;
+    ASSERT_EQ(run_command("/usr/bin/python3 " + std::string(HIMALAYA_SOURCE_DIR) +
+                              "/training/export.py --random-init --model unet_small --features hdr,alb,nrm --seed " +
+                              std::to_string(seed) + " -o " + path.string(),
+                          &out),
+              0)
+        << out;
+}
+
+}  // namespace
+
 TEST(GpuDenoise, MatchesTheCpuUnetThroughTheCli) {
     const fs::path dir = output_dir();
     std::string out;
-    // Random-init weights in OIDN's layout (training/export.py), a small path-traced image with AOVs.
-    ASSERT_EQ(
-        run_command("/usr/bin/python3 " + std::string(HIMALAYA_SOURCE_DIR) +
-                        "/training/export.py --random-init --model unet_small --features hdr,alb,nrm --seed 3 -o " +
-                        (dir / "w.tza").string(),
-                    &out),
-        0)
-        << out;
+    // Random weights and a small path-traced image with AOVs.
+    ASSERT_NO_FATAL_FAILURE(write_random_weights(dir / "w.tza", 3));
     fs::create_directories(dir / "aov");
     ASSERT_EQ(
         run_command(himalaya_binary().string() + " render --width 48 --height 40 --spp 4 --denoise off -q --aov " +
@@ -78,13 +87,7 @@ TEST(GpuDenoise, BadDeviceChoicesFailWithOneLine) {
 TEST(GpuDenoise, RenderOnTheGpuMatchesTheCpu) {
     const fs::path dir = output_dir();
     std::string out;
-    ASSERT_EQ(
-        run_command("/usr/bin/python3 " + std::string(HIMALAYA_SOURCE_DIR) +
-                        "/training/export.py --random-init --model unet_small --features hdr,alb,nrm --seed 4 -o " +
-                        (dir / "w.tza").string(),
-                    &out),
-        0)
-        << out;
+    ASSERT_NO_FATAL_FAILURE(write_random_weights(dir / "w.tza", 4));
     const std::string render = himalaya_binary().string() + " --validation render --width 40 --height 28 --spp 4 " +
                                "--denoiser unet --weights " + (dir / "w.tza").string();
     ASSERT_EQ(run_command(render + " --denoise-device gpu -o " + (dir / "gpu.exr").string(), &out), 0) << out;
