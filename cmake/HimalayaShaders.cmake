@@ -1,4 +1,7 @@
-# himalaya_embed_shaders(<target> ID <id> SOURCES <glsl files...> [INCLUDE_DIRS <dirs...>])
+# himalaya_embed_shaders(<target> ID <id> SOURCES <glsl files...> [INCLUDE_DIRS <dirs...>]
+#                        [VARIANTS <name> <glsl file> <NAME=VALUE,...> ...])
+# VARIANTS: triples; the file is compiled once more per triple with those -D definitions and
+# embedded as <name> (e.g. unet_conv_cm_r4_n2.comp).
 # Compiles each GLSL file with glslc (include dependencies tracked through depfiles), validates the
 # SPIR-V with spirv-val, and adds to <target> (privately) a registry that maps the file name (e.g.
 # "tonemapping.frag") to its embedded words: `himalaya::shaders_<id>::find(name)`, declared in the
@@ -8,7 +11,7 @@
 # workgroup size with LocalSizeId, which needs the maintenance4 feature — a host that did not
 # enable it would get validation errors (examples/embed's device does not).
 function(himalaya_embed_shaders target)
-  cmake_parse_arguments(ARG "" "ID" "SOURCES;INCLUDE_DIRS" ${ARGN})
+  cmake_parse_arguments(ARG "" "ID" "SOURCES;INCLUDE_DIRS;VARIANTS" ${ARGN})
   if(NOT ARG_INCLUDE_DIRS)
     set(ARG_INCLUDE_DIRS "${PROJECT_SOURCE_DIR}/shaders")
   endif()
@@ -21,14 +24,42 @@ function(himalaya_embed_shaders target)
   set(incs)
   set(entries "")
   set(index 0)
+  set(builds)
   foreach(src IN LISTS ARG_SOURCES)
     get_filename_component(name "${src}" NAME)
+    list(APPEND builds "${name}|${src}|")
+  endforeach()
+  list(LENGTH ARG_VARIANTS variant_words)
+  if(variant_words GREATER 0)
+    math(EXPR last "${variant_words} - 1")
+    foreach(i RANGE 0 ${last} 3)
+      math(EXPR i1 "${i} + 1")
+      math(EXPR i2 "${i} + 2")
+      list(GET ARG_VARIANTS ${i} vname)
+      list(GET ARG_VARIANTS ${i1} vsrc)
+      list(GET ARG_VARIANTS ${i2} vdefs)
+      list(APPEND builds "${vname}|${vsrc}|${vdefs}")
+    endforeach()
+  endif()
+  foreach(build IN LISTS builds)
+    string(REPLACE "|" ";" parts "${build}")
+    list(GET parts 0 name)
+    list(GET parts 1 src)
+    list(LENGTH parts nparts)
+    set(defines)
+    if(nparts GREATER 2)
+      list(GET parts 2 defs)
+      string(REPLACE "," ";" defs "${defs}")
+      foreach(d IN LISTS defs)
+        list(APPEND defines "-D${d}")
+      endforeach()
+    endif()
     get_filename_component(abs "${src}" ABSOLUTE)
     set(spv "${out_dir}/${name}.spv")
     set(inc "${out_dir}/${name}.inc")
     add_custom_command(
       OUTPUT "${spv}"
-      COMMAND "${HIMALAYA_GLSLC}" --target-env=vulkan1.3 --target-spv=spv1.5 -O -Werror ${include_flags}
+      COMMAND "${HIMALAYA_GLSLC}" --target-env=vulkan1.3 --target-spv=spv1.5 -O -Werror ${include_flags} ${defines}
               -MD -MF "${spv}.d" -o "${spv}" "${abs}"
       COMMAND "${HIMALAYA_SPIRV_VAL}" --target-env vulkan1.3 "${spv}"
       DEPENDS "${abs}"
@@ -37,7 +68,7 @@ function(himalaya_embed_shaders target)
       VERBATIM)
     add_custom_command(
       OUTPUT "${inc}"
-      COMMAND "${HIMALAYA_GLSLC}" --target-env=vulkan1.3 --target-spv=spv1.5 -O ${include_flags} -mfmt=num
+      COMMAND "${HIMALAYA_GLSLC}" --target-env=vulkan1.3 --target-spv=spv1.5 -O ${include_flags} ${defines} -mfmt=num
               -MD -MF "${inc}.d" -o "${inc}" "${abs}"
       DEPENDS "${abs}" "${spv}"
       DEPFILE "${inc}.d"

@@ -1,8 +1,9 @@
 #version 460
 // GPU UNet, portable path: one 3x3 convolution (+ bias, ReLU) as a shared-memory tiled kernel.
 // A workgroup covers 16x8 px x 16 output channels (one N-block, gl_WorkGroupID.z), one pixel per
-// invocation with 16 fp32 accumulators. Per 16-channel K-chunk, the 18x10 px input tile (zero
-// outside the tensor) and the chunk's 9x16x16 weights are staged in shared memory (20.3 KiB).
+// invocation with 16 fp32 accumulators. Per 16-channel K-chunk, the 18x10 px input tile (fp16 in
+// the arena, fp32 in shared memory, zero outside the tensor) and the chunk's 9x16x16 weights are
+// staged in shared memory (20.3 KiB). Stores round to fp16 (unet_pack_half2).
 // Fusions: a nearest 2x upsample of source 0 is folded into the loads (read at (x/2, y/2)); a
 // concatenation is source 0's chunks followed by source 1's; mode 1 max-pools 2x2 in the epilogue;
 // mode 2 is the last layer: the output transform, written to the caller's image.
@@ -10,14 +11,14 @@
 #include "common/unet.glsl"
 
 layout(local_size_x = 16, local_size_y = 8) in;
-layout(set = 0, binding = 0, std430) buffer Arena { float arena[]; };
+layout(set = 0, binding = 0, std430) buffer Arena { uint arena[]; };  // fp16 pairs
 layout(set = 0, binding = 1, std430) readonly buffer Weights { float weights[]; };
 layout(set = 0, binding = 2, std430) readonly buffer State { float state[]; };
 layout(set = 0, binding = 6, std430) writeonly buffer Output { uint out_pixels[]; };
 layout(push_constant) uniform Params {
-    uint src0;      // float offset of source 0 in the arena
-    uint src1;      // float offset of source 1 (the skip of a concatenation)
-    uint dst;       // float offset of the destination (modes 0 and 1)
+    uint src0;      // word offset of source 0 in the arena
+    uint src1;      // word offset of source 1 (the skip of a concatenation)
+    uint dst;       // word offset of the destination (modes 0 and 1)
     uint weights;   // float offset of this layer's weights
     uint bias;      // float offset of this layer's bias
     uint chunks0;   // K-chunks read from source 0
@@ -71,19 +72,20 @@ void main() {
         uint base;
         if (kc < pc.chunks0) {
             shift = pc.up0;
-            base = pc.src0 + kc * uint(w >> shift) * uint(h >> shift) * 16u;
+            base = pc.src0 + kc * uint(w >> shift) * uint(h >> shift) * 8u;
         } else {
-            base = pc.src1 + (kc - pc.chunks0) * uint(w) * uint(h) * 16u;
+            base = pc.src1 + (kc - pc.chunks0) * uint(w) * uint(h) * 8u;
         }
         uint sw = uint(w) >> shift;
-        for (uint i = lid; i < kTileFloats; i += kThreads) {
-            uint p = i >> 4;
+        for (uint i = lid; i < kTileFloats / 2u; i += kThreads) {
+            uint p = i >> 3;
             int gx = x0 + int(p % kHaloW) - 1;
             int gy = y0 + int(p / kHaloW) - 1;
-            float v = 0.0;
+            vec2 v = vec2(0.0);
             if (gx >= 0 && gy >= 0 && gx < w && gy < h)
-                v = arena[base + ((uint(gy) >> shift) * sw + (uint(gx) >> shift)) * 16u + (i & 15u)];
-            s_in[i] = v;
+                v = unpackHalf2x16(arena[base + ((uint(gy) >> shift) * sw + (uint(gx) >> shift)) * 8u + (i & 7u)]);
+            s_in[2u * i] = v.x;
+            s_in[2u * i + 1u] = v.y;
         }
         uint wbase = pc.weights + (nb * chunks + kc) * kChunkWeights;
         for (uint i = lid; i < kChunkWeights / 4u; i += kThreads) {
@@ -112,8 +114,8 @@ void main() {
     int y = y0 + int(ly);
     if (pc.mode == 0u) {
         if (x < w && y < h) {
-            uint at = pc.dst + ((nb * uint(h) + uint(y)) * uint(w) + uint(x)) * 16u;
-            for (uint co = 0u; co < 16u; ++co) arena[at + co] = acc[co];
+            uint at = pc.dst + ((nb * uint(h) + uint(y)) * uint(w) + uint(x)) * 8u;
+            for (uint co = 0u; co < 8u; ++co) arena[at + co] = unet_pack_half2(acc[2u * co], acc[2u * co + 1u]);
         }
     } else if (pc.mode == 1u) {
         barrier();
@@ -125,12 +127,11 @@ void main() {
             uint top = (2u * ly * kTileW + 2u * lx) * 16u;
             uint bottom = top + kTileW * 16u;
             if (px < pw && py < ph) {
-                uint at = pc.dst + ((nb * ph + py) * pw + px) * 16u;
-                for (uint co = 0u; co < 16u; ++co) {
-                    float m = max(max(s_in[top + co], s_in[top + 16u + co]),
-                                  max(s_in[bottom + co], s_in[bottom + 16u + co]));
-                    arena[at + co] = m;
-                }
+                uint at = pc.dst + ((nb * ph + py) * pw + px) * 8u;
+                float m[16];
+                for (uint co = 0u; co < 16u; ++co)
+                    m[co] = max(max(s_in[top + co], s_in[top + 16u + co]), max(s_in[bottom + co], s_in[bottom + 16u + co]));
+                for (uint co = 0u; co < 8u; ++co) arena[at + co] = unet_pack_half2(m[2u * co], m[2u * co + 1u]);
             }
         }
     } else {

@@ -1,11 +1,11 @@
 #version 460
 // GPU UNet input transform: color (PU / sRGB / linear with the input scale), albedo, normal, NaN
 // and Inf sanitized, written as the 16-channel network input; zero outside the image (padding to
-// a multiple of 16, in the encoded domain).
+// a multiple of 16, in the encoded domain), as fp16.
 #include "common/unet.glsl"
 
 layout(local_size_x = 16, local_size_y = 8) in;
-layout(set = 0, binding = 0, std430) writeonly buffer Arena { float arena[]; };
+layout(set = 0, binding = 0, std430) writeonly buffer Arena { uint arena[]; };  // fp16 pairs
 layout(set = 0, binding = 2, std430) readonly buffer State { float state[]; };
 layout(set = 0, binding = 3, std430) readonly buffer Color { uint color[]; };
 layout(set = 0, binding = 4, std430) readonly buffer Albedo { uint albedo[]; };
@@ -21,7 +21,7 @@ layout(push_constant) uniform Params {
     uint height;
     uint padded_width;
     uint padded_height;
-    uint dst;       // float offset of the input tensor in the arena
+    uint dst;       // word offset of the input tensor in the arena
     uint channels;  // 3, 6 or 9
     uint transfer;
     uint hdr;
@@ -48,6 +48,6 @@ void main() {
             for (uint c = 0u; c < 3u; ++c) v[6u + c] = clamp(unet_nan_to_zero(n[c]), -1.0, 1.0) * 0.5 + 0.5;
         }
     }
-    uint at = pc.dst + (y * pc.padded_width + x) * 16u;
-    for (uint c = 0u; c < 16u; ++c) arena[at + c] = v[c];
+    uint at = pc.dst + (y * pc.padded_width + x) * 8u;
+    for (uint c = 0u; c < 8u; ++c) arena[at + c] = unet_pack_half2(v[2u * c], v[2u * c + 1u]);
 }

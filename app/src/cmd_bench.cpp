@@ -382,14 +382,10 @@ struct TempFile {
 // The GPU UNet alone (docs/gpu-unet.md): device-local RGBA fp32 images, the network's passes
 // recorded between two timestamps, one submission per run; nothing is uploaded or read back inside
 // the timed span. The image content does not change the work, so the inputs are constant.
-Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::filesystem::path& weights) {
-    auto network = denoise::UnetNetwork::load(weights);
-    if (!network) return network.error();
-    auto unet = denoise::GpuUnet::create(ctx, std::make_shared<const denoise::UnetNetwork>(std::move(*network)));
-    if (!unet) return unet.error();
+Status bench_gpu_unet_kernel(rhi::Context& ctx, const BenchArgs& args, denoise::GpuUnet& unet) {
     auto timer = rhi::GpuTimer::create(ctx, 2);
     if (!timer) return timer.error();
-    const uint32_t inputs = (*unet)->network().input_channels();
+    const uint32_t inputs = unet.network().input_channels();
     const uint32_t iterations = std::max(1u, args.iterations);
     for (const VkExtent2D size : sizes_of(args, {{1920, 1080}, {3840, 2160}})) {
         const VkDeviceSize bytes = VkDeviceSize(size.width) * size.height * 4 * sizeof(float);
@@ -426,7 +422,7 @@ Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::files
             HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) {
                 timer->begin(cmd);
                 timer->write(cmd, 0);
-                recorded = (*unet)->record(cmd, req);
+                recorded = unet.record(cmd, req);
                 timer->write(cmd, 1);
             }));
             HIMALAYA_TRY(recorded);
@@ -436,16 +432,93 @@ Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::files
         }
         const uint32_t pw = (size.width + 15) / 16 * 16;
         const uint32_t ph = (size.height + 15) / 16 * 16;
-        const double flops = (*unet)->network().flops(pw, ph);
+        const double flops = unet.network().flops(pw, ph);
         const double t = median(ms);
-        const double arena = double((*unet)->arena_bytes());
+        const double arena = double(unet.arena_bytes());
         std::printf(
-            "%-8s %4ux%-5u %9.3f ms GPU (p10 %.3f, p90 %.3f, %u runs), %7.2f TFLOP/s, %zu dispatches, "
+            "%-8s %-16s %4ux%-5u %9.3f ms GPU (p10 %.3f, p90 %.3f, %u runs), %7.2f TFLOP/s, %zu dispatches, "
             "weights %.2f MiB, activations %.1f MiB (%.0f B/px)\n",
-            "unet-gpu", size.width, size.height, t, percentile(ms, 0.1), percentile(ms, 0.9), iterations,
-            t > 0.0 ? flops / (t * 1e-3) * 1e-12 : 0.0, (*unet)->dispatch_count(true),
-            double((*unet)->weight_bytes()) / (1024.0 * 1024.0), arena / (1024.0 * 1024.0),
+            "unet-gpu", unet.kernel_name(), size.width, size.height, t, percentile(ms, 0.1), percentile(ms, 0.9), iterations,
+            t > 0.0 ? flops / (t * 1e-3) * 1e-12 : 0.0, unet.dispatch_count(true),
+            double(unet.weight_bytes()) / (1024.0 * 1024.0), arena / (1024.0 * 1024.0),
             arena / (double(size.width) * size.height));
+    }
+    return {};
+}
+
+// The denoised 256x160 test image of `unet` (RGBA fp32), inputs from a fixed hash pattern.
+Result<std::vector<float>> gpu_unet_output(rhi::Context& ctx, denoise::GpuUnet& unet) {
+    constexpr uint32_t kW = 256, kH = 160;
+    const VkDeviceSize bytes = VkDeviceSize(kW) * kH * 4 * sizeof(float);
+    rhi::Buffer images[4];
+    graph::ResourceState states[4];
+    denoise::GpuUnetRequest req;
+    req.width = kW;
+    req.height = kH;
+    const uint32_t inputs = unet.network().input_channels();
+    for (uint32_t i = 0; i < 4; ++i) {
+        if (i > 0 && i < 3 && inputs < 3 * (i + 1)) continue;
+        auto b = rhi::Buffer::create(
+            ctx, {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
+                  i == 3 ? rhi::MemoryUsage::kGpuToCpu : rhi::MemoryUsage::kCpuToGpu, "bench unet-gpu check"});
+        if (!b) return b.error();
+        images[i] = std::move(*b);
+        auto* px = static_cast<float*>(images[i].mapped());
+        for (uint32_t k = 0; k < kW * kH * 4; ++k) {
+            uint32_t hsh = (k + 1) * 2654435761u ^ (i * 0x9e3779b9u);
+            hsh ^= hsh >> 15;
+            const float u = float(hsh & 0xffffu) / 65535.0f;
+            const uint32_t x = (k / 4) % kW, y = (k / 4) / kW;
+            const float smooth = 0.5f + 0.4f * std::sin(float(x) * 0.05f + float(i)) * std::cos(float(y) * 0.07f);
+            px[k] = i == 0 ? smooth * (0.5f + u) * 2.0f : i == 2 ? 2.0f * smooth - 1.0f : smooth;
+        }
+        HIMALAYA_TRY(images[i].flush());
+        (i == 0 ? req.color : i == 1 ? req.albedo : i == 2 ? req.normal : req.output) =
+            denoise::GpuUnetImage{images[i].handle(), bytes, 0, 0, &states[i]};
+    }
+    graph::RenderGraph graph(&ctx);
+    HIMALAYA_TRY(unet.add_passes(graph, req));
+    const graph::BufferId out = graph.import_buffer("bench check output", images[3].handle(), bytes, states[3]);
+    graph.add_pass("bench check readback").use(out, graph::Use::kHostRead);
+    HIMALAYA_TRY(graph.compile());
+    HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) { graph.execute(cmd); }));
+    HIMALAYA_TRY(images[3].invalidate());
+    const auto* px = static_cast<const float*>(images[3].mapped());
+    return std::vector<float>(px, px + size_t(kW) * kH * 4);
+}
+
+// Each convolution kernel the device runs (the fast path first), in the same run; where both run,
+// the fast path's image against the portable one's (OIDN's --ref rule).
+Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::filesystem::path& weights) {
+    auto network = denoise::UnetNetwork::load(weights);
+    if (!network) return network.error();
+    const auto shared = std::make_shared<const denoise::UnetNetwork>(std::move(*network));
+    const Status coopmat = denoise::GpuUnet::coopmat_supported(ctx);
+    if (!coopmat) std::printf("%s: timing the portable kernel only\n", coopmat.error().message.c_str());
+    std::vector<std::vector<float>> outputs;
+    for (const auto kernel : {denoise::GpuUnetKernel::kCoopmat, denoise::GpuUnetKernel::kPortable}) {
+        if (kernel == denoise::GpuUnetKernel::kCoopmat && !coopmat) continue;
+        auto unet = denoise::GpuUnet::create(ctx, shared, kernel);
+        if (!unet) return unet.error();
+        HIMALAYA_TRY(bench_gpu_unet_kernel(ctx, args, **unet));
+        auto out = gpu_unet_output(ctx, **unet);
+        if (!out) return out.error();
+        outputs.push_back(std::move(*out));
+    }
+    if (outputs.size() == 2) {
+        double sum = 0.0;
+        size_t outliers = 0, count = 0;
+        for (size_t i = 0; i < outputs[0].size(); ++i) {
+            if (i % 4 == 3) continue;
+            const double a = outputs[0][i], e = outputs[1][i];
+            const double diff = std::abs(a - e);
+            const double rel = diff / (std::abs(a) + std::abs(e) + 0.01);
+            if (!std::isfinite(rel) || (diff > 0.02 && rel > 0.05)) ++outliers;
+            sum += std::isfinite(rel) ? rel : 0.0;
+            ++count;
+        }
+        std::printf("unet-gpu coopmat vs portable, 256x160: mean relErr %.3g, outliers %zu\n",
+                    sum / double(std::max<size_t>(count, 1)), outliers);
     }
     return {};
 }

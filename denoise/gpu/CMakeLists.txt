@@ -1,6 +1,16 @@
-# The OIDN UNet on the GPU (Vulkan compute), portable path: shared-memory tiled convolutions with
-# pooling, upsampling, concatenation and the output transform fused; autoexposure on the GPU.
+# The OIDN UNet on the GPU (Vulkan compute): shared-memory tiled convolutions (portable) or
+# cooperative-matrix ones (fast path, VK_NV_cooperative_matrix; its emulated build runs on lavapipe)
+# with pooling, upsampling, concatenation and the output transform fused; autoexposure on the GPU.
 set(_unet_shaders unet_conv.comp unet_input.comp unet_exposure_bins.comp unet_exposure.comp)
 list(TRANSFORM _unet_shaders PREPEND "${PROJECT_SOURCE_DIR}/shaders/")
+# Fast-path variants: rows per subgroup (2, 4) x N-blocks per workgroup (1, 2), real and emulated.
+set(_unet_cm_variants)
+foreach(_rows 2 4)
+  foreach(_nf 1 2)
+    list(APPEND _unet_cm_variants
+      unet_conv_cm_r${_rows}_n${_nf}.comp "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp" "CM_EMULATE=0,CM_ROWS=${_rows},CM_NF=${_nf}"
+      unet_conv_em_r${_rows}_n${_nf}.comp "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp" "CM_EMULATE=1,CM_ROWS=${_rows},CM_NF=${_nf}")
+  endforeach()
+endforeach()
 himalaya_module(denoise_gpu DIR denoise/gpu PUBLIC himalaya::denoise himalaya::denoise_unet himalaya::graph PRIVATE spdlog::spdlog
-  SHADERS ${_unet_shaders})
+  SHADERS ${_unet_shaders} SHADER_VARIANTS ${_unet_cm_variants})

@@ -363,6 +363,21 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
     if (info.features.swapchain && (options.require_swapchain || !options.instance_extensions.empty())) {
         extensions.push_back(VK_KHR_SWAPCHAIN_EXTENSION_NAME);
     }
+    // Cooperative matrices (the GPU UNet's fast path): VK_NV_cooperative_matrix, whose shaders also
+    // declare the Vulkan memory model and fp16 arithmetic.
+    VkPhysicalDeviceCooperativeMatrixFeaturesNV have_cm{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_COOPERATIVE_MATRIX_FEATURES_NV};
+    VkPhysicalDeviceCooperativeMatrixFeaturesNV use_cm{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_COOPERATIVE_MATRIX_FEATURES_NV};
+    if (has_extension(device_extensions(ctx->physical_device_), VK_NV_COOPERATIVE_MATRIX_EXTENSION_NAME)) {
+        VkPhysicalDeviceFeatures2 query{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2, &have_cm};
+        vkGetPhysicalDeviceFeatures2(ctx->physical_device_, &query);
+        if (have_cm.cooperativeMatrix && have12.vulkanMemoryModel && have12.shaderFloat16) {
+            extensions.push_back(VK_NV_COOPERATIVE_MATRIX_EXTENSION_NAME);
+            use_cm.cooperativeMatrix = VK_TRUE;
+            use_cm.pNext = use.pNext;
+            use.pNext = &use_cm;
+            use12.vulkanMemoryModel = VK_TRUE;
+        }
+    }
     const float priority = 1.0f;
     VkDeviceQueueCreateInfo queue_info{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
     queue_info.queueFamilyIndex = ctx->queue_family_;
@@ -376,8 +391,11 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
     HIMALAYA_VK(vkCreateDevice(ctx->physical_device_, &device_info, nullptr, &ctx->device_));
     ctx->owns_device_ = true;
     // From here on, features mean "enabled on this device" (see DeviceFeatures).
-    ctx->info_.features.swapchain = !extensions.empty();
-    ctx->info_.features.cooperative_matrix = false;  // extension not enabled (no shader uses it yet)
+    ctx->info_.features.swapchain =
+        std::find_if(extensions.begin(), extensions.end(), [](const char* e) {
+            return std::strcmp(e, VK_KHR_SWAPCHAIN_EXTENSION_NAME) == 0;
+        }) != extensions.end();
+    ctx->info_.features.cooperative_matrix = use_cm.cooperativeMatrix == VK_TRUE;
     ctx->info_.features.ray_query = false;
     ctx->info_.features.shader_float16 = use12.shaderFloat16 == VK_TRUE;
     ctx->info_.features.storage_16bit = use11.storageBuffer16BitAccess == VK_TRUE;

@@ -17,7 +17,7 @@ fi
 if [ -n "$BENCH" ]; then  # this bundle's benches while the GPU is idle (issues 13, 15)
   timeout 90 $H bench tonemap --tonemap all --dither both --iterations 50 > $OUT/bench.log 2>&1
   timeout 30 $H bench tonemap --tonemap aces --dither on --auto-exposure --iterations 50 >> $OUT/bench.log 2>&1
-  timeout 90 $H bench denoise --denoise-device gpu --denoiser unet --synthetic-weights unet --iterations 10 >> $OUT/bench.log 2>&1
+  timeout 120 $H bench denoise --denoise-device gpu --denoiser unet --synthetic-weights unet --iterations 20 >> $OUT/bench.log 2>&1
   echo "benches done at $(el) s"
 fi
 DS=${DS:-"--scenes 120 --valid 12 --seed 1 --size 384 --ref-spp 4096"}

@@ -1,6 +1,6 @@
 // OIDN RT-filter transfers on the GPU (mirrors of denoise/unet/src/unet_transforms.cpp), shared by
-// the GPU UNet's input, exposure and convolution shaders. Activations are channel-blocked fp32
-// [C/16][H][W][16] in one arena buffer.
+// the GPU UNet's input, exposure and convolution shaders. Activations are channel-blocked fp16
+// [C/16][H][W][16] (32 B per pixel and 16-channel block) in one arena buffer.
 #ifndef HIMALAYA_UNET_GLSL
 #define HIMALAYA_UNET_GLSL
 
@@ -37,6 +37,27 @@ float unet_linear_from_srgb(float x) {
 #define UNET_HALF_COLOR 1u
 #define UNET_HALF_ALBEDO 2u
 #define UNET_HALF_NORMAL 4u
+
+// fp32 -> fp16 bits, rounded to nearest even on every device: GLSL leaves packHalf2x16's rounding
+// to the implementation, and one that truncates would bias every layer's rounding the same way.
+// `v` is within +-65504; NaN becomes 0.
+uint unet_half_bits(float v) {
+    uint x = floatBitsToUint(v);
+    uint sign = (x >> 16) & 0x8000u;
+    uint ax = x & 0x7fffffffu;
+    if (ax > 0x7f800000u) return 0u;
+    if (ax < 0x38800000u) return sign | uint(roundEven(uintBitsToFloat(ax) * 16777216.0));  // subnormal
+    uint h = (ax - 0x38000000u) >> 13;
+    uint rest = ax & 0x1fffu;
+    if (rest > 0x1000u || (rest == 0x1000u && (h & 1u) != 0u)) ++h;
+    return sign | h;
+}
+
+// Two activations as one fp16 pair, clamped to the finite fp16 range (a store never makes an Inf).
+uint unet_pack_half2(float a, float b) {
+    vec2 v = clamp(vec2(a, b), vec2(-65504.0), vec2(65504.0));
+    return unet_half_bits(v.x) | (unet_half_bits(v.y) << 16);
+}
 
 float unet_nan_to_zero(float v) {
     return isnan(v) ? 0.0 : v;

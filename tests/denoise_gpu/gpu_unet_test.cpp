@@ -38,6 +38,9 @@ struct Case {
     size_t special = 0;     // pixels set to NaN, +-Inf, negatives, huge values in each input
     bool in_place = false;  // output = color buffer
     bool half = false;      // every image RGBA fp16 (the engine's aux and denoised images)
+    GpuUnetKernel kernel = GpuUnetKernel::kPortable;
+    const char* rows = nullptr;  // fast path: HIMALAYA_GPU_UNET_ROWS / _NF tuning overrides
+    const char* nf = nullptr;
 };
 
 // RGBA fp32 images, smooth structure plus noise, HDR range when asked.
@@ -94,6 +97,12 @@ struct RefResult {
     size_t nonfinite = 0;  // non-finite values that differ
     size_t infinite = 0;   // non-finite in either
 };
+
+// The GPU stores activations in fp16 (the CPU in fp32). With synthetic He-scaled weights every
+// layer passes the rounding on at full gain: measured 1.3e-4 to 3.5e-3 mean relErr over the cases
+// below (docs/gpu-unet.md, "Accuracy"), against OIDN's 0.003 for trained weights. An indexing or
+// fusion bug gives 0.1 or more, and outliers.
+constexpr double kSyntheticMeanRel = 0.005;
 
 // oidnDenoise --ref: relErr = |e - a| / (|e| + |a| + 0.01); outlier if |e - a| > 0.02 and
 // relErr > 0.05; pass if no outlier and mean relErr <= 0.003.
@@ -155,8 +164,14 @@ protected:
         // GPU.
         auto network = UnetNetwork::load(weights);
         ASSERT_TRUE(network) << network.error().message;
-        auto gpu = GpuUnet::create(ctx(), std::make_shared<const UnetNetwork>(std::move(*network)));
+        // The tuning overrides are read when the kernel is created.
+        if (c.rows) setenv("HIMALAYA_GPU_UNET_ROWS", c.rows, 1);
+        if (c.nf) setenv("HIMALAYA_GPU_UNET_NF", c.nf, 1);
+        auto gpu = GpuUnet::create(ctx(), std::make_shared<const UnetNetwork>(std::move(*network)), c.kernel);
+        unsetenv("HIMALAYA_GPU_UNET_ROWS");
+        unsetenv("HIMALAYA_GPU_UNET_NF");
         ASSERT_TRUE(gpu) << gpu.error().message;
+        EXPECT_STREQ((*gpu)->kernel_name(), c.kernel == GpuUnetKernel::kCoopmatEmulated ? "coopmat-emulated" : "portable");
         const VkDeviceSize bytes = in.color.size() * (c.half ? sizeof(uint16_t) : sizeof(float));
         auto upload = [&](const std::vector<float>& data, rhi::MemoryUsage memory) {
             auto buffer = rhi::Buffer::create(ctx(), {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, memory, "test image"});
@@ -229,7 +244,7 @@ protected:
         EXPECT_GT(hi - lo, 1e-3f * std::max(1.0f, std::abs(hi)));
         EXPECT_EQ(r.nonfinite, 0u);
         EXPECT_EQ(r.outliers, 0u);
-        EXPECT_LE(r.mean_rel, 0.003);
+        EXPECT_LE(r.mean_rel, kSyntheticMeanRel);
         EXPECT_EQ(actual[3], 1.0f);  // alpha
     }
 };
@@ -342,6 +357,43 @@ TEST_F(GpuUnetTest, UnetSmall6HalfInPlaceOdd) {
     c.height = 29;
     c.half = true;
     c.in_place = true;
+    check(c);
+}
+
+// The fast-path kernel (shaders/unet_conv_cm.comp) through its emulated build: the same tiles,
+// halos, fused upsample + concatenation, pooling epilogue, padded N-blocks and edge guards as on the
+// GPU, each matrix operation done by plain code (shaders/common/coopmat.glsl). Excluded from the
+// TSan preset (no host threads of their own; lavapipe runs them slowly).
+TEST_F(GpuUnetTest, EmulatedFastPathUnet9HdrOdd) {
+    Case c;
+    c.kernel = GpuUnetKernel::kCoopmatEmulated;
+    c.width = 33;  // 48x32 padded: partial 32-px tiles at every level, 3x2 at the bottom
+    c.height = 21;
+    check(c);
+}
+
+TEST_F(GpuUnetTest, EmulatedFastPathUnetSmall6HalfInPlace) {
+    Case c;
+    c.kernel = GpuUnetKernel::kCoopmatEmulated;
+    c.variant = "unet_small";
+    c.channels = 6;
+    c.width = 37;
+    c.height = 29;
+    c.half = true;
+    c.in_place = true;
+    check(c);
+}
+
+TEST_F(GpuUnetTest, EmulatedFastPathRows4Blocks2Ldr) {
+    Case c;
+    c.kernel = GpuUnetKernel::kCoopmatEmulated;
+    c.rows = "4";  // 16-row workgroups (the GPU's choice for large layers)
+    c.nf = "2";    // two N-blocks per workgroup on every layer: 48/80/112-channel layers padded
+    c.channels = 3;
+    c.hdr = false;
+    c.width = 45;
+    c.height = 38;
+    c.special = 4;
     check(c);
 }
 

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <span>
 #include <string>
@@ -44,6 +45,7 @@ struct GpuUnet::Tensor {
 namespace {
 
 constexpr uint32_t kChunk = 16;
+constexpr uint64_t kActivationBytes = 2;  // fp16 activations
 constexpr uint32_t kTileW = 16;  // unet_input.comp workgroup
 constexpr uint32_t kTileH = 8;
 constexpr uint32_t kBin = 16;  // OIDN autoexposure bin size
@@ -96,7 +98,16 @@ size_t GpuUnet::dispatch_count(bool autoexposure) const {
     return layers_.size() + (autoexposure ? 3 : 2);
 }
 
-Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::shared_ptr<const UnetNetwork>& network) {
+Status GpuUnet::coopmat_supported(rhi::Context& ctx) {
+    return coopmat_support(ctx);
+}
+
+const char* GpuUnet::kernel_name() const {
+    return conv_->name();
+}
+
+Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::shared_ptr<const UnetNetwork>& network,
+                                                 GpuUnetKernel kernel) {
     if (!network) return make_error(ErrorCode::kInvalidArgument, "gpu unet: no network");
     std::unique_ptr<GpuUnet> unet(new GpuUnet());
     unet->ctx_ = &ctx;
@@ -186,7 +197,18 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::s
     auto set_layout = rhi::DescriptorSetLayout::create(ctx, bindings, "gpu unet");
     if (!set_layout) return set_layout.error();
     unet->set_layout_ = std::move(*set_layout);
-    auto conv = create_portable_conv_kernel(ctx, unet->set_layout_);
+    if (kernel == GpuUnetKernel::kAuto) {
+        const char* forced = std::getenv("HIMALAYA_GPU_UNET_KERNEL");
+        const std::string name = forced ? forced : "";
+        if (name == "portable") kernel = GpuUnetKernel::kPortable;
+        else if (name == "coopmat") kernel = GpuUnetKernel::kCoopmat;
+        else if (name == "emulated") kernel = GpuUnetKernel::kCoopmatEmulated;
+        else kernel = coopmat_support(ctx) ? GpuUnetKernel::kCoopmat : GpuUnetKernel::kPortable;
+    }
+    if (kernel == GpuUnetKernel::kCoopmat) HIMALAYA_TRY(coopmat_support(ctx));
+    auto conv = kernel == GpuUnetKernel::kPortable
+                    ? create_portable_conv_kernel(ctx, unet->set_layout_)
+                    : create_coopmat_conv_kernel(ctx, unet->set_layout_, kernel == GpuUnetKernel::kCoopmatEmulated);
     if (!conv) return conv.error();
     unet->conv_ = std::move(*conv);
 
@@ -218,7 +240,7 @@ uint64_t GpuUnet::plan_arena_bytes(uint32_t padded_width, uint32_t padded_height
     std::vector<ArenaTensor> tensors;
     for (const Tensor& t : tensors_) {
         const uint64_t px = uint64_t(padded_width / t.scale) * (padded_height / t.scale);
-        tensors.push_back({px * t.chunks * kChunk * sizeof(float), t.first, t.last});
+        tensors.push_back({px * t.chunks * kChunk * kActivationBytes, t.first, t.last});
     }
     return plan_arena(tensors, 256).size;
 }
@@ -228,7 +250,7 @@ Status GpuUnet::ensure_size(uint32_t padded_width, uint32_t padded_height, uint3
     std::vector<ArenaTensor> tensors;
     for (const Tensor& t : tensors_) {
         const uint64_t px = uint64_t(padded_width / t.scale) * (padded_height / t.scale);
-        tensors.push_back({px * t.chunks * kChunk * sizeof(float), t.first, t.last});
+        tensors.push_back({px * t.chunks * kChunk * kActivationBytes, t.first, t.last});
     }
     const ArenaPlan plan = plan_arena(tensors, 256);
     VkPhysicalDeviceProperties props;
@@ -252,7 +274,7 @@ Status GpuUnet::ensure_size(uint32_t padded_width, uint32_t padded_height, uint3
     state_ = std::move(*state);
     state_state_ = {};
     tensor_offsets_.clear();
-    for (const uint64_t offset : plan.offsets) tensor_offsets_.push_back(offset / sizeof(float));
+    for (const uint64_t offset : plan.offsets) tensor_offsets_.push_back(offset / sizeof(uint32_t));
     padded_width_ = padded_width;
     padded_height_ = padded_height;
     bins_ = std::max(bins, 1u);

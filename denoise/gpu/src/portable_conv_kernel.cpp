@@ -54,6 +54,8 @@ public:
         vkCmdDispatch(cmd, (d.width + kTileW - 1) / kTileW, (d.height + kTileH - 1) / kTileH, d.out_blocks);
     }
 
+    [[nodiscard]] const char* name() const override { return "portable"; }
+
 private:
     rhi::Pipeline pipeline_;
 };

@@ -25,7 +25,8 @@ struct ConvShape {
 
 enum class ConvMode : uint32_t { kStore = 0, kPool = 1, kOutput = 2 };
 
-// One dispatch. Arena and weight offsets are in floats; sizes are of the convolution.
+// One dispatch. Arena and weight offsets are in 4-byte words (an arena pixel of one 16-channel
+// block is 8 words of fp16 pairs); sizes are of the convolution.
 struct ConvDispatch {
     uint32_t src0, src1, dst, weights, bias, chunks0, chunks1, up0, width, height;
     ConvMode mode;
@@ -44,6 +45,8 @@ public:
                                                std::vector<float>& packed) const = 0;
     // Binds the kernel and `set` (GpuUnet's set layout) and records one layer.
     virtual void record(VkCommandBuffer cmd, VkDescriptorSet set, const ConvDispatch& dispatch) const = 0;
+    // "portable", "coopmat" or "coopmat-emulated".
+    [[nodiscard]] virtual const char* name() const = 0;
 };
 
 // A compute pipeline of this module's embedded shader `shader` with GpuUnet's set layout and a
@@ -51,7 +54,18 @@ public:
 [[nodiscard]] Result<rhi::Pipeline> make_unet_pipeline(rhi::Context& ctx, const char* shader,
                                                        const rhi::DescriptorSetLayout& layout, uint32_t push_bytes);
 
-// shaders/unet_conv.comp: shared-memory tiled, fp32 weights, activations and accumulation.
+// shaders/unet_conv_cm.comp: cooperative matrices (fp16 weights, fp32 accumulation), or with
+// `emulated` the same kernel's emulated build (plain compute: tests its indexing on any device).
+// The real one needs coopmat_support(ctx) to be fine.
+[[nodiscard]] Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(
+    rhi::Context& ctx, const rhi::DescriptorSetLayout& layout, bool emulated);
+
+// Whether `ctx` runs the cooperative-matrix kernel: VK_NV_cooperative_matrix enabled (with the
+// Vulkan memory model and shaderFloat16), a 16x16x16 fp16 -> fp32 subgroup-scope shape, subgroups of
+// 32, enough shared memory. The error says what is missing.
+[[nodiscard]] Status coopmat_support(rhi::Context& ctx);
+
+// shaders/unet_conv.comp: shared-memory tiled, fp32 weights and accumulation, fp16 activations.
 [[nodiscard]] Result<std::unique_ptr<UnetConvKernel>> create_portable_conv_kernel(
     rhi::Context& ctx, const rhi::DescriptorSetLayout& layout);
 

@@ -27,7 +27,10 @@ namespace himalaya::rhi {
 // (Context::create enables what it uses; Context::wrap takes what the host enabled, never guesses).
 struct DeviceFeatures {
     bool descriptor_indexing = false;  // runtime arrays + partially bound + update-after-bind
-    bool cooperative_matrix = false;   // VK_KHR_cooperative_matrix or VK_NV_cooperative_matrix
+    // Supported: VK_KHR_ or VK_NV_cooperative_matrix. Enabled: VK_NV_cooperative_matrix with its
+    // cooperativeMatrix feature, vulkanMemoryModel and shaderFloat16 (what the GPU UNet's fast path
+    // needs; Context::create enables them where the device has them).
+    bool cooperative_matrix = false;
     bool shader_float16 = false;
     bool storage_16bit = false;
     bool timestamps = false;  // timestampComputeAndGraphics

@@ -1,7 +1,8 @@
 #pragma once
 // The OIDN UNet (any TZA: unet, unet_small, unet_large, 3/6/9 inputs) run on the GPU with Vulkan
-// compute, portable path: plain shared-memory tiled convolutions (no cooperative matrices), fp32
-// weights, activations and accumulation, so it matches the CPU `unet` backend within fp32 noise.
+// compute: fp16 activations (192 B/px at the arena's peak for `unet`), fp32 accumulation, so it
+// matches the CPU `unet` backend within fp16 rounding. Two convolution kernels (GpuUnetKernel): the
+// fast path on cooperative matrices and a portable one (plain shared-memory tiled compute).
 // Everything stays on the GPU: autoexposure, input transform, 16 (or 19) convolution dispatches
 // with pooling, upsampling and concatenation fused, the output transform fused into the last one.
 // docs/gpu-unet.md describes the design.
@@ -21,7 +22,7 @@
 
 namespace himalaya::denoise {
 
-class UnetConvKernel;  // the convolution kernel (internal; the portable one today)
+class UnetConvKernel;  // the convolution kernel (internal)
 
 // An RGBA image in a storage buffer (usage STORAGE_BUFFER), fp32 (16 B/px) or fp16 (`half`, 8 B/px:
 // the layout of a copy of an R16G16B16A16_SFLOAT image): pixel (x, y) is the texel at index
@@ -53,13 +54,25 @@ struct GpuUnetRequest {
     float input_scale = std::numeric_limits<float>::quiet_NaN();
 };
 
+// The convolution kernel. Both share everything else (program, arena, transforms, passes).
+enum class GpuUnetKernel {
+    kAuto,      // kCoopmat where the context supports it (coopmat fast path), else kPortable
+    kPortable,  // shared-memory tiled plain compute, fp32 weights: any Vulkan 1.3 device
+    kCoopmat,   // cooperative matrices (VK_NV_cooperative_matrix), fp16 weights, fp32 accumulation
+    kCoopmatEmulated,  // the fast-path kernel's emulated build: its indexing on any device (tests)
+};
+
 class GpuUnet {
 public:
     // Builds the pipelines and uploads the repacked weights (one submission, waited for: creation
     // is not per frame). kUnsupported when the network's program has a shape this kernel cannot
-    // fuse (never for OIDN's networks).
+    // fuse (never for OIDN's networks), or kCoopmat on a context without it (the message says why).
+    // HIMALAYA_GPU_UNET_KERNEL=portable|coopmat|emulated overrides kAuto (benchmarks, triage).
     [[nodiscard]] static Result<std::unique_ptr<GpuUnet>> create(rhi::Context& ctx,
-                                                                 const std::shared_ptr<const UnetNetwork>& network);
+                                                                 const std::shared_ptr<const UnetNetwork>& network,
+                                                                 GpuUnetKernel kernel = GpuUnetKernel::kAuto);
+    // Whether `ctx` runs kCoopmat (the error says what is missing).
+    [[nodiscard]] static Status coopmat_supported(rhi::Context& ctx);
     ~GpuUnet();
     GpuUnet(const GpuUnet&) = delete;
     GpuUnet& operator=(const GpuUnet&) = delete;
@@ -73,6 +86,8 @@ public:
     [[nodiscard]] Status record(VkCommandBuffer cmd, const GpuUnetRequest& request);
 
     [[nodiscard]] const UnetNetwork& network() const { return *network_; }
+    // The kernel chosen at create: "portable", "coopmat" or "coopmat-emulated".
+    [[nodiscard]] const char* kernel_name() const;
     // Bytes of the repacked weights on the device, and of the activation arena last allocated.
     [[nodiscard]] uint64_t weight_bytes() const { return weights_.size(); }
     [[nodiscard]] uint64_t arena_bytes() const { return arena_.valid() ? arena_.size() : 0; }
@@ -104,7 +119,7 @@ private:
     uint32_t padded_width_ = 0;
     uint32_t padded_height_ = 0;
     uint32_t bins_ = 0;
-    std::vector<uint64_t> tensor_offsets_;  // floats, per arena tensor, for the current size
+    std::vector<uint64_t> tensor_offsets_;  // 4-byte words, per arena tensor, for the current size
     rhi::Buffer arena_;
     graph::ResourceState arena_state_;
     rhi::Buffer state_;  // input/output scale + autoexposure bins

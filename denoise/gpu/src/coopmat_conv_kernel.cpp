@@ -1,0 +1,165 @@
+// The fast-path convolution kernel of GpuUnet (shaders/unet_conv_cm.comp): cooperative matrices
+// (VK_NV_cooperative_matrix, fp16 x fp16 -> fp32, 16x16x16), or the same kernel's emulated build.
+#include <himalaya/base/half.h>
+
+#include "unet_conv_kernel.h"
+
+#include <algorithm>
+#include <array>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+namespace himalaya::denoise {
+namespace {
+
+constexpr uint32_t kChunk = 16;
+constexpr uint32_t kTileWords = kChunk * kChunk / 2;  // a 16x16 fp16 tile
+constexpr uint32_t kBiasWords = kChunk * kChunk;      // a 16x16 fp32 tile
+constexpr uint32_t kTileW = 32;                       // pixels per workgroup along x
+// Layers of at least this many pixels use 4 rows per subgroup (16-row workgroups); smaller ones
+// 2, for more workgroups to fill the GPU.
+constexpr uint64_t kRows4Pixels = 512ull * 512ull;
+
+// One unsigned word per pair of fp16 values, stored in the float vector the weights travel in.
+void put_word(std::vector<float>& packed, size_t at, uint32_t word) {
+    std::memcpy(&packed[at], &word, sizeof(word));
+}
+
+uint32_t env_choice(const char* name, uint32_t a, uint32_t b) {
+    const char* v = std::getenv(name);
+    if (!v) return 0;
+    const auto n = uint32_t(std::strtoul(v, nullptr, 10));
+    return n == a || n == b ? n : 0;
+}
+
+class CoopmatConvKernel final : public UnetConvKernel {
+public:
+    CoopmatConvKernel(std::array<rhi::Pipeline, 4> pipelines, bool emulated, uint32_t rows, uint32_t nf)
+        : pipelines_(std::move(pipelines)), emulated_(emulated), force_rows_(rows), force_nf_(nf) {}
+
+    // [K-chunk][tap][N-block padded to NF][16 in][16 out] fp16, then [N-block][16 rows][16] fp32
+    // bias (the row repeated: the accumulators start from it). 16-byte aligned.
+    std::pair<uint32_t, uint32_t> pack(const UnetConv& conv, const ConvShape& shape,
+                                       std::vector<float>& packed) const override {
+        const uint32_t chunks = shape.chunks0 + shape.chunks1;
+        const uint32_t blocks = padded_blocks(shape.out_blocks);
+        packed.resize((packed.size() + 3) / 4 * 4, 0.0f);
+        const auto weights = uint32_t(packed.size());
+        packed.resize(packed.size() + size_t(chunks) * 9 * blocks * kTileWords, 0.0f);
+        for (uint32_t kc = 0; kc < chunks; ++kc) {
+            for (uint32_t t = 0; t < 9; ++t) {
+                for (uint32_t nb = 0; nb < blocks; ++nb) {
+                    const size_t tile = weights + (size_t(kc * 9 + t) * blocks + nb) * kTileWords;
+                    for (uint32_t ci = 0; ci < kChunk; ++ci) {
+                        const uint32_t in = kc < shape.chunks0 ? kc * kChunk + ci
+                                                               : shape.in0 + (kc - shape.chunks0) * kChunk + ci;
+                        const bool real_in = kc < shape.chunks0 ? in < shape.in0 : in < conv.in_channels;
+                        for (uint32_t co = 0; co < kChunk; co += 2) {
+                            uint16_t h[2] = {0, 0};
+                            for (uint32_t k = 0; k < 2; ++k) {
+                                const uint32_t o = nb * kChunk + co + k;
+                                if (real_in && o < conv.out_channels)
+                                    h[k] = base::float_to_half(conv.weights[(size_t(o) * conv.in_channels + in) * 9 + t]);
+                            }
+                            put_word(packed, tile + (ci * kChunk + co) / 2, uint32_t(h[0]) | (uint32_t(h[1]) << 16));
+                        }
+                    }
+                }
+            }
+        }
+        const auto bias = uint32_t(packed.size());
+        packed.resize(packed.size() + size_t(blocks) * kBiasWords, 0.0f);
+        for (uint32_t o = 0; o < conv.out_channels; ++o) {
+            const uint32_t nb = o / kChunk;
+            for (uint32_t row = 0; row < kChunk; ++row)
+                packed[bias + size_t(nb) * kBiasWords + row * kChunk + o % kChunk] = conv.bias[o];
+        }
+        return {weights, bias};
+    }
+
+    void record(VkCommandBuffer cmd, VkDescriptorSet set, const ConvDispatch& d) const override {
+        const uint32_t nf = nf_of(d.out_blocks);
+        uint32_t rows = uint64_t(d.width) * d.height >= kRows4Pixels ? 4 : 2;
+        if (force_rows_) rows = force_rows_;
+        const rhi::Pipeline& pipeline = pipelines_[(rows == 4 ? 2 : 0) + (nf == 2 ? 1 : 0)];
+        vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.handle());
+        vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout(), 0, 1, &set, 0, nullptr);
+        vkCmdPushConstants(cmd, pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(ConvDispatch), &d);
+        vkCmdDispatch(cmd, (d.width + kTileW - 1) / kTileW, (d.height + 4 * rows - 1) / (4 * rows),
+                      (d.out_blocks + nf - 1) / nf);
+    }
+
+    [[nodiscard]] const char* name() const override { return emulated_ ? "coopmat-emulated" : "coopmat"; }
+
+private:
+    // Two N-blocks per workgroup where the layer has an even count (no padded work), else one.
+    uint32_t nf_of(uint32_t out_blocks) const {
+        if (force_nf_) return force_nf_;
+        return out_blocks % 2 == 0 ? 2 : 1;
+    }
+    uint32_t padded_blocks(uint32_t out_blocks) const {
+        const uint32_t nf = nf_of(out_blocks);
+        return (out_blocks + nf - 1) / nf * nf;
+    }
+
+    std::array<rhi::Pipeline, 4> pipelines_;  // rows 2 / 4 x NF 1 / 2
+    bool emulated_;
+    uint32_t force_rows_;
+    uint32_t force_nf_;
+};
+
+}  // namespace
+
+Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(rhi::Context& ctx,
+                                                                   const rhi::DescriptorSetLayout& layout,
+                                                                   bool emulated) {
+    std::array<rhi::Pipeline, 4> pipelines;
+    const char* prefix = emulated ? "unet_conv_em_" : "unet_conv_cm_";
+    size_t i = 0;
+    for (const char* variant : {"r2_n1", "r2_n2", "r4_n1", "r4_n2"}) {
+        const std::string shader = std::string(prefix) + variant + ".comp";
+        auto pipeline = make_unet_pipeline(ctx, shader.c_str(), layout, sizeof(ConvDispatch));
+        if (!pipeline) return pipeline.error();
+        pipelines[i++] = std::move(*pipeline);
+    }
+    // Tuning overrides (benchmarks): HIMALAYA_GPU_UNET_ROWS=2|4, HIMALAYA_GPU_UNET_NF=1|2.
+    return std::unique_ptr<UnetConvKernel>(new CoopmatConvKernel(
+        std::move(pipelines), emulated, env_choice("HIMALAYA_GPU_UNET_ROWS", 2, 4), env_choice("HIMALAYA_GPU_UNET_NF", 1, 2)));
+}
+
+}  // namespace himalaya::denoise
+
+namespace himalaya::denoise {
+
+Status coopmat_support(rhi::Context& ctx) {
+    auto missing = [](const std::string& what) {
+        return make_error(ErrorCode::kUnsupported, "gpu unet: no cooperative-matrix kernel here: " + what);
+    };
+    if (!ctx.info().features.cooperative_matrix) return missing("VK_NV_cooperative_matrix is not enabled");
+    VkPhysicalDeviceVulkan11Properties props11{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_1_PROPERTIES};
+    VkPhysicalDeviceProperties2 props{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2, &props11};
+    vkGetPhysicalDeviceProperties2(ctx.physical_device(), &props);
+    if (props11.subgroupSize != 32)
+        return missing("subgroups of " + std::to_string(props11.subgroupSize) + " invocations (the kernel needs 32)");
+    constexpr uint32_t kSharedBytes = 18 * 34 * 48 + 9 * 2 * 512;  // the 4-row, 2-block variant
+    if (props.properties.limits.maxComputeSharedMemorySize < kSharedBytes)
+        return missing(std::to_string(props.properties.limits.maxComputeSharedMemorySize) +
+                       " bytes of shared memory (the kernel needs " + std::to_string(kSharedBytes) + ")");
+    auto list = reinterpret_cast<PFN_vkGetPhysicalDeviceCooperativeMatrixPropertiesNV>(
+        vkGetInstanceProcAddr(ctx.instance(), "vkGetPhysicalDeviceCooperativeMatrixPropertiesNV"));
+    if (!list) return missing("vkGetPhysicalDeviceCooperativeMatrixPropertiesNV is not exported");
+    uint32_t count = 0;
+    list(ctx.physical_device(), &count, nullptr);
+    std::vector<VkCooperativeMatrixPropertiesNV> shapes(count, {VK_STRUCTURE_TYPE_COOPERATIVE_MATRIX_PROPERTIES_NV});
+    list(ctx.physical_device(), &count, shapes.data());
+    const bool found = std::any_of(shapes.begin(), shapes.end(), [](const VkCooperativeMatrixPropertiesNV& s) {
+        return s.MSize == 16 && s.NSize == 16 && s.KSize == 16 && s.AType == VK_COMPONENT_TYPE_FLOAT16_NV &&
+               s.BType == VK_COMPONENT_TYPE_FLOAT16_NV && s.CType == VK_COMPONENT_TYPE_FLOAT32_NV &&
+               s.DType == VK_COMPONENT_TYPE_FLOAT32_NV && s.scope == VK_SCOPE_SUBGROUP_NV;
+    });
+    if (!found) return missing("no 16x16x16 fp16 x fp16 -> fp32 subgroup shape");
+    return {};
+}
+
+}  // namespace himalaya::denoise

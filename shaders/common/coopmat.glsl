@@ -1,0 +1,84 @@
+// The matrix layer of the GPU UNet's fast path (shaders/unet_conv_cm.comp): every cooperative-matrix
+// operation the kernel uses, as macros over 16x16 tiles, so that the kernel reads the same with
+// VK_NV_cooperative_matrix (CM_EMULATE 0) and with the emulation (CM_EMULATE 1) that runs its
+// indexing on lavapipe. A KHR build is a change of this file only.
+//
+// Operands: A = 16 pixels x 16 channels from s_in (fp16, row stride in uvec4), B = 16 x 16 weights
+// from s_w (fp16), accumulator = 16 pixels x 16 output channels (fp32). Element-wise access of an
+// accumulator (CM_LEN, CM_AT) touches this invocation's elements in an implementation-defined
+// mapping that is the same for every accumulator: element-wise max of two accumulators is exact.
+//
+// Emulation: a "subgroup" is 32 consecutive invocations whatever the device's subgroup size; lane l
+// holds elements l + 32 i (row-major) of an accumulator; an A or B operand is its position in
+// shared memory, read at the multiply (the kernel loads operands and multiplies them between the
+// same two barriers). Include after the declarations of s_in, s_w (shared uvec4) and wbuf.
+#ifndef HIMALAYA_COOPMAT_GLSL
+#define HIMALAYA_COOPMAT_GLSL
+
+#if CM_EMULATE
+
+struct CmAcc {
+    float v[8];
+};
+#define CM_OPERAND uvec2  // (first uvec4, row stride in uvec4)
+#define CM_ACC CmAcc
+#define CM_LEN(c) 8
+#define CM_AT(c, i) c.v[i]
+#define CM_LOAD_A(m, elem, stride) m = uvec2(elem, stride)
+#define CM_LOAD_B(m, elem, stride) m = uvec2(elem, stride)
+
+float cm_half(uvec4 q, uint k) {
+    return unpackHalf2x16(q[(k >> 1) & 3u])[k & 1u];
+}
+
+void cm_mad(inout CmAcc c, uvec2 a, uvec2 b) {
+    uint lane = gl_LocalInvocationIndex & 31u;
+    for (uint i = 0u; i < 8u; ++i) {
+        uint e = lane + 32u * i;
+        uint row = e >> 4;
+        uint col = e & 15u;
+        float s = 0.0;
+        for (uint k = 0u; k < 16u; ++k)
+            s += cm_half(s_in[a.x + row * a.y + (k >> 3)], k) * cm_half(s_w[b.x + k * b.y + (col >> 3)], col);
+        c.v[i] += s;
+    }
+}
+#define CM_MAD(c, a, b) cm_mad(c, a, b)
+
+// Accumulator <- 16x16 fp32 block at uvec4 `elem` of the weight buffer (row stride 4 uvec4).
+void cm_load_bias(out CmAcc c, uint elem) {
+    uint lane = gl_LocalInvocationIndex & 31u;
+    for (uint i = 0u; i < 8u; ++i) {
+        uint e = lane + 32u * i;
+        c.v[i] = uintBitsToFloat(wbuf[elem + (e >> 4) * 4u + ((e & 15u) >> 2)][e & 3u]);
+    }
+}
+#define CM_LOAD_BIAS(c, elem) cm_load_bias(c, elem)
+
+// s_in <- accumulator as fp32 rows of 16 (4 uvec4) from uvec4 `elem`.
+void cm_stage(CmAcc c, uint elem) {
+    uint lane = gl_LocalInvocationIndex & 31u;
+    for (uint i = 0u; i < 8u; ++i) {
+        uint e = lane + 32u * i;
+        s_in[elem + (e >> 4) * 4u + ((e & 15u) >> 2)][e & 3u] = floatBitsToUint(c.v[i]);
+    }
+}
+#define CM_STAGE(c, elem) cm_stage(c, elem)
+#define CM_SUBGROUP (gl_LocalInvocationIndex >> 5)
+
+#else  // the including shader enables GL_NV_cooperative_matrix and its companions
+
+#define CM_OPERAND fcoopmatNV<16, gl_ScopeSubgroup, 16, 16>
+#define CM_ACC fcoopmatNV<32, gl_ScopeSubgroup, 16, 16>
+#define CM_LEN(c) c.length()
+#define CM_AT(c, i) c[i]
+#define CM_LOAD_A(m, elem, stride) coopMatLoadNV(m, s_in, elem, stride, false)
+#define CM_LOAD_B(m, elem, stride) coopMatLoadNV(m, s_w, elem, stride, false)
+#define CM_MAD(c, a, b) c = coopMatMulAddNV(a, b, c)
+#define CM_LOAD_BIAS(c, elem) coopMatLoadNV(c, wbuf, elem, 4u, false)
+#define CM_STAGE(c, elem) coopMatStoreNV(c, s_in, elem, 4u, false)
+#define CM_SUBGROUP gl_SubgroupID
+
+#endif
+
+#endif

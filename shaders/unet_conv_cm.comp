@@ -1,0 +1,227 @@
+#version 460
+// GPU UNet, fast path: one 3x3 convolution (+ bias, ReLU) as an implicit GEMM on cooperative
+// matrices (fp16 operands, fp32 accumulation; docs/gpu-unet.md). M = pixels, N = output channels,
+// K = taps x 16-channel input chunks. Built in variants (cmake: CM_ROWS, CM_NF, CM_EMULATE):
+//   workgroup = 4 subgroups of 32; it covers (4 CM_ROWS) rows x 32 px x (16 CM_NF) output channels.
+//   A subgroup owns CM_ROWS consecutive rows x 2 fragments of 16 px x CM_NF N-blocks: 2 CM_ROWS
+//   CM_NF fp32 accumulators, preloaded with the bias.
+// Per K-chunk, the (4 CM_ROWS + 2) x 34 px input tile (fp16, zero outside the tensor, CM_PX uvec4
+// per pixel: 48 B on the GPU against bank conflicts) and the chunk's 9 x CM_NF weight tiles are
+// staged in shared memory. The loop runs kx -> input row -> output rows, so each A fragment is
+// loaded once per (input row, kx) and feeds up to 3 output rows (with CM_ROWS 4: 36 A + 18 B loads
+// for 144 MMAs per chunk).
+// Fusions as the portable kernel (shaders/unet_conv.comp): nearest 2x upsample of source 0 in the
+// loads, concatenation = source 0's chunks then source 1's, mode 1 max-pools 2x2 in the epilogue
+// (vertical max of two row accumulators, horizontal through shared memory), mode 2 is the output
+// transform into the caller's image. The epilogue stages fp32 tiles through shared memory and
+// stores whole pixels (32 B) with edge guards.
+// Weights: [K-chunk][tap][N-block padded to CM_NF][16 in][16 out] fp16; bias [N-block][16][16] fp32.
+#if !CM_EMULATE
+#extension GL_NV_cooperative_matrix : require
+#extension GL_KHR_memory_scope_semantics : require
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_EXT_shader_explicit_arithmetic_types_float16 : require
+#endif
+#extension GL_EXT_control_flow_attributes : require
+#include "common/unet.glsl"
+
+// The GPU build unrolls the tile loops (constant accumulator indices: registers); the emulated one
+// keeps them loops, or lavapipe's compile of the four variants takes many minutes.
+#if CM_EMULATE
+#define CM_UNROLL [[dont_unroll]]
+#else
+#define CM_UNROLL [[unroll]]
+#endif
+
+layout(local_size_x = 128) in;
+layout(set = 0, binding = 0, std430) buffer Arena { uvec4 arena[]; };
+layout(set = 0, binding = 1, std430) readonly buffer Weights { uvec4 wbuf[]; };
+layout(set = 0, binding = 2, std430) readonly buffer State { float state[]; };
+layout(set = 0, binding = 6, std430) writeonly buffer Output { uint out_pixels[]; };
+layout(push_constant) uniform Params {
+    uint src0;  // word offsets (multiples of 4) in the arena
+    uint src1;
+    uint dst;
+    uint weights;  // word offsets in the weight buffer
+    uint bias;
+    uint chunks0;
+    uint chunks1;
+    uint up0;
+    uint width;
+    uint height;
+    uint mode;  // 0 store, 1 store 2x2 max-pooled, 2 output transform
+    uint out_pixel;
+    uint out_row;
+    uint image_width;
+    uint image_height;
+    uint transfer;
+    uint hdr;
+    float rcp_norm_scale;
+    uint out_half;
+    uint out_blocks;  // real N-blocks (the weights are padded to a multiple of CM_NF)
+} pc;
+
+#if CM_EMULATE
+const uint CM_PX = 2u;  // 32 B per pixel: fits lavapipe's 32 KiB
+#else
+const uint CM_PX = 3u;
+#endif
+const uint kRows = 4u * CM_ROWS;
+const uint kHaloW = 34u;
+const uint kHaloH = kRows + 2u;
+const uint kTilePixels = kHaloW * kHaloH;
+const uint kStage = 128u;  // uvec4 per subgroup of staging: 2 fragments x 16 px x 16 fp32
+
+shared uvec4 s_in[kTilePixels * CM_PX];
+shared uvec4 s_w[9u * CM_NF * 32u];  // [tap][N-block][16 in][16 out] fp16
+
+#include "common/coopmat.glsl"
+
+uint acc_index(uint r, uint f, uint n) {
+    return (r * 2u + f) * CM_NF + n;
+}
+
+// Staged channels 4j..4j+3 of pixel `p` (0..31) of subgroup `sg`.
+vec4 staged(uint sg, uint p, uint j) {
+    return uintBitsToFloat(s_in[sg * kStage + (p >> 4) * 64u + (p & 15u) * 4u + j]);
+}
+
+// 16 channels as one fp16 arena pixel (2 uvec4 from uvec4 `at`).
+void store_channels(uint at, vec4 c0, vec4 c1, vec4 c2, vec4 c3) {
+    arena[at] = uvec4(unet_pack_half2(c0.x, c0.y), unet_pack_half2(c0.z, c0.w), unet_pack_half2(c1.x, c1.y),
+                      unet_pack_half2(c1.z, c1.w));
+    arena[at + 1u] = uvec4(unet_pack_half2(c2.x, c2.y), unet_pack_half2(c2.z, c2.w), unet_pack_half2(c3.x, c3.y),
+                           unet_pack_half2(c3.z, c3.w));
+}
+
+void main() {
+    uint lid = gl_LocalInvocationIndex;
+    uint sg = CM_SUBGROUP;
+    int x0 = int(gl_WorkGroupID.x * 32u);
+    int y0 = int(gl_WorkGroupID.y * kRows);
+    uint nb0 = gl_WorkGroupID.z * CM_NF;
+    uint padded_blocks = (pc.out_blocks + CM_NF - 1u) / CM_NF * CM_NF;
+    int w = int(pc.width);
+    int h = int(pc.height);
+    uint chunks = pc.chunks0 + pc.chunks1;
+
+    CM_ACC acc[CM_ROWS * 2 * CM_NF];
+    CM_UNROLL for (uint r = 0u; r < CM_ROWS; ++r)
+        CM_UNROLL for (uint f = 0u; f < 2u; ++f)
+            CM_UNROLL for (uint n = 0u; n < CM_NF; ++n)
+                CM_LOAD_BIAS(acc[acc_index(r, f, n)], pc.bias / 4u + (nb0 + n) * 64u);
+
+    for (uint kc = 0u; kc < chunks; ++kc) {
+        barrier();
+        uint shift = 0u;
+        uint base;  // uvec4 offset of this chunk's plane
+        if (kc < pc.chunks0) {
+            shift = pc.up0;
+            base = pc.src0 / 4u + kc * uint(w >> shift) * uint(h >> shift) * 2u;
+        } else {
+            base = pc.src1 / 4u + (kc - pc.chunks0) * uint(w) * uint(h) * 2u;
+        }
+        uint sw = uint(w) >> shift;
+        for (uint i = lid; i < kTilePixels * 2u; i += 128u) {
+            uint p = i >> 1;
+            int gx = x0 + int(p % kHaloW) - 1;
+            int gy = y0 + int(p / kHaloW) - 1;
+            uvec4 v = uvec4(0u);
+            if (gx >= 0 && gy >= 0 && gx < w && gy < h)
+                v = arena[base + ((uint(gy) >> shift) * sw + (uint(gx) >> shift)) * 2u + (i & 1u)];
+            s_in[p * CM_PX + (i & 1u)] = v;
+        }
+        for (uint i = lid; i < 9u * CM_NF * 32u; i += 128u) {
+            uint t = i / (CM_NF * 32u);
+            uint rest = i % (CM_NF * 32u);
+            s_w[i] = wbuf[pc.weights / 4u + ((kc * 9u + t) * padded_blocks + nb0) * 32u + rest];
+        }
+        barrier();
+
+        CM_UNROLL for (uint kx = 0u; kx < 3u; ++kx) {
+            CM_OPERAND b[3 * CM_NF];
+            CM_UNROLL for (uint ky = 0u; ky < 3u; ++ky)
+                CM_UNROLL for (uint n = 0u; n < CM_NF; ++n)
+                    CM_LOAD_B(b[ky * CM_NF + n], ((ky * 3u + kx) * CM_NF + n) * 32u, 2u);
+            CM_UNROLL for (uint ir = 0u; ir < CM_ROWS + 2u; ++ir) {
+                CM_UNROLL for (uint f = 0u; f < 2u; ++f) {
+                    CM_OPERAND a;
+                    CM_LOAD_A(a, ((sg * CM_ROWS + ir) * kHaloW + f * 16u + kx) * CM_PX, CM_PX);
+                    CM_UNROLL for (uint r = 0u; r < CM_ROWS; ++r) {
+                        if (ir >= r && ir - r < 3u) {
+                            CM_UNROLL for (uint n = 0u; n < CM_NF; ++n)
+                                CM_MAD(acc[acc_index(r, f, n)], a, b[(ir - r) * CM_NF + n]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    [[unroll]] for (uint k = 0u; k < CM_ROWS * 2u * CM_NF; ++k)
+        for (int i = 0; i < CM_LEN(acc[k]); ++i) CM_AT(acc[k], i) = max(CM_AT(acc[k], i), 0.0);
+
+    uint lsg = lid >> 5;  // the subgroup whose staged pixels this invocation writes out
+    uint lp = lid & 31u;
+    if (pc.mode == 1u) {
+        uint pw = uint(w) / 2u, ph = uint(h) / 2u;
+        [[unroll]] for (uint r = 0u; r < CM_ROWS; r += 2u) {
+            [[unroll]] for (uint n = 0u; n < CM_NF; ++n) {
+                barrier();
+                [[unroll]] for (uint f = 0u; f < 2u; ++f) {
+                    CM_ACC m = acc[acc_index(r, f, n)];
+                    for (int i = 0; i < CM_LEN(m); ++i)
+                        CM_AT(m, i) = max(CM_AT(m, i), CM_AT(acc[acc_index(r + 1u, f, n)], i));
+                    CM_STAGE(m, sg * kStage + f * 64u);
+                }
+                barrier();
+                uint nb = nb0 + n;
+                uint px = uint(x0) / 2u + (lp & 15u);
+                uint py = (uint(y0) + lsg * CM_ROWS + r) / 2u;
+                if (lp < 16u && nb < pc.out_blocks && px < pw && py < ph) {
+                    uint p = lp * 2u;
+                    store_channels(pc.dst / 4u + ((nb * ph + py) * pw + px) * 2u,
+                                   max(staged(lsg, p, 0u), staged(lsg, p + 1u, 0u)),
+                                   max(staged(lsg, p, 1u), staged(lsg, p + 1u, 1u)),
+                                   max(staged(lsg, p, 2u), staged(lsg, p + 1u, 2u)),
+                                   max(staged(lsg, p, 3u), staged(lsg, p + 1u, 3u)));
+                }
+            }
+        }
+    } else {
+        [[unroll]] for (uint r = 0u; r < CM_ROWS; ++r) {
+            [[unroll]] for (uint n = 0u; n < CM_NF; ++n) {
+                barrier();
+                [[unroll]] for (uint f = 0u; f < 2u; ++f) CM_STAGE(acc[acc_index(r, f, n)], sg * kStage + f * 64u);
+                barrier();
+                uint nb = nb0 + n;
+                int x = x0 + int(lp);
+                int y = y0 + int(lsg * CM_ROWS + r);
+                if (pc.mode == 0u) {
+                    if (x < w && y < h && nb < pc.out_blocks)
+                        store_channels(pc.dst / 4u + ((nb * uint(h) + uint(y)) * uint(w) + uint(x)) * 2u,
+                                       staged(lsg, lp, 0u), staged(lsg, lp, 1u), staged(lsg, lp, 2u),
+                                       staged(lsg, lp, 3u));
+                } else if (nb == 0u && x < int(pc.image_width) && y < int(pc.image_height)) {
+                    vec4 q = staged(lsg, lp, 0u);
+                    float scale = state[UNET_STATE_OUTPUT_SCALE];
+                    bool hdr = pc.hdr != 0u;
+                    vec3 rgb = vec3(unet_decode_color(q.x, scale, pc.transfer, hdr, pc.rcp_norm_scale),
+                                    unet_decode_color(q.y, scale, pc.transfer, hdr, pc.rcp_norm_scale),
+                                    unet_decode_color(q.z, scale, pc.transfer, hdr, pc.rcp_norm_scale));
+                    uint at = pc.out_pixel + uint(y) * pc.out_row + uint(x);
+                    if (pc.out_half != 0u) {
+                        rgb = clamp(rgb, vec3(-65504.0), vec3(65504.0));
+                        out_pixels[at * 2u] = packHalf2x16(rgb.rg);
+                        out_pixels[at * 2u + 1u] = packHalf2x16(vec2(rgb.b, 1.0));
+                    } else {
+                        out_pixels[at * 4u] = floatBitsToUint(rgb.r);
+                        out_pixels[at * 4u + 1u] = floatBitsToUint(rgb.g);
+                        out_pixels[at * 4u + 2u] = floatBitsToUint(rgb.b);
+                        out_pixels[at * 4u + 3u] = floatBitsToUint(1.0);
+                    }
+                }
+            }
+        }
+    }
+}
