@@ -32,6 +32,8 @@ void add_devices_command(CLI::App& app, CommonOptions& common, int* exit_code) {
             std::printf("   timestamps: %s (%.3f ns/tick)   swapchain: %s   ray query: %s\n",
                         yes(d.features.timestamps), double(d.timestamp_period_ns), yes(d.features.swapchain),
                         yes(d.features.ray_query));
+            std::printf("   subgroup size: %u   compute shared memory: %u bytes\n", d.subgroup_size,
+                        d.max_compute_shared_bytes);
         }
         if (common.validation || !common.device.empty()) {
             // Creating a context runs device creation under the validation layer too, and checks

@@ -38,7 +38,8 @@ std::string lower(std::string s) {
 DeviceInfo describe(VkPhysicalDevice pd, uint32_t index) {
     DeviceInfo info;
     info.index = index;
-    VkPhysicalDeviceDriverProperties driver{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
+    VkPhysicalDeviceVulkan11Properties props11{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_1_PROPERTIES};
+    VkPhysicalDeviceDriverProperties driver{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES, &props11};
     VkPhysicalDeviceProperties2 props{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2, &driver};
     vkGetPhysicalDeviceProperties2(pd, &props);
     info.name = props.properties.deviceName;
@@ -47,6 +48,8 @@ DeviceInfo describe(VkPhysicalDevice pd, uint32_t index) {
     info.driver = std::string(driver.driverName) + " " + driver.driverInfo;
     info.timestamp_period_ns = props.properties.limits.timestampPeriod;
     info.features.timestamps = props.properties.limits.timestampComputeAndGraphics == VK_TRUE;
+    info.subgroup_size = props11.subgroupSize;
+    info.max_compute_shared_bytes = props.properties.limits.maxComputeSharedMemorySize;
 
     VkPhysicalDeviceVulkan11Features f11{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_1_FEATURES};
     VkPhysicalDeviceVulkan12Features f12{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES, &f11};

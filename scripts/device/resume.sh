@@ -9,9 +9,8 @@ TL=${TL:-400}
 last_psnr() { tail -n 1 $D/results/$1/valid.csv | cut -d, -f5; }
 {
 if [ -n "$TM" ]; then
-  $H bench tonemap --tonemap all --dither both --iterations 50 > $OUT/tm.log 2>&1
-  $H bench tonemap --tonemap aces --dither on --auto-exposure --iterations 50 >> $OUT/tm.log 2>&1
-  timeout 120 $H bench denoise --denoise-device gpu --denoiser unet --synthetic-weights unet --iterations 10 >> $OUT/tm.log 2>&1
+  timeout 100 $H bench tonemap --tonemap all --dither both --iterations 50 > $OUT/tm.log 2>&1
+  timeout 30 $H bench tonemap --tonemap aces --dither on --auto-exposure --iterations 50 >> $OUT/tm.log 2>&1
   echo "tonemap bench ended at $(el) s"; TL=$(( TL - $(el) ))
 fi
 NINE=rt_hdr_alb_nrm
@@ -34,6 +33,11 @@ done
 echo "training ended at $(el) s"
 timeout ${EVAL_TIME:-70} python3 .devbin/denoise-table $D/ds --spp 4,16,64 --denoiser atrous --denoiser unet:$D/w/rt_hdr_alb_nrm.tza --himalaya $H --jobs 8 --csv $D/table.csv > $D/table.md 2>$D/table.err || tail -n 3 $D/table.err
 cat $D/table.md
+if [ -n "$TM" ]; then  # the render thread with the trained UNet every 16 samples, GPU stage vs CPU worker
+  for dev in gpu cpu; do
+    timeout 40 $H bench frame --scene cornell --width 1920 --height 1080 --denoise --denoiser unet --weights $D/w/rt_hdr_alb_nrm.tza --denoise-device $dev >> $OUT/tm.log 2>&1
+  done
+fi
 echo "end at $(el) s"
 } 2>&1 | tee $D/callB.log
 tar -C $D -czf $OUT/logsB.tgz callB.log table.md table.csv $(cd $D && ls trainB_*.log w/* results/*/*.csv results/*/*.json 2>/dev/null) 2>/dev/null

@@ -1,6 +1,6 @@
 #!/bin/bash
 # Device run (docs/training.md, "Running on the GPU machine"): tonemap bench of a second bundle
-# (optional), this bundle's tonemap and GPU UNet benches (BENCH=1), dataset in 8 shards,
+# (optional), this bundle's GPU UNet bench (BENCH=1), dataset in 8 shards,
 # preprocess, a throughput probe, then the training runs of RUNS concurrently with a schedule
 # sized to the time left, export, and the validation table.
 # Copy to .devbin/ with the bundle (scripts/device-bundle), training/ and scripts/denoise-table.
@@ -14,10 +14,8 @@ if [ -z "$SKIP_TM" ] && [ -f .devbin/tm/bundle.tar.xz ]; then  # the tonemap bra
   LD_LIBRARY_PATH=/tmp/t/lib /tmp/t/bin/himalaya bench tonemap --tonemap aces --dither on --auto-exposure --iterations 50 >> $OUT/tm.log 2>&1
   echo "tonemap bench done at $(el) s"
 fi
-if [ -n "$BENCH" ]; then  # this bundle's benches while the GPU is idle (issues 13, 15)
-  timeout 90 $H bench tonemap --tonemap all --dither both --iterations 50 > $OUT/bench.log 2>&1
-  timeout 30 $H bench tonemap --tonemap aces --dither on --auto-exposure --iterations 50 >> $OUT/bench.log 2>&1
-  timeout 120 $H bench denoise --denoise-device gpu --denoiser unet --synthetic-weights unet --iterations 20 >> $OUT/bench.log 2>&1
+if [ -n "$BENCH" ]; then  # the GPU UNet's kernels while the GPU is idle (issue 13; resume.sh TM=1 has the rest)
+  timeout 75 $H bench denoise --denoise-device gpu --denoiser unet --synthetic-weights unet --iterations 10 > $OUT/bench.log 2>&1
   echo "benches done at $(el) s"
 fi
 DS=${DS:-"--scenes 120 --valid 12 --seed 1 --size 384 --ref-spp 4096"}
@@ -66,13 +64,6 @@ TABLE=""  # the 9-input runs (the table's images carry albedo and normal)
 for r in $RUNS; do IFS=: read n v lr <<< "$r"; [ "$v" = hdr,alb,nrm ] && TABLE="$TABLE --denoiser unet:$R/$n/$n.tza"; done
 timeout ${EVAL_TIME:-70} python3 .devbin/denoise-table $D/ds --spp 4,16,64 --denoiser atrous $TABLE --himalaya $H --jobs 8 --csv $D/table.csv > $D/table.md 2>$D/table.err || tail -n 3 $D/table.err
 cat $D/table.md
-if [ -n "$BENCH" ]; then  # the render thread with the trained UNet every 16 samples, GPU stage vs CPU worker
-  W9=$R/rt_hdr_alb_nrm/rt_hdr_alb_nrm.tza
-  for dev in gpu cpu; do
-    timeout 40 $H bench frame --scene cornell --width 1920 --height 1080 --denoise --denoiser unet --weights $W9 --denoise-device $dev >> $OUT/bench.log 2>&1
-  done
-  echo "frame benches done at $(el) s"
-fi
 echo "end at $(el) s"
 } 2>&1 | tee $D/callA.log
 tar -C $D -czf $OUT/logsA.tgz callA.log ds_0.log table.md table.csv $(cd $D && ls train_*.log) $(cd $D && ls results/*/*.csv results/*/*.json results/*/*.tza 2>/dev/null) 2>/dev/null
