@@ -4,20 +4,6 @@
 
 namespace himalaya::denoise {
 
-namespace {
-
-constexpr VkDeviceSize kColorTexel = 16;  // RGBA32F, as the accumulation image
-constexpr VkDeviceSize kHalfTexel = 8;    // RGBA16F
-
-void copy_image_to_buffer(VkCommandBuffer cmd, VkImage image, VkBuffer buffer, uint32_t width, uint32_t height) {
-    VkBufferImageCopy region{};
-    region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-    region.imageExtent = {width, height, 1};
-    vkCmdCopyImageToBuffer(cmd, image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, buffer, 1, &region);
-}
-
-}  // namespace
-
 // Buffers and the GpuUnet release through the context's deferred destruction: work recorded with
 // them may still be in flight.
 GpuUnetStage::~GpuUnetStage() = default;
@@ -31,10 +17,8 @@ Result<std::unique_ptr<GpuUnetStage>> GpuUnetStage::create(rhi::Context& ctx, co
     stage->ctx_ = &ctx;
     stage->weights_ = weights;
     stage->unet_ = std::move(*unet);
-    if (ctx.info().features.timestamps) {
-        auto timer = rhi::GpuTimer::create(ctx, 2);
-        if (timer) stage->timer_ = std::move(*timer);
-    }
+    const uint32_t channels = stage->unet_->network().input_channels();
+    stage->images_.emplace(ctx, "unet-gpu", channels >= 6, channels >= 9);
     return stage;
 }
 
@@ -43,125 +27,23 @@ std::string GpuUnetStage::detail() const {
 }
 
 uint64_t GpuUnetStage::memory_bytes() const {
-    uint64_t bytes = unet_->weight_bytes() + unet_->arena_bytes();
-    for (const rhi::Buffer& b : images_) bytes += b.valid() ? b.size() : 0;
-    return bytes;
-}
-
-Status GpuUnetStage::ensure_buffers(uint32_t width, uint32_t height) {
-    if (width == width_ && height == height_ && images_[0].valid()) return {};
-    const uint32_t channels = unet_->network().input_channels();
-    const VkDeviceSize pixels = VkDeviceSize(width) * height;
-    const char* names[4] = {"unet-gpu color", "unet-gpu albedo", "unet-gpu normal", "unet-gpu result"};
-    for (uint32_t i = 0; i < 4; ++i) {
-        images_[i] = {};  // deferred destruction of the old extent's buffer
-        states_[i] = {};
-        const bool used = i == 0 || i == 3 || (i == 1 && channels >= 6) || (i == 2 && channels >= 9);
-        if (!used) continue;
-        const VkBufferUsageFlags usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
-                                         (i == 3 ? VK_BUFFER_USAGE_TRANSFER_SRC_BIT : VK_BUFFER_USAGE_TRANSFER_DST_BIT);
-        auto buffer = rhi::Buffer::create(
-            *ctx_, {pixels * (i == 0 ? kColorTexel : kHalfTexel), usage, rhi::MemoryUsage::kGpuOnly, names[i]});
-        if (!buffer) return buffer.error();
-        images_[i] = std::move(*buffer);
-    }
-    width_ = width;
-    height_ = height;
-    has_result_ = false;
-    return {};
+    return unet_->weight_bytes() + unet_->arena_bytes() + images_->bytes();
 }
 
 Status GpuUnetStage::add_denoise(graph::RenderGraph& graph, const GpuDenoiseInputs& inputs) {
-    const graph::ImportedImage& beauty = graph.image(inputs.beauty);
-    const graph::ImportedImage& albedo = graph.image(inputs.albedo);
-    const graph::ImportedImage& normal = graph.image(inputs.normal);
-    if (beauty.format != VK_FORMAT_R32G32B32A32_SFLOAT || albedo.format != VK_FORMAT_R16G16B16A16_SFLOAT ||
-        normal.format != VK_FORMAT_R16G16B16A16_SFLOAT) {
-        return make_error(ErrorCode::kInvalidArgument,
-                          "the GPU denoiser takes an R32G32B32A32_SFLOAT beauty and R16G16B16A16_SFLOAT albedo and "
-                          "normal images");
-    }
-    for (const graph::ImportedImage* image : {&beauty, &albedo, &normal}) {
-        if (image->extent.width != inputs.width || image->extent.height != inputs.height) {
-            return make_error(ErrorCode::kInvalidArgument, "the GPU denoiser's images must all be " +
-                                                               std::to_string(inputs.width) + "x" +
-                                                               std::to_string(inputs.height));
-        }
-    }
-    HIMALAYA_TRY(ensure_buffers(inputs.width, inputs.height));
-    graph::BufferId ids[4];
-    for (uint32_t i = 0; i < 4; ++i) {
-        if (images_[i].valid())
-            ids[i] = graph.import_buffer("unet-gpu image", images_[i].handle(), images_[i].size(), states_[i]);
-    }
-    if (timer_) {
-        graph.add_pass("unet-gpu timestamp begin").execute([timer = &*timer_](VkCommandBuffer cmd) {
-            timer->begin(cmd);
-            timer->write(cmd, 0);
-        });
-    }
-    {
-        graph::PassBuilder pass = graph.add_pass("unet-gpu inputs");
-        const graph::ImageId sources[3] = {inputs.beauty, inputs.albedo, inputs.normal};
-        VkImage images[3] = {beauty.image, albedo.image, normal.image};
-        VkBuffer buffers[3] = {};
-        for (uint32_t i = 0; i < 3; ++i) {
-            if (!images_[i].valid()) continue;
-            pass.use(sources[i], graph::Use::kTransferSrc).use(ids[i], graph::Use::kTransferDst);
-            buffers[i] = images_[i].handle();
-        }
-        pass.execute([w = inputs.width, h = inputs.height, i0 = images[0], i1 = images[1], i2 = images[2],
-                      b0 = buffers[0], b1 = buffers[1], b2 = buffers[2]](VkCommandBuffer cmd) {
-            copy_image_to_buffer(cmd, i0, b0, w, h);
-            if (b1) copy_image_to_buffer(cmd, i1, b1, w, h);
-            if (b2) copy_image_to_buffer(cmd, i2, b2, w, h);
-        });
-    }
-    GpuUnetRequest req;
-    req.color = {images_[0].handle(), images_[0].size(), 0, 0, &states_[0], false};
-    if (images_[1].valid()) req.albedo = {images_[1].handle(), images_[1].size(), 0, 0, &states_[1], true};
-    if (images_[2].valid()) req.normal = {images_[2].handle(), images_[2].size(), 0, 0, &states_[2], true};
-    req.output = {images_[3].handle(), images_[3].size(), 0, 0, &states_[3], true};
-    req.width = inputs.width;
-    req.height = inputs.height;
-    req.hdr = true;
-    HIMALAYA_TRY(unet_->add_passes(graph, req));
-    if (timer_) {
-        graph.add_pass("unet-gpu timestamp end").execute([timer = &*timer_](VkCommandBuffer cmd) {
-            timer->write(cmd, 1);
-        });
-    }
-    has_result_ = true;
+    auto req = images_->add_inputs(graph, inputs);
+    if (!req) return req.error();
+    HIMALAYA_TRY(unet_->add_passes(graph, *req));
+    images_->add_end(graph);
     return {};
 }
 
 Status GpuUnetStage::add_copy_result(graph::RenderGraph& graph, graph::ImageId denoised) {
-    if (!has_result_) return make_error(ErrorCode::kInvalidOperation, "unet-gpu: no result to copy yet");
-    const graph::ImportedImage& image = graph.image(denoised);
-    if (image.format != VK_FORMAT_R16G16B16A16_SFLOAT || image.extent.width != width_ ||
-        image.extent.height != height_) {
-        return make_error(ErrorCode::kInvalidArgument, "unet-gpu: the denoised image must be R16G16B16A16_SFLOAT and " +
-                                                           std::to_string(width_) + "x" + std::to_string(height_));
-    }
-    const graph::BufferId result =
-        graph.import_buffer("unet-gpu result", images_[3].handle(), images_[3].size(), states_[3]);
-    graph.add_pass("unet-gpu copy result")
-        .use(result, graph::Use::kTransferSrc)
-        .use(denoised, graph::Use::kTransferDst)
-        .execute([w = width_, h = height_, src = images_[3].handle(), dst = image.image](VkCommandBuffer cmd) {
-            VkBufferImageCopy region{};
-            region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-            region.imageExtent = {w, h, 1};
-            vkCmdCopyBufferToImage(cmd, src, dst, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
-        });
-    return {};
+    return images_->add_copy_result(graph, denoised);
 }
 
 double GpuUnetStage::last_gpu_ms() {
-    if (!timer_) return 0.0;
-    auto ticks = timer_->read(2);
-    if (!ticks || (*ticks)[1] < (*ticks)[0]) return 0.0;
-    return timer_->ticks_to_ms((*ticks)[1] - (*ticks)[0]);
+    return images_->last_gpu_ms();
 }
 
 Result<std::unique_ptr<GpuDenoiseStage>> create_gpu_denoise_stage(rhi::Context& ctx,

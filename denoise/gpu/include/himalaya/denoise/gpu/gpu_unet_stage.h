@@ -7,9 +7,9 @@
 // activation arena and weights; (re)allocated when the extent changes.
 //
 // Threading: create on any thread; then one thread (the render thread).
+#include <himalaya/denoise/gpu/gpu_stage_images.h>
 #include <himalaya/denoise/gpu/gpu_unet.h>
 #include <himalaya/denoise/gpu_denoise_stage.h>
-#include <himalaya/rhi/timestamps.h>
 
 #include <filesystem>
 #include <memory>
@@ -34,17 +34,11 @@ public:
 
 private:
     GpuUnetStage() = default;
-    [[nodiscard]] Status ensure_buffers(uint32_t width, uint32_t height);
 
     rhi::Context* ctx_ = nullptr;
     std::filesystem::path weights_;
     std::unique_ptr<GpuUnet> unet_;
-    std::optional<rhi::GpuTimer> timer_;
-    uint32_t width_ = 0;
-    uint32_t height_ = 0;
-    bool has_result_ = false;
-    rhi::Buffer images_[4];  // color (fp32), albedo, normal (fp16), result (fp16)
-    graph::ResourceState states_[4];
+    std::optional<GpuStageImages> images_;  // inputs, result, timestamps
 };
 
 // DenoiserOptions::gpu_stage_factory for this project's backends: "unet" gets a GpuUnetStage with
