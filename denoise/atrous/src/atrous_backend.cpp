@@ -668,14 +668,20 @@ Status AtrousBackend::denoise(const DenoiseRequest& request, const DenoiseContro
     }
 }
 
-Result<std::unique_ptr<DenoiseBackend>> create_atrous_backend(const DenoiseBackendOptions& options) {
+Result<AtrousSettings> atrous_settings(const DenoiseBackendOptions& options) {
     HIMALAYA_TRY(validate_backend_options(options));
     auto quality = parse_denoise_quality(options.quality);
     if (!quality) return quality.error();
     AtrousSettings settings;
     settings.threads = options.threads;
     settings.iterations = *quality == DenoiseQuality::kFast ? 4 : 5;
-    return std::unique_ptr<DenoiseBackend>(std::make_unique<AtrousBackend>(settings));
+    return settings;
+}
+
+Result<std::unique_ptr<DenoiseBackend>> create_atrous_backend(const DenoiseBackendOptions& options) {
+    auto settings = atrous_settings(options);
+    if (!settings) return settings.error();
+    return std::unique_ptr<DenoiseBackend>(std::make_unique<AtrousBackend>(*settings));
 }
 
 }  // namespace himalaya::denoise

@@ -62,8 +62,13 @@ private:
     std::unique_ptr<Scratch> scratch_;
 };
 
-// Creates the atrous backend from the generic options (threads; quality "fast" runs 4 passes,
-// "balanced"/"high" 5). kInvalidArgument for an unknown quality name. Never kNotFound.
+// The settings the generic options select (threads; quality "fast" runs 4 passes,
+// "balanced"/"high" 5), shared by the CPU backend and the GPU stage. kInvalidArgument for invalid
+// options or an unknown quality name.
+[[nodiscard]] Result<AtrousSettings> atrous_settings(const DenoiseBackendOptions& options);
+
+// Creates the atrous backend from the generic options (atrous_settings). kInvalidArgument as
+// atrous_settings reports it. Never kNotFound.
 [[nodiscard]] Result<std::unique_ptr<DenoiseBackend>> create_atrous_backend(const DenoiseBackendOptions& options);
 
 }  // namespace himalaya::denoise
