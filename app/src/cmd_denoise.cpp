@@ -68,7 +68,8 @@ Status run_denoise(const DenoiseArgs& args, const CommonOptions& common) {
     }
     if (args.device == "gpu" && args.denoiser != "unet") {
         return make_error(ErrorCode::kInvalidArgument,
-                          "--denoise-device gpu runs the unet denoiser only (no GPU " + args.denoiser + " yet)");
+                          "--denoise-device gpu runs the unet denoiser only on files (GPU " + args.denoiser +
+                              " runs inside the renderer: render --denoise-device gpu)");
     }
     if (args.input.empty() == args.color.empty()) {
         return make_error(ErrorCode::kInvalidArgument, "give either --input FILE.exr or --color FILE");

@@ -27,7 +27,7 @@ void add_render_options(CLI::App* cmd, RenderArgs& args, const char* spp_help) {
     cmd->add_option("--weights", args.weights, "UNet weights (.tza file or folder; default HIMALAYA_WEIGHTS)");
     cmd->add_option("--denoise-device", args.denoise_device,
                     "where the denoiser runs: auto (the GPU when the device is a GPU and the denoiser has a GPU "
-                    "version: unet), gpu or cpu")
+                    "version: unet, atrous), gpu or cpu")
         ->capture_default_str();
     add_display_options(cmd, args.display);
     add_environment_options(cmd, args.env);
@@ -114,9 +114,10 @@ Result<renderer::RenderSettings> make_render_settings(const RenderArgs& args) {
     s.denoiser.weights = args.weights;
     s.denoiser.device = args.denoise_device;
     HIMALAYA_TRY(denoise::validate_denoise_device(args.denoise_device));
-    if (s.denoise_enabled && args.denoise_device == "gpu" && args.denoiser != "unet") {
-        return make_error(ErrorCode::kInvalidArgument,
-                          "--denoise-device gpu runs the unet denoiser only (no GPU " + args.denoiser + " yet)");
+    if (s.denoise_enabled && args.denoise_device == "gpu" && args.denoiser != "unet" && args.denoiser != "atrous") {
+        return make_error(
+            ErrorCode::kInvalidArgument,
+            "--denoise-device gpu runs the unet and atrous denoisers only (no GPU " + args.denoiser + ")");
     }
     if (s.denoise_enabled) {
         auto probe = denoise::create_denoise_backend(s.denoiser);

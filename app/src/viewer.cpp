@@ -634,7 +634,7 @@ void Viewer::build_panel() {
             }
             if (ImGui::Combo("device", &device, kDenoiseDevices, IM_ARRAYSIZE(kDenoiseDevices)))
                 s.denoiser.device = kDenoiseDevices[device];
-            ImGui::TextDisabled("auto: the GPU for unet on a GPU device; gpu: unet only");
+            ImGui::TextDisabled("auto: the GPU for unet and atrous on a GPU device; gpu: unet, atrous");
             if (ImGui::InputText("weights", weights_buf_.data(), weights_buf_.size(),
                                  ImGuiInputTextFlags_EnterReturnsTrue)) {
                 s.denoiser.weights = weights_buf_.data();

@@ -1,12 +1,13 @@
 // `himalaya denoise --denoise-device gpu` and `render --denoise-device gpu` (the Vulkan UNet of
-// denoise/gpu, alone and as the engine's GPU stage) through the real binary: the same image as the
-// CPU unet within OIDN's --ref rule, and the bad-argument cases.
+// denoise/gpu, alone and as the engine's GPU stage; the GPU atrous as the engine's GPU stage)
+// through the real binary: the same image as the CPU backend, and the bad-argument cases.
 #include <himalaya/io/image_io.h>
 
 #include "support/test_paths.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace fs = std::filesystem;
@@ -115,7 +116,35 @@ TEST(GpuDenoise, RenderOnTheGpuMatchesTheCpu) {
         himalaya_binary().string() + " render --width 8 --height 8 --spp 1 -o " + (dir / "bad.png").string();
     EXPECT_EQ(run_command(bad + " --denoise-device npu", &out), 2) << out;
     EXPECT_NE(out.find("unknown denoise device 'npu' (expected cpu, gpu or auto)"), std::string::npos) << out;
-    EXPECT_EQ(run_command(bad + " --denoise-device gpu --denoiser atrous", &out), 2) << out;
-    EXPECT_NE(out.find("runs the unet denoiser only"), std::string::npos) << out;
+    EXPECT_EQ(run_command(bad + " --denoise-device gpu --denoiser oidn", &out), 2) << out;
+    EXPECT_NE(out.find("runs the unet and atrous denoisers only"), std::string::npos) << out;
     EXPECT_FALSE(fs::exists(dir / "bad.png"));
+}
+
+// `render --denoise-device gpu` with the default denoiser: the à-trous GPU stage gives the CPU
+// worker's image (within fp16 rounding of the denoised image), under validation.
+TEST(GpuDenoise, RenderAtrousOnTheGpuMatchesTheCpu) {
+    const fs::path dir = output_dir();
+    std::string out;
+    const std::string render =
+        himalaya_binary().string() + " --validation render --width 45 --height 31 --spp 4 --denoiser atrous";
+    ASSERT_EQ(run_command(render + " --denoise-device gpu -o " + (dir / "gpu.exr").string(), &out), 0) << out;
+    EXPECT_NE(out.find("on the GPU"), std::string::npos) << out;
+    EXPECT_EQ(out.find("validation layer"), std::string::npos) << out;
+    ASSERT_EQ(run_command(render + " --denoise-device cpu -o " + (dir / "cpu.exr").string(), &out), 0) << out;
+    EXPECT_NE(out.find("on the CPU"), std::string::npos) << out;
+
+    auto gpu = himalaya::io::read_image(dir / "gpu.exr");
+    auto cpu = himalaya::io::read_image(dir / "cpu.exr");
+    ASSERT_TRUE(gpu && cpu);
+    ASSERT_EQ(gpu->pixels.size(), cpu->pixels.size());
+    double sum = 0.0, worst = 0.0;
+    for (size_t i = 0; i < cpu->pixels.size(); ++i) {
+        const double e = cpu->pixels[i], a = gpu->pixels[i];
+        const double rel = std::abs(e - a) / (std::abs(e) + std::abs(a) + 0.01);
+        sum += rel;
+        worst = std::max(worst, rel);
+    }
+    EXPECT_LE(sum / double(cpu->pixels.size()), 3e-4);
+    EXPECT_LE(worst, 2e-3);
 }

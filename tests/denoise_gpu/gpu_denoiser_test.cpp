@@ -5,8 +5,10 @@
 // switching and "auto" falling back to the CPU.
 #include <himalaya/base/half.h>
 #include <himalaya/base/host_image.h>
+#include <himalaya/denoise/atrous_backend.h>
 #include <himalaya/denoise/backends.h>
 #include <himalaya/denoise/denoiser.h>
+#include <himalaya/denoise/gpu/gpu_atrous_stage.h>
 #include <himalaya/denoise/gpu/gpu_unet_stage.h>
 #include <himalaya/denoise/unet/unet_denoiser.h>
 #include <himalaya/denoise/unet/unet_synthetic.h>
@@ -238,6 +240,39 @@ protected:
         return out;
     }
 
+    // The CPU atrous (what the Denoiser's worker runs for device "cpu") on the same inputs.
+    base::HostImage cpu_atrous_reference(bool clean_aux = true) {
+        auto cpu = create_atrous_backend({});
+        EXPECT_TRUE(cpu) << cpu.error().message;
+        base::HostImage out(w_, h_, 4);
+        if (!cpu) return out;
+        DenoiseRequest r;
+        r.color = HostImageView{beauty_host_.pixels.data(), PixelFormat::kFloat4, w_, h_};
+        r.albedo = HostImageView{albedo_host_.pixels.data(), PixelFormat::kFloat4, w_, h_};
+        r.normal = HostImageView{normal_host_.pixels.data(), PixelFormat::kFloat4, w_, h_};
+        r.output = HostImageView{out.pixels.data(), PixelFormat::kFloat4, w_, h_};
+        r.clean_aux = clean_aux;
+        const Status st = (*cpu)->denoise(r, {});
+        EXPECT_TRUE(st) << st.error().message;
+        return out;
+    }
+
+    // Largest relative error of RGB against the CPU reference rounded to fp16.
+    double max_rel_error(const base::HostImage& gpu, const base::HostImage& cpu) {
+        double worst = 0.0;
+        for (uint32_t y = 0; y < h_; ++y) {
+            for (uint32_t x = 0; x < w_; ++x) {
+                for (uint32_t c = 0; c < 3; ++c) {
+                    const double e =
+                        base::half_to_float(base::float_to_half(std::clamp(cpu.at(x, y, c), -65504.0f, 65504.0f)));
+                    if (!std::isfinite(gpu.at(x, y, c))) return 1e9;
+                    worst = std::max(worst, std::abs(double(gpu.at(x, y, c)) - e) / (std::abs(e) + 1e-2));
+                }
+            }
+        }
+        return worst;
+    }
+
     // Mean relative error of RGB against the CPU reference (OIDN's --ref measure).
     double mean_rel_error(const base::HostImage& gpu, const base::HostImage& cpu) {
         double sum = 0.0;
@@ -368,11 +403,76 @@ TEST_F(GpuDenoiserTest, FrameThatNeverCompletesTimesOut) {
     EXPECT_TRUE(d.last_error().empty());
 }
 
-// "gpu" for a backend without a GPU stage is an error; "auto" on this CPU device (lavapipe) and
-// for such a backend runs on the CPU; switching backends mid-job cancels it.
-TEST_F(GpuDenoiserTest, DeviceSelectionAndBackendSwitch) {
+// The atrous cycle on the GPU gives the CPU atrous's image (the same filter in fp32, rounded to
+// the fp16 denoised image: gpu_atrous_test.cpp gives the tolerance), at two sizes, with the stage
+// named, memory reported and GPU timings.
+TEST_F(GpuDenoiserTest, AtrousCycleMatchesTheCpuAtrous) {
     DenoiserOptions options = gpu_options();
     options.backend.name = "atrous";
+    options.backend.weights.clear();
+    Denoiser& d = make(options);
+    start(d, 1);
+    EXPECT_EQ(d.device(), "gpu");
+    EXPECT_NE(d.gpu_detail().find("atrous-gpu"), std::string::npos) << d.gpu_detail();
+    EXPECT_GT(d.memory_bytes(), 0u);
+    EXPECT_EQ(d.staging_allocation_count(), 0u);
+    finish(d, 1);
+    base::HostImage gpu = read_denoised();
+    base::HostImage cpu = cpu_atrous_reference();
+    const double mean = mean_rel_error(gpu, cpu), worst = max_rel_error(gpu, cpu);
+    std::printf("GPU engine vs CPU atrous %ux%u: mean relErr %.3g, max %.3g, filter %.2f ms GPU\n", w_, h_, mean, worst,
+                d.last_timings().filter_ms);
+    EXPECT_LE(mean, 3e-4);
+    EXPECT_LE(worst, 2e-3);
+    EXPECT_GT(mean_rel_error(beauty_host_, cpu), 0.01);  // the filter changed the image
+    EXPECT_EQ(gpu.at(0, 0, 3), 1.0f);
+    if (ctx().info().features.timestamps) {
+        EXPECT_GT(d.last_timings().filter_ms, 0.0);
+    }
+    EXPECT_TRUE(d.last_error().empty());
+
+    ASSERT_TRUE(ctx().wait_idle());
+    d.on_resize(67, 45);
+    ASSERT_NO_FATAL_FAILURE(make_images(67, 45));
+    start(d, 2);
+    finish(d, 2);
+    gpu = read_denoised();
+    cpu = cpu_atrous_reference();
+    ASSERT_EQ(gpu.width, 67u);
+    EXPECT_LE(mean_rel_error(gpu, cpu), 3e-4);
+    EXPECT_LE(max_rel_error(gpu, cpu), 2e-3);
+    // The noisy-aux variant differs: the comparison can tell guides trusted differently apart.
+    EXPECT_GT(mean_rel_error(gpu, cpu_atrous_reference(false)), 1e-3);
+}
+
+// The project's stage factory: unet and atrous have GPU stages, oidn none (kUnsupported, which
+// "auto" takes as "run it on the CPU").
+TEST_F(GpuDenoiserTest, StageFactoryCoversUnetAndAtrous) {
+    DenoiseBackendOptions options;
+    options.name = "atrous";
+    auto atrous = create_gpu_denoise_stage(ctx(), options, true);
+    ASSERT_TRUE(atrous) << atrous.error().message;
+    EXPECT_EQ((*atrous)->name(), "atrous-gpu");
+    options.quality = "fast";
+    auto fast = create_gpu_denoise_stage(ctx(), options, true);
+    ASSERT_TRUE(fast) << fast.error().message;
+    EXPECT_EQ(static_cast<const GpuAtrousStage&>(**fast).atrous().settings().iterations, 4u);
+    options.quality = "bogus";
+    auto bad = create_gpu_denoise_stage(ctx(), options, true);
+    ASSERT_FALSE(bad);
+    EXPECT_EQ(bad.error().code, ErrorCode::kInvalidArgument);
+    options.name = "oidn";
+    options.quality = "high";
+    auto oidn = create_gpu_denoise_stage(ctx(), options, true);
+    ASSERT_FALSE(oidn);
+    EXPECT_EQ(oidn.error().code, ErrorCode::kUnsupported);
+}
+
+// "gpu" for a backend without a GPU stage is an error; "auto" on this CPU device (lavapipe) runs
+// on the CPU, even for a backend with a GPU stage; switching backends mid-job cancels it.
+TEST_F(GpuDenoiserTest, DeviceSelectionAndBackendSwitch) {
+    DenoiserOptions options = gpu_options();
+    options.backend.name = "oidn";
     Denoiser& d = make(options);
     EXPECT_FALSE(*d.request_denoise(1, 4, w_, h_));  // creation starts on a helper thread
     const auto deadline = Clock::now() + std::chrono::seconds(30);
@@ -380,9 +480,10 @@ TEST_F(GpuDenoiserTest, DeviceSelectionAndBackendSwitch) {
         EXPECT_FALSE(*d.request_denoise(1, 4, w_, h_));
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
-    EXPECT_NE(d.last_error().find("no GPU stage for the 'atrous' denoiser"), std::string::npos) << d.last_error();
+    EXPECT_NE(d.last_error().find("no GPU stage for the 'oidn' denoiser"), std::string::npos) << d.last_error();
 
     DenoiseBackendOptions autosel = options.backend;
+    autosel.name = "atrous";
     autosel.device = "auto";
     d.set_backend(autosel);
     ASSERT_TRUE(*d.request_denoise(1, 4, w_, h_));

@@ -1,5 +1,6 @@
 #include <himalaya/denoise/gpu/gpu_unet_stage.h>
 
+#include <himalaya/denoise/gpu/gpu_atrous_stage.h>
 #include <himalaya/denoise/unet/unet_weights.h>
 
 namespace himalaya::denoise {
@@ -49,9 +50,16 @@ double GpuUnetStage::last_gpu_ms() {
 Result<std::unique_ptr<GpuDenoiseStage>> create_gpu_denoise_stage(rhi::Context& ctx,
                                                                   const DenoiseBackendOptions& options,
                                                                   bool clean_aux) {
+    if (options.name == "atrous") {
+        auto settings = atrous_settings(options);
+        if (!settings) return settings.error();
+        auto stage = GpuAtrousStage::create(ctx, *settings, clean_aux);
+        if (!stage) return stage.error();
+        return std::unique_ptr<GpuDenoiseStage>(std::move(*stage));
+    }
     if (options.name != "unet") {
         return make_error(ErrorCode::kUnsupported,
-                          "no GPU stage for the '" + options.name + "' denoiser (only unet runs on the GPU)");
+                          "no GPU stage for the '" + options.name + "' denoiser (unet and atrous run on the GPU)");
     }
     HIMALAYA_TRY(validate_backend_options(options));
     auto quality = parse_denoise_quality(options.quality);

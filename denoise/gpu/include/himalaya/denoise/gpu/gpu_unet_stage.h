@@ -44,7 +44,8 @@ private:
 // DenoiserOptions::gpu_stage_factory for this project's backends: "unet" gets a GpuUnetStage with
 // the weights create_unet_backend would use (options.weights, else HIMALAYA_WEIGHTS, else the
 // shipped ones; chosen for HDR colour + albedo + normal, clean or noisy aux as `clean_aux` says);
-// every other backend: kUnsupported (no GPU stage yet).
+// "atrous" a GpuAtrousStage with the settings create_atrous_backend would use (gpu_atrous_stage.h);
+// every other backend (oidn): kUnsupported (no GPU stage).
 [[nodiscard]] Result<std::unique_ptr<GpuDenoiseStage>> create_gpu_denoise_stage(rhi::Context& ctx,
                                                                                 const DenoiseBackendOptions& options,
                                                                                 bool clean_aux);
