@@ -7,6 +7,7 @@
 #include "commands.h"
 #include "render_args.h"
 
+#include <himalaya/denoise/gpu/gpu_atrous.h>
 #include <himalaya/denoise/gpu/gpu_unet.h>
 #include <himalaya/denoise/unet/unet_synthetic.h>
 #include <himalaya/denoise/unet/unet_weights.h>
@@ -25,6 +26,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <system_error>
 #include <thread>
@@ -382,36 +384,47 @@ struct TempFile {
 // The GPU UNet alone (docs/gpu-unet.md): device-local RGBA fp32 images, the network's passes
 // recorded between two timestamps, one submission per run; nothing is uploaded or read back inside
 // the timed span. The image content does not change the work, so the inputs are constant.
-Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::filesystem::path& weights) {
-    auto network = denoise::UnetNetwork::load(weights);
-    if (!network) return network.error();
-    auto unet = denoise::GpuUnet::create(ctx, std::make_shared<const denoise::UnetNetwork>(std::move(*network)));
-    if (!unet) return unet.error();
+// One GPU filter of the denoise bench (GpuUnet, GpuAtrous): its name, the inputs it reads, how one
+// run is recorded, and what follows the time on its line.
+struct GpuFilterBench {
+    const char* name = "";
+    bool albedo = true;
+    bool normal = true;
+    bool half = false;  // albedo, normal and output RGBA fp16 (the engine's images), else all fp32
+    std::function<Status(VkCommandBuffer, const denoise::GpuUnetRequest&)> record;
+    std::function<std::string(VkExtent2D, double ms)> describe;
+};
+
+// GPU time (two timestamps around one run, one submission per run, two warm-up runs first) of a
+// filter on constant inputs, at each size.
+Status bench_gpu_filter(rhi::Context& ctx, const BenchArgs& args, const GpuFilterBench& filter) {
     auto timer = rhi::GpuTimer::create(ctx, 2);
     if (!timer) return timer.error();
-    const uint32_t inputs = (*unet)->network().input_channels();
     const uint32_t iterations = std::max(1u, args.iterations);
     for (const VkExtent2D size : sizes_of(args, {{1920, 1080}, {3840, 2160}})) {
-        const VkDeviceSize bytes = VkDeviceSize(size.width) * size.height * 4 * sizeof(float);
         rhi::Buffer images[4];
         graph::ResourceState states[4];
         denoise::GpuUnetRequest req;
         req.width = size.width;
         req.height = size.height;
         for (uint32_t i = 0; i < 4; ++i) {
-            if (i > 0 && i < 3 && inputs < 3 * (i + 1)) continue;
+            if ((i == 1 && !filter.albedo) || (i == 2 && !filter.normal)) continue;
+            const bool half = filter.half && i > 0;
+            const VkDeviceSize bytes = VkDeviceSize(size.width) * size.height * 4 * (half ? 2 : sizeof(float));
             auto b =
                 rhi::Buffer::create(ctx, {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
-                                          rhi::MemoryUsage::kGpuOnly, "bench unet-gpu image"});
+                                          rhi::MemoryUsage::kGpuOnly, "bench gpu filter image"});
             if (!b) return b.error();
             images[i] = std::move(*b);
-            const denoise::GpuUnetImage image{images[i].handle(), bytes, 0, 0, &states[i]};
+            const denoise::GpuUnetImage image{images[i].handle(), bytes, 0, 0, &states[i], half};
             (i == 0 ? req.color : i == 1 ? req.albedo : i == 2 ? req.normal : req.output) = image;
         }
-        // 0.25 in every channel of every input (0x3E800000), before the first run.
+        // 0.25 in every channel of every input (0x3E800000 in fp32, 0x3400 in fp16), before the first run.
         HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) {
             for (uint32_t i = 0; i < 3; ++i) {
-                if (images[i].valid()) vkCmdFillBuffer(cmd, images[i].handle(), 0, VK_WHOLE_SIZE, 0x3E800000u);
+                if (!images[i].valid()) continue;
+                vkCmdFillBuffer(cmd, images[i].handle(), 0, VK_WHOLE_SIZE,
+                                filter.half && i > 0 ? 0x34003400u : 0x3E800000u);
             }
             const VkMemoryBarrier2 barrier{VK_STRUCTURE_TYPE_MEMORY_BARRIER_2,     nullptr,
                                            VK_PIPELINE_STAGE_2_CLEAR_BIT,          VK_ACCESS_2_TRANSFER_WRITE_BIT,
@@ -421,12 +434,12 @@ Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::files
             vkCmdPipelineBarrier2(cmd, &dep);
         }));
         std::vector<double> ms;
-        for (uint32_t it = 0; it < iterations + 2; ++it) {  // two warm-up runs (arena allocation, caches)
+        for (uint32_t it = 0; it < iterations + 2; ++it) {  // two warm-up runs (scratch allocation, caches)
             Status recorded;
             HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) {
                 timer->begin(cmd);
                 timer->write(cmd, 0);
-                recorded = (*unet)->record(cmd, req);
+                recorded = filter.record(cmd, req);
                 timer->write(cmd, 1);
             }));
             HIMALAYA_TRY(recorded);
@@ -434,20 +447,70 @@ Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::files
             if (!ticks) return ticks.error();
             if (it >= 2) ms.push_back(timer->ticks_to_ms((*ticks)[1] - (*ticks)[0]));
         }
-        const uint32_t pw = (size.width + 15) / 16 * 16;
-        const uint32_t ph = (size.height + 15) / 16 * 16;
-        const double flops = (*unet)->network().flops(pw, ph);
         const double t = median(ms);
-        const double arena = double((*unet)->arena_bytes());
-        std::printf(
-            "%-8s %4ux%-5u %9.3f ms GPU (p10 %.3f, p90 %.3f, %u runs), %7.2f TFLOP/s, %zu dispatches, "
-            "weights %.2f MiB, activations %.1f MiB (%.0f B/px)\n",
-            "unet-gpu", size.width, size.height, t, percentile(ms, 0.1), percentile(ms, 0.9), iterations,
-            t > 0.0 ? flops / (t * 1e-3) * 1e-12 : 0.0, (*unet)->dispatch_count(true),
-            double((*unet)->weight_bytes()) / (1024.0 * 1024.0), arena / (1024.0 * 1024.0),
-            arena / (double(size.width) * size.height));
+        std::printf("%-8s %4ux%-5u %9.3f ms GPU (p10 %.3f, p90 %.3f, %u runs), %s\n", filter.name, size.width,
+                    size.height, t, percentile(ms, 0.1), percentile(ms, 0.9), iterations,
+                    filter.describe(size, t).c_str());
     }
     return {};
+}
+
+Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::filesystem::path& weights) {
+    auto network = denoise::UnetNetwork::load(weights);
+    if (!network) return network.error();
+    auto made = denoise::GpuUnet::create(ctx, std::make_shared<const denoise::UnetNetwork>(std::move(*network)));
+    if (!made) return made.error();
+    const denoise::GpuUnet& unet = **made;
+    const uint32_t inputs = unet.network().input_channels();
+    GpuFilterBench filter;
+    filter.name = "unet-gpu";
+    filter.albedo = inputs >= 6;
+    filter.normal = inputs >= 9;
+    filter.record = [&](VkCommandBuffer cmd, const denoise::GpuUnetRequest& req) { return (*made)->record(cmd, req); };
+    filter.describe = [&](VkExtent2D size, double t) {
+        const uint32_t pw = (size.width + 15) / 16 * 16;
+        const uint32_t ph = (size.height + 15) / 16 * 16;
+        const double flops = unet.network().flops(pw, ph);
+        const double arena = double(unet.arena_bytes());
+        char line[256];
+        std::snprintf(line, sizeof(line),
+                      "%7.2f TFLOP/s, %zu dispatches, weights %.2f MiB, activations %.1f MiB (%.0f B/px)",
+                      t > 0.0 ? flops / (t * 1e-3) * 1e-12 : 0.0, unet.dispatch_count(true),
+                      double(unet.weight_bytes()) / (1024.0 * 1024.0), arena / (1024.0 * 1024.0),
+                      arena / (double(size.width) * size.height));
+        return std::string(line);
+    };
+    return bench_gpu_filter(ctx, args, filter);
+}
+
+// The engine's GPU atrous (high quality: 5 passes; clean aux) on its formats: beauty RGBA fp32,
+// albedo, normal and result RGBA fp16.
+Status bench_gpu_atrous(rhi::Context& ctx, const BenchArgs& args) {
+    denoise::DenoiseBackendOptions options;
+    options.name = "atrous";
+    auto settings = denoise::atrous_settings(options);
+    if (!settings) return settings.error();
+    auto made = denoise::GpuAtrous::create(ctx, *settings);
+    if (!made) return made.error();
+    const denoise::GpuAtrous& atrous = **made;
+    GpuFilterBench filter;
+    filter.name = "atrous-gpu";
+    filter.half = true;
+    filter.record = [&](VkCommandBuffer cmd, const denoise::GpuUnetRequest& req) {
+        denoise::GpuAtrousRequest request;
+        static_cast<denoise::GpuUnetRequest&>(request) = req;
+        return (*made)->record(cmd, request);
+    };
+    filter.describe = [&](VkExtent2D size, double t) {
+        const double px = double(size.width) * size.height;
+        const double scratch = double(atrous.scratch_bytes());
+        char line[256];
+        std::snprintf(line, sizeof(line), "%8.1f Mpx/s, %zu dispatches, %u passes, scratch %.1f MiB (%.0f B/px)",
+                      t > 0.0 ? px / (t * 1e-3) * 1e-6 : 0.0, atrous.dispatch_count(true), atrous.settings().iterations,
+                      scratch / (1024.0 * 1024.0), scratch / px);
+        return std::string(line);
+    };
+    return bench_gpu_filter(ctx, args, filter);
 }
 
 Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
@@ -541,9 +604,13 @@ Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
         }
     }
     for (const std::string& name : on_gpu ? args.denoisers : std::vector<std::string>{}) {
+        if (name == "atrous") {
+            HIMALAYA_TRY(bench_gpu_atrous(ctx, args));
+            ++timed;
+            continue;
+        }
         if (name != "unet") {
-            std::printf("%-8s skipped on the GPU: only unet runs there (GPU %s is not built yet)\n", name.c_str(),
-                        name.c_str());
+            std::printf("%-8s skipped on the GPU: only unet and atrous run there\n", name.c_str());
             skipped += (skipped.empty() ? "" : ", ") + name + " (gpu)";
             continue;
         }
@@ -615,7 +682,7 @@ void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     denoise
         ->add_option("--denoise-device", args->denoise_device,
                      "cpu: the engine's host backends (end-to-end latency); gpu: the GPU backends alone (unet, "
-                     "GPU timestamps, default sizes 1080p and 4K); both")
+                     "atrous; GPU timestamps, default sizes 1080p and 4K); both")
         ->check(CLI::IsMember({"cpu", "gpu", "both"}))
         ->capture_default_str();
     denoise->add_option("--iterations", args->iterations, "timed runs per size of the GPU backends")

@@ -1,8 +1,8 @@
 #!/bin/bash
 # Device call, benchmarks only (docs/performance.md): tonemap per operator and dither (issue 15),
-# the GPU UNet alone (portable kernel), render-thread frame times with the UNet every 16 samples as
+# the GPU UNet and the GPU atrous alone, render-thread frame times with the UNet every 16 samples as
 # the frame's GPU stage and as the CPU worker (issue 13), and the dataset's speed (issue 12).
-# Copy to .devbin/ with the bundle and training/. SHORT=1: tonemap and the GPU UNet alone only.
+# Copy to .devbin/ with the bundle and training/. SHORT=1: tonemap and the GPU filters alone only.
 source ${COMMON_SH:-.devbin/common.sh}
 {
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader
@@ -12,6 +12,8 @@ echo "tonemap done at $(el) s"
 timeout 90 $H bench denoise --denoise-device gpu --denoiser unet --synthetic-weights unet --iterations 10
 timeout 40 $H bench denoise --denoise-device gpu --denoiser unet --synthetic-weights unet_small --iterations 10 --width 1920 --height 1080
 echo "gpu unet done at $(el) s"
+timeout 40 $H bench denoise --denoise-device gpu --denoiser atrous --iterations 10
+echo "gpu atrous done at $(el) s"
 if [ -z "$SHORT" ]; then
 python3 $TR/export.py --random-init --model unet --features hdr,alb,nrm --seed 1 -o /tmp/w.tza | tail -n 1
 for dev in gpu cpu; do

@@ -148,3 +148,20 @@ TEST(GpuDenoise, RenderAtrousOnTheGpuMatchesTheCpu) {
     EXPECT_LE(sum / double(cpu->pixels.size()), 3e-4);
     EXPECT_LE(worst, 2e-3);
 }
+
+// `bench denoise --denoise-device gpu --denoiser atrous`: GPU timestamps of the GPU atrous, one
+// line per size (the GPU UNet's code path).
+TEST(GpuDenoise, BenchTimesTheGpuAtrous) {
+    std::string out;
+    ASSERT_EQ(run_command(himalaya_binary().string() +
+                              " --validation bench denoise --denoise-device gpu --denoiser atrous --width 40 "
+                              "--height 24 --iterations 2",
+                          &out),
+              0)
+        << out;
+    EXPECT_NE(out.find("atrous-gpu"), std::string::npos) << out;
+    EXPECT_NE(out.find("40x24"), std::string::npos) << out;
+    EXPECT_NE(out.find("ms GPU (p10"), std::string::npos) << out;
+    EXPECT_NE(out.find("12 dispatches, 5 passes"), std::string::npos) << out;
+    EXPECT_EQ(out.find("validation layer"), std::string::npos) << out;
+}
