@@ -35,6 +35,8 @@ layout(push_constant) uniform Params {
     uint hdr;
     float rcp_norm_scale;
     uint out_half;  // mode 2: 1 = the output image is RGBA fp16 (finite: clamped to +-65504)
+    uint keep_x;  // mode 2: tensor pixel written to out_pixel (a tile's kept region starts there)
+    uint keep_y;
 } pc;
 
 const uint kTileW = 16u;
@@ -135,13 +137,15 @@ void main() {
             }
         }
     } else {
-        if (x < int(pc.image_width) && y < int(pc.image_height)) {
+        int kx = x - int(pc.keep_x);
+        int ky = y - int(pc.keep_y);
+        if (kx >= 0 && ky >= 0 && kx < int(pc.image_width) && ky < int(pc.image_height)) {
             float scale = state[UNET_STATE_OUTPUT_SCALE];
             bool hdr = pc.hdr != 0u;
             vec3 rgb = vec3(unet_decode_color(acc[0], scale, pc.transfer, hdr, pc.rcp_norm_scale),
                             unet_decode_color(acc[1], scale, pc.transfer, hdr, pc.rcp_norm_scale),
                             unet_decode_color(acc[2], scale, pc.transfer, hdr, pc.rcp_norm_scale));
-            uint at = pc.out_pixel + uint(y) * pc.out_row + uint(x);
+            uint at = pc.out_pixel + uint(ky) * pc.out_row + uint(kx);
             if (pc.out_half != 0u) {
                 rgb = clamp(rgb, vec3(-65504.0), vec3(65504.0));
                 out_pixels[at * 2u] = packHalf2x16(rgb.rg);

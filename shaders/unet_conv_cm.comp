@@ -58,6 +58,8 @@ layout(push_constant) uniform Params {
     uint hdr;
     float rcp_norm_scale;
     uint out_half;
+    uint keep_x;  // mode 2: tensor pixel written to out_pixel (a tile's kept region starts there)
+    uint keep_y;
     uint out_blocks;  // real N-blocks (the weights are padded to a multiple of CM_NF)
 } pc;
 
@@ -202,14 +204,15 @@ void main() {
                         store_channels(pc.dst / 4u + ((nb * uint(h) + uint(y)) * uint(w) + uint(x)) * 2u,
                                        staged(lsg, lp, 0u), staged(lsg, lp, 1u), staged(lsg, lp, 2u),
                                        staged(lsg, lp, 3u));
-                } else if (nb == 0u && x < int(pc.image_width) && y < int(pc.image_height)) {
+                } else if (nb == 0u && x >= int(pc.keep_x) && y >= int(pc.keep_y) &&
+                           x - int(pc.keep_x) < int(pc.image_width) && y - int(pc.keep_y) < int(pc.image_height)) {
                     vec4 q = staged(lsg, lp, 0u);
                     float scale = state[UNET_STATE_OUTPUT_SCALE];
                     bool hdr = pc.hdr != 0u;
                     vec3 rgb = vec3(unet_decode_color(q.x, scale, pc.transfer, hdr, pc.rcp_norm_scale),
                                     unet_decode_color(q.y, scale, pc.transfer, hdr, pc.rcp_norm_scale),
                                     unet_decode_color(q.z, scale, pc.transfer, hdr, pc.rcp_norm_scale));
-                    uint at = pc.out_pixel + uint(y) * pc.out_row + uint(x);
+                    uint at = pc.out_pixel + uint(y - int(pc.keep_y)) * pc.out_row + uint(x - int(pc.keep_x));
                     if (pc.out_half != 0u) {
                         rgb = clamp(rgb, vec3(-65504.0), vec3(65504.0));
                         out_pixels[at * 2u] = packHalf2x16(rgb.rg);

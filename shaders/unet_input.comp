@@ -27,6 +27,8 @@ layout(push_constant) uniform Params {
     uint hdr;
     float norm_scale;
     uint formats;  // UNET_HALF_* bits
+    uint tensor_x;  // tensor pixel of image pixel (0, 0) of this region (tiles)
+    uint tensor_y;
 } pc;
 
 void main() {
@@ -35,16 +37,20 @@ void main() {
     if (x >= pc.padded_width || y >= pc.padded_height) return;
     float v[16];
     for (uint c = 0u; c < 16u; ++c) v[c] = 0.0;
-    if (x < pc.width && y < pc.height) {
+    int ix = int(x) - int(pc.tensor_x);
+    int iy = int(y) - int(pc.tensor_y);
+    if (ix >= 0 && iy >= 0 && ix < int(pc.width) && iy < int(pc.height)) {
+        uint px = uint(ix);
+        uint py = uint(iy);
         float scale = state[UNET_STATE_INPUT_SCALE];
-        vec3 rgb = UNET_LOAD_RGB(color, pc.color_pixel + y * pc.color_row + x, (pc.formats & UNET_HALF_COLOR) != 0u);
+        vec3 rgb = UNET_LOAD_RGB(color, pc.color_pixel + py * pc.color_row + px, (pc.formats & UNET_HALF_COLOR) != 0u);
         for (uint c = 0u; c < 3u; ++c) v[c] = unet_encode_color(rgb[c], scale, pc.transfer, pc.hdr != 0u, pc.norm_scale);
         if (pc.channels >= 6u) {
-            vec3 a = UNET_LOAD_RGB(albedo, pc.albedo_pixel + y * pc.albedo_row + x, (pc.formats & UNET_HALF_ALBEDO) != 0u);
+            vec3 a = UNET_LOAD_RGB(albedo, pc.albedo_pixel + py * pc.albedo_row + px, (pc.formats & UNET_HALF_ALBEDO) != 0u);
             for (uint c = 0u; c < 3u; ++c) v[3u + c] = clamp(unet_nan_to_zero(a[c]), 0.0, 1.0);
         }
         if (pc.channels >= 9u) {
-            vec3 n = UNET_LOAD_RGB(normal, pc.normal_pixel + y * pc.normal_row + x, (pc.formats & UNET_HALF_NORMAL) != 0u);
+            vec3 n = UNET_LOAD_RGB(normal, pc.normal_pixel + py * pc.normal_row + px, (pc.formats & UNET_HALF_NORMAL) != 0u);
             for (uint c = 0u; c < 3u; ++c) v[6u + c] = clamp(unet_nan_to_zero(n[c]), -1.0, 1.0) * 0.5 + 0.5;
         }
     }

@@ -482,8 +482,10 @@ Result<std::vector<float>> gpu_unet_output(rhi::Context& ctx, denoise::GpuUnet& 
             px[k] = i == 0 ? smooth * (0.5f + u) * 2.0f : i == 2 ? 2.0f * smooth - 1.0f : smooth;
         }
         HIMALAYA_TRY(images[i].flush());
-        (i == 0 ? req.color : i == 1 ? req.albedo : i == 2 ? req.normal : req.output) =
-            denoise::GpuUnetImage{images[i].handle(), bytes, 0, 0, &states[i]};
+        (i == 0   ? req.color
+         : i == 1 ? req.albedo
+         : i == 2 ? req.normal
+                  : req.output) = denoise::GpuUnetImage{images[i].handle(), bytes, 0, 0, &states[i]};
     }
     graph::RenderGraph graph(&ctx);
     HIMALAYA_TRY(unet.add_passes(graph, req));

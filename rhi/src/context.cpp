@@ -368,8 +368,10 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
     }
     // Cooperative matrices (the GPU UNet's fast path): VK_NV_cooperative_matrix, whose shaders also
     // declare the Vulkan memory model and fp16 arithmetic.
-    VkPhysicalDeviceCooperativeMatrixFeaturesNV have_cm{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_COOPERATIVE_MATRIX_FEATURES_NV};
-    VkPhysicalDeviceCooperativeMatrixFeaturesNV use_cm{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_COOPERATIVE_MATRIX_FEATURES_NV};
+    VkPhysicalDeviceCooperativeMatrixFeaturesNV have_cm{
+        VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_COOPERATIVE_MATRIX_FEATURES_NV};
+    VkPhysicalDeviceCooperativeMatrixFeaturesNV use_cm{
+        VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_COOPERATIVE_MATRIX_FEATURES_NV};
     if (has_extension(device_extensions(ctx->physical_device_), VK_NV_COOPERATIVE_MATRIX_EXTENSION_NAME)) {
         VkPhysicalDeviceFeatures2 query{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2, &have_cm};
         vkGetPhysicalDeviceFeatures2(ctx->physical_device_, &query);
@@ -394,10 +396,9 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
     HIMALAYA_VK(vkCreateDevice(ctx->physical_device_, &device_info, nullptr, &ctx->device_));
     ctx->owns_device_ = true;
     // From here on, features mean "enabled on this device" (see DeviceFeatures).
-    ctx->info_.features.swapchain =
-        std::find_if(extensions.begin(), extensions.end(), [](const char* e) {
-            return std::strcmp(e, VK_KHR_SWAPCHAIN_EXTENSION_NAME) == 0;
-        }) != extensions.end();
+    ctx->info_.features.swapchain = std::find_if(extensions.begin(), extensions.end(), [](const char* e) {
+                                        return std::strcmp(e, VK_KHR_SWAPCHAIN_EXTENSION_NAME) == 0;
+                                    }) != extensions.end();
     ctx->info_.features.cooperative_matrix = use_cm.cooperativeMatrix == VK_TRUE;
     ctx->info_.features.ray_query = false;
     ctx->info_.features.shader_float16 = use12.shaderFloat16 == VK_TRUE;

@@ -171,7 +171,8 @@ protected:
         unsetenv("HIMALAYA_GPU_UNET_ROWS");
         unsetenv("HIMALAYA_GPU_UNET_NF");
         ASSERT_TRUE(gpu) << gpu.error().message;
-        EXPECT_STREQ((*gpu)->kernel_name(), c.kernel == GpuUnetKernel::kCoopmatEmulated ? "coopmat-emulated" : "portable");
+        EXPECT_STREQ((*gpu)->kernel_name(),
+                     c.kernel == GpuUnetKernel::kCoopmatEmulated ? "coopmat-emulated" : "portable");
         const VkDeviceSize bytes = in.color.size() * (c.half ? sizeof(uint16_t) : sizeof(float));
         auto upload = [&](const std::vector<float>& data, rhi::MemoryUsage memory) {
             auto buffer = rhi::Buffer::create(ctx(), {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, memory, "test image"});
@@ -625,6 +626,96 @@ TEST_F(GpuUnetTest, StridedImagesInOneBuffer) {
     }
     EXPECT_EQ(0, std::memcmp(result, packed.data(), size_t(first[3]) * 4 * sizeof(float)));
     std::printf("strided: mean relErr %.3g\n", r.mean_rel);
+}
+
+// Tiles under a memory cap (OIDN's rule): the 96-px overlap covers the receptive field and the
+// tiles keep the 16-px pooling grid, so the tiled image is bit-identical to the untiled one.
+TEST_F(GpuUnetTest, TiledOutputIsBitIdentical) {
+    const auto weights = test::output_dir() / "weights.tza";
+    ASSERT_TRUE(write_synthetic_unet_weights(weights, "unet_small", 9, 5));
+    Case c;
+    c.width = 250;
+    c.height = 40;
+    c.special = 3;
+    const Inputs in = make_inputs(c);
+    auto network = UnetNetwork::load(weights);
+    ASSERT_TRUE(network);
+    auto gpu =
+        GpuUnet::create(ctx(), std::make_shared<const UnetNetwork>(std::move(*network)), GpuUnetKernel::kPortable);
+    ASSERT_TRUE(gpu) << gpu.error().message;
+    const VkDeviceSize bytes = in.color.size() * sizeof(float);
+    auto run = [&](uint64_t max_arena, uint32_t min_tile) {
+        rhi::Buffer buffers[4];
+        graph::ResourceState states[4];
+        const std::vector<float>* data[3] = {&in.color, &in.albedo, &in.normal};
+        for (int k = 0; k < 4; ++k) {
+            auto b = rhi::Buffer::create(
+                ctx(), {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
+                        k == 3 ? rhi::MemoryUsage::kGpuToCpu : rhi::MemoryUsage::kCpuToGpu, "tiled test image"});
+            EXPECT_TRUE(b);
+            buffers[k] = std::move(*b);
+            if (k < 3)
+                std::memcpy(buffers[k].mapped(), data[k]->data(), bytes);
+            else
+                std::memset(buffers[k].mapped(), 0xff, bytes);  // NaN: every pixel must be written
+            EXPECT_TRUE(buffers[k].flush());
+        }
+        GpuUnetRequest req;
+        req.color = {buffers[0].handle(), bytes, 0, 0, &states[0]};
+        req.albedo = {buffers[1].handle(), bytes, 0, 0, &states[1]};
+        req.normal = {buffers[2].handle(), bytes, 0, 0, &states[2]};
+        req.output = {buffers[3].handle(), bytes, 0, 0, &states[3]};
+        req.width = c.width;
+        req.height = c.height;
+        req.max_arena_bytes = max_arena;
+        req.min_tile = min_tile;
+        graph::RenderGraph graph(&ctx());
+        const Status added = (*gpu)->add_passes(graph, req);
+        EXPECT_TRUE(added) << added.error().message;
+        const graph::BufferId id = graph.import_buffer("out", buffers[3].handle(), bytes, states[3]);
+        graph.add_pass("test readback").use(id, graph::Use::kHostRead);
+        EXPECT_TRUE(graph.compile());
+        EXPECT_TRUE(rhi::one_time_submit(ctx(), [&](VkCommandBuffer cmd) { graph.execute(cmd); }));
+        EXPECT_TRUE(buffers[3].invalidate());
+        const auto* out = static_cast<const float*>(buffers[3].mapped());
+        return std::vector<float>(out, out + in.color.size());
+    };
+    const std::vector<float> whole = run(0, 0);
+    EXPECT_EQ((*gpu)->last_tile_count(), 1u);
+    // A cap that holds a 224-px-wide tile but not the 256-px image: two tiles of 224 (kept 128 + 122 px).
+    const std::vector<float> tiled = run((*gpu)->plan_arena_bytes(224, 48), 224);
+    EXPECT_EQ((*gpu)->last_tile_count(), 2u);
+    EXPECT_LT((*gpu)->arena_bytes(), (*gpu)->plan_arena_bytes(256, 48));
+    size_t differ = 0, nan = 0;
+    for (size_t i = 0; i < whole.size(); ++i) {
+        if (std::isnan(tiled[i])) ++nan;
+        if (std::memcmp(&whole[i], &tiled[i], sizeof(float)) != 0) ++differ;
+    }
+    EXPECT_EQ(nan, 0u);
+    EXPECT_EQ(differ, 0u) << "of " << whole.size() << " values";
+    float lo = whole[0], hi = whole[0];
+    for (size_t i = 0; i < whole.size(); i += 4) {
+        lo = std::min(lo, whole[i]);
+        hi = std::max(hi, whole[i]);
+    }
+    EXPECT_GT(hi - lo, 1e-3f);
+    // Several tiles in place would read denoised pixels back: refused.
+    graph::RenderGraph graph(&ctx());
+    auto buffer =
+        rhi::Buffer::create(ctx(), {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, rhi::MemoryUsage::kGpuOnly, "x"});
+    ASSERT_TRUE(buffer);
+    graph::ResourceState state;
+    GpuUnetRequest req;
+    req.color = req.output = {buffer->handle(), bytes, 0, 0, &state};
+    req.albedo = req.normal = {buffer->handle(), bytes, 0, 0, &state};
+    req.width = c.width;
+    req.height = c.height;
+    req.max_arena_bytes = (*gpu)->plan_arena_bytes(224, 48);
+    req.min_tile = 224;
+    const Status refused = (*gpu)->add_passes(graph, req);
+    ASSERT_FALSE(refused);
+    EXPECT_EQ(refused.error().code, ErrorCode::kInvalidArgument);
+    EXPECT_NE(refused.error().message.find("tiles"), std::string::npos) << refused.error().message;
 }
 
 // Speed and memory at 256x256 (unet, 9 inputs): run with

@@ -52,15 +52,16 @@ public:
                 for (uint32_t nb = 0; nb < blocks; ++nb) {
                     const size_t tile = weights + (size_t(kc * 9 + t) * blocks + nb) * kTileWords;
                     for (uint32_t ci = 0; ci < kChunk; ++ci) {
-                        const uint32_t in = kc < shape.chunks0 ? kc * kChunk + ci
-                                                               : shape.in0 + (kc - shape.chunks0) * kChunk + ci;
+                        const uint32_t in =
+                            kc < shape.chunks0 ? kc * kChunk + ci : shape.in0 + (kc - shape.chunks0) * kChunk + ci;
                         const bool real_in = kc < shape.chunks0 ? in < shape.in0 : in < conv.in_channels;
                         for (uint32_t co = 0; co < kChunk; co += 2) {
                             uint16_t h[2] = {0, 0};
                             for (uint32_t k = 0; k < 2; ++k) {
                                 const uint32_t o = nb * kChunk + co + k;
                                 if (real_in && o < conv.out_channels)
-                                    h[k] = base::float_to_half(conv.weights[(size_t(o) * conv.in_channels + in) * 9 + t]);
+                                    h[k] =
+                                        base::float_to_half(conv.weights[(size_t(o) * conv.in_channels + in) * 9 + t]);
                             }
                             put_word(packed, tile + (ci * kChunk + co) / 2, uint32_t(h[0]) | (uint32_t(h[1]) << 16));
                         }
@@ -124,8 +125,9 @@ Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(rhi::Context&
         pipelines[i++] = std::move(*pipeline);
     }
     // Tuning overrides (benchmarks): HIMALAYA_GPU_UNET_ROWS=2|4, HIMALAYA_GPU_UNET_NF=1|2.
-    return std::unique_ptr<UnetConvKernel>(new CoopmatConvKernel(
-        std::move(pipelines), emulated, env_choice("HIMALAYA_GPU_UNET_ROWS", 2, 4), env_choice("HIMALAYA_GPU_UNET_NF", 1, 2)));
+    return std::unique_ptr<UnetConvKernel>(new CoopmatConvKernel(std::move(pipelines), emulated,
+                                                                 env_choice("HIMALAYA_GPU_UNET_ROWS", 2, 4),
+                                                                 env_choice("HIMALAYA_GPU_UNET_NF", 1, 2)));
 }
 
 }  // namespace himalaya::denoise

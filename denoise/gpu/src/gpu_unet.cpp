@@ -1,6 +1,7 @@
 #include <himalaya/denoise/gpu/gpu_unet.h>
 
 #include <himalaya/denoise/gpu/arena_plan.h>
+#include <himalaya/denoise/unet/unet_tiling.h>
 #include <himalaya/denoise/unet/unet_transforms.h>
 #include <himalaya/graph/gpu_transfer.h>
 #include <himalaya/shaders_denoise_gpu.h>
@@ -46,7 +47,7 @@ namespace {
 
 constexpr uint32_t kChunk = 16;
 constexpr uint64_t kActivationBytes = 2;  // fp16 activations
-constexpr uint32_t kTileW = 16;  // unet_input.comp workgroup
+constexpr uint32_t kTileW = 16;           // unet_input.comp workgroup
 constexpr uint32_t kTileH = 8;
 constexpr uint32_t kBin = 16;  // OIDN autoexposure bin size
 constexpr uint32_t kStateHeader = 4;
@@ -59,6 +60,7 @@ struct InputPush {
     uint32_t width, height, padded_width, padded_height, dst, channels, transfer, hdr;
     float norm_scale;
     uint32_t formats;  // kHalf* bits
+    uint32_t tensor_x, tensor_y;
 };
 struct BinsPush {
     uint32_t color_pixel, color_row, width, height, bins_x, bins_y, formats;
@@ -200,10 +202,14 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::s
     if (kernel == GpuUnetKernel::kAuto) {
         const char* forced = std::getenv("HIMALAYA_GPU_UNET_KERNEL");
         const std::string name = forced ? forced : "";
-        if (name == "portable") kernel = GpuUnetKernel::kPortable;
-        else if (name == "coopmat") kernel = GpuUnetKernel::kCoopmat;
-        else if (name == "emulated") kernel = GpuUnetKernel::kCoopmatEmulated;
-        else kernel = coopmat_support(ctx) ? GpuUnetKernel::kCoopmat : GpuUnetKernel::kPortable;
+        if (name == "portable")
+            kernel = GpuUnetKernel::kPortable;
+        else if (name == "coopmat")
+            kernel = GpuUnetKernel::kCoopmat;
+        else if (name == "emulated")
+            kernel = GpuUnetKernel::kCoopmatEmulated;
+        else
+            kernel = coopmat_support(ctx) ? GpuUnetKernel::kCoopmat : GpuUnetKernel::kPortable;
     }
     if (kernel == GpuUnetKernel::kCoopmat) HIMALAYA_TRY(coopmat_support(ctx));
     auto conv = kernel == GpuUnetKernel::kPortable
@@ -324,12 +330,29 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
     const uint32_t formats = (request.color.half ? kHalfColor : 0u) |
                              (has_albedo && request.albedo.half ? kHalfAlbedo : 0u) |
                              (has_normal && request.normal.half ? kHalfNormal : 0u);
-    const uint32_t pw = div_up(request.width, 16) * 16;
-    const uint32_t ph = div_up(request.height, 16) * 16;
+    // Tiles when the whole image's arena is above the cap (one tile of the padded image otherwise).
+    UnetTileRules rules;
+    rules.overlap = network_->tile_overlap();
+    rules.min_tile = request.min_tile;
+    rules.max_pixels = 0;
+    const uint64_t cap = request.max_arena_bytes ? request.max_arena_bytes : props.limits.maxStorageBufferRange;
+    rules.fits = [this, cap](uint32_t w, uint32_t h) { return plan_arena_bytes(w, h) <= cap; };
+    const UnetTilePlan tiles = plan_unet_tiles(request.width, request.height, rules);
+    if (tiles.tiles.size() > 1) {
+        for (const GpuUnetImage* input : {&request.color, &request.albedo, &request.normal}) {
+            if (input->buffer == request.output.buffer)
+                return make_error(ErrorCode::kInvalidArgument, "gpu unet: the output aliases an input, which " +
+                                                                   std::to_string(tiles.tiles.size()) +
+                                                                   " tiles would read back denoised");
+        }
+    }
+    const uint32_t pw = tiles.tile_width;
+    const uint32_t ph = tiles.tile_height;
     const bool autoexposure = request.hdr && std::isnan(request.input_scale);
     const uint32_t bins_x = div_up(request.width, kBin);
     const uint32_t bins_y = div_up(request.height, kBin);
     HIMALAYA_TRY(ensure_size(pw, ph, bins_x * bins_y));
+    last_tile_count_ = tiles.tiles.size();
 
     // A fresh descriptor set per call: the previous one may still be in use by the GPU.
     const rhi::DescriptorSetLayout* layouts[] = {&set_layout_};
@@ -402,64 +425,76 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
         });
 
     const uint32_t transfer = request.hdr ? 0u : request.srgb ? 2u : 1u;
-    const InputPush input_push{request.color.first_pixel,
-                               row_of(request.color),
-                               has_albedo ? request.albedo.first_pixel : 0u,
-                               has_albedo ? row_of(request.albedo) : 0u,
-                               has_normal ? request.normal.first_pixel : 0u,
-                               has_normal ? row_of(request.normal) : 0u,
-                               request.width,
-                               request.height,
-                               pw,
-                               ph,
-                               uint32_t(tensor_offsets_[0]),
-                               ic,
-                               transfer,
-                               request.hdr ? 1u : 0u,
-                               pu_norm_scale(),
-                               formats};
-    {
-        graph::PassBuilder pass = graph.add_pass("gpu unet input");
-        pass.use(color, graph::Use::kStorageReadCompute);
-        if (has_albedo) pass.use(albedo, graph::Use::kStorageReadCompute);
-        if (has_normal) pass.use(normal, graph::Use::kStorageReadCompute);
-        pass.use(state, graph::Use::kStorageReadCompute)
+    for (const UnetTile& tile : tiles.tiles) {
+        const uint32_t suffix_tiles = uint32_t(tiles.tiles.size());
+        const std::string suffix = suffix_tiles > 1 ? " (tile " + std::to_string(&tile - tiles.tiles.data() + 1) + "/" +
+                                                          std::to_string(suffix_tiles) + ")"
+                                                    : std::string();
+        auto first = [&](const GpuUnetImage& image, uint32_t x, uint32_t y) {
+            return image.first_pixel + y * row_of(image) + x;
+        };
+        const InputPush input_push{first(request.color, tile.in_x, tile.in_y),
+                                   row_of(request.color),
+                                   has_albedo ? first(request.albedo, tile.in_x, tile.in_y) : 0u,
+                                   has_albedo ? row_of(request.albedo) : 0u,
+                                   has_normal ? first(request.normal, tile.in_x, tile.in_y) : 0u,
+                                   has_normal ? row_of(request.normal) : 0u,
+                                   tile.in_width,
+                                   tile.in_height,
+                                   pw,
+                                   ph,
+                                   uint32_t(tensor_offsets_[0]),
+                                   ic,
+                                   transfer,
+                                   request.hdr ? 1u : 0u,
+                                   pu_norm_scale(),
+                                   formats,
+                                   tile.tensor_x,
+                                   tile.tensor_y};
+        graph::PassBuilder input = graph.add_pass("gpu unet input" + suffix);
+        input.use(color, graph::Use::kStorageReadCompute);
+        if (has_albedo) input.use(albedo, graph::Use::kStorageReadCompute);
+        if (has_normal) input.use(normal, graph::Use::kStorageReadCompute);
+        input.use(state, graph::Use::kStorageReadCompute)
             .use(arena, graph::Use::kStorageWriteCompute)
             .execute([this, bind, input_push](VkCommandBuffer cmd) {
                 bind(cmd, input_, &input_push, sizeof(input_push));
                 vkCmdDispatch(cmd, div_up(input_push.padded_width, kTileW), div_up(input_push.padded_height, kTileH),
                               1);
             });
-    }
 
-    for (const Layer& layer : layers_) {
-        ConvDispatch push{};
-        push.src0 = uint32_t(tensor_offsets_[size_t(layer.src0)]);
-        push.src1 = layer.src1 >= 0 ? uint32_t(tensor_offsets_[size_t(layer.src1)]) : 0u;
-        push.dst = layer.dst >= 0 ? uint32_t(tensor_offsets_[size_t(layer.dst)]) : 0u;
-        push.weights = layer.weights;
-        push.bias = layer.bias;
-        push.chunks0 = layer.chunks0;
-        push.chunks1 = layer.chunks1;
-        push.up0 = layer.up0 ? 1u : 0u;
-        push.width = pw / layer.scale;
-        push.height = ph / layer.scale;
-        push.mode = layer.final ? ConvMode::kOutput : layer.pool ? ConvMode::kPool : ConvMode::kStore;
-        push.out_pixel = request.output.first_pixel;
-        push.out_row = row_of(request.output);
-        push.image_width = request.width;
-        push.image_height = request.height;
-        push.transfer = transfer;
-        push.hdr = request.hdr ? 1u : 0u;
-        push.rcp_norm_scale = pu_rcp_norm_scale();
-        push.out_half = request.output.half ? 1u : 0u;
-        push.out_blocks = layer.out_blocks;
-        graph::PassBuilder pass = graph.add_pass("gpu unet " + layer.name);
-        pass.use(arena, layer.final ? graph::Use::kStorageReadCompute : graph::Use::kStorageReadWriteCompute)
-            .use(weights, graph::Use::kStorageReadCompute);
-        if (layer.final) pass.use(state, graph::Use::kStorageReadCompute).use(output, graph::Use::kStorageWriteCompute);
-        const VkDescriptorSet set = layer.final ? sets[1] : sets[0];
-        pass.execute([this, set, push](VkCommandBuffer cmd) { conv_->record(cmd, set, push); });
+        for (const Layer& layer : layers_) {
+            ConvDispatch push{};
+            push.src0 = uint32_t(tensor_offsets_[size_t(layer.src0)]);
+            push.src1 = layer.src1 >= 0 ? uint32_t(tensor_offsets_[size_t(layer.src1)]) : 0u;
+            push.dst = layer.dst >= 0 ? uint32_t(tensor_offsets_[size_t(layer.dst)]) : 0u;
+            push.weights = layer.weights;
+            push.bias = layer.bias;
+            push.chunks0 = layer.chunks0;
+            push.chunks1 = layer.chunks1;
+            push.up0 = layer.up0 ? 1u : 0u;
+            push.width = pw / layer.scale;
+            push.height = ph / layer.scale;
+            push.mode = layer.final ? ConvMode::kOutput : layer.pool ? ConvMode::kPool : ConvMode::kStore;
+            push.out_pixel = first(request.output, tile.out_x, tile.out_y);
+            push.out_row = row_of(request.output);
+            push.image_width = tile.out_width;
+            push.image_height = tile.out_height;
+            push.transfer = transfer;
+            push.hdr = request.hdr ? 1u : 0u;
+            push.rcp_norm_scale = pu_rcp_norm_scale();
+            push.out_half = request.output.half ? 1u : 0u;
+            push.keep_x = tile.tensor_x + (tile.out_x - tile.in_x);
+            push.keep_y = tile.tensor_y + (tile.out_y - tile.in_y);
+            push.out_blocks = layer.out_blocks;
+            graph::PassBuilder pass = graph.add_pass("gpu unet " + layer.name + suffix);
+            pass.use(arena, layer.final ? graph::Use::kStorageReadCompute : graph::Use::kStorageReadWriteCompute)
+                .use(weights, graph::Use::kStorageReadCompute);
+            if (layer.final)
+                pass.use(state, graph::Use::kStorageReadCompute).use(output, graph::Use::kStorageWriteCompute);
+            const VkDescriptorSet set = layer.final ? sets[1] : sets[0];
+            pass.execute([this, set, push](VkCommandBuffer cmd) { conv_->record(cmd, set, push); });
+        }
     }
     return {};
 }

@@ -32,7 +32,8 @@ struct ConvDispatch {
     ConvMode mode;
     uint32_t out_pixel, out_row, image_width, image_height, transfer, hdr;  // kOutput only
     float rcp_norm_scale;
-    uint32_t out_half;  // kOutput only: 1 = RGBA fp16 output image
+    uint32_t out_half;        // kOutput only: 1 = RGBA fp16 output image
+    uint32_t keep_x, keep_y;  // kOutput only: tensor pixel of image pixel out_pixel (tiles)
     uint32_t out_blocks;
 };
 
@@ -57,8 +58,9 @@ public:
 // shaders/unet_conv_cm.comp: cooperative matrices (fp16 weights, fp32 accumulation), or with
 // `emulated` the same kernel's emulated build (plain compute: tests its indexing on any device).
 // The real one needs coopmat_support(ctx) to be fine.
-[[nodiscard]] Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(
-    rhi::Context& ctx, const rhi::DescriptorSetLayout& layout, bool emulated);
+[[nodiscard]] Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(rhi::Context& ctx,
+                                                                                 const rhi::DescriptorSetLayout& layout,
+                                                                                 bool emulated);
 
 // Whether `ctx` runs the cooperative-matrix kernel: VK_NV_cooperative_matrix enabled (with the
 // Vulkan memory model and shaderFloat16), a 16x16x16 fp16 -> fp32 subgroup-scope shape, subgroups of

@@ -50,8 +50,8 @@ struct DeviceInfo {
     DeviceFeatures features;
     float timestamp_period_ns = 1.0f;
     uint64_t device_local_bytes = 0;
-    uint32_t subgroup_size = 0;                // VkPhysicalDeviceVulkan11Properties::subgroupSize
-    uint32_t max_compute_shared_bytes = 0;     // maxComputeSharedMemorySize
+    uint32_t subgroup_size = 0;             // VkPhysicalDeviceVulkan11Properties::subgroupSize
+    uint32_t max_compute_shared_bytes = 0;  // maxComputeSharedMemorySize
 };
 
 // Human-readable device type ("discrete GPU", "CPU", ...).

@@ -52,13 +52,20 @@ struct GpuUnetRequest {
     bool srgb = false;  // LDR color already sRGB-encoded (linear transfer); only with hdr = false
     // NaN: automatic exposure computed on the GPU (hdr), or 1 (LDR).
     float input_scale = std::numeric_limits<float>::quiet_NaN();
+    // Tiles (OIDN's rule, plan_unet_tiles: overlap 96 / 112, 16-px aligned) when the activation
+    // arena of the whole image exceeds this many bytes; 0: the device's maxStorageBufferRange. The
+    // overlap covers the network's receptive field, so tiled output is bit-identical to untiled.
+    // Exposure is computed once on the whole image. With several tiles the output must not alias
+    // an input (kInvalidArgument).
+    uint64_t max_arena_bytes = 0;
+    uint32_t min_tile = 0;  // smallest tile side; 0: OIDN's max(4 x overlap, 768)
 };
 
 // The convolution kernel. Both share everything else (program, arena, transforms, passes).
 enum class GpuUnetKernel {
-    kAuto,      // kCoopmat where the context supports it (coopmat fast path), else kPortable
-    kPortable,  // shared-memory tiled plain compute, fp32 weights: any Vulkan 1.3 device
-    kCoopmat,   // cooperative matrices (VK_NV_cooperative_matrix), fp16 weights, fp32 accumulation
+    kAuto,             // kCoopmat where the context supports it (coopmat fast path), else kPortable
+    kPortable,         // shared-memory tiled plain compute, fp32 weights: any Vulkan 1.3 device
+    kCoopmat,          // cooperative matrices (VK_NV_cooperative_matrix), fp16 weights, fp32 accumulation
     kCoopmatEmulated,  // the fast-path kernel's emulated build: its indexing on any device (tests)
 };
 
@@ -93,8 +100,10 @@ public:
     [[nodiscard]] uint64_t arena_bytes() const { return arena_.valid() ? arena_.size() : 0; }
     // Arena bytes a padded_width x padded_height run (multiples of 16) needs.
     [[nodiscard]] uint64_t plan_arena_bytes(uint32_t padded_width, uint32_t padded_height) const;
-    // Compute dispatches per denoise (autoexposure included when it runs).
+    // Compute dispatches per denoise of one tile (autoexposure included when it runs).
     [[nodiscard]] size_t dispatch_count(bool autoexposure) const;
+    // Tiles of the last add_passes / record (1 when untiled).
+    [[nodiscard]] size_t last_tile_count() const { return last_tile_count_; }
 
     struct Layer;   // one fused convolution (defined in gpu_unet.cpp)
     struct Tensor;  // one activation tensor of the arena
@@ -120,6 +129,7 @@ private:
     uint32_t padded_height_ = 0;
     uint32_t bins_ = 0;
     std::vector<uint64_t> tensor_offsets_;  // 4-byte words, per arena tensor, for the current size
+    size_t last_tile_count_ = 0;
     rhi::Buffer arena_;
     graph::ResourceState arena_state_;
     rhi::Buffer state_;  // input/output scale + autoexposure bins
