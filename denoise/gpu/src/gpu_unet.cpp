@@ -6,6 +6,7 @@
 #include <himalaya/graph/gpu_transfer.h>
 #include <himalaya/shaders_denoise_gpu.h>
 
+#include "own_graph.h"
 #include "unet_conv_kernel.h"
 
 #include <algorithm>
@@ -500,19 +501,9 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
 }
 
 Status GpuUnet::record(VkCommandBuffer cmd, const GpuUnetRequest& request) {
-    GpuUnetRequest req = request;
-    graph::ResourceState local[4];
-    GpuUnetImage* images[] = {&req.color, &req.albedo, &req.normal, &req.output};
-    for (size_t i = 0; i < 4; ++i) {
-        if (images[i]->buffer && !images[i]->state) images[i]->state = &local[i];
-    }
-    // In place without states: one state for the shared buffer.
-    if (!request.output.state && req.output.buffer == req.color.buffer) req.output.state = req.color.state;
-    graph::RenderGraph graph(ctx_);
-    HIMALAYA_TRY(add_passes(graph, req));
-    HIMALAYA_TRY(graph.compile());
-    graph.execute(cmd);
-    return {};
+    return record_in_own_graph(ctx_, cmd, request, [this](graph::RenderGraph& graph, const GpuUnetRequest& req) {
+        return add_passes(graph, req);
+    });
 }
 
 }  // namespace himalaya::denoise
