@@ -18,6 +18,7 @@
 #include <himalaya/rhi/commands.h>
 
 #include "support/gpu_fixture.h"
+#include "support/ref_rule.h"
 
 #include <gtest/gtest.h>
 
@@ -99,31 +100,8 @@ HostImageView view_of(std::vector<float>& v, const Case& c) {
     return view;
 }
 
-struct Errors {
-    double mean_rel = 0.0;
-    double max_rel = 0.0;
-    size_t nonfinite = 0;  // non-finite values in the GPU result
-};
-
-// relErr = |e - a| / (|e| + |a| + 0.01) over RGB (OIDN's --ref measure).
-Errors compare(const std::vector<float>& expected, const std::vector<float>& actual) {
-    Errors r;
-    size_t count = 0;
-    for (size_t i = 0; i < expected.size(); ++i) {
-        if (i % 4 == 3) continue;
-        const double e = expected[i], a = actual[i];
-        if (!std::isfinite(a)) {
-            ++r.nonfinite;
-            continue;
-        }
-        const double rel = std::abs(e - a) / (std::abs(e) + std::abs(a) + 0.01);
-        r.mean_rel += rel;
-        r.max_rel = std::max(r.max_rel, rel);
-        ++count;
-    }
-    r.mean_rel /= double(std::max<size_t>(count, 1));
-    return r;
-}
+// OIDN's --ref measure; `nonfinite` counts GPU values that are not the CPU's (the CPU's are finite).
+using Errors = test::RefResult;
 
 class GpuAtrousTest : public test::GpuTest {
 protected:
@@ -215,9 +193,9 @@ protected:
         EXPECT_GT(hi - lo, 1e-3f * std::max(1.0f, std::abs(hi)));
         std::vector<float> input = in.color;
         for (float& f : input) f = std::isfinite(f) ? f : 0.0f;
-        EXPECT_GT(compare(input, expected).mean_rel, 0.01);
+        EXPECT_GT(test::ref_compare(input, expected).mean_rel, 0.01);
 
-        const Errors r = compare(expected, actual);
+        const Errors r = test::ref_compare(expected, actual);
         std::printf("%ux%u%s%s %s%s%s: mean relErr %.3g, max %.3g, non-finite %zu, %zu dispatches\n", c.width, c.height,
                     c.albedo ? " albedo" : "", c.normal ? " normal" : "",
                     c.hdr ? (std::isnan(c.input_scale) ? "hdr auto" : "hdr scale") : (c.srgb ? "srgb" : "ldr"),

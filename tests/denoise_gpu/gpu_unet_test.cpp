@@ -11,6 +11,7 @@
 #include <himalaya/rhi/commands.h>
 
 #include "support/gpu_fixture.h"
+#include "support/ref_rule.h"
 #include "support/test_paths.h"
 
 #include <gtest/gtest.h>
@@ -90,44 +91,14 @@ HostImageView view_of(std::vector<float>& v, const Case& c) {
     return view;
 }
 
-struct RefResult {
-    double mean_rel = 0.0;
-    double max_rel = 0.0;
-    size_t outliers = 0;
-    size_t nonfinite = 0;  // non-finite values that differ
-    size_t infinite = 0;   // non-finite in either
-};
+using test::ref_compare;
+using test::RefResult;
 
 // The GPU stores activations in fp16 (the CPU in fp32). With synthetic He-scaled weights every
 // layer passes the rounding on at full gain: measured 1.3e-4 to 3.5e-3 mean relErr over the cases
 // below (docs/gpu-unet.md, "Accuracy"), against OIDN's 0.003 for trained weights. An indexing or
 // fusion bug gives 0.1 or more, and outliers.
 constexpr double kSyntheticMeanRel = 0.005;
-
-// oidnDenoise --ref: relErr = |e - a| / (|e| + |a| + 0.01); outlier if |e - a| > 0.02 and
-// relErr > 0.05; pass if no outlier and mean relErr <= 0.003.
-RefResult compare(const std::vector<float>& expected, const std::vector<float>& actual) {
-    RefResult r;
-    size_t count = 0;
-    for (size_t i = 0; i < expected.size(); ++i) {
-        if (i % 4 == 3) continue;
-        const double e = expected[i];
-        const double a = actual[i];
-        if (!std::isfinite(a) || !std::isfinite(e)) {
-            if (!(e == a)) ++r.nonfinite;  // +-Inf must match exactly, NaN never
-            ++r.infinite;
-            continue;
-        }
-        const double diff = std::abs(e - a);
-        const double rel = diff / (std::abs(e) + std::abs(a) + 0.01);
-        r.mean_rel += rel;
-        r.max_rel = std::max(r.max_rel, rel);
-        if (diff > 0.02 && rel > 0.05) ++r.outliers;
-        ++count;
-    }
-    r.mean_rel /= double(std::max<size_t>(count, 1));
-    return r;
-}
 
 class GpuUnetTest : public test::GpuTest {
 protected:
@@ -224,7 +195,7 @@ protected:
             std::memcpy(actual.data(), out.mapped(), bytes);
         }
 
-        const RefResult r = compare(expected, actual);
+        const RefResult r = ref_compare(expected, actual);
         const uint32_t pw = (c.width + 15) / 16 * 16;
         const uint32_t ph = (c.height + 15) / 16 * 16;
         std::printf(
@@ -546,7 +517,7 @@ TEST_F(GpuUnetTest, RecordTwiceWithResize) {
         ASSERT_TRUE(out.invalidate());
         std::vector<float> actual(expected[k].size());
         std::memcpy(actual.data(), out.mapped(), out.size());
-        const RefResult r = compare(expected[k], actual);
+        const RefResult r = ref_compare(expected[k], actual);
         EXPECT_EQ(r.outliers, 0u);
         EXPECT_EQ(r.nonfinite, 0u);
         EXPECT_LE(r.mean_rel, 0.003);
@@ -616,7 +587,7 @@ TEST_F(GpuUnetTest, StridedImagesInOneBuffer) {
     for (uint32_t y = 0; y < c.height; ++y)
         std::memcpy(&actual[size_t(y) * c.width * 4], result + (first[3] + size_t(y) * row) * 4,
                     size_t(c.width) * 4 * sizeof(float));
-    const RefResult r = compare(expected, actual);
+    const RefResult r = ref_compare(expected, actual);
     EXPECT_EQ(r.outliers, 0u);
     EXPECT_EQ(r.nonfinite, 0u);
     EXPECT_LE(r.mean_rel, 0.003);

@@ -74,7 +74,7 @@ public:
         for (uint32_t o = 0; o < conv.out_channels; ++o) {
             const uint32_t nb = o / kChunk;
             for (uint32_t row = 0; row < kChunk; ++row)
-                packed[bias + size_t(nb) * kBiasWords + row * kChunk + o % kChunk] = conv.bias[o];
+                packed[bias + size_t(nb) * kBiasWords + size_t(row) * kChunk + o % kChunk] = conv.bias[o];
         }
         return {weights, bias};
     }
