@@ -6,14 +6,15 @@
 source ${COMMON_SH:-.devbin/common.sh}
 {
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader
-timeout ${TM_TIME:-100} $H bench tonemap --tonemap all --dither both --iterations 50
-timeout 30 $H bench tonemap --tonemap aces --dither on --auto-exposure --iterations 50
-echo "tonemap done at $(el) s"
+$H devices | grep -E '^[0-9]|subgroup|cooperative'
 timeout 90 $H bench denoise --denoise-device gpu --denoiser unet --synthetic-weights unet --iterations 10
 timeout 40 $H bench denoise --denoise-device gpu --denoiser unet --synthetic-weights unet_small --iterations 10 --width 1920 --height 1080
 echo "gpu unet done at $(el) s"
 timeout 40 $H bench denoise --denoise-device gpu --denoiser atrous --iterations 10
 echo "gpu atrous done at $(el) s"
+timeout ${TM_TIME:-100} $H bench tonemap --tonemap all --dither both --iterations 50
+timeout 30 $H bench tonemap --tonemap aces --dither on --auto-exposure --iterations 50
+echo "tonemap done at $(el) s"
 if [ -z "$SHORT" ]; then
 python3 $TR/export.py --random-init --model unet --features hdr,alb,nrm --seed 1 -o /tmp/w.tza | tail -n 1
 for dev in gpu cpu; do
