@@ -311,6 +311,7 @@ TEST_F(GpuDenoiserTest, CycleMatchesTheCpuUnet) {
     start(d, 1);
     EXPECT_EQ(d.device(), "gpu");
     EXPECT_NE(d.gpu_detail().find("unet-gpu"), std::string::npos) << d.gpu_detail();
+    EXPECT_NE(d.gpu_detail().find("portable kernel"), std::string::npos) << d.gpu_detail();  // lavapipe
     EXPECT_GT(d.memory_bytes(), 0u);
     EXPECT_EQ(d.staging_allocation_count(), 0u);  // no staging on the GPU path
     finish(d, 1);

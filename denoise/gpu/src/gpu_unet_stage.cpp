@@ -24,7 +24,7 @@ Result<std::unique_ptr<GpuUnetStage>> GpuUnetStage::create(rhi::Context& ctx, co
 }
 
 std::string GpuUnetStage::detail() const {
-    return "device " + ctx_->info().name + ", weights " + weights_.string();
+    return "device " + ctx_->info().name + ", " + unet_->kernel_name() + " kernel, weights " + weights_.string();
 }
 
 uint64_t GpuUnetStage::memory_bytes() const {
