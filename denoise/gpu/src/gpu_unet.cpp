@@ -209,8 +209,8 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::s
             kernel = GpuUnetKernel::kCoopmat;
         else if (name == "emulated")
             kernel = GpuUnetKernel::kCoopmatEmulated;
-        else
-            kernel = coopmat_support(ctx) ? GpuUnetKernel::kCoopmat : GpuUnetKernel::kPortable;
+        else  // the fast path has only run as its emulated build so far: opt-in until checked on a GPU
+            kernel = GpuUnetKernel::kPortable;
     }
     if (kernel == GpuUnetKernel::kCoopmat) HIMALAYA_TRY(coopmat_support(ctx));
     auto conv = kernel == GpuUnetKernel::kPortable
