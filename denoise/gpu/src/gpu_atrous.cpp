@@ -197,19 +197,11 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
     const graph::BufferId guides =
         graph.import_buffer("gpu atrous guides", guides_.handle(), guides_.size(), guides_state_);
     const graph::BufferId state = graph.import_buffer("gpu atrous state", state_.handle(), state_.size(), state_state_);
-    // The same buffer twice (in place) is one graph resource, so its read and write stay one chain.
-    std::vector<std::pair<VkBuffer, graph::BufferId>> imported;
-    auto import = [&](const GpuUnetImage& image, const char* name) {
-        for (const auto& [buffer, id] : imported)
-            if (buffer == image.buffer) return id;
-        const graph::BufferId id = graph.import_buffer(name, image.buffer, image.size, *image.state);
-        imported.emplace_back(image.buffer, id);
-        return id;
-    };
-    const graph::BufferId color = import(request.color, "gpu atrous color");
-    const graph::BufferId albedo = has_albedo ? import(request.albedo, "gpu atrous albedo") : graph::BufferId{};
-    const graph::BufferId normal = has_normal ? import(request.normal, "gpu atrous normal") : graph::BufferId{};
-    const graph::BufferId output = import(request.output, "gpu atrous output");
+    const ImportedImages ids = import_images(graph, request, "gpu atrous");
+    const graph::BufferId color = ids.color;
+    const graph::BufferId albedo = ids.albedo;
+    const graph::BufferId normal = ids.normal;
+    const graph::BufferId output = ids.output;
 
     // The CPU backend's job parameters.
     float sigma_albedo = std::max(settings_.sigma_albedo, 1e-4f);

@@ -382,19 +382,11 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
     const graph::BufferId weights =
         graph.import_buffer("gpu unet weights", weights_.handle(), weights_.size(), weights_state_);
     const graph::BufferId state = graph.import_buffer("gpu unet state", state_.handle(), state_.size(), state_state_);
-    // The same buffer twice (in place) is one graph resource, so its read and write stay one chain.
-    std::vector<std::pair<VkBuffer, graph::BufferId>> imported;
-    auto import = [&](const GpuUnetImage& image, const char* name) {
-        for (const auto& [buffer, id] : imported)
-            if (buffer == image.buffer) return id;
-        const graph::BufferId id = graph.import_buffer(name, image.buffer, image.size, *image.state);
-        imported.emplace_back(image.buffer, id);
-        return id;
-    };
-    const graph::BufferId color = import(request.color, "gpu unet color");
-    const graph::BufferId albedo = has_albedo ? import(request.albedo, "gpu unet albedo") : graph::BufferId{};
-    const graph::BufferId normal = has_normal ? import(request.normal, "gpu unet normal") : graph::BufferId{};
-    const graph::BufferId output = import(request.output, "gpu unet output");
+    const ImportedImages ids = import_images(graph, request, "gpu unet");
+    const graph::BufferId color = ids.color;
+    const graph::BufferId albedo = ids.albedo;
+    const graph::BufferId normal = ids.normal;
+    const graph::BufferId output = ids.output;
 
     auto row_of = [&](const GpuUnetImage& image) { return image.row_pixels ? image.row_pixels : request.width; };
     // The transforms' dispatches (the convolutions are recorded by the kernel).

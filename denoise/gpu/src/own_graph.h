@@ -3,6 +3,10 @@
 #include <himalaya/denoise/gpu/gpu_unet.h>
 #include <himalaya/graph/render_graph.h>
 
+#include <string>
+#include <utility>
+#include <vector>
+
 namespace himalaya::denoise {
 
 // Records add_passes(graph, request) into `cmd` and compiles and executes a graph of its own around
@@ -22,6 +26,32 @@ Status record_in_own_graph(rhi::Context* ctx, VkCommandBuffer cmd, const Request
     HIMALAYA_TRY(graph.compile());
     graph.execute(cmd);
     return {};
+}
+
+// The request's caller images as graph resources ("<prefix> color", ...); absent albedo/normal give
+// an invalid id. The same buffer twice (in place) is one resource, so its read and write stay one
+// chain.
+struct ImportedImages {
+    graph::BufferId color, albedo, normal, output;
+};
+
+inline ImportedImages import_images(graph::RenderGraph& graph, const GpuUnetRequest& request,
+                                    const std::string& prefix) {
+    std::vector<std::pair<VkBuffer, graph::BufferId>> imported;
+    auto import = [&](const GpuUnetImage& image, const char* name) {
+        if (!image.buffer) return graph::BufferId{};
+        for (const auto& [buffer, id] : imported)
+            if (buffer == image.buffer) return id;
+        const graph::BufferId id = graph.import_buffer(prefix + name, image.buffer, image.size, *image.state);
+        imported.emplace_back(image.buffer, id);
+        return id;
+    };
+    ImportedImages ids;
+    ids.color = import(request.color, " color");
+    ids.albedo = import(request.albedo, " albedo");
+    ids.normal = import(request.normal, " normal");
+    ids.output = import(request.output, " output");
+    return ids;
 }
 
 }  // namespace himalaya::denoise
