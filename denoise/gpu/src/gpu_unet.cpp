@@ -203,14 +203,10 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::s
     if (kernel == GpuUnetKernel::kAuto) {
         const char* forced = std::getenv("HIMALAYA_GPU_UNET_KERNEL");
         const std::string name = forced ? forced : "";
-        if (name == "portable")
-            kernel = GpuUnetKernel::kPortable;
-        else if (name == "coopmat")
-            kernel = GpuUnetKernel::kCoopmat;
-        else if (name == "emulated")
-            kernel = GpuUnetKernel::kCoopmatEmulated;
-        else  // the fast path has only run as its emulated build so far: opt-in until checked on a GPU
-            kernel = GpuUnetKernel::kPortable;
+        // The fast path has only run as its emulated build so far: opt-in until checked on a GPU.
+        kernel = GpuUnetKernel::kPortable;
+        if (name == "coopmat") kernel = GpuUnetKernel::kCoopmat;
+        if (name == "emulated") kernel = GpuUnetKernel::kCoopmatEmulated;
     }
     if (kernel == GpuUnetKernel::kCoopmat) HIMALAYA_TRY(coopmat_support(ctx));
     auto conv = kernel == GpuUnetKernel::kPortable
