@@ -17,8 +17,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 #include <random>
@@ -660,7 +662,7 @@ TEST_F(GpuUnetTest, TiledOutputIsBitIdentical) {
     size_t differ = 0, nan = 0;
     for (size_t i = 0; i < whole.size(); ++i) {
         if (std::isnan(tiled[i])) ++nan;
-        if (std::memcmp(&whole[i], &tiled[i], sizeof(float)) != 0) ++differ;
+        if (std::bit_cast<uint32_t>(whole[i]) != std::bit_cast<uint32_t>(tiled[i])) ++differ;
     }
     EXPECT_EQ(nan, 0u);
     EXPECT_EQ(differ, 0u) << "of " << whole.size() << " values";
