@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Tiles 8-bit RGB/RGBA PNGs of one size into a contact sheet PNG (no dependencies: zlib only).
 
-Usage: scripts/contact-sheet.py --columns 4 OUT.png IN1.png IN2.png ...
-Used for docs/random-scenes.png (see docs/random-scenes.md). Also prints each image's mean value.
+Usage: scripts/contact-sheet.py --columns 4 [--scale N] OUT.png IN1.png IN2.png ...
+Used for docs/random-scenes.png (see docs/random-scenes.md) and docs/training-valid.png (--scale 3:
+each pixel an N x N block, for small validation images). Also prints each image's mean value.
 """
 import argparse
 import struct
@@ -64,14 +65,28 @@ def write_png(path, width, height, rows):
         f.write(chunk(b"IEND", b""))
 
 
+def scaled(image, n):
+    width, height, rows = image
+    if n == 1:
+        return image
+    out = []
+    for row in rows:
+        wide = b"".join(row[x * 3:x * 3 + 3] * n for x in range(width))
+        out.extend([wide] * n)
+    return width * n, height * n, out
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--columns", type=int, default=4)
     parser.add_argument("--gap", type=int, default=2)
+    parser.add_argument("--scale", type=int, default=1, help="integer nearest-neighbour magnification")
     parser.add_argument("out")
     parser.add_argument("inputs", nargs="+")
     args = parser.parse_args()
-    images = [read_png(p) for p in args.inputs]
+    if args.scale < 1:
+        sys.exit("--scale must be at least 1")
+    images = [scaled(read_png(p), args.scale) for p in args.inputs]
     w, h = images[0][0], images[0][1]
     if any(img[0] != w or img[1] != h for img in images):
         sys.exit("all images must have the same size")

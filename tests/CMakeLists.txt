@@ -75,7 +75,8 @@ endforeach()
 set(HIMALAYA_TRAINING_PYTHON "/usr/bin/python3" CACHE FILEPATH "Python with torch and numpy for the training tests")
 if(EXISTS "${HIMALAYA_TRAINING_PYTHON}" AND EXISTS "${PROJECT_SOURCE_DIR}/training/tests")
   foreach(case IN ITEMS test_data test_export test_tools test_train.TrainTest.test_loss_decreases_and_resume_is_exact
-                        test_train.TrainTest.test_time_limit test_train.TrainTest.test_bf16_autocast_and_exposure_modes)
+                        test_train.TrainTest.test_time_limit test_train.TrainTest.test_bf16_autocast_and_exposure_modes
+                        test_train.TrainTest.test_warm_start_from_more_inputs)
     string(REGEX REPLACE "^test_([a-z]+).*\\.test_(.*)$" "\\1.\\2" name "${case}")
     string(REGEX REPLACE "^test_" "" name "${name}")
     add_test(NAME training.${name} COMMAND "${HIMALAYA_TRAINING_PYTHON}" -m unittest -v ${case}

@@ -64,6 +64,8 @@ def main(argv=None):
             print("note: step %d of %d, the schedule has not finished" % (ckpt["step"], cfg.get("total_steps", 0)))
     else:
         ap.error("give --checkpoint or --random-init")
+    if os.path.dirname(out):
+        os.makedirs(os.path.dirname(out), exist_ok=True)
     weights.state_to_tza(state, out, dtype="f" if a.fp32 else "h")
     info.update({"output": os.path.abspath(out), "bytes": os.path.getsize(out), "export_commit": git_commit()})
     if a.provenance:

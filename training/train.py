@@ -30,6 +30,7 @@ from himalaya_train import color  # noqa: E402
 from himalaya_train.data import CachedSplit, _rand_gen  # noqa: E402
 from himalaya_train.loss import l1_msssim  # noqa: E402
 from himalaya_train.model import UNet  # noqa: E402
+from himalaya_train import tza, weights  # noqa: E402
 
 
 def log(*a):
@@ -75,6 +76,9 @@ def parse_args(argv):
     ap.add_argument("--checkpoint-every", type=float, default=300.0, help="seconds between checkpoints")
     ap.add_argument("--keep", type=int, default=3, help="checkpoints kept (older ones deleted)")
     ap.add_argument("--resume", help="checkpoint file, its directory's 'latest', or a run directory")
+    ap.add_argument("--init", metavar="WEIGHTS",
+                    help="start a new run from these weights (.tza, or a checkpoint / run directory) of the same "
+                         "network with as many or more inputs: fewer inputs keep the slices of theirs (warm start)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--device", default="auto")
     ap.add_argument("--data-device", default="auto", help="where the cache lives: auto, cuda or cpu")
@@ -314,6 +318,17 @@ def main(argv=None):
         if "scaler_state" in ckpt and scaler.is_enabled():
             scaler.load_state_dict(ckpt["scaler_state"])
         step, trained_s = ckpt["step"], ckpt.get("train_seconds", 0.0)
+    elif a.init:
+        if a.init.endswith(".tza"):
+            source = {k: torch.from_numpy(v.astype("float32")) for k, (v, _) in tza.read_tza(a.init).items()}
+        else:
+            source = load_checkpoint(resolve_resume(a.init))["model_state"]
+        try:
+            model.load_state_dict(weights.warm_start_state(source, model.state_dict()))
+        except ValueError as e:
+            sys.exit("--init %s: %s" % (a.init, e))
+        cfg["init"] = os.path.abspath(a.init)
+        log("initialized from %s" % a.init)
     fwd = model
     if a.compile:
         if hasattr(torch, "compile"):

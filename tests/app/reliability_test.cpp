@@ -301,9 +301,10 @@ TEST(Reliability, SilentPassesNowFail) {
     fs::remove(dir / "o.png");
     expect_refused(run_himalaya("bench frame --width 32 --frames 1"), "--width and --height go together");
     expect_refused(run_himalaya("bench denoise --height 32"), "--width and --height go together");
-    // Every backend skipped (unet without weights, oidn not installed): nothing timed is a failure.
+    // Every backend skipped (unet with weights that do not exist; the shipped ones are found
+    // otherwise): nothing timed is a failure.
     const CommandResult skipped =
-        run_himalaya("bench denoise --width 16 --height 16 --denoiser unet", "env -u HIMALAYA_WEIGHTS");
+        run_himalaya("bench denoise --width 16 --height 16 --denoiser unet --weights " + (dir / "none.tza").string());
     expect_refused(skipped, "every backend was skipped (unet)");
 }
 

@@ -31,3 +31,28 @@ def load_tza_model(path):
 def fp16_rounded(state):
     """The state with every tensor rounded to fp16 and back: what an fp16 export holds."""
     return {k: v.detach().cpu().half().float() for k, v in state.items()}
+
+
+def warm_start_state(source, target):
+    """`target`'s state (a UNet's state_dict) filled from `source`, the state of the same network
+    with as many or more inputs (9 -> 6 -> 3: hdr, alb, nrm in that order): every tensor is copied,
+    and the two that see the inputs, enc_conv0 and dec_conv1a (whose input is [upsampled, input]),
+    keep the slices of the inputs the target has. Shapes that do not fit raise ValueError."""
+    out = {}
+    ic_t, ic_s = target["enc_conv0.weight"].shape[1], source["enc_conv0.weight"].shape[1]
+    if ic_s < ic_t:
+        raise ValueError("warm start from %d inputs to %d: the source needs at least as many" % (ic_s, ic_t))
+    for name, t in target.items():
+        s = source.get(name)
+        if s is None:
+            raise ValueError("warm start: the source has no tensor %s" % name)
+        s = s.detach().cpu().float()
+        if name == "enc_conv0.weight":
+            s = s[:, :ic_t]
+        elif name == "dec_conv1a.weight":
+            up = s.shape[1] - ic_s
+            s = torch.cat([s[:, :up], s[:, up:up + ic_t]], 1)
+        if tuple(s.shape) != tuple(t.shape):
+            raise ValueError("warm start: %s is %s in the source, %s here" % (name, tuple(s.shape), tuple(t.shape)))
+        out[name] = s.to(t.dtype).clone()
+    return out

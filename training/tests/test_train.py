@@ -16,7 +16,7 @@ TRAINING = os.path.dirname(HERE)
 sys.path.insert(0, TRAINING)
 
 import train  # noqa: E402
-from himalaya_train import data, synthetic  # noqa: E402
+from himalaya_train import data, synthetic, weights  # noqa: E402
 from himalaya_train.loss import l1_msssim  # noqa: E402
 from himalaya_train.model import UNet  # noqa: E402
 
@@ -107,6 +107,39 @@ class TrainTest(unittest.TestCase):
         self.assertGreater(ckpt["step"], 0)
         self.assertEqual(ckpt["config"]["features"], ["hdr"])
         self.assertEqual(ckpt["model_state"]["enc_conv0.weight"].shape[1], 3)
+
+    def test_warm_start_from_more_inputs(self):
+        # With the normal's weights of a 9-input model zeroed, its output on (hdr, alb, nrm) is the
+        # warm-started 6-input model's output on (hdr, alb): the slices kept are the right ones.
+        torch.manual_seed(3)
+        big = UNet(9, 3, "unet_small")
+        with torch.no_grad():
+            for p in big.parameters():
+                p.add_(torch.randn_like(p) * 0.02)
+            up = big.dec_conv1a.weight.shape[1] - 9
+            big.enc_conv0.weight[:, 6:9] = 0
+            big.dec_conv1a.weight[:, up + 6:up + 9] = 0
+        small = UNet(6, 3, "unet_small")
+        small.load_state_dict(weights.warm_start_state(big.state_dict(), small.state_dict()))
+        x = torch.rand(1, 9, 32, 48)
+        with torch.no_grad():
+            self.assertTrue(torch.allclose(big(x), small(x[:, :6]), atol=1e-6))
+            self.assertGreater(float(small(x[:, :6]).abs().max()), 1e-3)
+        with self.assertRaises(ValueError):  # 3 -> 6 has no weights for the albedo
+            weights.warm_start_state(UNet(3, 3, "unet_small").state_dict(), small.state_dict())
+        with self.assertRaises(ValueError):  # unet_small -> unet: other shapes
+            weights.warm_start_state(big.state_dict(), UNet(9, 3, "unet").state_dict())
+        # train.py --init: the run starts from the 9-input run's checkpoint, sliced to 3 inputs.
+        source, _ = self.train("init_source", "--steps", "2")
+        run, log = self.train("init_target", "--steps", "1", "--features", "hdr", "--init", source,
+                              "--lr", "1e-12")
+        self.assertIn("initialized from", log)
+        get = lambda r: torch.load(os.path.join(r, "checkpoints", open(os.path.join(r, "checkpoints", "latest")).read().strip()),
+                                   map_location="cpu")["model_state"]
+        src, dst = get(source), get(run)
+        self.assertTrue(torch.allclose(dst["enc_conv0.weight"], src["enc_conv0.weight"][:, :3], atol=1e-6))
+        self.assertTrue(torch.allclose(dst["enc_conv1.weight"], src["enc_conv1.weight"], atol=1e-6))
+        self.assertEqual(get(run)["dec_conv1a.weight"].shape[1], src["dec_conv1a.weight"].shape[1] - 6)
 
 
 if __name__ == "__main__":
