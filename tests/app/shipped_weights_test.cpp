@@ -123,9 +123,9 @@ TEST(ShippedWeights, UnetIsFoundWithoutWeightsAndBeatsAtrous) {
     const fs::path dir = output_dir();
     ASSERT_NO_FATAL_FAILURE(render_aov(dir / "noisy", 8, 3));
     ASSERT_NO_FATAL_FAILURE(render_aov(dir / "ref", 1024, 9));
-    const std::string base = "env -u HIMALAYA_WEIGHTS " + himalaya_binary().string() + " denoise" +
-                             inputs(dir / "noisy", kVariants[0]) + " --noisy-aux --threads 2 --ref " +
-                             (dir / "ref/color.exr").string();
+    const std::string denoise = himalaya_binary().string() + " denoise" + inputs(dir / "noisy", kVariants[0]) +
+                                " --noisy-aux --threads 2 --ref " + (dir / "ref/color.exr").string();
+    const std::string base = "env -u HIMALAYA_WEIGHTS " + denoise;
     std::string out;
     ASSERT_EQ(run_command(base + " --denoiser unet -o " + (dir / "unet.exr").string(), &out), 0) << out;
     // The CLI names the file it found (the source tree's weights/ for this build).
@@ -133,6 +133,15 @@ TEST(ShippedWeights, UnetIsFoundWithoutWeightsAndBeatsAtrous) {
     const auto [unet_psnr, unet_ssim] = quality(out);
     ASSERT_EQ(run_command(base + " --denoiser atrous -o " + (dir / "atrous.exr").string(), &out), 0) << out;
     const auto [atrous_psnr, atrous_ssim] = quality(out);
+    // A HIMALAYA_WEIGHTS that names nothing is a one-line error, not a quiet use of the shipped weights.
+    const fs::path nowhere = dir / "nowhere.tza";
+    EXPECT_NE(run_command("HIMALAYA_WEIGHTS=" + nowhere.string() + " " + denoise + " --denoiser unet -o " +
+                              (dir / "wrong.exr").string(),
+                          &out),
+              0);
+    EXPECT_NE(out.find("HIMALAYA_WEIGHTS is '" + nowhere.string() + "', which does not exist"), std::string::npos)
+        << out;
+    EXPECT_FALSE(fs::exists(dir / "wrong.exr"));
     std::printf("8 spp, 64x48 Cornell box: unet %.2f dB / SSIM %.4f, atrous %.2f dB / SSIM %.4f\n", unet_psnr,
                 unet_ssim, atrous_psnr, atrous_ssim);
     EXPECT_GT(unet_psnr, atrous_psnr + 1.0);

@@ -489,6 +489,13 @@ TEST(UnetBackend, DefaultWeightLocationsInOrder) {
     const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe");
     EXPECT_EQ(places[1], exe.parent_path() / "weights");
     EXPECT_EQ(places.back(), std::filesystem::path(HIMALAYA_SOURCE_DIR) / "weights");
+    // HIMALAYA_WEIGHTS naming nothing is an error that says so, not a quiet fallback to the shipped weights.
+    auto wrong = find_default_weights();
+    ASSERT_FALSE(wrong);
+    EXPECT_EQ(wrong.error().code, ErrorCode::kNotFound);
+    EXPECT_NE(wrong.error().message.find("HIMALAYA_WEIGHTS is '" + env_weights.string() + "', which does not exist"),
+              std::string::npos)
+        << wrong.error().message;
     // Without HIMALAYA_WEIGHTS the shipped folder is found (the source tree's, for this build), or,
     // where no weights exist, the error lists every place looked in.
     ScopedEnv unset("HIMALAYA_WEIGHTS", "");

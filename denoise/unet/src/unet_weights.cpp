@@ -82,6 +82,14 @@ std::vector<std::filesystem::path> default_weight_locations() {
 }
 
 Result<std::filesystem::path> find_default_weights() {
+    // A HIMALAYA_WEIGHTS that names nothing is a mistake to report, not a reason to fall back to
+    // the shipped weights without a word.
+    if (const char* env = std::getenv("HIMALAYA_WEIGHTS"); env && *env) {
+        std::error_code ec;
+        if (!std::filesystem::exists(env, ec))
+            return make_error(ErrorCode::kNotFound, "unet: HIMALAYA_WEIGHTS is '" + std::string(env) +
+                                                        "', which does not exist (a .tza file or a folder)");
+    }
     std::string tried;
     for (const std::filesystem::path& place : default_weight_locations()) {
         std::error_code ec;

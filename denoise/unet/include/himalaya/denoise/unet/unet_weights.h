@@ -38,7 +38,8 @@ struct UnetFeatures {
 // this library was built from. Every entry is listed, whether it exists or not.
 [[nodiscard]] std::vector<std::filesystem::path> default_weight_locations();
 
-// The first of default_weight_locations() that exists; kNotFound lists the places looked in.
+// The first of default_weight_locations() that exists; kNotFound lists the places looked in, or
+// names HIMALAYA_WEIGHTS when it is set to a path that does not exist (no silent fallback).
 [[nodiscard]] Result<std::filesystem::path> find_default_weights();
 
 // The weights file a request with `features` would use given the --weights value `weights` (a
