@@ -30,7 +30,7 @@ from himalaya_train import color  # noqa: E402
 from himalaya_train.data import CachedSplit, _rand_gen  # noqa: E402
 from himalaya_train.loss import l1_msssim  # noqa: E402
 from himalaya_train.model import UNet  # noqa: E402
-from himalaya_train import tza, weights  # noqa: E402
+from himalaya_train import weights  # noqa: E402
 
 
 def log(*a):
@@ -320,7 +320,7 @@ def main(argv=None):
         step, trained_s = ckpt["step"], ckpt.get("train_seconds", 0.0)
     elif a.init:
         if a.init.endswith(".tza"):
-            source = {k: torch.from_numpy(v.astype("float32")) for k, (v, _) in tza.read_tza(a.init).items()}
+            source = weights.tza_state(a.init)
         else:
             source = load_checkpoint(resolve_resume(a.init))["model_state"]
         try:

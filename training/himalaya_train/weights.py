@@ -22,10 +22,14 @@ def state_to_tza(state, path, dtype="h"):
     tza.write_tza(path, tensors, dtype=dtype)
 
 
+def tza_state(path):
+    """The state_dict of a TZA weights file (fp16 widened to fp32 exactly)."""
+    return {name: torch.from_numpy(arr.astype("float32")) for name, (arr, _) in tza.read_tza(path).items()}
+
+
 def load_tza_model(path):
     """The UNet of a TZA weights file (fp16 widened to fp32 exactly)."""
-    state = {name: torch.from_numpy(arr.astype("float32")) for name, (arr, _) in tza.read_tza(path).items()}
-    return model_lib.from_state_dict(state)
+    return model_lib.from_state_dict(tza_state(path))
 
 
 def fp16_rounded(state):

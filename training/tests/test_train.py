@@ -140,6 +140,12 @@ class TrainTest(unittest.TestCase):
         self.assertTrue(torch.allclose(dst["enc_conv0.weight"], src["enc_conv0.weight"][:, :3], atol=1e-6))
         self.assertTrue(torch.allclose(dst["enc_conv1.weight"], src["enc_conv1.weight"], atol=1e-6))
         self.assertEqual(get(run)["dec_conv1a.weight"].shape[1], src["dec_conv1a.weight"].shape[1] - 6)
+        # ... and from a .tza file (what weights/ ships): the fp16 values, sliced.
+        tza_path = os.path.join(self.tmp.name, "source.tza")
+        weights.state_to_tza(src, tza_path)
+        run, _ = self.train("init_tza", "--steps", "1", "--features", "hdr,alb", "--init", tza_path, "--lr", "1e-12")
+        self.assertTrue(torch.allclose(get(run)["enc_conv0.weight"], src["enc_conv0.weight"][:, :6].half().float(),
+                                       atol=1e-6))
 
 
 if __name__ == "__main__":
