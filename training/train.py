@@ -319,13 +319,15 @@ def main(argv=None):
             scaler.load_state_dict(ckpt["scaler_state"])
         step, trained_s = ckpt["step"], ckpt.get("train_seconds", 0.0)
     elif a.init:
-        if a.init.endswith(".tza"):
-            source = weights.tza_state(a.init)
-        else:
-            source = load_checkpoint(resolve_resume(a.init))["model_state"]
+        if not os.path.exists(a.init):
+            sys.exit("--init %s: no such file or directory" % a.init)
         try:
+            if a.init.endswith(".tza"):
+                source = weights.tza_state(a.init)
+            else:
+                source = load_checkpoint(resolve_resume(a.init))["model_state"]
             model.load_state_dict(weights.warm_start_state(source, model.state_dict()))
-        except ValueError as e:
+        except (OSError, ValueError, KeyError, RuntimeError) as e:
             sys.exit("--init %s: %s" % (a.init, e))
         cfg["init"] = os.path.abspath(a.init)
         log("initialized from %s" % a.init)

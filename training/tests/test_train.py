@@ -140,6 +140,13 @@ class TrainTest(unittest.TestCase):
         self.assertTrue(torch.allclose(dst["enc_conv0.weight"], src["enc_conv0.weight"][:, :3], atol=1e-6))
         self.assertTrue(torch.allclose(dst["enc_conv1.weight"], src["enc_conv1.weight"], atol=1e-6))
         self.assertEqual(get(run)["dec_conv1a.weight"].shape[1], src["dec_conv1a.weight"].shape[1] - 6)
+        # A missing or unreadable --init is a one-line exit, not a traceback.
+        for bad in (os.path.join(self.tmp.name, "missing.tza"), os.path.join(self.tmp.name, "data")):
+            with self.assertRaises(SystemExit) as ctx, contextlib.redirect_stdout(io.StringIO()):
+                train.main(["--data", self.cache, "--results-dir", os.path.join(self.tmp.name, "results"),
+                            "--name", "init_bad", "--steps", "1", "--batch", "4", "--crop", "48", "--device", "cpu",
+                            "--init", bad])
+            self.assertTrue(str(ctx.exception.code).startswith("--init " + bad + ": "), ctx.exception.code)
         # ... and from a .tza file (what weights/ ships): the fp16 values, sliced.
         tza_path = os.path.join(self.tmp.name, "source.tza")
         weights.state_to_tza(src, tza_path)
