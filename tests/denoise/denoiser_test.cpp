@@ -179,8 +179,8 @@ protected:
 
     void TearDown() override {
         if (ctx_) {
+            denoiser_.reset();  // joins the worker first: no host signal while it waits (see below)
             open_gate();
-            denoiser_.reset();
             (void)ctx_->wait_idle();
             graph_.reset();
             ring_.reset();
@@ -930,8 +930,11 @@ TEST_P(DenoiserEveryState, InterruptLeavesItIdleAndUsable) {
     EXPECT_LT(ms_since(start), 500.0);
     EXPECT_EQ(d.state(), DenoiseState::kIdle);
     probe_->release();
-    open_gate();
+    // The cancelled worker leaves its wait with the GPU still held on the gate (so the gate's host
+    // signal never races a vkWaitSemaphores on the worker: validation layer 1.3.239 deadlocks on
+    // that until its 10 s timeout and reports UNASSIGNED-VkSemaphore-state-timeout).
     ASSERT_TRUE(wait_until([&] { return !d.worker_running(); }));
+    open_gate();
     ASSERT_TRUE(ctx().wait_idle());
     EXPECT_FALSE(d.poll_upload_ready(2));
     EXPECT_EQ(d.error_count(), 0u) << d.last_error();
