@@ -2,6 +2,10 @@
 """Plots a run's training loss and validation PSNR over steps to a PNG.
 
     python3 training/plot.py results/rt_hdr_alb_nrm [-o docs/training-rt_hdr_alb_nrm.png]
+    python3 training/plot.py round1/rt_hdr_alb_nrm round2/rt_hdr_alb_nrm -o chain.png
+
+Several runs are a chain of warm starts (train.py --init): each one's steps continue the x axis
+after the last step of the run before it.
 
 Uses matplotlib when it is installed; otherwise draws the two panels itself with NumPy and writes
 the PNG with zlib (a built-in 5x7 pixel font labels the axes), so it runs where only torch and
@@ -189,13 +193,30 @@ def smooth(y, n):
     return np.concatenate([head, (c[k:] - c[:-k]) / k])
 
 
+def chain(run_dirs, name):
+    """The rows of `name` of every run in order, steps offset by the last step of the runs before."""
+    rows, offset = [], 0.0
+    for run_dir in run_dirs:
+        own = read_csv(os.path.join(run_dir, name))
+        last = 0.0
+        for r in own:
+            r = dict(r)
+            last = max(last, float(r["step"]))
+            r["step"] = str(float(r["step"]) + offset)
+            rows.append(r)
+        train = read_csv(os.path.join(run_dir, "train.csv"))
+        offset += max([last] + [float(r["step"]) for r in train])
+    return rows
+
+
 def plot(run_dir, out, title=None):
-    train = read_csv(os.path.join(run_dir, "train.csv"))
-    valid = read_csv(os.path.join(run_dir, "valid.csv"))
+    runs = [run_dir] if isinstance(run_dir, str) else list(run_dir)
+    train = chain(runs, "train.csv")
+    valid = chain(runs, "valid.csv")
     sx, sl = series(train, "step", "loss")
     vx, vl = series(valid, "step", "loss")
     px, pp = series(valid, "step", "psnr")
-    title = title or os.path.basename(os.path.normpath(run_dir))
+    title = title or " + ".join(os.path.basename(os.path.normpath(r)) for r in runs)
     try:
         import matplotlib
         matplotlib.use("Agg")
@@ -233,11 +254,15 @@ def plot(run_dir, out, title=None):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("run", help="results/<name> (with train.csv and valid.csv)")
-    ap.add_argument("-o", "--output", help="PNG (default <run>/<name>.png)")
+    ap.add_argument("run", nargs="+", help="results/<name> (with train.csv and valid.csv); several: a chain")
+    ap.add_argument("-o", "--output", help="PNG (default <first run>/<name>.png)")
     ap.add_argument("--title")
     a = ap.parse_args(argv)
-    out = a.output or os.path.join(a.run, os.path.basename(os.path.normpath(a.run)) + ".png")
+    for r in a.run:
+        if not os.path.exists(os.path.join(r, "train.csv")):
+            print("plot.py: %s has no train.csv" % r, file=sys.stderr)
+            return 1
+    out = a.output or os.path.join(a.run[0], os.path.basename(os.path.normpath(a.run[0])) + ".png")
     how = plot(a.run, out, a.title)
     print("wrote %s (%s)" % (out, how))
     return 0

@@ -109,6 +109,12 @@ class ToolsTest(unittest.TestCase):
             plot.plot(d, out)  # matplotlib if present, else the built-in renderer
             with open(out, "rb") as f:
                 self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n")
+            # Two runs: a chain of warm starts, the second's steps after the first's last step.
+            steps = [float(r["step"]) for r in plot.chain([d, d], "valid.csv")]
+            self.assertEqual(steps, [100.0, 200.0, 300.0, 400.0])
+            self.assertEqual(plot.main([d, d, "-o", os.path.join(d, "c.png")]), 0)
+            self.assertTrue(os.path.exists(os.path.join(d, "c.png")))
+            self.assertEqual(plot.main([d, os.path.join(d, "missing")]), 1)
             img = np.full((20, 30, 3), 7, np.uint8)
             plot.write_png(os.path.join(d, "q.png"), img)
             self.assertGreater(os.path.getsize(os.path.join(d, "q.png")), 50)
