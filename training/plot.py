@@ -193,26 +193,22 @@ def smooth(y, n):
     return np.concatenate([head, (c[k:] - c[:-k]) / k])
 
 
-def chain(run_dirs, name):
-    """The rows of `name` of every run in order, steps offset by the last step of the runs before."""
-    rows, offset = [], 0.0
+def chain(run_dirs):
+    """(train rows, valid rows) of every run in order, each file read once; a run's steps are
+    offset by the last step of the runs before it."""
+    train_all, valid_all, offset = [], [], 0.0
     for run_dir in run_dirs:
-        own = read_csv(os.path.join(run_dir, name))
-        last = 0.0
-        for r in own:
-            r = dict(r)
-            last = max(last, float(r["step"]))
-            r["step"] = str(float(r["step"]) + offset)
-            rows.append(r)
         train = read_csv(os.path.join(run_dir, "train.csv"))
-        offset += max([last] + [float(r["step"]) for r in train])
-    return rows
+        valid = read_csv(os.path.join(run_dir, "valid.csv"))
+        for rows, out in ((train, train_all), (valid, valid_all)):
+            out.extend(dict(r, step=str(float(r["step"]) + offset)) for r in rows)
+        offset += max([0.0] + [float(r["step"]) for r in train + valid])
+    return train_all, valid_all
 
 
 def plot(run_dir, out, title=None):
     runs = [run_dir] if isinstance(run_dir, str) else list(run_dir)
-    train = chain(runs, "train.csv")
-    valid = chain(runs, "valid.csv")
+    train, valid = chain(runs)
     sx, sl = series(train, "step", "loss")
     vx, vl = series(valid, "step", "loss")
     px, pp = series(valid, "step", "psnr")

@@ -110,7 +110,7 @@ class ToolsTest(unittest.TestCase):
             with open(out, "rb") as f:
                 self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n")
             # Two runs: a chain of warm starts, the second's steps after the first's last step.
-            steps = [float(r["step"]) for r in plot.chain([d, d], "valid.csv")]
+            steps = [float(r["step"]) for r in plot.chain([d, d])[1]]
             self.assertEqual(steps, [100.0, 200.0, 300.0, 400.0])
             self.assertEqual(plot.main([d, d, "-o", os.path.join(d, "c.png")]), 0)
             self.assertTrue(os.path.exists(os.path.join(d, "c.png")))
