@@ -54,6 +54,7 @@ struct BenchArgs {
     std::string tonemap = "aces";           // tonemap bench: an operator name or "all"
     std::string dither = "both";            // tonemap bench: off, on or both
     uint32_t lut_size = 65;                 // tonemap bench: samples per axis of the LUT path's LUT
+    bool per_pass = false;                  // denoise bench: GPU time of each pass of the GPU filters
     bool auto_exposure = false;             // tonemap bench: include the histogram and adaptation passes
     std::string path = "both";              // tonemap bench: compute, graphics or both
 };
@@ -393,7 +394,49 @@ struct GpuFilterBench {
     bool half = false;  // albedo, normal and output RGBA fp16 (the engine's images), else all fp32
     std::function<Status(VkCommandBuffer, const denoise::GpuUnetRequest&)> record;
     std::function<std::string(VkExtent2D, double ms)> describe;
+    // With --per-pass: the filter's passes into a graph, timed one by one.
+    std::function<Status(graph::RenderGraph&, const denoise::GpuUnetRequest&)> add_passes;
 };
+
+// --per-pass: GPU time of each pass of `filter` (a timestamp after every pass; median of the
+// iterations). The timestamps split the run where its barriers are, so the sum can differ a little
+// from the run's time above.
+Status bench_gpu_passes(rhi::Context& ctx, const BenchArgs& args, const GpuFilterBench& filter,
+                        const denoise::GpuUnetRequest& req) {
+    std::vector<std::vector<double>> ms;
+    std::vector<std::string> names;
+    for (uint32_t it = 0; it < std::max(1u, args.iterations) + 1; ++it) {  // one warm-up run
+        graph::RenderGraph graph(&ctx);
+        HIMALAYA_TRY(filter.add_passes(graph, req));
+        HIMALAYA_TRY(graph.compile());
+        const auto passes = uint32_t(graph.pass_count());
+        auto timer = rhi::GpuTimer::create(ctx, passes + 1);
+        if (!timer) return timer.error();
+        graph.set_after_pass([&](VkCommandBuffer cmd, uint32_t pass) { timer->write(cmd, pass + 1); });
+        HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) {
+            timer->begin(cmd);
+            timer->write(cmd, 0);
+            graph.execute(cmd);
+        }));
+        auto ticks = timer->read(passes + 1);
+        if (!ticks) return ticks.error();
+        if (it == 0) {
+            ms.assign(passes, {});
+            for (uint32_t p = 0; p < passes; ++p) names.push_back(graph.pass_name(p));
+            continue;
+        }
+        for (uint32_t p = 0; p < passes && p < ms.size(); ++p)
+            ms[p].push_back(timer->ticks_to_ms((*ticks)[p + 1] - (*ticks)[p]));
+    }
+    double total = 0.0;
+    for (const auto& m : ms) total += median(m);
+    for (size_t p = 0; p < ms.size(); ++p) {
+        const double t = median(ms[p]);
+        std::printf("  %-36s %9.3f ms %5.1f %%\n", names[p].c_str(), t, total > 0.0 ? 100.0 * t / total : 0.0);
+    }
+    std::printf("  %-36s %9.3f ms (sum of %zu passes)\n", "total", total, ms.size());
+    return {};
+}
 
 // GPU time (two timestamps around one run, one submission per run, two warm-up runs first) of a
 // filter on constant inputs, at each size.
@@ -451,6 +494,7 @@ Status bench_gpu_filter(rhi::Context& ctx, const BenchArgs& args, const GpuFilte
         std::printf("%-16s %4ux%-5u %9.3f ms GPU (p10 %.3f, p90 %.3f, %u runs), %s\n", filter.name, size.width,
                     size.height, t, percentile(ms, 0.1), percentile(ms, 0.9), iterations,
                     filter.describe(size, t).c_str());
+        if (args.per_pass && filter.add_passes) HIMALAYA_TRY(bench_gpu_passes(ctx, args, filter, req));
     }
     return {};
 }
@@ -519,6 +563,9 @@ Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::files
         filter.albedo = inputs >= 6;
         filter.normal = inputs >= 9;
         filter.record = [&](VkCommandBuffer cmd, const denoise::GpuUnetRequest& req) { return unet.record(cmd, req); };
+        filter.add_passes = [&](graph::RenderGraph& graph, const denoise::GpuUnetRequest& req) {
+            return unet.add_passes(graph, req);
+        };
         filter.describe = [&](VkExtent2D size, double t) {
             const uint32_t pw = (size.width + 15) / 16 * 16;
             const uint32_t ph = (size.height + 15) / 16 * 16;
@@ -572,6 +619,11 @@ Status bench_gpu_atrous(rhi::Context& ctx, const BenchArgs& args) {
         denoise::GpuAtrousRequest request;
         static_cast<denoise::GpuUnetRequest&>(request) = req;
         return (*made)->record(cmd, request);
+    };
+    filter.add_passes = [&](graph::RenderGraph& graph, const denoise::GpuUnetRequest& req) {
+        denoise::GpuAtrousRequest request;
+        static_cast<denoise::GpuUnetRequest&>(request) = req;
+        return (*made)->add_passes(graph, request);
     };
     filter.describe = [&](VkExtent2D size, double t) {
         const double px = double(size.width) * size.height;
@@ -759,6 +811,9 @@ void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code) {
         ->capture_default_str();
     denoise->add_option("--iterations", args->iterations, "timed runs per size of the GPU backends")
         ->capture_default_str();
+    denoise->add_flag("--per-pass", args->per_pass,
+                      "with --denoise-device gpu: also the GPU time of each pass of the GPU UNet and atrous (a timestamp after "
+                      "every pass)");
     auto run = [args, &common, exit_code](Status (*fn)(rhi::Context&, const BenchArgs&)) {
         if (const Status st = check_width_and_height(args->width != 0, args->height != 0, "the default sizes"); !st) {
             *exit_code = report(st.error());

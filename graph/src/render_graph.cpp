@@ -373,6 +373,7 @@ void RenderGraph::execute(VkCommandBuffer cmd) {
             pass.record(cmd);
             if (ctx_) ctx_->end_label(cmd);
         }
+        if (after_pass_) after_pass_(cmd, uint32_t(i));
     }
     if (!final_image_barriers_.empty()) {
         VkDependencyInfo dep{VK_STRUCTURE_TYPE_DEPENDENCY_INFO};

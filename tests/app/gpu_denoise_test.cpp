@@ -149,13 +149,13 @@ TEST(GpuDenoise, RenderAtrousOnTheGpuMatchesTheCpu) {
     EXPECT_LE(worst, 2e-3);
 }
 
-// `bench denoise --denoise-device gpu --denoiser atrous`: GPU timestamps of the GPU atrous, one
-// line per size (the GPU UNet's code path).
+// `bench denoise --denoise-device gpu --denoiser atrous --per-pass`: GPU timestamps of the GPU
+// atrous, one line per size (the GPU UNet's code path), then one line per pass.
 TEST(GpuDenoise, BenchTimesTheGpuAtrous) {
     std::string out;
     ASSERT_EQ(run_command(himalaya_binary().string() +
                               " --validation bench denoise --denoise-device gpu --denoiser atrous --width 40 "
-                              "--height 24 --iterations 2",
+                              "--height 24 --iterations 2 --per-pass",
                           &out),
               0)
         << out;
@@ -163,5 +163,7 @@ TEST(GpuDenoise, BenchTimesTheGpuAtrous) {
     EXPECT_NE(out.find("40x24"), std::string::npos) << out;
     EXPECT_NE(out.find("ms GPU (p10"), std::string::npos) << out;
     EXPECT_NE(out.find("12 dispatches, 5 passes"), std::string::npos) << out;
+    EXPECT_NE(out.find("gpu atrous variance"), std::string::npos) << out;
+    EXPECT_NE(out.find("(sum of 12 passes)"), std::string::npos) << out;
     EXPECT_EQ(out.find("validation layer"), std::string::npos) << out;
 }

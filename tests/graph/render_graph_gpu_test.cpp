@@ -10,6 +10,8 @@
 #include "support/gpu_fixture.h"
 
 #include <cstring>
+#include <string>
+#include <vector>
 
 using namespace himalaya;
 using base::HostImage;
@@ -102,6 +104,28 @@ TEST_F(RenderGraphGpu, ReadAfterWriteChainToTheHost) {
     ASSERT_TRUE(rhi::one_time_submit(ctx(), [&](VkCommandBuffer cmd) { graph.execute(cmd); }));
     EXPECT_EQ(word(0, 0), 7u);
     EXPECT_EQ(word(0, kSize * kSize - 1), 7u);
+}
+
+// The after-pass hook (profilers' timestamps) runs once per pass, after that pass's commands and
+// before the next pass's, passes without commands included; it stays set across reset().
+TEST_F(RenderGraphGpu, AfterPassHookFollowsEachPass) {
+    graph::RenderGraph graph(&ctx());
+    std::vector<std::string> events;
+    graph.set_after_pass([&](VkCommandBuffer, uint32_t pass) { events.push_back("after " + std::to_string(pass)); });
+    for (int frame = 0; frame < 2; ++frame) {
+        graph.reset();
+        events.clear();
+        const auto rb = graph.import_buffer("readback", readback_[0].handle(), readback_[0].size(), readback_state_[0]);
+        graph.add_pass("fill").use(rb, Use::kTransferDst).execute([&](VkCommandBuffer cmd) {
+            events.emplace_back("fill");
+            vkCmdFillBuffer(cmd, readback_[0].handle(), 0, VK_WHOLE_SIZE, 3u);
+        });
+        graph.add_pass("host").use(rb, Use::kHostRead);
+        ASSERT_TRUE(graph.compile());
+        ASSERT_TRUE(rhi::one_time_submit(ctx(), [&](VkCommandBuffer cmd) { graph.execute(cmd); }));
+        EXPECT_EQ(events, (std::vector<std::string>{"fill", "after 0", "after 1"})) << "frame " << frame;
+        EXPECT_EQ(word(0, 0), 3u);
+    }
 }
 
 TEST_F(RenderGraphGpu, WriteAfterReadWaitsForTheReader) {

@@ -146,6 +146,9 @@ public:
     [[nodiscard]] Status compile();
     // Records barriers, labels and passes into cmd, then commits resource states.
     void execute(VkCommandBuffer cmd);
+    // Called by execute() after each pass is recorded (profilers write a timestamp there: the time
+    // between two calls is the pass with its barriers). Kept across reset(); empty = none.
+    void set_after_pass(std::function<void(VkCommandBuffer, uint32_t pass)> hook) { after_pass_ = std::move(hook); }
     // Writes the compiled end-of-frame states back to the owners' ResourceState (execute() does
     // this itself; for tests of compile() and for hosts that record the barriers themselves).
     void commit_states();
@@ -198,6 +201,7 @@ private:
     std::vector<std::shared_ptr<Transient>> transients_;
     std::vector<bool> transient_in_use_;
     bool compiled_ = false;
+    std::function<void(VkCommandBuffer, uint32_t)> after_pass_;
 };
 
 }  // namespace himalaya::graph
