@@ -1,7 +1,8 @@
 #version 460
 // GPU UNet, fast path: one 3x3 convolution (+ bias, ReLU) as an implicit GEMM on cooperative
 // matrices (fp16 operands, fp32 accumulation; docs/gpu-unet.md). M = pixels, N = output channels,
-// K = taps x 16-channel input chunks. Built in variants (cmake: CM_ROWS, CM_NF, CM_EMULATE):
+// K = taps x 16-channel input chunks. Built in variants (cmake: CM_ROWS, CM_NF, CM_EMULATE,
+// CM_ACC16 = fp16 accumulators):
 //   workgroup = 4 subgroups of 32; it covers (4 CM_ROWS) rows x 32 px x (16 CM_NF) output channels.
 //   A subgroup owns CM_ROWS consecutive rows x 2 fragments of 16 px x CM_NF N-blocks: 2 CM_ROWS
 //   CM_NF fp32 accumulators, preloaded with the bias.
@@ -161,7 +162,7 @@ void main() {
     }
 
     [[unroll]] for (uint k = 0u; k < CM_ROWS * 2u * CM_NF; ++k)
-        for (int i = 0; i < CM_LEN(acc[k]); ++i) CM_AT(acc[k], i) = max(CM_AT(acc[k], i), 0.0);
+        for (int i = 0; i < CM_LEN(acc[k]); ++i) CM_AT(acc[k], i) = max(CM_AT(acc[k], i), CM_ACC_T(0.0));
 
     uint lsg = lid >> 5;  // the subgroup whose staged pixels this invocation writes out
     uint lp = lid & 31u;

@@ -542,17 +542,21 @@ Result<std::vector<float>> gpu_unet_output(rhi::Context& ctx, denoise::GpuUnet& 
     return std::vector<float>(px, px + size_t(kW) * kH * 4);
 }
 
-// Each convolution kernel the device runs (the fast path first), in the same run; where both run,
-// the fast path's image against the portable one's (OIDN's --ref rule).
+// Each convolution kernel the device runs (the fast path with fp32, then fp16 accumulators, then the
+// portable one), in the same run; each fast path's image against the portable one's (OIDN's --ref rule).
 Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::filesystem::path& weights) {
     auto network = denoise::UnetNetwork::load(weights);
     if (!network) return network.error();
     const auto shared = std::make_shared<const denoise::UnetNetwork>(std::move(*network));
     const Status coopmat = denoise::GpuUnet::coopmat_supported(ctx);
+    const Status acc16 = denoise::GpuUnet::coopmat_supported(ctx, true);
     if (!coopmat) std::printf("%s: timing the portable kernel only\n", coopmat.error().message.c_str());
-    std::vector<std::vector<float>> outputs;
-    for (const auto kernel : {denoise::GpuUnetKernel::kCoopmat, denoise::GpuUnetKernel::kPortable}) {
+    if (coopmat && !acc16) std::printf("%s: no fp16-accumulator kernel\n", acc16.error().message.c_str());
+    std::vector<std::pair<std::string, std::vector<float>>> outputs;  // the portable kernel's last
+    for (const auto kernel : {denoise::GpuUnetKernel::kCoopmat, denoise::GpuUnetKernel::kCoopmatAcc16,
+                              denoise::GpuUnetKernel::kPortable}) {
         if (kernel == denoise::GpuUnetKernel::kCoopmat && !coopmat) continue;
+        if (kernel == denoise::GpuUnetKernel::kCoopmatAcc16 && (!coopmat || !acc16)) continue;
         auto made = denoise::GpuUnet::create(ctx, shared, kernel);
         if (!made) return made.error();
         denoise::GpuUnet& unet = **made;
@@ -582,21 +586,23 @@ Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::files
         HIMALAYA_TRY(bench_gpu_filter(ctx, args, filter));
         auto out = gpu_unet_output(ctx, unet);
         if (!out) return out.error();
-        outputs.push_back(std::move(*out));
+        outputs.emplace_back(unet.kernel_name(), std::move(*out));
     }
-    if (outputs.size() == 2) {
+    for (size_t k = 0; k + 1 < outputs.size(); ++k) {
+        const std::vector<float>& fast = outputs[k].second;
+        const std::vector<float>& portable = outputs.back().second;
         double sum = 0.0;
         size_t outliers = 0, count = 0;
-        for (size_t i = 0; i < outputs[0].size(); ++i) {
+        for (size_t i = 0; i < fast.size(); ++i) {
             if (i % 4 == 3) continue;
-            const double a = outputs[0][i], e = outputs[1][i];
+            const double a = fast[i], e = portable[i];
             const double diff = std::abs(a - e);
             const double rel = diff / (std::abs(a) + std::abs(e) + 0.01);
             if (!std::isfinite(rel) || (diff > 0.02 && rel > 0.05)) ++outliers;
             sum += std::isfinite(rel) ? rel : 0.0;
             ++count;
         }
-        std::printf("unet-gpu coopmat vs portable, 256x160: mean relErr %.3g, outliers %zu\n",
+        std::printf("unet-gpu %s vs portable, 256x160: mean relErr %.3g, outliers %zu\n", outputs[k].first.c_str(),
                     sum / double(std::max<size_t>(count, 1)), outliers);
     }
     return {};

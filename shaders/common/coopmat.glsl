@@ -12,6 +12,14 @@
 // holds elements l + 32 i (row-major) of an accumulator; an A or B operand is its position in
 // shared memory, read at the multiply (the kernel loads operands and multiplies them between the
 // same two barriers). Include after the declarations of s_in, s_w (shared uvec4) and wbuf.
+//
+// CM_ACC16 1: fp16 accumulators (OIDN's choice below its high quality; half the registers). The
+// bias is loaded and the epilogue staged as fp32 through a conversion; the emulation rounds each
+// accumulator to fp16 after every multiply-add (as a 16x16x16 MMA into fp16 does once per step).
+// CM_ACC_T is an accumulator element's type.
+#ifndef CM_ACC16
+#define CM_ACC16 0
+#endif
 #ifndef HIMALAYA_COOPMAT_GLSL
 #define HIMALAYA_COOPMAT_GLSL
 
@@ -22,6 +30,7 @@ struct CmAcc {
 };
 #define CM_OPERAND uvec2  // (first uvec4, row stride in uvec4)
 #define CM_ACC CmAcc
+#define CM_ACC_T float
 #define CM_LEN(c) 8
 #define CM_AT(c, i) c.v[i]
 #define CM_LOAD_A(m, elem, stride) m = uvec2(elem, stride)
@@ -29,6 +38,14 @@ struct CmAcc {
 
 float cm_half(uvec4 q, uint k) {
     return unpackHalf2x16(q[(k >> 1) & 3u])[k & 1u];
+}
+
+float cm_acc_round(float x) {
+#if CM_ACC16
+    return unpackHalf2x16(packHalf2x16(vec2(x, 0.0))).x;
+#else
+    return x;
+#endif
 }
 
 void cm_mad(inout CmAcc c, uvec2 a, uvec2 b) {
@@ -40,7 +57,7 @@ void cm_mad(inout CmAcc c, uvec2 a, uvec2 b) {
         float s = 0.0;
         for (uint k = 0u; k < 16u; ++k)
             s += cm_half(s_in[a.x + row * a.y + (k >> 3)], k) * cm_half(s_w[b.x + k * b.y + (col >> 3)], col);
-        c.v[i] += s;
+        c.v[i] = cm_acc_round(c.v[i] + s);
     }
 }
 #define CM_MAD(c, a, b) cm_mad(c, a, b)
@@ -50,7 +67,7 @@ void cm_load_bias(out CmAcc c, uint elem) {
     uint lane = gl_LocalInvocationIndex & 31u;
     for (uint i = 0u; i < 8u; ++i) {
         uint e = lane + 32u * i;
-        c.v[i] = uintBitsToFloat(wbuf[elem + (e >> 4) * 4u + ((e & 15u) >> 2)][e & 3u]);
+        c.v[i] = cm_acc_round(uintBitsToFloat(wbuf[elem + (e >> 4) * 4u + ((e & 15u) >> 2)][e & 3u]));
     }
 }
 #define CM_LOAD_BIAS(c, elem) cm_load_bias(c, elem)
@@ -69,14 +86,31 @@ void cm_stage(CmAcc c, uint elem) {
 #else  // the including shader enables GL_NV_cooperative_matrix and its companions
 
 #define CM_OPERAND fcoopmatNV<16, gl_ScopeSubgroup, 16, 16>
-#define CM_ACC fcoopmatNV<32, gl_ScopeSubgroup, 16, 16>
+#define CM_ACC32 fcoopmatNV<32, gl_ScopeSubgroup, 16, 16>
+#if CM_ACC16
+#define CM_ACC fcoopmatNV<16, gl_ScopeSubgroup, 16, 16>
+#define CM_ACC_T float16_t
+#else
+#define CM_ACC CM_ACC32
+#define CM_ACC_T float
+#endif
 #define CM_LEN(c) c.length()
 #define CM_AT(c, i) c[i]
 #define CM_LOAD_A(m, elem, stride) coopMatLoadNV(m, s_in, elem, stride, false)
 #define CM_LOAD_B(m, elem, stride) coopMatLoadNV(m, s_w, elem, stride, false)
 #define CM_MAD(c, a, b) c = coopMatMulAddNV(a, b, c)
+#if CM_ACC16
+#define CM_LOAD_BIAS(c, elem)                          \
+    {                                                  \
+        CM_ACC32 cm_bias;                              \
+        coopMatLoadNV(cm_bias, wbuf, elem, 4u, false); \
+        c = CM_ACC(cm_bias);                           \
+    }
+#define CM_STAGE(c, elem) coopMatStoreNV(CM_ACC32(c), s_in, elem, 4u, false)
+#else
 #define CM_LOAD_BIAS(c, elem) coopMatLoadNV(c, wbuf, elem, 4u, false)
 #define CM_STAGE(c, elem) coopMatStoreNV(c, s_in, elem, 4u, false)
+#endif
 #define CM_SUBGROUP gl_SubgroupID
 
 #endif

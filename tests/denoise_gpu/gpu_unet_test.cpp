@@ -44,6 +44,7 @@ struct Case {
     GpuUnetKernel kernel = GpuUnetKernel::kPortable;
     const char* rows = nullptr;  // fast path: HIMALAYA_GPU_UNET_ROWS / _NF tuning overrides
     const char* nf = nullptr;
+    const char* weights = nullptr;  // a file of the shipped weights/ (trained) instead of synthetic ones
 };
 
 // RGBA fp32 images, smooth structure plus noise, HDR range when asked.
@@ -107,9 +108,12 @@ protected:
     // Runs one case on the CPU and the GPU and checks the --ref rule.
     void check(const Case& c) {
         const auto dir = test::output_dir();
-        const auto weights = dir / "weights.tza";
-        const Status written = write_synthetic_unet_weights(weights, c.variant, c.channels, 11);
-        ASSERT_TRUE(written) << written.error().message;
+        const auto weights =
+            c.weights ? std::filesystem::path(HIMALAYA_SOURCE_DIR) / "weights" / c.weights : dir / "weights.tza";
+        if (!c.weights) {
+            const Status written = write_synthetic_unet_weights(weights, c.variant, c.channels, 11);
+            ASSERT_TRUE(written) << written.error().message;
+        }
         Inputs in = make_inputs(c);
         if (c.half) {  // the CPU reference sees exactly the fp16 values the GPU reads
             for (std::vector<float>* v : {&in.color, &in.albedo, &in.normal})
@@ -144,8 +148,9 @@ protected:
         unsetenv("HIMALAYA_GPU_UNET_ROWS");
         unsetenv("HIMALAYA_GPU_UNET_NF");
         ASSERT_TRUE(gpu) << gpu.error().message;
-        EXPECT_STREQ((*gpu)->kernel_name(),
-                     c.kernel == GpuUnetKernel::kCoopmatEmulated ? "coopmat-emulated" : "portable");
+        EXPECT_STREQ((*gpu)->kernel_name(), c.kernel == GpuUnetKernel::kCoopmatEmulated        ? "coopmat-emulated"
+                                            : c.kernel == GpuUnetKernel::kCoopmatAcc16Emulated ? "coopmat-acc16-emulated"
+                                                                                               : "portable");
         const VkDeviceSize bytes = in.color.size() * (c.half ? sizeof(uint16_t) : sizeof(float));
         auto upload = [&](const std::vector<float>& data, rhi::MemoryUsage memory) {
             auto buffer = rhi::Buffer::create(ctx(), {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, memory, "test image"});
@@ -218,7 +223,7 @@ protected:
         EXPECT_GT(hi - lo, 1e-3f * std::max(1.0f, std::abs(hi)));
         EXPECT_EQ(r.nonfinite, 0u);
         EXPECT_EQ(r.outliers, 0u);
-        EXPECT_LE(r.mean_rel, kSyntheticMeanRel);
+        EXPECT_LE(r.mean_rel, c.weights ? 0.003 : kSyntheticMeanRel);  // trained weights: OIDN's own rule
         EXPECT_EQ(actual[3], 1.0f);  // alpha
     }
 };
@@ -355,6 +360,19 @@ TEST_F(GpuUnetTest, EmulatedFastPathUnetSmall6HalfInPlace) {
     c.height = 29;
     c.half = true;
     c.in_place = true;
+    check(c);
+}
+
+// The fast path with fp16 accumulators (rounded after every 16x16x16 step in the emulation) on our
+// trained 9-input weights: within OIDN's --ref rule of the fp32 CPU network. (On synthetic
+// He-scaled weights, whose every layer passes the rounding on at full gain, it is not: 0.0062 mean
+// relErr and outliers at 35x22 — fp16 accumulation is for trained weights only.)
+TEST_F(GpuUnetTest, EmulatedFastPathAcc16ShippedWeights) {
+    Case c;
+    c.kernel = GpuUnetKernel::kCoopmatAcc16Emulated;
+    c.weights = "rt_hdr_alb_nrm.tza";
+    c.width = 35;
+    c.height = 22;
     check(c);
 }
 

@@ -35,8 +35,8 @@ uint32_t env_choice(const char* name, uint32_t a, uint32_t b) {
 
 class CoopmatConvKernel final : public UnetConvKernel {
 public:
-    CoopmatConvKernel(std::array<rhi::Pipeline, 4> pipelines, bool emulated, uint32_t rows, uint32_t nf)
-        : pipelines_(std::move(pipelines)), emulated_(emulated), force_rows_(rows), force_nf_(nf) {}
+    CoopmatConvKernel(std::array<rhi::Pipeline, 4> pipelines, const char* name, uint32_t rows, uint32_t nf)
+        : pipelines_(std::move(pipelines)), name_(name), force_rows_(rows), force_nf_(nf) {}
 
     // [K-chunk][tap][N-block padded to NF][16 in][16 out] fp16, then [N-block][16 rows][16] fp32
     // bias (the row repeated: the accumulators start from it). 16-byte aligned.
@@ -91,7 +91,7 @@ public:
                       (d.out_blocks + nf - 1) / nf);
     }
 
-    [[nodiscard]] const char* name() const override { return emulated_ ? "coopmat-emulated" : "coopmat"; }
+    [[nodiscard]] const char* name() const override { return name_; }
 
 private:
     // Two N-blocks per workgroup where the layer has an even count (no padded work), else one.
@@ -105,7 +105,7 @@ private:
     }
 
     std::array<rhi::Pipeline, 4> pipelines_;  // rows 2 / 4 x NF 1 / 2
-    bool emulated_;
+    const char* name_;
     uint32_t force_rows_;
     uint32_t force_nf_;
 };
@@ -114,18 +114,20 @@ private:
 
 Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(rhi::Context& ctx,
                                                                    const rhi::DescriptorSetLayout& layout,
-                                                                   bool emulated) {
+                                                                   bool emulated, bool acc16) {
     std::array<rhi::Pipeline, 4> pipelines;
     const char* prefix = emulated ? "unet_conv_em_" : "unet_conv_cm_";
     size_t i = 0;
     for (const char* variant : {"r2_n1", "r2_n2", "r4_n1", "r4_n2"}) {
-        const std::string shader = std::string(prefix) + variant + ".comp";
+        const std::string shader = std::string(prefix) + variant + (acc16 ? "_h" : "") + ".comp";
         auto pipeline = make_unet_pipeline(ctx, shader.c_str(), layout, sizeof(ConvDispatch));
         if (!pipeline) return pipeline.error();
         pipelines[i++] = std::move(*pipeline);
     }
     // Tuning overrides (benchmarks): HIMALAYA_GPU_UNET_ROWS=2|4, HIMALAYA_GPU_UNET_NF=1|2.
-    return std::unique_ptr<UnetConvKernel>(new CoopmatConvKernel(std::move(pipelines), emulated,
+    const char* name = acc16 ? (emulated ? "coopmat-acc16-emulated" : "coopmat-acc16")
+                             : (emulated ? "coopmat-emulated" : "coopmat");
+    return std::unique_ptr<UnetConvKernel>(new CoopmatConvKernel(std::move(pipelines), name,
                                                                  env_choice("HIMALAYA_GPU_UNET_ROWS", 2, 4),
                                                                  env_choice("HIMALAYA_GPU_UNET_NF", 1, 2)));
 }
@@ -134,7 +136,7 @@ Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(rhi::Context&
 
 namespace himalaya::denoise {
 
-Status coopmat_support(rhi::Context& ctx) {
+Status coopmat_support(rhi::Context& ctx, bool acc16) {
     auto missing = [](const std::string& what) {
         return make_error(ErrorCode::kUnsupported, "gpu unet: no cooperative-matrix kernel here: " + what);
     };
@@ -155,12 +157,14 @@ Status coopmat_support(rhi::Context& ctx) {
     list(ctx.physical_device(), &count, nullptr);
     std::vector<VkCooperativeMatrixPropertiesNV> shapes(count, {VK_STRUCTURE_TYPE_COOPERATIVE_MATRIX_PROPERTIES_NV});
     list(ctx.physical_device(), &count, shapes.data());
-    const bool found = std::any_of(shapes.begin(), shapes.end(), [](const VkCooperativeMatrixPropertiesNV& s) {
+    const VkComponentTypeNV acc = acc16 ? VK_COMPONENT_TYPE_FLOAT16_NV : VK_COMPONENT_TYPE_FLOAT32_NV;
+    const bool found = std::any_of(shapes.begin(), shapes.end(), [acc](const VkCooperativeMatrixPropertiesNV& s) {
         return s.MSize == 16 && s.NSize == 16 && s.KSize == 16 && s.AType == VK_COMPONENT_TYPE_FLOAT16_NV &&
-               s.BType == VK_COMPONENT_TYPE_FLOAT16_NV && s.CType == VK_COMPONENT_TYPE_FLOAT32_NV &&
-               s.DType == VK_COMPONENT_TYPE_FLOAT32_NV && s.scope == VK_SCOPE_SUBGROUP_NV;
+               s.BType == VK_COMPONENT_TYPE_FLOAT16_NV && s.CType == acc && s.DType == acc &&
+               s.scope == VK_SCOPE_SUBGROUP_NV;
     });
-    if (!found) return missing("no 16x16x16 fp16 x fp16 -> fp32 subgroup shape");
+    if (!found) return missing(acc16 ? "no 16x16x16 fp16 x fp16 -> fp16 subgroup shape"
+                                     : "no 16x16x16 fp16 x fp16 -> fp32 subgroup shape");
     return {};
 }
 

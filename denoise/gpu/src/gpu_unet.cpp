@@ -101,8 +101,8 @@ size_t GpuUnet::dispatch_count(bool autoexposure) const {
     return layers_.size() + (autoexposure ? 3 : 2);
 }
 
-Status GpuUnet::coopmat_supported(rhi::Context& ctx) {
-    return coopmat_support(ctx);
+Status GpuUnet::coopmat_supported(rhi::Context& ctx, bool acc16) {
+    return coopmat_support(ctx, acc16);
 }
 
 const char* GpuUnet::kernel_name() const {
@@ -206,12 +206,16 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::s
         // The fast path has only run as its emulated build so far: opt-in until checked on a GPU.
         kernel = GpuUnetKernel::kPortable;
         if (name == "coopmat") kernel = GpuUnetKernel::kCoopmat;
+        if (name == "coopmat-acc16") kernel = GpuUnetKernel::kCoopmatAcc16;
         if (name == "emulated") kernel = GpuUnetKernel::kCoopmatEmulated;
     }
-    if (kernel == GpuUnetKernel::kCoopmat) HIMALAYA_TRY(coopmat_support(ctx));
+    const bool acc16 = kernel == GpuUnetKernel::kCoopmatAcc16 || kernel == GpuUnetKernel::kCoopmatAcc16Emulated;
+    const bool emulated = kernel == GpuUnetKernel::kCoopmatEmulated || kernel == GpuUnetKernel::kCoopmatAcc16Emulated;
+    if (kernel == GpuUnetKernel::kCoopmat || kernel == GpuUnetKernel::kCoopmatAcc16)
+        HIMALAYA_TRY(coopmat_support(ctx, acc16));
     auto conv = kernel == GpuUnetKernel::kPortable
                     ? create_portable_conv_kernel(ctx, unet->set_layout_)
-                    : create_coopmat_conv_kernel(ctx, unet->set_layout_, kernel == GpuUnetKernel::kCoopmatEmulated);
+                    : create_coopmat_conv_kernel(ctx, unet->set_layout_, emulated, acc16);
     if (!conv) return conv.error();
     unet->conv_ = std::move(*conv);
 

@@ -46,7 +46,7 @@ public:
                                                std::vector<float>& packed) const = 0;
     // Binds the kernel and `set` (GpuUnet's set layout) and records one layer.
     virtual void record(VkCommandBuffer cmd, VkDescriptorSet set, const ConvDispatch& dispatch) const = 0;
-    // "portable", "coopmat" or "coopmat-emulated".
+    // "portable", "coopmat", "coopmat-emulated", "coopmat-acc16" or "coopmat-acc16-emulated".
     [[nodiscard]] virtual const char* name() const = 0;
 };
 
@@ -55,17 +55,17 @@ public:
 [[nodiscard]] Result<rhi::Pipeline> make_unet_pipeline(rhi::Context& ctx, const char* shader,
                                                        const rhi::DescriptorSetLayout& layout, uint32_t push_bytes);
 
-// shaders/unet_conv_cm.comp: cooperative matrices (fp16 weights, fp32 accumulation), or with
-// `emulated` the same kernel's emulated build (plain compute: tests its indexing on any device).
-// The real one needs coopmat_support(ctx) to be fine.
+// shaders/unet_conv_cm.comp: cooperative matrices (fp16 weights, fp32 accumulation, or fp16 with
+// `acc16`), or with `emulated` the same kernel's emulated build (plain compute: tests its indexing
+// on any device). The real one needs coopmat_support(ctx, acc16) to be fine.
 [[nodiscard]] Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(rhi::Context& ctx,
                                                                                  const rhi::DescriptorSetLayout& layout,
-                                                                                 bool emulated);
+                                                                                 bool emulated, bool acc16 = false);
 
 // Whether `ctx` runs the cooperative-matrix kernel: VK_NV_cooperative_matrix enabled (with the
-// Vulkan memory model and shaderFloat16), a 16x16x16 fp16 -> fp32 subgroup-scope shape, subgroups of
-// 32, enough shared memory. The error says what is missing.
-[[nodiscard]] Status coopmat_support(rhi::Context& ctx);
+// Vulkan memory model and shaderFloat16), a 16x16x16 fp16 -> fp32 (fp16 with `acc16`) subgroup-scope
+// shape, subgroups of 32, enough shared memory. The error says what is missing.
+[[nodiscard]] Status coopmat_support(rhi::Context& ctx, bool acc16 = false);
 
 // shaders/unet_conv.comp: shared-memory tiled, fp32 weights and accumulation, fp16 activations.
 [[nodiscard]] Result<std::unique_ptr<UnetConvKernel>> create_portable_conv_kernel(

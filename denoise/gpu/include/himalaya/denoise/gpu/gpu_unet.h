@@ -67,6 +67,8 @@ enum class GpuUnetKernel {
     kPortable,         // shared-memory tiled plain compute, fp32 weights: any Vulkan 1.3 device
     kCoopmat,          // cooperative matrices (VK_NV_cooperative_matrix), fp16 weights, fp32 accumulation
     kCoopmatEmulated,  // the fast-path kernel's emulated build: its indexing on any device (tests)
+    kCoopmatAcc16,     // kCoopmat with fp16 accumulators (half the registers; OIDN's below high quality)
+    kCoopmatAcc16Emulated,  // its emulated build (accumulators rounded to fp16 after every step)
 };
 
 class GpuUnet {
@@ -74,12 +76,13 @@ public:
     // Builds the pipelines and uploads the repacked weights (one submission, waited for: creation
     // is not per frame). kUnsupported when the network's program has a shape this kernel cannot
     // fuse (never for OIDN's networks), or kCoopmat on a context without it (the message says why).
-    // HIMALAYA_GPU_UNET_KERNEL=portable|coopmat|emulated overrides kAuto (benchmarks, triage).
+    // HIMALAYA_GPU_UNET_KERNEL=portable|coopmat|coopmat-acc16|emulated overrides kAuto (benchmarks,
+    // triage).
     [[nodiscard]] static Result<std::unique_ptr<GpuUnet>> create(rhi::Context& ctx,
                                                                  const std::shared_ptr<const UnetNetwork>& network,
                                                                  GpuUnetKernel kernel = GpuUnetKernel::kAuto);
-    // Whether `ctx` runs kCoopmat (the error says what is missing).
-    [[nodiscard]] static Status coopmat_supported(rhi::Context& ctx);
+    // Whether `ctx` runs kCoopmat, or with `acc16` kCoopmatAcc16 (the error says what is missing).
+    [[nodiscard]] static Status coopmat_supported(rhi::Context& ctx, bool acc16 = false);
     ~GpuUnet();
     GpuUnet(const GpuUnet&) = delete;
     GpuUnet& operator=(const GpuUnet&) = delete;
@@ -93,7 +96,8 @@ public:
     [[nodiscard]] Status record(VkCommandBuffer cmd, const GpuUnetRequest& request);
 
     [[nodiscard]] const UnetNetwork& network() const { return *network_; }
-    // The kernel chosen at create: "portable", "coopmat" or "coopmat-emulated".
+    // The kernel chosen at create: "portable", "coopmat", "coopmat-emulated", "coopmat-acc16" or
+    // "coopmat-acc16-emulated".
     [[nodiscard]] const char* kernel_name() const;
     // Bytes of the repacked weights on the device, and of the activation arena last allocated.
     [[nodiscard]] uint64_t weight_bytes() const { return weights_.size(); }
