@@ -553,8 +553,8 @@ Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::files
     if (!coopmat) std::printf("%s: timing the portable kernel only\n", coopmat.error().message.c_str());
     if (coopmat && !acc16) std::printf("%s: no fp16-accumulator kernel\n", acc16.error().message.c_str());
     std::vector<std::pair<std::string, std::vector<float>>> outputs;  // the portable kernel's last
-    for (const auto kernel : {denoise::GpuUnetKernel::kCoopmat, denoise::GpuUnetKernel::kCoopmatAcc16,
-                              denoise::GpuUnetKernel::kPortable}) {
+    for (const auto kernel :
+         {denoise::GpuUnetKernel::kCoopmat, denoise::GpuUnetKernel::kCoopmatAcc16, denoise::GpuUnetKernel::kPortable}) {
         if (kernel == denoise::GpuUnetKernel::kCoopmat && !coopmat) continue;
         if (kernel == denoise::GpuUnetKernel::kCoopmatAcc16 && (!coopmat || !acc16)) continue;
         auto made = denoise::GpuUnet::create(ctx, shared, kernel);
@@ -817,9 +817,10 @@ void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code) {
         ->capture_default_str();
     denoise->add_option("--iterations", args->iterations, "timed runs per size of the GPU backends")
         ->capture_default_str();
-    denoise->add_flag("--per-pass", args->per_pass,
-                      "with --denoise-device gpu: also the GPU time of each pass of the GPU UNet and atrous (a timestamp after "
-                      "every pass)");
+    denoise->add_flag(
+        "--per-pass", args->per_pass,
+        "with --denoise-device gpu: also the GPU time of each pass of the GPU UNet and atrous (a timestamp after "
+        "every pass)");
     auto run = [args, &common, exit_code](Status (*fn)(rhi::Context&, const BenchArgs&)) {
         if (const Status st = check_width_and_height(args->width != 0, args->height != 0, "the default sizes"); !st) {
             *exit_code = report(st.error());

@@ -148,9 +148,10 @@ protected:
         unsetenv("HIMALAYA_GPU_UNET_ROWS");
         unsetenv("HIMALAYA_GPU_UNET_NF");
         ASSERT_TRUE(gpu) << gpu.error().message;
-        EXPECT_STREQ((*gpu)->kernel_name(), c.kernel == GpuUnetKernel::kCoopmatEmulated        ? "coopmat-emulated"
-                                            : c.kernel == GpuUnetKernel::kCoopmatAcc16Emulated ? "coopmat-acc16-emulated"
-                                                                                               : "portable");
+        EXPECT_STREQ((*gpu)->kernel_name(), c.kernel == GpuUnetKernel::kCoopmatEmulated ? "coopmat-emulated"
+                                            : c.kernel == GpuUnetKernel::kCoopmatAcc16Emulated
+                                                ? "coopmat-acc16-emulated"
+                                                : "portable");
         const VkDeviceSize bytes = in.color.size() * (c.half ? sizeof(uint16_t) : sizeof(float));
         auto upload = [&](const std::vector<float>& data, rhi::MemoryUsage memory) {
             auto buffer = rhi::Buffer::create(ctx(), {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, memory, "test image"});
@@ -224,7 +225,7 @@ protected:
         EXPECT_EQ(r.nonfinite, 0u);
         EXPECT_EQ(r.outliers, 0u);
         EXPECT_LE(r.mean_rel, c.weights ? 0.003 : kSyntheticMeanRel);  // trained weights: OIDN's own rule
-        EXPECT_EQ(actual[3], 1.0f);  // alpha
+        EXPECT_EQ(actual[3], 1.0f);                                    // alpha
     }
 };
 

@@ -125,8 +125,8 @@ Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(rhi::Context&
         pipelines[i++] = std::move(*pipeline);
     }
     // Tuning overrides (benchmarks): HIMALAYA_GPU_UNET_ROWS=2|4, HIMALAYA_GPU_UNET_NF=1|2.
-    const char* name = acc16 ? (emulated ? "coopmat-acc16-emulated" : "coopmat-acc16")
-                             : (emulated ? "coopmat-emulated" : "coopmat");
+    const char* name =
+        acc16 ? (emulated ? "coopmat-acc16-emulated" : "coopmat-acc16") : (emulated ? "coopmat-emulated" : "coopmat");
     return std::unique_ptr<UnetConvKernel>(new CoopmatConvKernel(std::move(pipelines), name,
                                                                  env_choice("HIMALAYA_GPU_UNET_ROWS", 2, 4),
                                                                  env_choice("HIMALAYA_GPU_UNET_NF", 1, 2)));
@@ -163,8 +163,9 @@ Status coopmat_support(rhi::Context& ctx, bool acc16) {
                s.BType == VK_COMPONENT_TYPE_FLOAT16_NV && s.CType == acc && s.DType == acc &&
                s.scope == VK_SCOPE_SUBGROUP_NV;
     });
-    if (!found) return missing(acc16 ? "no 16x16x16 fp16 x fp16 -> fp16 subgroup shape"
-                                     : "no 16x16x16 fp16 x fp16 -> fp32 subgroup shape");
+    if (!found)
+        return missing(acc16 ? "no 16x16x16 fp16 x fp16 -> fp16 subgroup shape"
+                             : "no 16x16x16 fp16 x fp16 -> fp32 subgroup shape");
     return {};
 }
 

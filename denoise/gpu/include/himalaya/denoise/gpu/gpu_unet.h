@@ -63,11 +63,11 @@ struct GpuUnetRequest {
 
 // The convolution kernel. Both share everything else (program, arena, transforms, passes).
 enum class GpuUnetKernel {
-    kAuto,             // kPortable until the fast path is checked on a GPU (HIMALAYA_GPU_UNET_KERNEL=coopmat)
-    kPortable,         // shared-memory tiled plain compute, fp32 weights: any Vulkan 1.3 device
-    kCoopmat,          // cooperative matrices (VK_NV_cooperative_matrix), fp16 weights, fp32 accumulation
-    kCoopmatEmulated,  // the fast-path kernel's emulated build: its indexing on any device (tests)
-    kCoopmatAcc16,     // kCoopmat with fp16 accumulators (half the registers; OIDN's below high quality)
+    kAuto,                  // kPortable until the fast path is checked on a GPU (HIMALAYA_GPU_UNET_KERNEL=coopmat)
+    kPortable,              // shared-memory tiled plain compute, fp32 weights: any Vulkan 1.3 device
+    kCoopmat,               // cooperative matrices (VK_NV_cooperative_matrix), fp16 weights, fp32 accumulation
+    kCoopmatEmulated,       // the fast-path kernel's emulated build: its indexing on any device (tests)
+    kCoopmatAcc16,          // kCoopmat with fp16 accumulators (half the registers; OIDN's below high quality)
     kCoopmatAcc16Emulated,  // its emulated build (accumulators rounded to fp16 after every step)
 };
 
