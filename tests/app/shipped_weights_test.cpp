@@ -34,6 +34,7 @@ constexpr Variant kVariants[] = {
     {"rt_hdr_alb_nrm.tza", true, true},
     {"rt_hdr_alb.tza", true, false},
     {"rt_hdr.tza", false, false},
+    {"rt_hdr_alb_nrm_small.tza", true, true},  // unet_small: what --quality fast picks
 };
 
 // A small path-traced Cornell box with its AOVs (noisy albedo and normal, accumulated with colour).
@@ -133,6 +134,10 @@ TEST(ShippedWeights, UnetIsFoundWithoutWeightsAndBeatsAtrous) {
     const auto [unet_psnr, unet_ssim] = quality(out);
     ASSERT_EQ(run_command(base + " --denoiser atrous -o " + (dir / "atrous.exr").string(), &out), 0) << out;
     const auto [atrous_psnr, atrous_ssim] = quality(out);
+    // --quality fast: the small network, found the same way, also beats atrous.
+    ASSERT_EQ(run_command(base + " --denoiser unet --quality fast -o " + (dir / "fast.exr").string(), &out), 0) << out;
+    EXPECT_NE(out.find("rt_hdr_alb_nrm_small.tza"), std::string::npos) << out;
+    const auto [fast_psnr, fast_ssim] = quality(out);
     // A HIMALAYA_WEIGHTS that names nothing is a one-line error, not a quiet use of the shipped weights.
     const fs::path nowhere = dir / "nowhere.tza";
     EXPECT_NE(run_command("HIMALAYA_WEIGHTS=" + nowhere.string() + " " + denoise + " --denoiser unet -o " +
@@ -142,8 +147,12 @@ TEST(ShippedWeights, UnetIsFoundWithoutWeightsAndBeatsAtrous) {
     EXPECT_NE(out.find("HIMALAYA_WEIGHTS is '" + nowhere.string() + "', which does not exist"), std::string::npos)
         << out;
     EXPECT_FALSE(fs::exists(dir / "wrong.exr"));
-    std::printf("8 spp, 64x48 Cornell box: unet %.2f dB / SSIM %.4f, atrous %.2f dB / SSIM %.4f\n", unet_psnr,
-                unet_ssim, atrous_psnr, atrous_ssim);
+    std::printf(
+        "8 spp, 64x48 Cornell box: unet %.2f dB / SSIM %.4f, unet_small %.2f dB / SSIM %.4f, atrous %.2f dB "
+        "/ SSIM %.4f\n",
+        unet_psnr, unet_ssim, fast_psnr, fast_ssim, atrous_psnr, atrous_ssim);
     EXPECT_GT(unet_psnr, atrous_psnr + 1.0);
     EXPECT_GT(unet_ssim, atrous_ssim);
+    EXPECT_GT(fast_psnr, atrous_psnr + 1.0);
+    EXPECT_GT(fast_ssim, atrous_ssim);
 }
