@@ -35,6 +35,8 @@ constexpr Variant kVariants[] = {
     {"rt_hdr_alb.tza", true, false},
     {"rt_hdr.tza", false, false},
     {"rt_hdr_alb_nrm_small.tza", true, true},  // unet_small: what --quality fast picks
+    {"rt_hdr_alb_small.tza", true, false},
+    {"rt_hdr_small.tza", false, false},
 };
 
 // A small path-traced Cornell box with its AOVs (noisy albedo and normal, accumulated with colour).
