@@ -25,6 +25,9 @@ void add_render_options(CLI::App* cmd, RenderArgs& args, const char* spp_help) {
     cmd->add_option("--denoise", args.denoise, "on or off (path tracing)")->capture_default_str();
     cmd->add_option("--denoiser", args.denoiser, "atrous, unet or oidn")->capture_default_str();
     cmd->add_option("--weights", args.weights, "UNet weights (.tza file or folder; default HIMALAYA_WEIGHTS)");
+    cmd->add_option("--quality", args.quality,
+                    "denoiser quality: fast (unet: the *_small.tza weights), balanced or high")
+        ->capture_default_str();
     cmd->add_option("--denoise-device", args.denoise_device,
                     "where the denoiser runs: auto (the GPU when the device is a GPU and the denoiser has a GPU "
                     "version: unet, atrous), gpu or cpu")
@@ -112,6 +115,8 @@ Result<renderer::RenderSettings> make_render_settings(const RenderArgs& args) {
     s.denoise_enabled = args.denoise == "on";
     s.denoiser.name = args.denoiser;
     s.denoiser.weights = args.weights;
+    s.denoiser.quality = args.quality;
+    HIMALAYA_TRY(denoise::parse_denoise_quality(args.quality));
     s.denoiser.device = args.denoise_device;
     HIMALAYA_TRY(denoise::validate_denoise_device(args.denoise_device));
     if (s.denoise_enabled && args.denoise_device == "gpu" && args.denoiser != "unet" && args.denoiser != "atrous") {

@@ -33,6 +33,7 @@ struct RenderArgs {
     std::string denoiser = "atrous";
     std::string denoise_device = "auto";  // --denoise-device: auto, gpu or cpu
     std::string weights;
+    std::string quality = "high";  // --quality: the denoiser's fast, balanced or high
     EnvironmentArgs env;
     bool describe = false;  // --describe: print what a random:SEED scene holds and exit
     DisplayArgs display;

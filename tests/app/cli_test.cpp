@@ -155,6 +155,8 @@ TEST(Cli, RenderBadInputs) {
     EXPECT_EQ(run_himalaya("render --tonemap filmic -o " + (dir / "a.png").string()).code, 2);
     expect_bad_input(run_himalaya("render --exposure bright -o " + (dir / "a.png").string()), "--exposure",
                      dir / "a.png");
+    expect_bad_input(run_himalaya("render --quality turbo -o " + (dir / "a.png").string()),
+                     "unknown denoise quality 'turbo' (available: fast, balanced, high)", dir / "a.png");
 }
 
 TEST(Cli, TonemapMatchesTheCpuReference) {

@@ -31,12 +31,9 @@ struct Variant {
     bool normal;
 };
 constexpr Variant kVariants[] = {
-    {"rt_hdr_alb_nrm.tza", true, true},
-    {"rt_hdr_alb.tza", true, false},
-    {"rt_hdr.tza", false, false},
+    {"rt_hdr_alb_nrm.tza", true, true},       {"rt_hdr_alb.tza", true, false},    {"rt_hdr.tza", false, false},
     {"rt_hdr_alb_nrm_small.tza", true, true},  // unet_small: what --quality fast picks
-    {"rt_hdr_alb_small.tza", true, false},
-    {"rt_hdr_small.tza", false, false},
+    {"rt_hdr_alb_small.tza", true, false},    {"rt_hdr_small.tza", false, false},
 };
 
 // A small path-traced Cornell box with its AOVs (noisy albedo and normal, accumulated with colour).
@@ -140,6 +137,14 @@ TEST(ShippedWeights, UnetIsFoundWithoutWeightsAndBeatsAtrous) {
     ASSERT_EQ(run_command(base + " --denoiser unet --quality fast -o " + (dir / "fast.exr").string(), &out), 0) << out;
     EXPECT_NE(out.find("rt_hdr_alb_nrm_small.tza"), std::string::npos) << out;
     const auto [fast_psnr, fast_ssim] = quality(out);
+    // render --quality fast: the renderer's unet (colour + albedo + normal) takes the same file.
+    ASSERT_EQ(run_command("env -u HIMALAYA_WEIGHTS " + himalaya_binary().string() +
+                              " render --width 32 --height 24 --spp 2 --denoiser unet --quality fast -o " +
+                              (dir / "fast.png").string(),
+                          &out),
+              0)
+        << out;
+    EXPECT_NE(out.find("weights/rt_hdr_alb_nrm_small.tza"), std::string::npos) << out;
     // A HIMALAYA_WEIGHTS that names nothing is a one-line error, not a quiet use of the shipped weights.
     const fs::path nowhere = dir / "nowhere.tza";
     EXPECT_NE(run_command("HIMALAYA_WEIGHTS=" + nowhere.string() + " " + denoise + " --denoiser unet -o " +
