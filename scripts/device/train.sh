@@ -19,7 +19,9 @@ if [ -n "$BENCH" ]; then  # the GPU UNet's kernels while the GPU is idle (issue 
   echo "benches done at $(el) s"
 fi
 DS=${DS:-"--scenes 120 --valid 12 --seed 1 --size 384 --ref-spp 4096"}
-echo "dataset: $DS"
+N0=$(ls $D/ds/train/*.json 2>/dev/null | wc -l)
+[ "$N0" -ge ${WARM_SCENES:-60} ] && DS_TIME=${DS_TIME_WARM:-30}
+echo "dataset: $DS ($N0 training scenes already here: ${DS_TIME:-100} s more)"
 for i in $(seq 0 7); do timeout ${DS_TIME:-100} $H dataset -o $D/ds $DS --shard $i/8 > $D/ds_$i.log 2>&1 & done; wait
 echo "dataset phase ended at $(el) s: train $(ls $D/ds/train/*.json | wc -l), valid $(ls $D/ds/valid/*.json | wc -l) scenes"
 cat $D/ds_*.log | grep -c dropped
@@ -40,19 +42,19 @@ COMMON=${TRAIN_COMMON:-"--data $D/pre --valid-tile 384 --batch 16 --checkpoint-e
 # Four runs at once: 9 inputs at OIDN's max_lr (3.125e-6 x batch = 5e-5) and at 4x (2e-4, for a
 # budget of minutes instead of 2000 epochs: the validation PSNR decides), 6 and 3 inputs at 4x.
 RUNS=${RUNS:-"rt_hdr_alb_nrm:hdr,alb,nrm: rt_hdr_alb_nrm_lr4:hdr,alb,nrm:2e-4 rt_hdr_alb:hdr,alb:2e-4 rt_hdr:hdr:2e-4"}
-for r in $RUNS; do IFS=: read n v lr <<< "$r"
-  python3 $TR/train.py $COMMON --features $v ${lr:+--lr $lr} --steps 1000000 --stop-after 40 --log-every 10 --results-dir /tmp/probe --name $n --valid none > /tmp/probe_$n.log 2>&1 &
+for r in $RUNS; do IFS=: read n v lr init <<< "$r"
+  python3 $TR/train.py $COMMON --features $v ${lr:+--lr $lr} ${init:+--init $init} --steps 1000000 --stop-after 40 --log-every 10 --results-dir /tmp/probe --name $n --valid none > /tmp/probe_$n.log 2>&1 &
 done; wait
 tail -n 1 /tmp/probe_*.log
 echo "probe ended at $(el) s"
 REM=$(( ${LIMIT:-480} - $(el) - ${RESERVE:-85} ))
-for r in $RUNS; do IFS=: read n v lr <<< "$r"
+for r in $RUNS; do IFS=: read n v lr init <<< "$r"
   RATE=$(grep -o '[0-9.]* steps/s' /tmp/probe_$n.log | tail -1 | cut -d' ' -f1)
   STEPS=$(python3 -c "print(int($RATE * $REM * 0.85))")
   echo "$n: $RATE steps/s -> --steps $STEPS in $REM s"
-  python3 $TR/train.py $COMMON --name $n --features $v ${lr:+--lr $lr} --steps $STEPS --time-limit $REM --results-dir $D/results > $D/train_$n.log 2>&1 &
+  python3 $TR/train.py $COMMON --name $n --features $v ${lr:+--lr $lr} ${init:+--init $init} --steps $STEPS --time-limit $REM --results-dir $D/results > $D/train_$n.log 2>&1 &
 done; wait
-for r in $RUNS; do IFS=: read n v lr <<< "$r"
+for r in $RUNS; do IFS=: read n v lr init <<< "$r"
   tail -n 2 $D/train_$n.log
   python3 $TR/export.py --checkpoint $D/results/$n -o $D/results/$n/$n.tza --provenance $D/results/$n/provenance.json 2>&1 | tail -n 1
   cp $D/results/$n/checkpoints/$(cat $D/results/$n/checkpoints/latest) $OUT/$n.pth
@@ -61,7 +63,7 @@ echo "training ended at $(el) s"
 mkdir -p $D/w
 R=$D/results
 TABLE=""  # the 9-input runs (the table's images carry albedo and normal)
-for r in $RUNS; do IFS=: read n v lr <<< "$r"; [ "$v" = hdr,alb,nrm ] && TABLE="$TABLE --denoiser unet:$R/$n/$n.tza"; done
+for r in $RUNS; do IFS=: read n v lr init <<< "$r"; [ "$v" = hdr,alb,nrm ] && TABLE="$TABLE --denoiser unet:$R/$n/$n.tza"; done
 timeout ${EVAL_TIME:-70} python3 .devbin/denoise-table $D/ds --spp 4,16,64 --denoiser atrous $TABLE --himalaya $H --jobs 8 --csv $D/table.csv > $D/table.md 2>$D/table.err || tail -n 3 $D/table.err
 cat $D/table.md
 echo "end at $(el) s"
