@@ -5,7 +5,7 @@
 // CM_ACC16 = fp16 accumulators):
 //   workgroup = 4 subgroups of 32; it covers (4 CM_ROWS) rows x 32 px x (16 CM_NF) output channels.
 //   A subgroup owns CM_ROWS consecutive rows x 2 fragments of 16 px x CM_NF N-blocks: 2 CM_ROWS
-//   CM_NF fp32 accumulators, preloaded with the bias.
+//   CM_NF accumulators (fp32; fp16 with CM_ACC16), preloaded with the bias.
 // Per K-chunk, the (4 CM_ROWS + 2) x 34 px input tile (fp16, zero outside the tensor, CM_PX uvec4
 // per pixel: 48 B on the GPU against bank conflicts) and the chunk's 9 x CM_NF weight tiles are
 // staged in shared memory. The loop runs kx -> input row -> output rows, so each A fragment is

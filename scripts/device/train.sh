@@ -20,7 +20,7 @@ if [ -n "$BENCH" ]; then  # the GPU UNet's kernels while the GPU is idle (issue 
 fi
 DS=${DS:-"--scenes 120 --valid 12 --seed 1 --size 384 --ref-spp 4096"}
 N0=$(ls $D/ds/train/*.json 2>/dev/null | wc -l)
-[ "$N0" -ge ${WARM_SCENES:-60} ] && DS_TIME=${DS_TIME_WARM:-30}
+[ -z "$DS_TIME" ] && [ "$N0" -ge ${WARM_SCENES:-60} ] && DS_TIME=${DS_TIME_WARM:-30}
 echo "dataset: $DS ($N0 training scenes already here: ${DS_TIME:-100} s more)"
 for i in $(seq 0 7); do timeout ${DS_TIME:-100} $H dataset -o $D/ds $DS --shard $i/8 > $D/ds_$i.log 2>&1 & done; wait
 echo "dataset phase ended at $(el) s: train $(ls $D/ds/train/*.json | wc -l), valid $(ls $D/ds/valid/*.json | wc -l) scenes"

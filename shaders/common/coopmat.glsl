@@ -101,11 +101,11 @@ void cm_stage(CmAcc c, uint elem) {
 #define CM_MAD(c, a, b) c = coopMatMulAddNV(a, b, c)
 #if CM_ACC16
 #define CM_LOAD_BIAS(c, elem)                          \
-    {                                                  \
+    do {                                               \
         CM_ACC32 cm_bias;                              \
         coopMatLoadNV(cm_bias, wbuf, elem, 4u, false); \
         c = CM_ACC(cm_bias);                           \
-    }
+    } while (false)
 #define CM_STAGE(c, elem) coopMatStoreNV(CM_ACC32(c), s_in, elem, 4u, false)
 #else
 #define CM_LOAD_BIAS(c, elem) coopMatLoadNV(c, wbuf, elem, 4u, false)

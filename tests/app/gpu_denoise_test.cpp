@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <regex>
 
 namespace fs = std::filesystem;
 using himalaya::test::himalaya_binary;
@@ -165,5 +166,14 @@ TEST(GpuDenoise, BenchTimesTheGpuAtrous) {
     EXPECT_NE(out.find("12 dispatches, 5 passes"), std::string::npos) << out;
     EXPECT_NE(out.find("gpu atrous variance"), std::string::npos) << out;
     EXPECT_NE(out.find("(sum of 12 passes)"), std::string::npos) << out;
+    // Every pass line: a finite, non-negative time (a wrong timestamp index would wrap or go negative).
+    const std::regex pass_line(R"(\n  gpu atrous [a-z ]+ +([-0-9.e+]+) ms +([-0-9.]+) %)");
+    size_t lines = 0;
+    for (auto it = std::sregex_iterator(out.begin(), out.end(), pass_line); it != std::sregex_iterator(); ++it) {
+        const double ms = std::stod((*it)[1]);
+        EXPECT_TRUE(std::isfinite(ms) && ms >= 0.0 && ms < 1e5) << (*it)[0];
+        ++lines;
+    }
+    EXPECT_EQ(lines, 12u) << out;  // one size (40x24), 12 passes
     EXPECT_EQ(out.find("validation layer"), std::string::npos) << out;
 }

@@ -44,7 +44,8 @@ struct Case {
     GpuUnetKernel kernel = GpuUnetKernel::kPortable;
     const char* rows = nullptr;  // fast path: HIMALAYA_GPU_UNET_ROWS / _NF tuning overrides
     const char* nf = nullptr;
-    const char* weights = nullptr;  // a file of the shipped weights/ (trained) instead of synthetic ones
+    const char* weights = nullptr;             // a file of the shipped weights/ (trained) instead of synthetic ones
+    std::vector<float>* gpu_output = nullptr;  // receives the GPU's image (RGBA fp32)
 };
 
 // RGBA fp32 images, smooth structure plus noise, HDR range when asked.
@@ -204,6 +205,7 @@ protected:
         }
 
         const RefResult r = ref_compare(expected, actual);
+        if (c.gpu_output) *c.gpu_output = actual;
         const uint32_t pw = (c.width + 15) / 16 * 16;
         const uint32_t ph = (c.height + 15) / 16 * 16;
         std::printf(
@@ -368,13 +370,25 @@ TEST_F(GpuUnetTest, EmulatedFastPathUnetSmall6HalfInPlace) {
 // trained 9-input weights: within OIDN's --ref rule of the fp32 CPU network. (On synthetic
 // He-scaled weights, whose every layer passes the rounding on at full gain, it is not: 0.0062 mean
 // relErr and outliers at 35x22 — fp16 accumulation is for trained weights only.)
+// The fp32-accumulator fast path on the same case gives another image: the _h variants really
+// accumulate in fp16.
 TEST_F(GpuUnetTest, EmulatedFastPathAcc16ShippedWeights) {
+    std::vector<float> acc16, acc32;
     Case c;
     c.kernel = GpuUnetKernel::kCoopmatAcc16Emulated;
     c.weights = "rt_hdr_alb_nrm.tza";
     c.width = 35;
     c.height = 22;
+    c.gpu_output = &acc16;
     check(c);
+    c.kernel = GpuUnetKernel::kCoopmatEmulated;
+    c.gpu_output = &acc32;
+    check(c);
+    ASSERT_EQ(acc16.size(), acc32.size());
+    size_t differ = 0;
+    for (size_t i = 0; i < acc16.size(); ++i) differ += acc16[i] != acc32[i] ? 1 : 0;
+    std::printf("fp16 vs fp32 accumulators: %zu of %zu values differ\n", differ, acc16.size());
+    EXPECT_GT(differ, acc16.size() / 10);
 }
 
 TEST_F(GpuUnetTest, EmulatedFastPathRows4Blocks2Ldr) {
