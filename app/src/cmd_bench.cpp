@@ -405,20 +405,24 @@ Status bench_gpu_passes(rhi::Context& ctx, const BenchArgs& args, const GpuFilte
                         const denoise::GpuUnetRequest& req) {
     std::vector<std::vector<double>> ms;
     std::vector<std::string> names;
+    rhi::GpuTimer timer;  // made at the first run, once the pass count is known
     for (uint32_t it = 0; it < std::max(1u, args.iterations) + 1; ++it) {  // one warm-up run
         graph::RenderGraph graph(&ctx);
         HIMALAYA_TRY(filter.add_passes(graph, req));
         HIMALAYA_TRY(graph.compile());
         const auto passes = uint32_t(graph.pass_count());
-        auto timer = rhi::GpuTimer::create(ctx, passes + 1);
-        if (!timer) return timer.error();
-        graph.set_after_pass([&](VkCommandBuffer cmd, uint32_t pass) { timer->write(cmd, pass + 1); });
+        if (it == 0) {
+            auto made = rhi::GpuTimer::create(ctx, passes + 1);
+            if (!made) return made.error();
+            timer = std::move(*made);
+        }
+        graph.set_after_pass([&](VkCommandBuffer cmd, uint32_t pass) { timer.write(cmd, pass + 1); });
         HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) {
-            timer->begin(cmd);
-            timer->write(cmd, 0);
+            timer.begin(cmd);
+            timer.write(cmd, 0);
             graph.execute(cmd);
         }));
-        auto ticks = timer->read(passes + 1);
+        auto ticks = timer.read(passes + 1);
         if (!ticks) return ticks.error();
         if (it == 0) {
             ms.assign(passes, {});
@@ -426,7 +430,7 @@ Status bench_gpu_passes(rhi::Context& ctx, const BenchArgs& args, const GpuFilte
             continue;
         }
         for (uint32_t p = 0; p < passes && p < ms.size(); ++p)
-            ms[p].push_back(timer->ticks_to_ms((*ticks)[p + 1] - (*ticks)[p]));
+            ms[p].push_back(timer.ticks_to_ms((*ticks)[p + 1] - (*ticks)[p]));
     }
     double total = 0.0;
     for (const auto& m : ms) total += median(m);
