@@ -4,10 +4,13 @@
 // invocation with 16 fp32 accumulators. Per 16-channel K-chunk, the 18x10 px input tile (fp16 in
 // the arena, fp32 in shared memory, zero outside the tensor) and the chunk's 9x16x16 weights are
 // staged in shared memory (20.3 KiB). Stores round to fp16 (unet_pack_half2).
-// Fusions: a nearest 2x upsample of source 0 is folded into the loads (read at (x/2, y/2)); a
-// concatenation is source 0's chunks followed by source 1's; mode 1 max-pools 2x2 in the epilogue;
-// mode 2 is the last layer: the output transform, written to the caller's image.
-// Weights: [N-block][K-chunk][tap][16 in][16 out] fp32; bias [O padded to 16].
+// Fusions: a nearest 2x upsample of source 0 is folded into the loads (up0 1: read at (x/2, y/2))
+// or sub-pixel decomposed (up0 2: a 10x6 px half-resolution tile, 4 taps of the pixel's phase;
+// denoise/gpu/src/unet_conv_kernel.h); a concatenation is source 0's chunks followed by source 1's;
+// mode 1 max-pools 2x2 in the epilogue; mode 2 is the last layer: the output transform, written to
+// the caller's image.
+// Weights: [N-block][K-chunk][tap][16 in][16 out] fp32 (16 sub-pixel taps for source 0's chunks
+// with up0 2); bias [O padded to 16].
 #include "common/unet.glsl"
 
 layout(local_size_x = 16, local_size_y = 8) in;
@@ -44,11 +47,26 @@ const uint kTileH = 8u;
 const uint kHaloW = kTileW + 2u;
 const uint kHaloH = kTileH + 2u;
 const uint kTileFloats = kHaloW * kHaloH * 16u;  // 2880
-const uint kChunkWeights = 9u * 16u * 16u;       // 2304
+const uint kTapWeights = 16u * 16u;
+const uint kSubW = kTileW / 2u + 2u;  // the half-resolution tile of a sub-pixel chunk
+const uint kSubH = kTileH / 2u + 2u;
 const uint kThreads = kTileW * kTileH;
 
 shared float s_in[kTileFloats];
-shared vec4 s_w[kChunkWeights / 4u];  // [tap][16 in][4 x vec4 out]
+shared vec4 s_w[16u * kTapWeights / 4u];  // [tap][16 in][4 x vec4 out]
+
+// acc += the staged input pixel at float `sbase` x the staged weights of tap `t`.
+void accumulate(uint sbase, uint t, inout vec4 a0, inout vec4 a1, inout vec4 a2, inout vec4 a3) {
+    uint wrow = t * 64u;
+    for (uint ci = 0u; ci < 16u; ++ci) {
+        float v = s_in[sbase + ci];
+        uint k = wrow + ci * 4u;
+        a0 += v * s_w[k];
+        a1 += v * s_w[k + 1u];
+        a2 += v * s_w[k + 2u];
+        a3 += v * s_w[k + 3u];
+    }
+}
 
 void main() {
     uint lx = gl_LocalInvocationID.x;
@@ -68,44 +86,62 @@ void main() {
     vec4 a2 = vec4(weights[b + 8u], weights[b + 9u], weights[b + 10u], weights[b + 11u]);
     vec4 a3 = vec4(weights[b + 12u], weights[b + 13u], weights[b + 14u], weights[b + 15u]);
 
+    uint taps0 = pc.up0 == 2u ? 16u : 9u;
+    uint block_taps = pc.chunks0 * taps0 + pc.chunks1 * 9u;
     for (uint kc = 0u; kc < chunks; ++kc) {
         barrier();
+        bool sub = kc < pc.chunks0 && pc.up0 == 2u;
         uint shift = 0u;
         uint base;
         if (kc < pc.chunks0) {
-            shift = pc.up0;
+            shift = min(pc.up0, 1u);
             base = pc.src0 + kc * uint(w >> shift) * uint(h >> shift) * 8u;
         } else {
             base = pc.src1 + (kc - pc.chunks0) * uint(w) * uint(h) * 8u;
         }
         uint sw = uint(w) >> shift;
-        for (uint i = lid; i < kTileFloats / 2u; i += kThreads) {
-            uint p = i >> 3;
-            int gx = x0 + int(p % kHaloW) - 1;
-            int gy = y0 + int(p / kHaloW) - 1;
-            vec2 v = vec2(0.0);
-            if (gx >= 0 && gy >= 0 && gx < w && gy < h)
-                v = unpackHalf2x16(arena[base + ((uint(gy) >> shift) * sw + (uint(gx) >> shift)) * 8u + (i & 7u)]);
-            s_in[2u * i] = v.x;
-            s_in[2u * i + 1u] = v.y;
+        if (sub) {  // the source's pixels (x0/2 - 1 .. x0/2 + 8, y0/2 - 1 .. y0/2 + 4)
+            int sh = h >> 1;
+            for (uint i = lid; i < kSubW * kSubH * 8u; i += kThreads) {
+                uint p = i >> 3;
+                int gx = x0 / 2 + int(p % kSubW) - 1;
+                int gy = y0 / 2 + int(p / kSubW) - 1;
+                vec2 v = vec2(0.0);
+                if (gx >= 0 && gy >= 0 && gx < int(sw) && gy < sh)
+                    v = unpackHalf2x16(arena[base + (uint(gy) * sw + uint(gx)) * 8u + (i & 7u)]);
+                s_in[2u * i] = v.x;
+                s_in[2u * i + 1u] = v.y;
+            }
+        } else {
+            for (uint i = lid; i < kTileFloats / 2u; i += kThreads) {
+                uint p = i >> 3;
+                int gx = x0 + int(p % kHaloW) - 1;
+                int gy = y0 + int(p / kHaloW) - 1;
+                vec2 v = vec2(0.0);
+                if (gx >= 0 && gy >= 0 && gx < w && gy < h)
+                    v = unpackHalf2x16(arena[base + ((uint(gy) >> shift) * sw + (uint(gx) >> shift)) * 8u + (i & 7u)]);
+                s_in[2u * i] = v.x;
+                s_in[2u * i + 1u] = v.y;
+            }
         }
-        uint wbase = pc.weights + (nb * chunks + kc) * kChunkWeights;
-        for (uint i = lid; i < kChunkWeights / 4u; i += kThreads) {
+        uint taps = sub ? 16u : 9u;
+        uint first_tap = kc <= pc.chunks0 ? kc * taps0 : pc.chunks0 * taps0 + (kc - pc.chunks0) * 9u;
+        uint wbase = pc.weights + (nb * block_taps + first_tap) * kTapWeights;
+        for (uint i = lid; i < taps * kTapWeights / 4u; i += kThreads) {
             uint k = wbase + 4u * i;
             s_w[i] = vec4(weights[k], weights[k + 1u], weights[k + 2u], weights[k + 3u]);
         }
         barrier();
-        for (uint t = 0u; t < 9u; ++t) {
-            uint sbase = ((ly + t / 3u) * kHaloW + lx + t % 3u) * 16u;
-            uint wrow = t * 64u;
-            for (uint ci = 0u; ci < 16u; ++ci) {
-                float v = s_in[sbase + ci];
-                uint k = wrow + ci * 4u;
-                a0 += v * s_w[k];
-                a1 += v * s_w[k + 1u];
-                a2 += v * s_w[k + 2u];
-                a3 += v * s_w[k + 3u];
+        if (sub) {  // phase (lx & 1, ly & 1): x0 and y0 are even
+            uint phase = (ly & 1u) * 2u + (lx & 1u);
+            for (uint t = 0u; t < 4u; ++t) {
+                uint sx = (lx >> 1) + (lx & 1u) + (t & 1u);
+                uint sy = (ly >> 1) + (ly & 1u) + (t >> 1);
+                accumulate((sy * kSubW + sx) * 16u, phase * 4u + t, a0, a1, a2, a3);
             }
+        } else {
+            for (uint t = 0u; t < 9u; ++t)
+                accumulate(((ly + t / 3u) * kHaloW + lx + t % 3u) * 16u, t, a0, a1, a2, a3);
         }
     }
     float acc[16] = float[16](a0.x, a0.y, a0.z, a0.w, a1.x, a1.y, a1.z, a1.w, a2.x, a2.y, a2.z, a2.w, a3.x, a3.y,

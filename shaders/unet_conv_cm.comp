@@ -16,7 +16,14 @@
 // (vertical max of two row accumulators, horizontal through shared memory), mode 2 is the output
 // transform into the caller's image. The epilogue stages fp32 tiles through shared memory and
 // stores whole pixels (32 B) with edge guards.
-// Weights: [K-chunk][tap][N-block padded to CM_NF][16 in][16 out] fp16; bias [N-block][16][16] fp32.
+// Sub-pixel layers (up0 2, mode 0 only; denoise/gpu/src/unet_conv_kernel.h): fragment f of a row
+// holds the 16 pixels of x phase f (x0 + 2i + f), so each MMA has one phase. Source 0's chunks
+// stage an 18 x (2 CM_ROWS + 2) px half-resolution tile and run two passes, one per y phase, each
+// with its 8 weight tiles x CM_NF staged (4 taps instead of 9: 8 CM_ROWS CM_NF MMAs per chunk
+// instead of 18 CM_ROWS CM_NF); the skip's chunks read the full-resolution tile with a 2-pixel row
+// stride; the epilogue maps pixel x0 + p back to fragment p & 1, row p / 2.
+// Weights: [K-chunk][tap][N-block padded to CM_NF][16 in][16 out] fp16 (16 sub-pixel taps for
+// source 0's chunks with up0 2); bias [N-block][16][16] fp32.
 #if !CM_EMULATE
 #extension GL_NV_cooperative_matrix : require
 #extension GL_KHR_memory_scope_semantics : require
@@ -73,6 +80,8 @@ const uint kRows = 4u * CM_ROWS;
 const uint kHaloW = 34u;
 const uint kHaloH = kRows + 2u;
 const uint kTilePixels = kHaloW * kHaloH;
+const uint kSubW = 18u;  // the half-resolution tile of a sub-pixel chunk
+const uint kSubH = kRows / 2u + 2u;
 const uint kStage = 128u;  // uvec4 per subgroup of staging: 2 fragments x 16 px x 16 fp32
 
 shared uvec4 s_in[kTilePixels * CM_PX];
@@ -114,17 +123,73 @@ void main() {
             CM_UNROLL for (uint n = 0u; n < CM_NF; ++n)
                 CM_LOAD_BIAS(acc[acc_index(r, f, n)], pc.bias / 4u + (nb0 + n) * 64u);
 
+    bool sub_layer = pc.up0 == 2u;
+    uint taps0 = sub_layer ? 16u : 9u;
+    uint frag_step = sub_layer ? 1u : 16u;  // staged pixels from fragment 0 to fragment 1
+    uint a_stride = sub_layer ? 2u * CM_PX : CM_PX;
     for (uint kc = 0u; kc < chunks; ++kc) {
         barrier();
+        bool sub = sub_layer && kc < pc.chunks0;
         uint shift = 0u;
         uint base;  // uvec4 offset of this chunk's plane
         if (kc < pc.chunks0) {
-            shift = pc.up0;
+            shift = min(pc.up0, 1u);
             base = pc.src0 / 4u + kc * uint(w >> shift) * uint(h >> shift) * 2u;
         } else {
             base = pc.src1 / 4u + (kc - pc.chunks0) * uint(w) * uint(h) * 2u;
         }
         uint sw = uint(w) >> shift;
+        uint first_tap = kc <= pc.chunks0 ? kc * taps0 : pc.chunks0 * taps0 + (kc - pc.chunks0) * 9u;
+        if (sub) {  // the source's pixels (x0/2 - 1 .. x0/2 + 16, y0/2 - 1 .. y0/2 + kRows/2)
+            int sh = h >> 1;
+            for (uint i = lid; i < kSubW * kSubH * 2u; i += 128u) {
+                uint p = i >> 1;
+                int gx = x0 / 2 + int(p % kSubW) - 1;
+                int gy = y0 / 2 + int(p / kSubW) - 1;
+                uvec4 v = uvec4(0u);
+                if (gx >= 0 && gy >= 0 && gx < int(sw) && gy < sh)
+                    v = arena[base + (uint(gy) * sw + uint(gx)) * 2u + (i & 1u)];
+                s_in[p * CM_PX + (i & 1u)] = v;
+            }
+            for (uint py = 0u; py < 2u; ++py) {
+                if (py == 1u) barrier();  // the y-phase-0 weights are used up
+                for (uint i = lid; i < 8u * CM_NF * 32u; i += 128u) {
+                    uint t = i / (CM_NF * 32u);
+                    uint rest = i % (CM_NF * 32u);
+                    s_w[i] = wbuf[pc.weights / 4u + ((first_tap + py * 8u + t) * padded_blocks + nb0) * 32u + rest];
+                }
+                barrier();
+                // Output row r = 2 j + py of this subgroup reads staged rows sg CM_ROWS/2 + py + j + ty;
+                // fragment px, tap tx reads staged pixels i + px + tx = i + c.
+                CM_UNROLL for (uint c = 0u; c < 3u; ++c) {
+                    CM_OPERAND b[4 * CM_NF];  // [px][ty][n] for tx = c - px
+                    CM_UNROLL for (uint px = 0u; px < 2u; ++px) {
+                        if (c >= px && c - px < 2u) {
+                            CM_UNROLL for (uint ty = 0u; ty < 2u; ++ty)
+                                CM_UNROLL for (uint n = 0u; n < CM_NF; ++n)
+                                    CM_LOAD_B(b[(px * 2u + ty) * CM_NF + n],
+                                              ((px * 4u + ty * 2u + c - px) * CM_NF + n) * 32u, 2u);
+                        }
+                    }
+                    CM_UNROLL for (uint ir = 0u; ir <= CM_ROWS / 2u; ++ir) {
+                        CM_OPERAND a;
+                        CM_LOAD_A(a, ((sg * (CM_ROWS / 2u) + py + ir) * kSubW + c) * CM_PX, CM_PX);
+                        CM_UNROLL for (uint j = 0u; j < CM_ROWS / 2u; ++j) {
+                            if (ir >= j && ir - j < 2u) {
+                                CM_UNROLL for (uint px = 0u; px < 2u; ++px) {
+                                    if (c >= px && c - px < 2u) {
+                                        CM_UNROLL for (uint n = 0u; n < CM_NF; ++n)
+                                            CM_MAD(acc[acc_index(2u * j + py, px, n)], a,
+                                                   b[(px * 2u + ir - j) * CM_NF + n]);
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            continue;
+        }
         for (uint i = lid; i < kTilePixels * 2u; i += 128u) {
             uint p = i >> 1;
             int gx = x0 + int(p % kHaloW) - 1;
@@ -137,7 +202,7 @@ void main() {
         for (uint i = lid; i < 9u * CM_NF * 32u; i += 128u) {
             uint t = i / (CM_NF * 32u);
             uint rest = i % (CM_NF * 32u);
-            s_w[i] = wbuf[pc.weights / 4u + ((kc * 9u + t) * padded_blocks + nb0) * 32u + rest];
+            s_w[i] = wbuf[pc.weights / 4u + ((first_tap + t) * padded_blocks + nb0) * 32u + rest];
         }
         barrier();
 
@@ -149,7 +214,7 @@ void main() {
             CM_UNROLL for (uint ir = 0u; ir < CM_ROWS + 2u; ++ir) {
                 CM_UNROLL for (uint f = 0u; f < 2u; ++f) {
                     CM_OPERAND a;
-                    CM_LOAD_A(a, ((sg * CM_ROWS + ir) * kHaloW + f * 16u + kx) * CM_PX, CM_PX);
+                    CM_LOAD_A(a, ((sg * CM_ROWS + ir) * kHaloW + f * frag_step + kx) * CM_PX, a_stride);
                     CM_UNROLL for (uint r = 0u; r < CM_ROWS; ++r) {
                         if (ir >= r && ir - r < 3u) {
                             CM_UNROLL for (uint n = 0u; n < CM_NF; ++n)
@@ -201,10 +266,11 @@ void main() {
                 int x = x0 + int(lp);
                 int y = y0 + int(lsg * CM_ROWS + r);
                 if (pc.mode == 0u) {
+                    uint sp = sub_layer ? ((lp & 1u) << 4) | (lp >> 1) : lp;  // staged pixel of x
                     if (x < w && y < h && nb < pc.out_blocks)
                         store_channels(pc.dst / 4u + ((nb * uint(h) + uint(y)) * uint(w) + uint(x)) * 2u,
-                                       staged(lsg, lp, 0u), staged(lsg, lp, 1u), staged(lsg, lp, 2u),
-                                       staged(lsg, lp, 3u));
+                                       staged(lsg, sp, 0u), staged(lsg, sp, 1u), staged(lsg, sp, 2u),
+                                       staged(lsg, sp, 3u));
                 } else if (nb == 0u && x >= int(pc.keep_x) && y >= int(pc.keep_y) &&
                            x - int(pc.keep_x) < int(pc.image_width) && y - int(pc.keep_y) < int(pc.image_height)) {
                     vec4 q = staged(lsg, lp, 0u);

@@ -578,13 +578,16 @@ Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::files
             const uint32_t pw = (size.width + 15) / 16 * 16;
             const uint32_t ph = (size.height + 15) / 16 * 16;
             const double flops = unet.network().flops(pw, ph);
+            const double executed = unet.executed_flops(pw, ph);
             const double arena = double(unet.arena_bytes());
-            char line[256];
+            char line[320];
             std::snprintf(line, sizeof(line),
-                          "%7.2f TFLOP/s, %zu dispatches, weights %.2f MiB, activations %.1f MiB (%.0f B/px)",
-                          t > 0.0 ? flops / (t * 1e-3) * 1e-12 : 0.0, unet.dispatch_count(true),
-                          double(unet.weight_bytes()) / (1024.0 * 1024.0), arena / (1024.0 * 1024.0),
-                          arena / (double(size.width) * size.height));
+                          "%7.2f TFLOP/s (dense network; executed %.1f GFLOP%s: %.2f TFLOP/s), %zu dispatches, "
+                          "weights %.2f MiB, activations %.1f MiB (%.0f B/px)",
+                          t > 0.0 ? flops / (t * 1e-3) * 1e-12 : 0.0, executed * 1e-9,
+                          unet.subpixel() ? ", sub-pixel" : "", t > 0.0 ? executed / (t * 1e-3) * 1e-12 : 0.0,
+                          unet.dispatch_count(true), double(unet.weight_bytes()) / (1024.0 * 1024.0),
+                          arena / (1024.0 * 1024.0), arena / (double(size.width) * size.height));
             return std::string(line);
         };
         HIMALAYA_TRY(bench_gpu_filter(ctx, args, filter));

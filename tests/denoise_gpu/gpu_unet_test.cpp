@@ -44,6 +44,7 @@ struct Case {
     GpuUnetKernel kernel = GpuUnetKernel::kPortable;
     const char* rows = nullptr;  // fast path: HIMALAYA_GPU_UNET_ROWS / _NF tuning overrides
     const char* nf = nullptr;
+    const char* subpixel = nullptr;            // HIMALAYA_GPU_UNET_SUBPIXEL ("0": the upsample through the loads)
     const char* weights = nullptr;             // a file of the shipped weights/ (trained) instead of synthetic ones
     std::vector<float>* gpu_output = nullptr;  // receives the GPU's image (RGBA fp32)
 };
@@ -145,10 +146,13 @@ protected:
         // The tuning overrides are read when the kernel is created.
         if (c.rows) setenv("HIMALAYA_GPU_UNET_ROWS", c.rows, 1);
         if (c.nf) setenv("HIMALAYA_GPU_UNET_NF", c.nf, 1);
+        if (c.subpixel) setenv("HIMALAYA_GPU_UNET_SUBPIXEL", c.subpixel, 1);
         auto gpu = GpuUnet::create(ctx(), std::make_shared<const UnetNetwork>(std::move(*network)), c.kernel);
         unsetenv("HIMALAYA_GPU_UNET_ROWS");
         unsetenv("HIMALAYA_GPU_UNET_NF");
+        unsetenv("HIMALAYA_GPU_UNET_SUBPIXEL");
         ASSERT_TRUE(gpu) << gpu.error().message;
+        EXPECT_EQ((*gpu)->subpixel(), !c.subpixel || std::string(c.subpixel) != "0");
         EXPECT_STREQ((*gpu)->kernel_name(), c.kernel == GpuUnetKernel::kCoopmatEmulated ? "coopmat-emulated"
                                             : c.kernel == GpuUnetKernel::kCoopmatAcc16Emulated
                                                 ? "coopmat-acc16-emulated"
@@ -389,6 +393,42 @@ TEST_F(GpuUnetTest, EmulatedFastPathAcc16ShippedWeights) {
     for (size_t i = 0; i < acc16.size(); ++i) differ += acc16[i] != acc32[i] ? 1 : 0;
     std::printf("fp16 vs fp32 accumulators: %zu of %zu values differ\n", differ, acc16.size());
     EXPECT_GT(differ, acc16.size() / 10);
+}
+
+// The decoder's upsampled layers run sub-pixel decomposed by default (4 phases of 2x2 summed taps
+// on the upsampled source). Against reading the upsample through the loads: both within the rule,
+// not the same image (the decomposition ran: other weights, other summation), and the executed
+// work of OIDN's unet at 1920x1088 (9 inputs) goes from 565 to 430 GFLOP (docs/gpu-unet.md; the
+// dense network is 524).
+TEST_F(GpuUnetTest, SubpixelDecompositionMatchesTheUpsampleLoads) {
+    std::vector<float> decomposed, loaded;
+    Case c;
+    c.gpu_output = &decomposed;
+    check(c);
+    c.subpixel = "0";
+    c.gpu_output = &loaded;
+    check(c);
+    ASSERT_EQ(decomposed.size(), loaded.size());
+    size_t differ[4] = {0, 0, 0, 0};
+    for (size_t i = 0; i < decomposed.size(); ++i) differ[i % 4] += decomposed[i] != loaded[i] ? 1 : 0;
+    std::printf("sub-pixel vs upsample loads: %zu, %zu, %zu, %zu of %zu values differ\n", differ[0], differ[1],
+                differ[2], differ[3], decomposed.size() / 4);
+    EXPECT_GT(differ[0], decomposed.size() / 40);
+
+    const auto weights = test::output_dir() / "subpixel.tza";
+    ASSERT_TRUE(write_synthetic_unet_weights(weights, "unet", 9, 11));
+    auto network = UnetNetwork::load(weights);
+    ASSERT_TRUE(network) << network.error().message;
+    const auto shared = std::make_shared<const UnetNetwork>(std::move(*network));
+    auto on = GpuUnet::create(ctx(), shared, GpuUnetKernel::kPortable);
+    ASSERT_TRUE(on) << on.error().message;
+    setenv("HIMALAYA_GPU_UNET_SUBPIXEL", "0", 1);
+    auto off = GpuUnet::create(ctx(), shared, GpuUnetKernel::kPortable);
+    unsetenv("HIMALAYA_GPU_UNET_SUBPIXEL");
+    ASSERT_TRUE(off) << off.error().message;
+    EXPECT_NEAR((*on)->executed_flops(1920, 1088) * 1e-9, 429.649, 1e-3);
+    EXPECT_NEAR((*off)->executed_flops(1920, 1088) * 1e-9, 564.846, 1e-3);
+    EXPECT_NEAR(shared->flops(1920, 1088) * 1e-9, 523.936, 1e-3);
 }
 
 TEST_F(GpuUnetTest, EmulatedFastPathRows4Blocks2Ldr) {

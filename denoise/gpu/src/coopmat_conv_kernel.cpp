@@ -38,19 +38,22 @@ public:
     CoopmatConvKernel(std::array<rhi::Pipeline, 4> pipelines, const char* name, uint32_t rows, uint32_t nf)
         : pipelines_(std::move(pipelines)), name_(name), force_rows_(rows), force_nf_(nf) {}
 
-    // [K-chunk][tap][N-block padded to NF][16 in][16 out] fp16, then [N-block][16 rows][16] fp32
-    // bias (the row repeated: the accumulators start from it). 16-byte aligned.
+    // [K-chunk][tap][N-block padded to NF][16 in][16 out] fp16 (16 sub-pixel taps for source 0's
+    // chunks in a sub-pixel layer: sums in double, rounded to fp16 through fp32), then
+    // [N-block][16 rows][16] fp32 bias (the row repeated: the accumulators start from it). 16-byte
+    // aligned.
     std::pair<uint32_t, uint32_t> pack(const UnetConv& conv, const ConvShape& shape,
                                        std::vector<float>& packed) const override {
         const uint32_t chunks = shape.chunks0 + shape.chunks1;
         const uint32_t blocks = padded_blocks(shape.out_blocks);
         packed.resize((packed.size() + 3) / 4 * 4, 0.0f);
         const auto weights = uint32_t(packed.size());
-        packed.resize(packed.size() + size_t(chunks) * 9 * blocks * kTileWords, 0.0f);
+        packed.resize(packed.size() + size_t(chunk_first_tap(shape, chunks)) * blocks * kTileWords, 0.0f);
         for (uint32_t kc = 0; kc < chunks; ++kc) {
-            for (uint32_t t = 0; t < 9; ++t) {
+            const uint32_t taps = chunk_taps(shape, kc);
+            for (uint32_t t = 0; t < taps; ++t) {
                 for (uint32_t nb = 0; nb < blocks; ++nb) {
-                    const size_t tile = weights + (size_t(kc * 9 + t) * blocks + nb) * kTileWords;
+                    const size_t tile = weights + (size_t(chunk_first_tap(shape, kc) + t) * blocks + nb) * kTileWords;
                     for (uint32_t ci = 0; ci < kChunk; ++ci) {
                         const uint32_t in =
                             kc < shape.chunks0 ? kc * kChunk + ci : shape.in0 + (kc - shape.chunks0) * kChunk + ci;
@@ -59,9 +62,10 @@ public:
                             uint16_t h[2] = {0, 0};
                             for (uint32_t k = 0; k < 2; ++k) {
                                 const uint32_t o = nb * kChunk + co + k;
-                                if (real_in && o < conv.out_channels)
-                                    h[k] =
-                                        base::float_to_half(conv.weights[(size_t(o) * conv.in_channels + in) * 9 + t]);
+                                if (!real_in || o >= conv.out_channels) continue;
+                                h[k] = base::float_to_half(
+                                    taps == 9 ? conv.weights[(size_t(o) * conv.in_channels + in) * 9 + t]
+                                              : float(subpixel_weight(conv, o, in, t)));
                             }
                             put_word(packed, tile + (ci * kChunk + co) / 2, uint32_t(h[0]) | (uint32_t(h[1]) << 16));
                         }

@@ -24,9 +24,10 @@ struct GpuUnet::Layer {
     std::string name;
     uint32_t conv = 0;
     int src0 = 0;
-    bool up0 = false;  // source 0 is read through a nearest 2x upsample
-    int src1 = -1;     // the skip of a concatenation, or none
-    int dst = -1;      // none for the last layer (it writes the caller's image)
+    bool up0 = false;       // source 0 is read through a nearest 2x upsample
+    bool subpixel = false;  // ... sub-pixel decomposed (unet_conv_kernel.h)
+    int src1 = -1;          // the skip of a concatenation, or none
+    int dst = -1;           // none for the last layer (it writes the caller's image)
     bool pool = false;
     bool final = false;
     uint32_t scale = 1;  // resolution of the convolution, 1/scale of the padded input
@@ -96,6 +97,23 @@ Result<rhi::Pipeline> make_unet_pipeline(rhi::Context& ctx, const char* shader, 
 }
 
 GpuUnet::~GpuUnet() = default;
+
+double GpuUnet::executed_flops(uint32_t padded_width, uint32_t padded_height) const {
+    double flops = 0.0;
+    for (const Layer& layer : layers_) {
+        // A sub-pixel chunk stores 16 taps, of which each pixel uses the 4 of its phase.
+        const double taps = double(layer.chunks0) * (layer.subpixel ? 4.0 : 9.0) + layer.chunks1 * 9.0;
+        const uint32_t width = padded_width / layer.scale;
+        const uint32_t height = padded_height / layer.scale;
+        const double pixels = double(width) * height;
+        flops += 2.0 * pixels * taps * kChunk * kChunk * layer.out_blocks;
+    }
+    return flops;
+}
+
+bool GpuUnet::subpixel() const {
+    return std::any_of(layers_.begin(), layers_.end(), [](const Layer& l) { return l.subpixel; });
+}
 
 size_t GpuUnet::dispatch_count(bool autoexposure) const {
     return layers_.size() + (autoexposure ? 3 : 2);
@@ -193,6 +211,11 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::s
         }
     }
     if (unet->layers_.empty() || !unet->layers_.back().final) return unsupported("the program ends without a layer");
+    // Sub-pixel decomposition of every upsampled layer that stores plainly (OIDN's dec_conv*a);
+    // HIMALAYA_GPU_UNET_SUBPIXEL=0 reads the upsample through the loads instead (A/B benchmarks).
+    const char* subpixel_env = std::getenv("HIMALAYA_GPU_UNET_SUBPIXEL");
+    const bool subpixel = !subpixel_env || std::string(subpixel_env) != "0";
+    for (Layer& layer : unet->layers_) layer.subpixel = subpixel && layer.up0 && !layer.pool && !layer.final;
 
     std::vector<VkDescriptorSetLayoutBinding> bindings;
     for (uint32_t b = 0; b < kBindingCount; ++b)
@@ -222,7 +245,8 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::s
     // Weights, repacked once into the kernel's layout, one buffer for the whole network.
     std::vector<float> packed;
     for (Layer& layer : unet->layers_) {
-        const ConvShape shape{tensor_channels[size_t(layer.src0)], layer.chunks0, layer.chunks1, layer.out_blocks};
+        const ConvShape shape{tensor_channels[size_t(layer.src0)], layer.chunks0, layer.chunks1, layer.out_blocks,
+                              layer.subpixel};
         std::tie(layer.weights, layer.bias) = unet->conv_->pack(net.convs()[layer.conv], shape, packed);
     }
     auto input = make_unet_pipeline(ctx, "unet_input.comp", unet->set_layout_, sizeof(InputPush));
@@ -465,7 +489,7 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
             push.bias = layer.bias;
             push.chunks0 = layer.chunks0;
             push.chunks1 = layer.chunks1;
-            push.up0 = layer.up0 ? 1u : 0u;
+            push.up0 = layer.subpixel ? 2u : layer.up0 ? 1u : 0u;
             push.width = pw / layer.scale;
             push.height = ph / layer.scale;
             push.mode = layer.final ? ConvMode::kOutput : layer.pool ? ConvMode::kPool : ConvMode::kStore;

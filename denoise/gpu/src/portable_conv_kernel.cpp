@@ -8,7 +8,7 @@ namespace himalaya::denoise {
 namespace {
 
 constexpr uint32_t kChunk = 16;
-constexpr uint32_t kChunkWeights = 9 * kChunk * kChunk;
+constexpr uint32_t kTapWeights = kChunk * kChunk;
 constexpr uint32_t kTileW = 16;  // unet_conv.comp workgroup
 constexpr uint32_t kTileH = 8;
 // The push constants are ConvDispatch up to (excluding) out_blocks.
@@ -18,15 +18,19 @@ class PortableConvKernel final : public UnetConvKernel {
 public:
     explicit PortableConvKernel(rhi::Pipeline pipeline) : pipeline_(std::move(pipeline)) {}
 
-    // [N-block][K-chunk][tap][16 in][16 out], then the bias padded to 16 per N-block.
+    // [N-block][K-chunk][tap][16 in][16 out] (16 sub-pixel taps for source 0's chunks in a
+    // sub-pixel layer, summed in double, kept fp32), then the bias padded to 16 per N-block.
     std::pair<uint32_t, uint32_t> pack(const UnetConv& conv, const ConvShape& shape,
                                        std::vector<float>& packed) const override {
         const uint32_t chunks = shape.chunks0 + shape.chunks1;
+        const uint32_t block_taps = chunk_first_tap(shape, chunks);  // taps per N-block
         const auto weights = uint32_t(packed.size());
-        packed.resize(packed.size() + size_t(shape.out_blocks) * chunks * kChunkWeights, 0.0f);
+        packed.resize(packed.size() + size_t(shape.out_blocks) * block_taps * kTapWeights, 0.0f);
         for (uint32_t nb = 0; nb < shape.out_blocks; ++nb) {
             for (uint32_t kc = 0; kc < chunks; ++kc) {
-                float* block = packed.data() + weights + size_t(nb * chunks + kc) * kChunkWeights;
+                const uint32_t taps = chunk_taps(shape, kc);
+                float* block =
+                    packed.data() + weights + (size_t(nb) * block_taps + chunk_first_tap(shape, kc)) * kTapWeights;
                 for (uint32_t ci = 0; ci < kChunk; ++ci) {
                     const uint32_t in =
                         kc < shape.chunks0 ? kc * kChunk + ci : shape.in0 + (kc - shape.chunks0) * kChunk + ci;
@@ -34,9 +38,10 @@ public:
                     for (uint32_t co = 0; co < kChunk; ++co) {
                         const uint32_t o = nb * kChunk + co;
                         if (o >= conv.out_channels) continue;
-                        for (uint32_t t = 0; t < 9; ++t)
+                        for (uint32_t t = 0; t < taps; ++t)
                             block[(t * kChunk + ci) * kChunk + co] =
-                                conv.weights[(size_t(o) * conv.in_channels + in) * 9 + t];
+                                taps == 9 ? conv.weights[(size_t(o) * conv.in_channels + in) * 9 + t]
+                                          : float(subpixel_weight(conv, o, in, t));
                     }
                 }
             }

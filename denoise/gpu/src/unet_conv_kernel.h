@@ -15,18 +15,53 @@ namespace himalaya::denoise {
 
 // A layer as the kernel sees it: K-chunks of 16 channels from source 0 (its first `in0` real
 // channels; upsampled or not) then from source 1 (the skip: the remaining input channels), and
-// N-blocks of 16 output channels. Padded channels have zero weights.
+// N-blocks of 16 output channels. Padded channels have zero weights. `subpixel`: source 0 is a
+// nearest 2x upsample, decomposed (below).
 struct ConvShape {
     uint32_t in0 = 0;
     uint32_t chunks0 = 0;
     uint32_t chunks1 = 0;
     uint32_t out_blocks = 0;
+    bool subpixel = false;
 };
+
+// Sub-pixel decomposition of a 3x3 convolution over a nearest 2x upsample: output pixel (x, y) of
+// phase (px, py) = (x & 1, y & 1) reads only the 2x2 source pixels (x/2 + px - 1 + tx, y/2 + py - 1 +
+// ty), tx, ty in {0, 1}, with the weights of the taps that land on each of them summed (4 MACs
+// instead of 9 per channel, exact up to the summation order). Kernel tap k (0..2) of phase p goes to
+// sub-pixel tap (p + k + 1) / 2 - p. The 16 sub-pixel taps of a channel pair are numbered
+// ((py * 2 + px) * 2 + ty) * 2 + tx; the zero padding of the upsampled tensor is that of the source.
+inline constexpr uint32_t kSubpixelTaps = 16;
+[[nodiscard]] inline uint32_t subpixel_tap_of(uint32_t phase, uint32_t k) {
+    return (phase + k + 1) / 2 - phase;
+}
+// Sum, in double, of the weights of `conv` (output o, input i) that land on sub-pixel tap `tap`.
+[[nodiscard]] inline double subpixel_weight(const UnetConv& conv, uint32_t o, uint32_t i, uint32_t tap) {
+    const uint32_t py = tap >> 3, px = (tap >> 2) & 1, ty = (tap >> 1) & 1, tx = tap & 1;
+    double sum = 0.0;
+    for (uint32_t ky = 0; ky < 3; ++ky) {
+        if (subpixel_tap_of(py, ky) != ty) continue;
+        for (uint32_t kx = 0; kx < 3; ++kx)
+            if (subpixel_tap_of(px, kx) == tx)
+                sum += conv.weights[(size_t(o) * conv.in_channels + i) * 9 + size_t(ky) * 3 + kx];
+    }
+    return sum;
+}
+// Taps of K-chunk `kc`, and the tap at which it starts (K-chunks are stored in order).
+[[nodiscard]] inline uint32_t chunk_taps(const ConvShape& s, uint32_t kc) {
+    return s.subpixel && kc < s.chunks0 ? kSubpixelTaps : 9;
+}
+[[nodiscard]] inline uint32_t chunk_first_tap(const ConvShape& s, uint32_t kc) {
+    const uint32_t taps0 = s.subpixel ? kSubpixelTaps : 9;
+    return kc <= s.chunks0 ? kc * taps0 : s.chunks0 * taps0 + (kc - s.chunks0) * 9;
+}
 
 enum class ConvMode : uint32_t { kStore = 0, kPool = 1, kOutput = 2 };
 
 // One dispatch. Arena and weight offsets are in 4-byte words (an arena pixel of one 16-channel
-// block is 8 words of fp16 pairs); sizes are of the convolution.
+// block is 8 words of fp16 pairs); sizes are of the convolution. up0: 0 = source 0 at the
+// convolution's resolution, 1 = at half of it, read through a nearest upsample, 2 = at half of it,
+// sub-pixel decomposed (ConvShape::subpixel; kStore layers only).
 struct ConvDispatch {
     uint32_t src0, src1, dst, weights, bias, chunks0, chunks1, up0, width, height;
     ConvMode mode;

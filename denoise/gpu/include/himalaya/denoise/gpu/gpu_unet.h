@@ -104,6 +104,13 @@ public:
     [[nodiscard]] uint64_t arena_bytes() const { return arena_.valid() ? arena_.size() : 0; }
     // Arena bytes a padded_width x padded_height run (multiples of 16) needs.
     [[nodiscard]] uint64_t plan_arena_bytes(uint32_t padded_width, uint32_t padded_height) const;
+    // FLOPs the convolutions execute on a padded_width x padded_height run: channels padded to 16,
+    // 4 taps per pixel instead of 9 on the sub-pixel decomposed sources (network().flops() counts
+    // the dense network).
+    [[nodiscard]] double executed_flops(uint32_t padded_width, uint32_t padded_height) const;
+    // Whether the upsampled layers run sub-pixel decomposed (the default; HIMALAYA_GPU_UNET_SUBPIXEL=0:
+    // the upsample is read through the loads).
+    [[nodiscard]] bool subpixel() const;
     // Compute dispatches per denoise of one tile (autoexposure included when it runs).
     [[nodiscard]] size_t dispatch_count(bool autoexposure) const;
     // Tiles of the last add_passes / record (1 when untiled).
