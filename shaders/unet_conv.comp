@@ -3,7 +3,8 @@
 // A workgroup covers 16x8 px x 16 output channels (one N-block, gl_WorkGroupID.z), one pixel per
 // invocation with 16 fp32 accumulators. Per 16-channel K-chunk, the 18x10 px input tile (fp16 in
 // the arena, fp32 in shared memory, zero outside the tensor) and the chunk's 9x16x16 weights are
-// staged in shared memory (20.3 KiB). Stores round to fp16 (unet_pack_half2).
+// staged in shared memory (27.3 KiB: room for a sub-pixel chunk's 16 taps). Stores round to fp16
+// (unet_pack_half2).
 // Fusions: a nearest 2x upsample of source 0 is folded into the loads (up0 1: read at (x/2, y/2))
 // or sub-pixel decomposed (up0 2: a 10x6 px half-resolution tile, 4 taps of the pixel's phase;
 // denoise/gpu/src/unet_conv_kernel.h); a concatenation is source 0's chunks followed by source 1's;

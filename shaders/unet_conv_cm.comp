@@ -151,7 +151,7 @@ void main() {
                     v = arena[base + (uint(gy) * sw + uint(gx)) * 2u + (i & 1u)];
                 s_in[p * CM_PX + (i & 1u)] = v;
             }
-            for (uint py = 0u; py < 2u; ++py) {
+            CM_UNROLL for (uint py = 0u; py < 2u; ++py) {  // unrolled: constant accumulator indices
                 if (py == 1u) barrier();  // the y-phase-0 weights are used up
                 for (uint i = lid; i < 8u * CM_NF * 32u; i += 128u) {
                     uint t = i / (CM_NF * 32u);

@@ -146,7 +146,10 @@ protected:
         // The tuning overrides are read when the kernel is created.
         if (c.rows) setenv("HIMALAYA_GPU_UNET_ROWS", c.rows, 1);
         if (c.nf) setenv("HIMALAYA_GPU_UNET_NF", c.nf, 1);
-        if (c.subpixel) setenv("HIMALAYA_GPU_UNET_SUBPIXEL", c.subpixel, 1);
+        if (c.subpixel)
+            setenv("HIMALAYA_GPU_UNET_SUBPIXEL", c.subpixel, 1);
+        else
+            unsetenv("HIMALAYA_GPU_UNET_SUBPIXEL");
         auto gpu = GpuUnet::create(ctx(), std::make_shared<const UnetNetwork>(std::move(*network)), c.kernel);
         unsetenv("HIMALAYA_GPU_UNET_ROWS");
         unsetenv("HIMALAYA_GPU_UNET_NF");
@@ -429,6 +432,19 @@ TEST_F(GpuUnetTest, SubpixelDecompositionMatchesTheUpsampleLoads) {
     EXPECT_NEAR((*on)->executed_flops(1920, 1088) * 1e-9, 429.649, 1e-3);
     EXPECT_NEAR((*off)->executed_flops(1920, 1088) * 1e-9, 564.846, 1e-3);
     EXPECT_NEAR(shared->flops(1920, 1088) * 1e-9, 523.936, 1e-3);
+}
+
+// The fast path's other way (the A/B baseline of the benchmarks): the upsample read through the
+// loads, fragments of 16 consecutive pixels, in the emulated build.
+TEST_F(GpuUnetTest, EmulatedFastPathUpsampleLoads) {
+    Case c;
+    c.kernel = GpuUnetKernel::kCoopmatEmulated;
+    c.subpixel = "0";
+    c.variant = "unet_small";
+    c.channels = 6;
+    c.width = 37;
+    c.height = 29;
+    check(c);
 }
 
 TEST_F(GpuUnetTest, EmulatedFastPathRows4Blocks2Ldr) {

@@ -28,7 +28,8 @@ struct ConvShape {
 // Sub-pixel decomposition of a 3x3 convolution over a nearest 2x upsample: output pixel (x, y) of
 // phase (px, py) = (x & 1, y & 1) reads only the 2x2 source pixels (x/2 + px - 1 + tx, y/2 + py - 1 +
 // ty), tx, ty in {0, 1}, with the weights of the taps that land on each of them summed (4 MACs
-// instead of 9 per channel, exact up to the summation order). Kernel tap k (0..2) of phase p goes to
+// instead of 9 per channel; the same result but for rounding: each summed weight is rounded once,
+// and the sums run in another order). Kernel tap k (0..2) of phase p goes to
 // sub-pixel tap (p + k + 1) / 2 - p. The 16 sub-pixel taps of a channel pair are numbered
 // ((py * 2 + px) * 2 + ty) * 2 + tx; the zero padding of the upsampled tensor is that of the source.
 inline constexpr uint32_t kSubpixelTaps = 16;
