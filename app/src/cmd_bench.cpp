@@ -503,49 +503,6 @@ Status bench_gpu_filter(rhi::Context& ctx, const BenchArgs& args, const GpuFilte
     return {};
 }
 
-// The denoised 256x160 test image of `unet` (RGBA fp32), inputs from a fixed hash pattern.
-Result<std::vector<float>> gpu_unet_output(rhi::Context& ctx, denoise::GpuUnet& unet) {
-    constexpr uint32_t kW = 256, kH = 160;
-    const VkDeviceSize bytes = VkDeviceSize(kW) * kH * 4 * sizeof(float);
-    rhi::Buffer images[4];
-    graph::ResourceState states[4];
-    denoise::GpuUnetRequest req;
-    req.width = kW;
-    req.height = kH;
-    const uint32_t inputs = unet.network().input_channels();
-    for (uint32_t i = 0; i < 4; ++i) {
-        if (i > 0 && i < 3 && inputs < 3 * (i + 1)) continue;
-        auto b = rhi::Buffer::create(
-            ctx, {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
-                  i == 3 ? rhi::MemoryUsage::kGpuToCpu : rhi::MemoryUsage::kCpuToGpu, "bench unet-gpu check"});
-        if (!b) return b.error();
-        images[i] = std::move(*b);
-        auto* px = static_cast<float*>(images[i].mapped());
-        for (uint32_t k = 0; k < kW * kH * 4; ++k) {
-            uint32_t hsh = (k + 1) * 2654435761u ^ (i * 0x9e3779b9u);
-            hsh ^= hsh >> 15;
-            const float u = float(hsh & 0xffffu) / 65535.0f;
-            const uint32_t x = (k / 4) % kW, y = (k / 4) / kW;
-            const float smooth = 0.5f + 0.4f * std::sin(float(x) * 0.05f + float(i)) * std::cos(float(y) * 0.07f);
-            px[k] = i == 0 ? smooth * (0.5f + u) * 2.0f : i == 2 ? 2.0f * smooth - 1.0f : smooth;
-        }
-        HIMALAYA_TRY(images[i].flush());
-        (i == 0   ? req.color
-         : i == 1 ? req.albedo
-         : i == 2 ? req.normal
-                  : req.output) = denoise::GpuUnetImage{images[i].handle(), bytes, 0, 0, &states[i]};
-    }
-    graph::RenderGraph graph(&ctx);
-    HIMALAYA_TRY(unet.add_passes(graph, req));
-    const graph::BufferId out = graph.import_buffer("bench check output", images[3].handle(), bytes, states[3]);
-    graph.add_pass("bench check readback").use(out, graph::Use::kHostRead);
-    HIMALAYA_TRY(graph.compile());
-    HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) { graph.execute(cmd); }));
-    HIMALAYA_TRY(images[3].invalidate());
-    const auto* px = static_cast<const float*>(images[3].mapped());
-    return std::vector<float>(px, px + size_t(kW) * kH * 4);
-}
-
 // Each convolution kernel the device runs (the fast path with fp32, then fp16 accumulators, then the
 // portable one), in the same run; each fast path's image against the portable one's (OIDN's --ref rule).
 Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::filesystem::path& weights) {
@@ -591,26 +548,14 @@ Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::files
             return std::string(line);
         };
         HIMALAYA_TRY(bench_gpu_filter(ctx, args, filter));
-        auto out = gpu_unet_output(ctx, unet);
+        auto out = unet.probe(256, 160);
         if (!out) return out.error();
         outputs.emplace_back(unet.kernel_name(), std::move(*out));
     }
     for (size_t k = 0; k + 1 < outputs.size(); ++k) {
-        const std::vector<float>& fast = outputs[k].second;
-        const std::vector<float>& portable = outputs.back().second;
-        double sum = 0.0;
-        size_t outliers = 0, count = 0;
-        for (size_t i = 0; i < fast.size(); ++i) {
-            if (i % 4 == 3) continue;
-            const double a = fast[i], e = portable[i];
-            const double diff = std::abs(a - e);
-            const double rel = diff / (std::abs(a) + std::abs(e) + 0.01);
-            if (!std::isfinite(rel) || (diff > 0.02 && rel > 0.05)) ++outliers;
-            sum += std::isfinite(rel) ? rel : 0.0;
-            ++count;
-        }
-        std::printf("unet-gpu %s vs portable, 256x160: mean relErr %.3g, outliers %zu\n", outputs[k].first.c_str(),
-                    sum / double(std::max<size_t>(count, 1)), outliers);
+        const denoise::KernelAgreement a = denoise::compare_kernel_outputs(outputs[k].second, outputs.back().second);
+        std::printf("unet-gpu %s vs portable, 256x160: mean relErr %.3g, outliers %zu (%s)\n", outputs[k].first.c_str(),
+                    a.mean_rel, a.outliers, a.agree() ? "agree" : "DISAGREE");
     }
     return {};
 }

@@ -18,7 +18,7 @@ step 100 $H bench tonemap --tonemap all --dither both --iterations 50
 step 30 $H bench tonemap --tonemap aces --dither on --auto-exposure --iterations 50
 step 40 $H bench denoise --denoise-device gpu --denoiser atrous --iterations 10 --per-pass --width 1920 --height 1080
 step 50 env HIMALAYA_GPU_UNET_KERNEL=coopmat $H bench frame --scene cornell --width 1920 --height 1080 --frames 60 --denoise --denoiser unet --weights $W9 --denoise-device gpu
-step 50 $H bench frame --scene cornell --width 1920 --height 1080 --frames 60 --denoise --denoiser unet --weights $W9 --denoise-device gpu
+step 50 env HIMALAYA_GPU_UNET_KERNEL=portable $H bench frame --scene cornell --width 1920 --height 1080 --frames 60 --denoise --denoiser unet --weights $W9 --denoise-device gpu
 step 50 $H bench frame --scene cornell --width 1920 --height 1080 --frames 60 --denoise --denoiser unet --weights $W9 --denoise-device cpu
 step 50 $H bench denoise --denoise-device gpu --denoiser unet --synthetic-weights unet_small --iterations 10 --width 1920 --height 1080
 step 50 $H bench denoise --denoise-device gpu --denoiser unet --synthetic-weights unet_large --iterations 10 --width 1920 --height 1080

@@ -811,6 +811,65 @@ TEST_F(GpuUnetPerf, DISABLED_Unet9At256) {
     }
 }
 
+// kAuto's choice at creation: a candidate kernel is kept only where its probe output agrees with
+// the portable kernel's. On lavapipe the emulated fast path stands in for the real one: it agrees
+// within the default bound (mean relErr 1e-3 at 16x16), and is rejected for the portable kernel
+// under a bound it cannot meet.
+TEST_F(GpuUnetTest, CheckedCreationKeepsOnlyAnAgreeingKernel) {
+    const auto weights = test::output_dir() / "checked.tza";
+    ASSERT_TRUE(write_synthetic_unet_weights(weights, "unet_small", 9, 11));
+    auto network = UnetNetwork::load(weights);
+    ASSERT_TRUE(network) << network.error().message;
+    const auto shared = std::make_shared<const UnetNetwork>(std::move(*network));
+
+    auto kept = GpuUnet::create_checked(ctx(), shared, GpuUnetKernel::kCoopmatEmulated, 16);
+    ASSERT_TRUE(kept) << kept.error().message;
+    std::printf("%s\n", (*kept)->kernel_note().c_str());
+    EXPECT_STREQ((*kept)->kernel_name(), "coopmat-emulated");
+    EXPECT_NE((*kept)->kernel_note().find(": kept"), std::string::npos);
+
+    auto rejected = GpuUnet::create_checked(ctx(), shared, GpuUnetKernel::kCoopmatEmulated, 16, 1e-7);
+    ASSERT_TRUE(rejected) << rejected.error().message;
+    std::printf("%s\n", (*rejected)->kernel_note().c_str());
+    EXPECT_STREQ((*rejected)->kernel_name(), "portable");
+    EXPECT_NE((*rejected)->kernel_note().find("coopmat-emulated on a 16x16 probe"), std::string::npos);
+    EXPECT_NE((*rejected)->kernel_note().find("rejected"), std::string::npos);
+    // The portable kernel still denoises (the same probe as the check's reference).
+    auto image = (*rejected)->probe(16, 16);
+    ASSERT_TRUE(image) << image.error().message;
+    EXPECT_EQ((*image)[3], 1.0f);
+
+    // Here (no cooperative matrices) kAuto is the portable kernel, unchecked.
+    auto automatic = GpuUnet::create(ctx(), shared);
+    ASSERT_TRUE(automatic) << automatic.error().message;
+    EXPECT_STREQ((*automatic)->kernel_name(), "portable");
+    EXPECT_TRUE((*automatic)->kernel_note().empty());
+}
+
+TEST(GpuUnetCheck, CompareKernelOutputsFollowsTheRefRule) {
+    const std::vector<float> e = {1.0f, 2.0f, 3.0f, 1.0f, 0.5f, 0.25f, 0.0f, 1.0f};
+    EXPECT_TRUE(compare_kernel_outputs(e, e).agree());
+    EXPECT_EQ(compare_kernel_outputs(e, e).mean_rel, 0.0);
+    std::vector<float> a = e;
+    a[1] = 2.004f;  // relErr 0.001 on one of 6 values: agrees
+    EXPECT_TRUE(compare_kernel_outputs(a, e).agree());
+    a[3] = 7.0f;  // alpha is not compared
+    EXPECT_TRUE(compare_kernel_outputs(a, e).agree());
+    a[4] = 0.6f;  // |diff| 0.1 > 0.02, relErr 0.09 > 0.05: an outlier
+    EXPECT_EQ(compare_kernel_outputs(a, e).outliers, 1u);
+    EXPECT_FALSE(compare_kernel_outputs(a, e).agree());
+    a = e;
+    a[6] = std::numeric_limits<float>::quiet_NaN();
+    EXPECT_EQ(compare_kernel_outputs(a, e).outliers, 1u);
+    a = e;
+    a.pop_back();
+    EXPECT_FALSE(compare_kernel_outputs(a, e).agree());  // a missing value
+    std::vector<float> biased = e;
+    for (float& v : biased) v *= 1.02f;  // a 1 % bias everywhere: mean relErr 0.0099 > 0.005
+    EXPECT_EQ(compare_kernel_outputs(biased, e).outliers, 0u);
+    EXPECT_FALSE(compare_kernel_outputs(biased, e).agree());
+}
+
 TEST(GpuUnetBackend, MissingWeightsAreNotFound) {
     DenoiseBackendOptions options;
     options.name = "unet";

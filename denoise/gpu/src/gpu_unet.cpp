@@ -226,11 +226,14 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::s
     if (kernel == GpuUnetKernel::kAuto) {
         const char* forced = std::getenv("HIMALAYA_GPU_UNET_KERNEL");
         const std::string name = forced ? forced : "";
-        // The fast path has only run as its emulated build so far: opt-in until checked on a GPU.
         kernel = GpuUnetKernel::kPortable;
         if (name == "coopmat") kernel = GpuUnetKernel::kCoopmat;
         if (name == "coopmat-acc16") kernel = GpuUnetKernel::kCoopmatAcc16;
         if (name == "emulated") kernel = GpuUnetKernel::kCoopmatEmulated;
+        // The fast path where the device runs it, kept only if its output agrees with the
+        // portable kernel's on this device (the check has not run on a GPU in this project's
+        // tests: lavapipe has no cooperative matrices).
+        if (name.empty() && coopmat_support(ctx)) return create_checked(ctx, network, GpuUnetKernel::kCoopmat);
     }
     const bool acc16 = kernel == GpuUnetKernel::kCoopmatAcc16 || kernel == GpuUnetKernel::kCoopmatAcc16Emulated;
     const bool emulated = kernel == GpuUnetKernel::kCoopmatEmulated || kernel == GpuUnetKernel::kCoopmatAcc16Emulated;

@@ -24,7 +24,9 @@ Result<std::unique_ptr<GpuUnetStage>> GpuUnetStage::create(rhi::Context& ctx, co
 }
 
 std::string GpuUnetStage::detail() const {
-    return "device " + ctx_->info().name + ", " + unet_->kernel_name() + " kernel, weights " + weights_.string();
+    const std::string& note = unet_->kernel_note();
+    return "device " + ctx_->info().name + ", " + unet_->kernel_name() + " kernel" +
+           (note.empty() ? "" : " (" + note + ")") + ", weights " + weights_.string();
 }
 
 uint64_t GpuUnetStage::memory_bytes() const {

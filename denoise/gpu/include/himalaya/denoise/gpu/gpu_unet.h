@@ -18,11 +18,28 @@
 
 #include <limits>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace himalaya::denoise {
 
 class UnetConvKernel;  // the convolution kernel (internal)
+
+// Two RGBA fp32 images of one denoise against each other by OIDN's --ref rule (RGB only):
+// relErr = |a - e| / (|a| + |e| + 0.01), an outlier where |a - e| > 0.02 and relErr > 0.05 or where
+// either value is not finite.
+struct KernelAgreement {
+    double mean_rel = 0.0;
+    size_t outliers = 0;
+    // The bound the GPU kernels keep against each other and the CPU network: mean relErr <= 0.005
+    // (fp16 activations on random He-scaled weights; OIDN asks 0.003 of trained ones), no outlier.
+    static constexpr double kMaxMeanRel = 0.005;
+    [[nodiscard]] bool agree(double max_mean_rel = kMaxMeanRel) const {
+        return mean_rel <= max_mean_rel && outliers == 0;
+    }
+};
+[[nodiscard]] KernelAgreement compare_kernel_outputs(const std::vector<float>& actual,
+                                                     const std::vector<float>& expected);
 
 // An RGBA image in a storage buffer (usage STORAGE_BUFFER), fp32 (16 B/px) or fp16 (`half`, 8 B/px:
 // the layout of a copy of an R16G16B16A16_SFLOAT image): pixel (x, y) is the texel at index
@@ -63,7 +80,7 @@ struct GpuUnetRequest {
 
 // The convolution kernel. Both share everything else (program, arena, transforms, passes).
 enum class GpuUnetKernel {
-    kAuto,                  // kPortable until the fast path is checked on a GPU (HIMALAYA_GPU_UNET_KERNEL=coopmat)
+    kAuto,                  // kCoopmat where the device runs it and it passes its check at creation, else kPortable
     kPortable,              // shared-memory tiled plain compute, fp32 weights: any Vulkan 1.3 device
     kCoopmat,               // cooperative matrices (VK_NV_cooperative_matrix), fp16 weights, fp32 accumulation
     kCoopmatEmulated,       // the fast-path kernel's emulated build: its indexing on any device (tests)
@@ -76,11 +93,19 @@ public:
     // Builds the pipelines and uploads the repacked weights (one submission, waited for: creation
     // is not per frame). kUnsupported when the network's program has a shape this kernel cannot
     // fuse (never for OIDN's networks), or kCoopmat on a context without it (the message says why).
+    // kAuto: create_checked(kCoopmat) where coopmat_supported(ctx), else the portable kernel.
     // HIMALAYA_GPU_UNET_KERNEL=portable|coopmat|coopmat-acc16|emulated overrides kAuto (benchmarks,
-    // triage).
+    // triage; no check).
     [[nodiscard]] static Result<std::unique_ptr<GpuUnet>> create(rhi::Context& ctx,
                                                                  const std::shared_ptr<const UnetNetwork>& network,
                                                                  GpuUnetKernel kernel = GpuUnetKernel::kAuto);
+    // Creates `candidate` and the portable kernel, denoises the same probe (probe(), probe_size
+    // squared) with both, and keeps the candidate when the two agree (KernelAgreement::agree with
+    // `max_mean_rel`), else the portable one; kernel_note() says which and why. Waits for the GPU
+    // (creation time).
+    [[nodiscard]] static Result<std::unique_ptr<GpuUnet>> create_checked(
+        rhi::Context& ctx, const std::shared_ptr<const UnetNetwork>& network, GpuUnetKernel candidate,
+        uint32_t probe_size = 64, double max_mean_rel = KernelAgreement::kMaxMeanRel);
     // Whether `ctx` runs kCoopmat, or with `acc16` kCoopmatAcc16 (the error says what is missing).
     [[nodiscard]] static Status coopmat_supported(rhi::Context& ctx, bool acc16 = false);
     ~GpuUnet();
@@ -99,6 +124,13 @@ public:
     // The kernel chosen at create: "portable", "coopmat", "coopmat-emulated", "coopmat-acc16" or
     // "coopmat-acc16-emulated".
     [[nodiscard]] const char* kernel_name() const;
+    // How the kernel was chosen: create_checked's result ("coopmat: agrees with the portable kernel
+    // on a 64x64 probe (mean relErr 2e-4, 0 outliers)"), or "" when asked for by name.
+    [[nodiscard]] const std::string& kernel_note() const { return kernel_note_; }
+    // Denoises a deterministic synthetic HDR image of width x height (smooth structure times noise,
+    // every input the network takes, input scale 1) and reads back its RGBA fp32 result. Waits for
+    // the GPU: for checks and benchmarks, not per frame.
+    [[nodiscard]] Result<std::vector<float>> probe(uint32_t width, uint32_t height);
     // Bytes of the repacked weights on the device, and of the activation arena last allocated.
     [[nodiscard]] uint64_t weight_bytes() const { return weights_.size(); }
     [[nodiscard]] uint64_t arena_bytes() const { return arena_.valid() ? arena_.size() : 0; }
@@ -130,6 +162,7 @@ private:
 
     rhi::DescriptorSetLayout set_layout_;
     std::unique_ptr<UnetConvKernel> conv_;
+    std::string kernel_note_;
     rhi::Pipeline input_;
     rhi::Pipeline exposure_bins_;
     rhi::Pipeline exposure_;
