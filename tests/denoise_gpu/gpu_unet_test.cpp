@@ -839,6 +839,15 @@ TEST_F(GpuUnetTest, CheckedCreationKeepsOnlyAnAgreeingKernel) {
     ASSERT_TRUE(image) << image.error().message;
     EXPECT_EQ((*image)[3], 1.0f);
 
+    // A candidate this device cannot run (lavapipe has no cooperative matrices) leaves the
+    // portable kernel, with the reason.
+    auto unsupported = GpuUnet::create_checked(ctx(), shared, GpuUnetKernel::kCoopmat, 16);
+    ASSERT_TRUE(unsupported) << unsupported.error().message;
+    std::printf("%s\n", (*unsupported)->kernel_note().c_str());
+    EXPECT_STREQ((*unsupported)->kernel_name(), "portable");
+    EXPECT_NE((*unsupported)->kernel_note().find("VK_NV_cooperative_matrix is not enabled: the portable kernel runs"),
+              std::string::npos);
+
     // Here (no cooperative matrices) kAuto is the portable kernel, unchecked.
     auto automatic = GpuUnet::create(ctx(), shared);
     ASSERT_TRUE(automatic) << automatic.error().message;

@@ -79,12 +79,20 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create_checked(rhi::Context& ctx,
     auto portable = create(ctx, network, GpuUnetKernel::kPortable);
     if (!portable) return portable.error();
     if (candidate == GpuUnetKernel::kPortable || candidate == GpuUnetKernel::kAuto) return portable;
-    auto fast = create(ctx, network, candidate);
-    if (!fast) return fast.error();
+    // A candidate that cannot be built or run here leaves the portable kernel, which denoises.
+    const auto fall_back = [&](std::string why) -> Result<std::unique_ptr<GpuUnet>> {
+        const std::string prefix = "gpu unet: ";  // errors of create() carry it; the log line adds it
+        if (why.rfind(prefix, 0) == 0) why.erase(0, prefix.size());
+        (*portable)->kernel_note_ = why + ": the portable kernel runs";
+        spdlog::warn("gpu unet: {}", (*portable)->kernel_note_);
+        return std::move(*portable);
+    };
     auto expected = (*portable)->probe(probe_size, probe_size);
     if (!expected) return expected.error();
+    auto fast = create(ctx, network, candidate);
+    if (!fast) return fall_back(fast.error().message);
     auto actual = (*fast)->probe(probe_size, probe_size);
-    if (!actual) return actual.error();
+    if (!actual) return fall_back(std::string((*fast)->kernel_name()) + ": " + actual.error().message);
     const KernelAgreement a = compare_kernel_outputs(*actual, *expected);
     char line[256];
     std::snprintf(line, sizeof(line), "%s on a %ux%u probe against the portable kernel: mean relErr %.2g, %zu outliers",
@@ -94,9 +102,7 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create_checked(rhi::Context& ctx,
         return fast;
     }
     // The fast path disagrees: a driver or kernel bug on this device. Denoise correctly, slower.
-    (*portable)->kernel_note_ = std::string(line) + ": rejected, the portable kernel runs";
-    spdlog::warn("gpu unet: {}", (*portable)->kernel_note_);
-    return portable;
+    return fall_back(std::string(line) + ": rejected");
 }
 
 }  // namespace himalaya::denoise

@@ -101,8 +101,8 @@ public:
                                                                  GpuUnetKernel kernel = GpuUnetKernel::kAuto);
     // Creates `candidate` and the portable kernel, denoises the same probe (probe(), probe_size
     // squared) with both, and keeps the candidate when the two agree (KernelAgreement::agree with
-    // `max_mean_rel`), else the portable one; kernel_note() says which and why. Waits for the GPU
-    // (creation time).
+    // `max_mean_rel`), else the portable one — also when the candidate cannot be created or run
+    // here; kernel_note() says which and why. Waits for the GPU (creation time).
     [[nodiscard]] static Result<std::unique_ptr<GpuUnet>> create_checked(
         rhi::Context& ctx, const std::shared_ptr<const UnetNetwork>& network, GpuUnetKernel candidate,
         uint32_t probe_size = 64, double max_mean_rel = KernelAgreement::kMaxMeanRel);
