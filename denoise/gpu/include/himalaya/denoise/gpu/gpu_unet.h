@@ -128,7 +128,7 @@ public:
     // on a 64x64 probe (mean relErr 2e-4, 0 outliers)"), or "" when asked for by name.
     [[nodiscard]] const std::string& kernel_note() const { return kernel_note_; }
     // Denoises a deterministic synthetic HDR image of width x height (smooth structure times noise,
-    // every input the network takes, input scale 1) and reads back its RGBA fp32 result. Waits for
+    // every input the network takes, automatic exposure) and reads back its RGBA fp32 result. Waits for
     // the GPU: for checks and benchmarks, not per frame.
     [[nodiscard]] Result<std::vector<float>> probe(uint32_t width, uint32_t height);
     // Bytes of the repacked weights on the device, and of the activation arena last allocated.
