@@ -9,6 +9,7 @@
 
 #include <himalaya/denoise/gpu/gpu_atrous.h>
 #include <himalaya/denoise/gpu/gpu_unet.h>
+#include <himalaya/denoise/unet/unet_denoiser.h>
 #include <himalaya/denoise/unet/unet_synthetic.h>
 #include <himalaya/denoise/unet/unet_weights.h>
 #include <himalaya/graph/frame_resources.h>
@@ -595,6 +596,72 @@ Status bench_gpu_atrous(rhi::Context& ctx, const BenchArgs& args) {
     return bench_gpu_filter(ctx, args, filter);
 }
 
+// --per-pass on the CPU: where the unet backend spends its time on an image of `size` (random
+// pixels; the median of 3 runs after a warm-up, each step's time from that run): the input and
+// output transforms, every oneDNN step by kind (conv, pool, upsample, concat, reorder), and the
+// convs one by one with their GFLOP/s.
+Status bench_cpu_unet_steps(const std::filesystem::path& weights, VkExtent2D size, uint32_t threads) {
+    denoise::UnetDenoiserOptions options;
+    options.weights = weights;
+    options.threads = threads;
+    auto made = denoise::UnetDenoiser::create(options);
+    if (!made) return made.error();
+    denoise::UnetDenoiser& unet = **made;
+    const uint32_t w = size.width, h = size.height;
+    std::vector<float> color(size_t(w) * h * 3), albedo(color.size()), normal(color.size()), out(color.size());
+    uint32_t state = 12345;
+    auto next = [&] { return float((state = state * 1664525u + 1013904223u) >> 8) / float(1 << 24); };
+    for (size_t i = 0; i < color.size(); ++i) {
+        color[i] = 4.0f * next();
+        albedo[i] = next();
+        normal[i] = 2.0f * next() - 1.0f;
+    }
+    auto view = [&](std::vector<float>& v) {
+        denoise::HostImageView image;
+        image.data = v.data();
+        image.format = denoise::PixelFormat::kFloat3;
+        image.width = w;
+        image.height = h;
+        return image;
+    };
+    denoise::DenoiseRequest request;
+    request.color = view(color);
+    request.output = view(out);
+    const uint32_t inputs = unet.network() ? unet.network()->input_channels() : 9;
+    if (inputs >= 6) request.albedo = view(albedo);
+    if (inputs == 9) request.normal = view(normal);
+    HIMALAYA_TRY(unet.denoise(request, {}));
+    std::vector<std::pair<double, std::vector<denoise::UnetStepTiming>>> runs;
+    for (int i = 0; i < 3; ++i) {
+        const auto t0 = std::chrono::steady_clock::now();
+        HIMALAYA_TRY(unet.denoise(request, {}));
+        runs.emplace_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count(),
+                          unet.last_timings());
+    }
+    std::sort(runs.begin(), runs.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    const auto& [total, steps] = runs[1];
+    std::vector<std::pair<std::string, double>> kinds;
+    auto add = [&](const std::string& kind, double ms) {
+        auto it = std::find_if(kinds.begin(), kinds.end(), [&](const auto& k) { return k.first == kind; });
+        if (it == kinds.end()) {
+            kinds.emplace_back(kind, ms);
+        } else {
+            it->second += ms;
+        }
+    };
+    for (const denoise::UnetStepTiming& t : steps) add(t.flops > 0.0 ? "conv" : t.label, t.seconds * 1e3);
+    std::printf("unet cpu steps %ux%u, %u threads, %zu tile(s): %.2f ms (median of 3)\n", w, h, threads,
+                unet.last_tile_count(), total);
+    for (const auto& [kind, ms] : kinds)
+        std::printf("  %-10s %10.2f ms %6.1f %%\n", kind.c_str(), ms, 100.0 * ms / total);
+    for (const denoise::UnetStepTiming& t : steps) {
+        if (t.flops <= 0.0) continue;
+        std::printf("    %-12s %9.2f ms %8.1f GFLOP/s\n", t.label.c_str(), t.seconds * 1e3,
+                    t.seconds > 0.0 ? t.flops / t.seconds * 1e-9 : 0.0);
+    }
+    return {};
+}
+
 Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
     std::printf("device: %s, host threads: %u\n", ctx.info().name.c_str(), std::thread::hardware_concurrency());
     // Random weights of the named OIDN network (9 inputs) for the unet backend when no real ones are given.
@@ -683,6 +750,13 @@ Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
                         size.height, median(total), median(readback), f_ms, median(upload),
                         gflops > 0.0 ? std::to_string(int(gflops)).c_str() : "-", per_core,
                         double((*renderer)->stats().denoise_memory_bytes) / (1024.0 * 1024.0));
+            if (args.per_pass && name == "unet") {
+                denoise::UnetFeatures features;
+                features.albedo = features.normal = features.clean_aux = true;
+                auto weights = denoise::resolve_unet_weights(options.weights, features, denoise::DenoiseQuality::kHigh);
+                if (!weights) return weights.error();
+                HIMALAYA_TRY(bench_cpu_unet_steps(*weights, size, threads));
+            }
         }
     }
     for (const std::string& name : on_gpu ? args.denoisers : std::vector<std::string>{}) {
@@ -771,8 +845,8 @@ void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code) {
         ->capture_default_str();
     denoise->add_flag(
         "--per-pass", args->per_pass,
-        "with --denoise-device gpu: also the GPU time of each pass of the GPU UNet and atrous (a timestamp after "
-        "every pass)");
+        "also the GPU time of each pass of the GPU UNet and atrous (a timestamp after every pass), and where the "
+        "CPU unet spends its time (transforms, each oneDNN step)");
     auto run = [args, &common, exit_code](Status (*fn)(rhi::Context&, const BenchArgs&)) {
         if (const Status st = check_width_and_height(args->width != 0, args->height != 0, "the default sizes"); !st) {
             *exit_code = report(st.error());

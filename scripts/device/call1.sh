@@ -22,8 +22,9 @@ step 50 env HIMALAYA_GPU_UNET_KERNEL=portable $H bench frame --scene cornell --w
 step 50 $H bench frame --scene cornell --width 1920 --height 1080 --frames 60 --denoise --denoiser unet --weights $W9 --denoise-device cpu
 step 50 $H bench denoise --denoise-device gpu --denoiser unet --synthetic-weights unet_small --iterations 10 --width 1920 --height 1080
 step 50 $H bench denoise --denoise-device gpu --denoiser unet --synthetic-weights unet_large --iterations 10 --width 1920 --height 1080
-step 60 $H bench denoise --denoise-device cpu --denoiser unet --synthetic-weights unet --width 1920 --height 1080
-step 40 $H bench denoise --denoise-device cpu --denoiser unet --synthetic-weights unet --width 960 --height 540 --threads 1
+step 60 $H bench denoise --denoise-device cpu --denoiser unet --synthetic-weights unet --width 1920 --height 1080 --per-pass
+step 40 $H bench denoise --denoise-device cpu --denoiser unet --synthetic-weights unet --width 960 --height 540 --threads 1 --per-pass
+step 60 env HIMALAYA_UNET_LAYOUT=blocked $H bench denoise --denoise-device cpu --denoiser unet --synthetic-weights unet --width 1920 --height 1080 --per-pass
 echo "benches done at $(el) s"
 DS=${DS:-"--scenes 120 --valid 12 --seed 1 --size 384 --ref-spp 4096"}
 REM=$(( L - $(el) - 10 ))

@@ -11,11 +11,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <optional>
 #include <random>
 
@@ -46,6 +48,19 @@ std::vector<LayerSpec> unet_large(uint32_t ic) {
 }
 std::vector<LayerSpec> unet_xl(uint32_t ic) {
     return layers_of("unet_xl", ic);
+}
+
+// `unet` (9 inputs) with enc_conv5b and dec_conv2b narrowed to 90 and 60 channels: the upsampled
+// halves of the first and the last concat no longer fill whole 8- or 16-channel blocks.
+std::vector<LayerSpec> odd_channel_unet() {
+    std::vector<LayerSpec> layers = unet(9);
+    for (LayerSpec& l : layers) {
+        if (l.name == "enc_conv5b") l.out_channels = 90;
+        if (l.name == "dec_conv4a") l.in_channels = 90 + 64;
+        if (l.name == "dec_conv2b") l.out_channels = 60;
+        if (l.name == "dec_conv1a") l.in_channels = 60 + 9;
+    }
+    return layers;
 }
 
 // Random He-scaled (uniform) weights in PyTorch state_dict order (weight, then bias, per layer).
@@ -413,6 +428,25 @@ std::vector<std::pair<std::string, Case>> reference_cases() {
     c.in_place = true;
     c.seed = 9;
     cases.emplace_back("tiled_grid_in_place_non_finite", c);
+
+    // Channel counts that do not fill whole layout blocks: two of the four concats run as oneDNN
+    // steps, the other two in place (UnetEngine.ConcatsRunInPlaceWhereBlocksAllow).
+    c = Case{};
+    c.layers = odd_channel_unet();
+    c.width = 50;
+    c.height = 35;
+    c.seed = 10;
+    cases.emplace_back("odd_channel_counts", c);
+
+    // Large enough (400 x 336 tensor rows) for the transforms to split into pieces on 2 threads.
+    c = Case{};
+    c.layers = unet_small(9);
+    c.width = 400;
+    c.height = 330;
+    c.non_finite = true;
+    c.color_format = PixelFormat::kHalf4;
+    c.seed = 11;
+    cases.emplace_back("threaded_transforms", c);
     return cases;
 }
 
@@ -431,6 +465,80 @@ TEST(UnetReference, MatchesPyTorch) {
     std::string log;
     ASSERT_EQ(test::run_command(command, &log), 0) << command << "\n" << log;
     for (const Prepared& p : prepared) check(p);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Engine plan: concats in place, step timings
+
+std::vector<std::string> step_labels(const std::vector<LayerSpec>& layers, const std::filesystem::path& path) {
+    write_weights(path, layers, 3);
+    auto net = UnetNetwork::load(path);
+    EXPECT_TRUE(net);
+    if (!net) return {};
+    auto engine = UnetEngine::create(std::make_shared<const UnetNetwork>(std::move(*net)), 64, 48);
+    EXPECT_TRUE(engine);
+    if (!engine) return {};
+    std::fill((*engine)->input().begin(), (*engine)->input().end(), 0.5f);
+    EXPECT_TRUE((*engine)->run({}));
+    std::vector<std::string> labels;
+    for (const UnetStepTiming& t : (*engine)->step_timings()) {
+        EXPECT_GE(t.seconds, 0.0);
+        labels.push_back(t.label);
+    }
+    return labels;
+}
+
+// OIDN's networks concatenate tensors whose channels fill whole layout blocks: every concat is
+// free (its inputs are written side by side), so no concat step runs; custom channel counts that
+// do not fill them fall back to oneDNN's concat for those levels only. Every conv is a step, in
+// program order, with its FLOPs.
+TEST(UnetEngine, ConcatsRunInPlaceWhereBlocksAllow) {
+    const auto dir = test::output_dir();
+    for (const auto& [name, layers] :
+         {std::pair{"unet", unet(9)}, std::pair{"unet_small", unet_small(3)}, std::pair{"unet_large", unet_large(6)}}) {
+        const std::vector<std::string> labels = step_labels(layers, dir / (std::string(name) + ".tza"));
+        EXPECT_EQ(std::count(labels.begin(), labels.end(), "concat"), 0) << name;
+        std::vector<std::string> convs;
+        for (const std::string& l : labels) {
+            if (l != "pool" && l != "upsample" && l != "reorder") convs.push_back(l);
+        }
+        ASSERT_EQ(convs.size(), layers.size()) << name;
+        for (size_t i = 0; i < layers.size(); ++i) EXPECT_EQ(convs[i], layers[i].name) << name;
+    }
+    const std::vector<std::string> odd = step_labels(odd_channel_unet(), dir / "odd.tza");
+    EXPECT_EQ(std::count(odd.begin(), odd.end(), "concat"), 2);
+}
+
+// The backend's timings: input encoding, every engine step summed over the tiles, output decoding.
+TEST(UnetEngine, BackendTimingsCoverEveryStepAndTile) {
+    const auto dir = test::output_dir();
+    write_weights(dir / "w.tza", unet_small(3), 4);
+    UnetDenoiserOptions options;
+    options.weights = dir / "w.tza";
+    options.min_tile = 224;
+    options.max_memory_mb = 1;  // 4 tiles
+    auto denoiser = UnetDenoiser::create(options);
+    ASSERT_TRUE(denoiser);
+    EXPECT_TRUE((*denoiser)->last_timings().empty());
+    HostImage color(250, 231, PixelFormat::kFloat3), out(250, 231, PixelFormat::kFloat3);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    (void)fill(color.view, [&] { return u(rng); });
+    DenoiseRequest request;
+    request.color = color.view;
+    request.output = out.view;
+    ASSERT_TRUE((*denoiser)->denoise(request, {}));
+    ASSERT_EQ((*denoiser)->last_tile_count(), 4u);
+    const std::vector<UnetStepTiming>& t = (*denoiser)->last_timings();
+    ASSERT_GE(t.size(), 3u);
+    EXPECT_EQ(t.front().label, "input");
+    EXPECT_EQ(t.back().label, "output");
+    double flops = 0.0;
+    for (const UnetStepTiming& s : t) {
+        EXPECT_GT(s.seconds, 0.0) << s.label;
+        flops += s.flops;
+    }
+    EXPECT_DOUBLE_EQ(flops, (*denoiser)->flops(250, 231));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -680,6 +788,13 @@ TEST(UnetPerf, DISABLED_Gflops512) {
         const double flops = (*denoiser)->flops(512, 512);
         std::cout << "[ perf ] unet 9ch 512x512 threads=" << (threads ? std::to_string(threads) : "all") << ": "
                   << best * 1e3 << " ms, " << flops / best * 1e-9 << " GFLOP/s\n";
+        std::map<std::string, double> by_kind;
+        for (const UnetStepTiming& t : (*denoiser)->last_timings())
+            by_kind[t.flops > 0.0 ? "conv" : t.label] += t.seconds * 1e3;
+        for (const auto& [kind, ms] : by_kind) std::cout << "[ perf ]   " << kind << " " << ms << " ms\n";
+        if (std::getenv("HIMALAYA_PERF_STEPS"))
+            for (const UnetStepTiming& t : (*denoiser)->last_timings())
+                std::cout << "[ perf ]     " << t.label << " " << t.seconds * 1e3 << " ms\n";
     }
 }
 

@@ -3,8 +3,12 @@
 #include <himalaya/denoise/unet/unet_transforms.h>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <new>
+#include <thread>
+#include <vector>
 
 namespace himalaya::denoise {
 namespace {
@@ -23,6 +27,22 @@ Status channels_match(const UnetNetwork& network, const std::filesystem::path& p
                                                        channels_text(network.input_channels()) +
                                                        " input channels but the request has " + features.describe() +
                                                        " (" + std::to_string(features.channels()) + ")");
+}
+
+// Runs fn(first, end) over the rows [0, rows) in contiguous pieces on up to `threads` threads (the
+// calling one takes the first piece), a piece being at least kMinPixels of `width`-pixel rows so
+// that small tiles stay on one thread. fn must not throw. The transforms around the network are
+// one pass over the tile each; on one thread they would cap the speed-up of the threaded convs.
+template <class F>
+void for_row_pieces(uint32_t rows, uint32_t width, uint32_t threads, const F& fn) {
+    constexpr uint64_t kMinPixels = uint64_t(64) << 10;
+    const uint64_t most = std::max<uint64_t>(1, uint64_t(rows) * width / kMinPixels);
+    const uint32_t pieces = uint32_t(std::min<uint64_t>({threads, most, std::max(rows, 1u)}));
+    const auto bound = [&](uint32_t k) { return uint32_t(uint64_t(rows) * k / pieces); };
+    std::vector<std::jthread> workers;
+    workers.reserve(pieces - 1);
+    for (uint32_t k = 1; k < pieces; ++k) workers.emplace_back([&, k] { fn(bound(k), bound(k + 1)); });
+    fn(0u, bound(1));
 }
 
 }  // namespace
@@ -148,53 +168,81 @@ Status UnetDenoiser::run(const DenoiseRequest& request, const DenoiseControl& co
     const uint32_t th = tiles.tile_height;
     const size_t plane = size_t(tw) * th;
     const double tile_share = 1.0 / double(tiles.tiles.size());
-    bool non_finite = false;
+    std::atomic<bool> non_finite = false;
+    const uint32_t threads = options_.threads ? options_.threads : std::max(1u, std::thread::hardware_concurrency());
+    // Timings of this request: "input" (encoding into the tile), the engine's steps, "output".
+    std::vector<UnetStepTiming> timings{{"input", 0.0, 0.0}};
+    for (const UnetStepTiming& t : engine_->step_timings()) timings.push_back({t.label, 0.0, 0.0});
+    timings.push_back({"output", 0.0, 0.0});
+    using Clock = std::chrono::steady_clock;
+    auto since = [](Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); };
     for (size_t k = 0; k < tiles.tiles.size(); ++k) {
         if (control.cancelled()) return make_error(ErrorCode::kCancelled, "unet: denoising cancelled");
         const UnetTile& tile = tiles.tiles[k];
-        std::span<float> in = engine_->input();
-        std::fill(in.begin(), in.end(), 0.0f);
-        for (uint32_t y = 0; y < tile.in_height; ++y) {
-            const uint32_t iy = tile.in_y + y;
-            const size_t row = size_t(tile.tensor_y + y) * tw + tile.tensor_x;
-            for (uint32_t x = 0; x < tile.in_width; ++x) {
-                const uint32_t ix = tile.in_x + x;
-                for (uint32_t c = 0; c < 3; ++c) {
-                    in[c * plane + row + x] = color.encode(request.color.load(ix, iy, c));
-                    if (request.albedo.data)
-                        in[(3 + c) * plane + row + x] = encode_albedo(request.albedo.load(ix, iy, c));
-                    if (request.normal.data)
-                        in[(6 + c) * plane + row + x] = encode_normal(request.normal.load(ix, iy, c));
+        auto t0 = Clock::now();
+        const std::span<float> in = engine_->input();
+        // Each piece zeroes its rows of the tensor (padding included), then encodes the image rows
+        // that land in them.
+        for_row_pieces(th, tw, threads, [&](uint32_t first, uint32_t end) {
+            for (uint32_t c = 0; c < net.input_channels(); ++c)
+                std::fill(in.begin() + ptrdiff_t(c * plane + size_t(first) * tw),
+                          in.begin() + ptrdiff_t(c * plane + size_t(end) * tw), 0.0f);
+            const uint32_t lo = std::max(first, tile.tensor_y);
+            const uint32_t hi = std::min(end, tile.tensor_y + tile.in_height);
+            for (uint32_t r = lo; r < hi; ++r) {
+                const uint32_t iy = tile.in_y + (r - tile.tensor_y);
+                const size_t row = size_t(r) * tw + tile.tensor_x;
+                for (uint32_t x = 0; x < tile.in_width; ++x) {
+                    const uint32_t ix = tile.in_x + x;
+                    for (uint32_t c = 0; c < 3; ++c) {
+                        in[c * plane + row + x] = color.encode(request.color.load(ix, iy, c));
+                        if (request.albedo.data)
+                            in[(3 + c) * plane + row + x] = encode_albedo(request.albedo.load(ix, iy, c));
+                        if (request.normal.data)
+                            in[(6 + c) * plane + row + x] = encode_normal(request.normal.load(ix, iy, c));
+                    }
                 }
             }
-        }
+        });
+        timings.front().seconds += since(t0);
         HIMALAYA_TRY(engine_->run([&](double fraction) {
             control.report(float((double(k) + fraction) * tile_share));
             return !control.cancelled();
         }));
+        const std::span<const UnetStepTiming> steps = engine_->step_timings();
+        for (size_t i = 0; i < steps.size(); ++i) {
+            timings[i + 1].seconds += steps[i].seconds;
+            timings[i + 1].flops += steps[i].flops;
+        }
+        t0 = Clock::now();
         const std::span<const float> out = engine_->output();
-        for (uint32_t y = 0; y < tile.out_height; ++y) {
-            const uint32_t oy = tile.out_y + y;
-            const size_t row = size_t(tile.tensor_y + (oy - tile.in_y)) * tw + tile.tensor_x;
-            for (uint32_t x = 0; x < tile.out_width; ++x) {
-                const uint32_t ox = tile.out_x + x;
-                const size_t at = row + (ox - tile.in_x);
-                for (uint32_t c = 0; c < 3; ++c) {
-                    const float raw = out[c * plane + at];
-                    const float v = color.decode(raw);
-                    non_finite = non_finite || !std::isfinite(raw) || !std::isfinite(v);
-                    if (aliased) {
-                        staging[(size_t(oy) * width + ox) * 3 + c] = v;
-                    } else {
-                        request.output.store(ox, oy, c, v);
+        for_row_pieces(tile.out_height, tile.out_width, threads, [&](uint32_t first, uint32_t end) {
+            bool bad = false;
+            for (uint32_t y = first; y < end; ++y) {
+                const uint32_t oy = tile.out_y + y;
+                const size_t row = size_t(tile.tensor_y + (oy - tile.in_y)) * tw + tile.tensor_x;
+                for (uint32_t x = 0; x < tile.out_width; ++x) {
+                    const uint32_t ox = tile.out_x + x;
+                    const size_t at = row + (ox - tile.in_x);
+                    for (uint32_t c = 0; c < 3; ++c) {
+                        const float raw = out[c * plane + at];
+                        const float v = color.decode(raw);
+                        bad = bad || !std::isfinite(raw) || !std::isfinite(v);
+                        if (aliased) {
+                            staging[(size_t(oy) * width + ox) * 3 + c] = v;
+                        } else {
+                            request.output.store(ox, oy, c, v);
+                        }
                     }
                 }
             }
-        }
+            if (bad) non_finite.store(true, std::memory_order_relaxed);
+        });
+        timings.back().seconds += since(t0);
     }
     // Finite weights can still overflow (fp16 weights near 65504 give +Inf everywhere): an output
     // of Inf/NaN is an error, never a silent success.
-    if (non_finite) {
+    if (non_finite.load()) {
         return make_error(ErrorCode::kFormatError, "unet: weights " + network_path_.string() +
                                                        " produce non-finite values (Inf/NaN) on this image; they are "
                                                        "out of range or corrupt");
@@ -208,6 +256,7 @@ Status UnetDenoiser::run(const DenoiseRequest& request, const DenoiseControl& co
         }
     }
     last_tile_count_ = tiles.tiles.size();
+    last_timings_ = std::move(timings);
     control.report(1.0f);
     return {};
 }

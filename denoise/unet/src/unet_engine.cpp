@@ -5,10 +5,13 @@
 #include <dlfcn.h>
 
 #include <algorithm>
+#include <chrono>
 #include <climits>
 #include <cstdlib>
 #include <cstring>
 #include <new>
+#include <optional>
+#include <string_view>
 #include <thread>
 #include <unordered_map>
 
@@ -21,12 +24,16 @@ constexpr auto kF32 = memory::data_type::f32;
 constexpr uint64_t kArenaAlignment = 64;
 
 // An activation (or scratchpad) in the arena: its layout, size and the steps that use it.
+// A buffer with a parent is a part of it (a concat's inputs written in place): it is not placed on
+// its own, its offset is the parent's plus parent_offset, and its lifetime is folded into the parent's.
 struct Buffer {
     memory::desc desc;
     uint64_t size = 0;
     int first = 0;
     int last = 0;
     uint64_t offset = 0;
+    int parent = -1;
+    uint64_t parent_offset = 0;
 };
 
 // One primitive execution: how to create the primitive, and which buffers feed which arguments.
@@ -36,6 +43,7 @@ struct Step {
     int conv = -1;                          // conv steps: weights and bias are bound separately
     memory::desc weights_desc;
     double flops = 0.0;
+    std::string label;  // the conv's tensor prefix, or "pool", "upsample", "concat", "reorder"
 };
 
 struct Plan {
@@ -52,8 +60,16 @@ uint64_t align_up(uint64_t v) {
 
 // Greedy offset assignment (largest first, lowest gap that is free over the buffer's lifetime).
 uint64_t place_buffers(std::vector<Buffer>& buffers) {
-    std::vector<size_t> order(buffers.size());
-    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    for (const Buffer& b : buffers) {
+        if (b.parent < 0) continue;
+        Buffer& parent = buffers[size_t(b.parent)];
+        parent.first = std::min(parent.first, b.first);
+        parent.last = std::max(parent.last, b.last);
+    }
+    std::vector<size_t> order;
+    for (size_t i = 0; i < buffers.size(); ++i) {
+        if (buffers[i].parent < 0) order.push_back(i);
+    }
     std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return buffers[a].size > buffers[b].size; });
     std::vector<size_t> placed;
     uint64_t total = 0;
@@ -74,7 +90,31 @@ uint64_t place_buffers(std::vector<Buffer>& buffers) {
         total = std::max(total, offset + b.size);
         placed.push_back(i);
     }
+    for (Buffer& b : buffers) {
+        if (b.parent >= 0) b.offset = buffers[size_t(b.parent)].offset + b.parent_offset;
+    }
     return total;
+}
+
+// HIMALAYA_UNET_LAYOUT=blocked: convs take nChw16c (or nChw8c) activations even where oneDNN's own
+// choice is another layout (NHWC on some AVX-512 hosts), so that concats run in place there too;
+// the A/B for a host where they differ (docs/unet.md). Read once.
+bool force_blocked() {
+    static const bool blocked = [] {
+        const char* v = std::getenv("HIMALAYA_UNET_LAYOUT");
+        return v && std::string_view(v) == "blocked";
+    }();
+    return blocked;
+}
+
+// The channel-blocked layout (nChw8c or nChw16c) that `desc` has, or none.
+std::optional<Tag> channel_blocked_tag(const memory::desc& desc) {
+    const memory::dims dims = desc.dims();
+    if (dims.size() != 4) return std::nullopt;
+    for (const Tag tag : {Tag::nChw8c, Tag::nChw16c}) {
+        if (desc == memory::desc(dims, kF32, tag)) return tag;
+    }
+    return std::nullopt;
 }
 
 dnnl::primitive_attr make_attr(bool relu) {
@@ -114,11 +154,65 @@ Plan make_plan(const UnetNetwork& net, const dnnl::engine& eng, uint32_t width, 
         Step step;
         step.make = [pd] { return dnnl::reorder(pd); };
         step.args = {{DNNL_ARG_SRC, src}, {DNNL_ARG_DST, dst}};
+        step.label = "reorder";
         add_step(std::move(step), pd.scratchpad_desc());
         return dst;
     };
 
     const std::vector<UnetTensorShape>& shapes = net.shapes();
+    // The primitive descriptor of conv op i (its layouts chosen by oneDNN from the shapes alone).
+    auto conv_pd = [&](size_t i) {
+        const UnetOp& op = net.ops()[i];
+        const UnetConv& c = net.convs()[size_t(op.conv)];
+        const memory::dims src_dims = dims_of(shapes[size_t(op.src0)].channels, shapes[size_t(op.src0)].scale);
+        const memory::dims dst_dims = dims_of(shapes[i + 1].channels, shapes[i + 1].scale);
+        const memory::desc weights_any({memory::dim(c.out_channels), memory::dim(c.in_channels), 3, 3}, kF32, Tag::any);
+        const memory::desc bias({memory::dim(c.out_channels)}, kF32, Tag::x);
+        auto make = [&](Tag tag) {
+            const dnnl::convolution_forward::desc desc(dnnl::prop_kind::forward_inference,
+                                                       dnnl::algorithm::convolution_direct,
+                                                       memory::desc(src_dims, kF32, tag), weights_any, bias,
+                                                       memory::desc(dst_dims, kF32, tag), {1, 1}, {1, 1}, {1, 1});
+            return dnnl::convolution_forward::primitive_desc(desc, make_attr(true), eng);
+        };
+        dnnl::convolution_forward::primitive_desc pd = make(Tag::any);
+        if (force_blocked() && !channel_blocked_tag(pd.src_desc())) {
+            for (const Tag tag : {Tag::nChw16c, Tag::nChw8c}) {
+                try {
+                    dnnl::convolution_forward::primitive_desc blocked = make(tag);
+                    if (std::string_view(blocked.impl_info_str()).substr(0, 3) != "ref") return blocked;
+                } catch (const dnnl::error&) {  // this ISA has no kernel for the layout: try the next
+                }
+            }
+        }
+        return pd;
+    };
+    // A concat costs nothing when its inputs already lie side by side: in a channel-blocked layout
+    // (N = 1) the concatenation of [up, skip] is up's blocks followed by skip's, so if the conv that
+    // reads it wants that layout and up's channels fill whole blocks, the two buffers become the two
+    // parts of one (the planner keeps them adjacent) and no step runs. Returns the joined buffer, or
+    // -1 when the layouts do not allow it (then oneDNN's concat runs).
+    auto concat_in_place = [&](size_t i, int up, int skip) {
+        if (i + 1 >= net.ops().size()) return -1;
+        const UnetOp& next = net.ops()[i + 1];
+        if (next.kind != UnetOp::Kind::kConv || next.src0 != int(i + 1)) return -1;
+        const memory::desc want = conv_pd(i + 1).src_desc();
+        const std::optional<Tag> tag = channel_blocked_tag(want);
+        if (!tag || channel_blocked_tag(plan.buffers[size_t(up)].desc) != tag) return -1;
+        const uint64_t block = *tag == Tag::nChw8c ? 8 : 16;
+        if (plan.buffers[size_t(up)].desc.dims()[1] % memory::dim(block) != 0) return -1;
+        // A skip in another layout (the network input where the first conv reads it planar) is
+        // reordered into the blocked one: one pass over its few channels instead of a generic concat.
+        const memory::desc skip_desc(plan.buffers[size_t(skip)].desc.dims(), kF32, *tag);
+        if (plan.buffers[size_t(up)].desc.get_size() + skip_desc.get_size() != want.get_size()) return -1;
+        if (plan.buffers[size_t(up)].parent >= 0 || plan.buffers[size_t(skip)].parent >= 0) return -1;
+        if (plan.buffers[size_t(skip)].desc != skip_desc) skip = reorder_to(skip, skip_desc);
+        const int joined = add_buffer(want, int(plan.steps.size()));
+        plan.buffers[size_t(up)].parent = joined;
+        plan.buffers[size_t(skip)].parent = joined;
+        plan.buffers[size_t(skip)].parent_offset = plan.buffers[size_t(up)].desc.get_size();
+        return joined;
+    };
     std::vector<int> tensor_buffer(shapes.size(), -1);
     plan.input = add_buffer(memory::desc(dims_of(shapes[0].channels, 1), kF32, Tag::nchw), 0);
     tensor_buffer[0] = plan.input;
@@ -132,17 +226,14 @@ Plan make_plan(const UnetNetwork& net, const dnnl::engine& eng, uint32_t width, 
         memory::desc scratchpad;
         if (op.kind == UnetOp::Kind::kConv) {
             const UnetConv& c = net.convs()[size_t(op.conv)];
-            const memory::desc src_any(dims_of(in.channels, in.scale), kF32, Tag::any);
-            const memory::desc weights_any({memory::dim(c.out_channels), memory::dim(c.in_channels), 3, 3}, kF32,
-                                           Tag::any);
-            const memory::desc bias({memory::dim(c.out_channels)}, kF32, Tag::x);
-            const dnnl::convolution_forward::desc desc(dnnl::prop_kind::forward_inference,
-                                                       dnnl::algorithm::convolution_direct, src_any, weights_any, bias,
-                                                       dst_any, {1, 1}, {1, 1}, {1, 1});
-            const dnnl::convolution_forward::primitive_desc pd(desc, make_attr(true), eng);
-            if (pd.src_desc() != plan.buffers[size_t(src)].desc) src = reorder_to(src, pd.src_desc());
+            const dnnl::convolution_forward::primitive_desc pd = conv_pd(i);
+            if (pd.src_desc() != plan.buffers[size_t(src)].desc) {
+                src = reorder_to(src, pd.src_desc());
+                tensor_buffer[size_t(op.src0)] = src;  // later readers (a concat's skip) take it as it is
+            }
             step.make = [pd] { return dnnl::convolution_forward(pd); };
             step.conv = op.conv;
+            step.label = c.name;
             step.weights_desc = pd.weights_desc();
             const uint32_t layer_height = height / in.scale, layer_width = width / in.scale;  // as dims_of()
             step.flops = 2.0 * c.out_channels * c.in_channels * 9.0 * layer_height * layer_width;
@@ -155,6 +246,7 @@ Plan make_plan(const UnetNetwork& net, const dnnl::engine& eng, uint32_t width, 
                                                    {0, 0});
             const dnnl::pooling_forward::primitive_desc pd(desc, make_attr(false), eng);
             step.make = [pd] { return dnnl::pooling_forward(pd); };
+            step.label = "pool";
             use(src);
             step.args = {{DNNL_ARG_SRC, src}, {DNNL_ARG_DST, add_buffer(pd.dst_desc(), int(plan.steps.size()))}};
             scratchpad = pd.scratchpad_desc();
@@ -164,14 +256,20 @@ Plan make_plan(const UnetNetwork& net, const dnnl::engine& eng, uint32_t width, 
                                                       plan.buffers[size_t(src)].desc, dst_any);
             const dnnl::resampling_forward::primitive_desc pd(desc, make_attr(false), eng);
             step.make = [pd] { return dnnl::resampling_forward(pd); };
+            step.label = "upsample";
             use(src);
             step.args = {{DNNL_ARG_SRC, src}, {DNNL_ARG_DST, add_buffer(pd.dst_desc(), int(plan.steps.size()))}};
             scratchpad = pd.scratchpad_desc();
         } else {
             const int skip = tensor_buffer[size_t(op.src1)];
+            if (const int joined = concat_in_place(i, src, skip); joined >= 0) {
+                tensor_buffer[i + 1] = joined;
+                continue;
+            }
             const dnnl::concat::primitive_desc pd(1, {plan.buffers[size_t(src)].desc, plan.buffers[size_t(skip)].desc},
                                                   eng, make_attr(false));
             step.make = [pd] { return dnnl::concat(pd); };
+            step.label = "concat";
             use(src);
             use(skip);
             step.args = {{DNNL_ARG_MULTIPLE_SRC, src},
@@ -231,6 +329,7 @@ struct UnetEngine::Impl {
     std::vector<memory> weights;  // per conv
     std::vector<memory> biases;
     double total_flops = 0.0;
+    std::vector<UnetStepTiming> timings;  // of the last run()
 
     [[nodiscard]] float* buffer_data(int buffer) const {
         return reinterpret_cast<float*>(arena.get() + plan.buffers[size_t(buffer)].offset);
@@ -296,6 +395,7 @@ Result<std::unique_ptr<UnetEngine>> UnetEngine::create(std::shared_ptr<const Une
             }
             impl->args.push_back(std::move(args));
             impl->total_flops += step.flops;
+            impl->timings.push_back({step.label, 0.0, step.flops});
         }
         impl->stream.wait();
     } catch (const dnnl::error& e) {
@@ -318,6 +418,9 @@ const UnetNetwork& UnetEngine::network() const {
 uint64_t UnetEngine::arena_bytes() const {
     return impl_->plan.arena_size;
 }
+std::span<const UnetStepTiming> UnetEngine::step_timings() const {
+    return impl_->timings;
+}
 
 std::span<float> UnetEngine::input() {
     return {impl_->buffer_data(impl_->plan.input),
@@ -330,10 +433,13 @@ std::span<const float> UnetEngine::output() const {
 
 Status UnetEngine::run(const std::function<bool(double)>& step) {
     double done = 0.0;
+    for (UnetStepTiming& t : impl_->timings) t.seconds = 0.0;
     try {
         for (size_t i = 0; i < impl_->primitives.size(); ++i) {
+            const auto start = std::chrono::steady_clock::now();
             impl_->primitives[i].execute(impl_->stream, impl_->args[i]);
             impl_->stream.wait();
+            impl_->timings[i].seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
             done += impl_->plan.steps[i].flops;
             if (step && !step(impl_->total_flops > 0 ? done / impl_->total_flops : 1.0)) {
                 return make_error(ErrorCode::kCancelled, "unet: denoising cancelled");

@@ -12,6 +12,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <vector>
 
 namespace himalaya::denoise {
 
@@ -50,6 +51,10 @@ public:
     [[nodiscard]] const UnetNetwork* network() const { return network_.get(); }
     // Tiles the last denoise() ran.
     [[nodiscard]] size_t last_tile_count() const { return last_tile_count_; }
+    // Where the last successful denoise() spent its time: "input" (encoding the request into the
+    // tile tensor), each engine step summed over the tiles (UnetStepTiming), then "output"
+    // (decoding into the request's output). Empty before the first.
+    [[nodiscard]] const std::vector<UnetStepTiming>& last_timings() const { return last_timings_; }
 
 private:
     explicit UnetDenoiser(UnetDenoiserOptions options) : options_(std::move(options)) {}
@@ -62,6 +67,7 @@ private:
     std::filesystem::path network_path_;
     std::unique_ptr<UnetEngine> engine_;
     size_t last_tile_count_ = 0;
+    std::vector<UnetStepTiming> last_timings_;
 };
 
 }  // namespace himalaya::denoise

@@ -10,8 +10,17 @@
 #include <functional>
 #include <memory>
 #include <span>
+#include <string>
 
 namespace himalaya::denoise {
+
+// Wall time of one step of a run: a conv (label = its tensor prefix, e.g. "enc_conv0"), "pool",
+// "upsample", "concat" or "reorder" (a layout change oneDNN asked for), with the conv's FLOPs.
+struct UnetStepTiming {
+    std::string label;
+    double seconds = 0.0;
+    double flops = 0.0;
+};
 
 // Sets the number of OpenMP threads that oneDNN uses for calls made from this thread (0 = all
 // hardware threads).
@@ -40,6 +49,9 @@ public:
     [[nodiscard]] std::span<const float> output() const;
     // Bytes held by the activation arena.
     [[nodiscard]] uint64_t arena_bytes() const;
+    // Per step of the last run(), in program order (zeros before the first; a cancelled run leaves
+    // the steps it did not reach at zero).
+    [[nodiscard]] std::span<const UnetStepTiming> step_timings() const;
     // Runs every op in order. After each one, `step` gets the fraction of the FLOPs done so far; if
     // it returns false the run stops with kCancelled. Never throws.
     [[nodiscard]] Status run(const std::function<bool(double)>& step);
