@@ -56,6 +56,7 @@ struct BenchArgs {
     std::string dither = "both";            // tonemap bench: off, on or both
     uint32_t lut_size = 65;                 // tonemap bench: samples per axis of the LUT path's LUT
     bool per_pass = false;                  // denoise bench: GPU time of each pass of the GPU filters
+    bool tune = false;                      // denoise bench: GpuUnet::tune per kernel, then timed again
     bool auto_exposure = false;             // tonemap bench: include the histogram and adaptation passes
     std::string path = "both";              // tonemap bench: compute, graphics or both
 };
@@ -504,6 +505,30 @@ Status bench_gpu_filter(rhi::Context& ctx, const BenchArgs& args, const GpuFilte
     return {};
 }
 
+// --tune: GpuUnet::tune at the first bench size (each variant of each layer between timestamps),
+// the table it measured, then the whole network again with the variants it kept.
+Status bench_gpu_unet_tuned(rhi::Context& ctx, const BenchArgs& args, denoise::GpuUnet& unet, GpuFilterBench filter,
+                            const std::string& name) {
+    const VkExtent2D size = sizes_of(args, {{1920, 1080}}).front();
+    auto tuned = unet.tune(size.width, size.height, 3);
+    if (!tuned) {
+        std::printf("%s: not tuned: %s\n", filter.name, tuned.error().message.c_str());
+        return {};
+    }
+    const std::vector<std::string> variants = unet.variants();
+    std::printf("%s per-layer tuning at %ux%u (GPU ms, median of 3):\n  %-12s", filter.name, size.width, size.height,
+                "layer");
+    for (const std::string& v : variants) std::printf(" %10s", v.c_str());
+    std::printf("  kept\n");
+    for (const denoise::GpuUnetLayerTuning& t : *tuned) {
+        std::printf("  %-12s", t.layer.c_str());
+        for (const double ms : t.ms) std::printf(" %10.3f", ms);
+        std::printf("  %s\n", variants[t.variant - 1].c_str());
+    }
+    filter.name = name.c_str();
+    return bench_gpu_filter(ctx, args, filter);
+}
+
 // Each convolution kernel the device runs (the fast path with fp32, then fp16 accumulators, then the
 // portable one), in the same run; each fast path's image against the portable one's (OIDN's --ref rule).
 Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::filesystem::path& weights) {
@@ -549,6 +574,8 @@ Status bench_gpu_unet(rhi::Context& ctx, const BenchArgs& args, const std::files
             return std::string(line);
         };
         HIMALAYA_TRY(bench_gpu_filter(ctx, args, filter));
+        const std::string tuned_name = name + " tuned";
+        if (args.tune) HIMALAYA_TRY(bench_gpu_unet_tuned(ctx, args, unet, filter, tuned_name));
         auto out = unet.probe(256, 160);
         if (!out) return out.error();
         outputs.emplace_back(unet.kernel_name(), std::move(*out));
@@ -847,6 +874,9 @@ void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code) {
         "--per-pass", args->per_pass,
         "also the GPU time of each pass of the GPU UNet and atrous (a timestamp after every pass), and where the "
         "CPU unet spends its time (transforms, each oneDNN step)");
+    denoise->add_flag("--tune", args->tune,
+                      "with --denoise-device gpu: also tune the GPU UNet's kernel variant per layer at the first size "
+                      "(timestamps around each layer) and time it again with the variants kept");
     auto run = [args, &common, exit_code](Status (*fn)(rhi::Context&, const BenchArgs&)) {
         if (const Status st = check_width_and_height(args->width != 0, args->height != 0, "the default sizes"); !st) {
             *exit_code = report(st.error());

@@ -11,7 +11,7 @@ W9=weights/rt_hdr_alb_nrm.tza
 {
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader
 $H devices | grep -E '^[0-9]|subgroup|cooperative'
-step 40 $H bench denoise --denoise-device gpu --denoiser unet --weights $W9 --iterations 10 --width 1920 --height 1080
+step 60 $H bench denoise --denoise-device gpu --denoiser unet --weights $W9 --iterations 10 --width 1920 --height 1080 --tune
 step 40 env HIMALAYA_GPU_UNET_SUBPIXEL=0 $H bench denoise --denoise-device gpu --denoiser unet --weights $W9 --iterations 10 --width 1920 --height 1080
 step 90 $H bench denoise --denoise-device gpu --denoiser unet --synthetic-weights unet --iterations 10 --per-pass
 step 100 $H bench tonemap --tonemap all --dither both --iterations 50

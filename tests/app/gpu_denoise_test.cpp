@@ -150,6 +150,25 @@ TEST(GpuDenoise, RenderAtrousOnTheGpuMatchesTheCpu) {
     EXPECT_LE(worst, 2e-3);
 }
 
+// `bench denoise --denoise-device gpu --denoiser unet --tune` on lavapipe: the portable kernel
+// timed (TFLOP/s, memory), and --tune says why there is nothing to tune (no cooperative matrices
+// here; the tuning itself is GpuUnetTest.EmulatedFastPathTuneKeepsTheFasterVariantPerLayer).
+TEST(GpuDenoise, BenchTimesTheGpuUnetAndSaysWhatItCannotTune) {
+    std::string out;
+    ASSERT_EQ(run_command(himalaya_binary().string() +
+                              " --validation bench denoise --denoise-device gpu --denoiser unet --synthetic-weights "
+                              "unet_small --width 32 --height 16 --iterations 1 --tune",
+                          &out),
+              0)
+        << out;
+    EXPECT_NE(out.find("unet-gpu portable"), std::string::npos) << out;
+    EXPECT_NE(out.find("TFLOP/s (dense network"), std::string::npos) << out;
+    EXPECT_NE(out.find("unet-gpu portable: not tuned: gpu unet: the portable kernel has no variants to tune"),
+              std::string::npos)
+        << out;
+    EXPECT_EQ(out.find("validation layer"), std::string::npos) << out;
+}
+
 // `bench denoise --denoise-device gpu --denoiser atrous --per-pass`: GPU timestamps of the GPU
 // atrous, one line per size (the GPU UNet's code path), then one line per pass.
 TEST(GpuDenoise, BenchTimesTheGpuAtrous) {

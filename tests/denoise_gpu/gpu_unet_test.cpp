@@ -855,6 +855,69 @@ TEST_F(GpuUnetTest, CheckedCreationKeepsOnlyAnAgreeingKernel) {
     EXPECT_TRUE((*automatic)->kernel_note().empty());
 }
 
+// Per-layer tuning on the fast path's emulated build (the same variants as the real one): every
+// layer timed in both variants, the faster kept; the variants compute the same sums (only the
+// workgroup shape differs), so any table gives bit-identical output. Bad tables are refused, and
+// the portable kernel has nothing to tune.
+TEST_F(GpuUnetTest, EmulatedFastPathTuneKeepsTheFasterVariantPerLayer) {
+    const auto weights = test::output_dir() / "tune.tza";
+    ASSERT_TRUE(write_synthetic_unet_weights(weights, "unet_small", 9, 12));
+    auto network = UnetNetwork::load(weights);
+    ASSERT_TRUE(network) << network.error().message;
+    const auto shared = std::make_shared<const UnetNetwork>(std::move(*network));
+    auto made = GpuUnet::create(ctx(), shared, GpuUnetKernel::kCoopmatEmulated);
+    ASSERT_TRUE(made) << made.error().message;
+    GpuUnet& unet = **made;
+    ASSERT_EQ(unet.variants(), (std::vector<std::string>{"rows 2", "rows 4"}));
+    const size_t layers = shared->convs().size();
+    ASSERT_EQ(unet.layer_variants(), std::vector<uint32_t>(layers, 0));
+    auto tuned = unet.tune(32, 16, 1);
+    ASSERT_TRUE(tuned) << tuned.error().message;
+    ASSERT_EQ(tuned->size(), layers);
+    for (size_t k = 0; k < layers; ++k) {
+        const GpuUnetLayerTuning& t = (*tuned)[k];
+        EXPECT_EQ(t.layer, shared->convs()[k].name);
+        ASSERT_EQ(t.ms.size(), 2u) << t.layer;
+        EXPECT_GT(t.ms[0], 0.0) << t.layer;
+        EXPECT_GT(t.ms[1], 0.0) << t.layer;
+        EXPECT_EQ(t.variant, t.ms[1] < t.ms[0] ? 2u : 1u) << t.layer;
+        EXPECT_EQ(unet.layer_variants()[k], t.variant) << t.layer;
+        std::printf("%-12s rows 2 %.3f ms, rows 4 %.3f ms\n", t.layer.c_str(), t.ms[0], t.ms[1]);
+    }
+    std::vector<std::vector<float>> outputs;
+    for (const uint32_t v : {1u, 2u}) {
+        ASSERT_TRUE(unet.set_layer_variants(std::vector<uint32_t>(layers, v)));
+        auto out = unet.probe(32, 16);
+        ASSERT_TRUE(out) << out.error().message;
+        outputs.push_back(std::move(*out));
+    }
+    EXPECT_EQ(std::memcmp(outputs[0].data(), outputs[1].data(), outputs[0].size() * sizeof(float)), 0);
+    bool varies = false;  // a real image, not a constant
+    for (size_t i = 0; i < outputs[0].size(); i += 4) varies = varies || outputs[0][i] != outputs[0][0];
+    EXPECT_TRUE(varies);
+    const std::vector<uint32_t> before = unet.layer_variants();
+    const Status short_table = unet.set_layer_variants(std::vector<uint32_t>(layers - 1, 1));
+    ASSERT_FALSE(short_table);
+    EXPECT_EQ(short_table.error().code, ErrorCode::kInvalidArgument);
+    const Status unknown = unet.set_layer_variants(std::vector<uint32_t>(layers, 3));
+    ASSERT_FALSE(unknown);
+    EXPECT_NE(unknown.error().message.find("variant 3 of the coopmat-emulated kernel, which has 2"), std::string::npos)
+        << unknown.error().message;
+    EXPECT_EQ(unet.layer_variants(), before);
+    auto no_repeats = unet.tune(32, 16, 0);
+    ASSERT_FALSE(no_repeats);
+    EXPECT_EQ(no_repeats.error().code, ErrorCode::kInvalidArgument);
+    EXPECT_EQ(unet.layer_variants(), before);
+
+    auto portable = GpuUnet::create(ctx(), shared, GpuUnetKernel::kPortable);
+    ASSERT_TRUE(portable) << portable.error().message;
+    EXPECT_TRUE((*portable)->variants().empty());
+    auto none = (*portable)->tune(32, 16);
+    ASSERT_FALSE(none);
+    EXPECT_EQ(none.error().code, ErrorCode::kUnsupported);
+    EXPECT_NE(none.error().message.find("no variants to tune"), std::string::npos);
+}
+
 TEST(GpuUnetCheck, CompareKernelOutputsFollowsTheRefRule) {
     const std::vector<float> e = {1.0f, 2.0f, 3.0f, 1.0f, 0.5f, 0.25f, 0.0f, 1.0f};
     EXPECT_TRUE(compare_kernel_outputs(e, e).agree());

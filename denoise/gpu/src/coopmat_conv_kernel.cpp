@@ -83,9 +83,10 @@ public:
         return {weights, bias};
     }
 
-    void record(VkCommandBuffer cmd, VkDescriptorSet set, const ConvDispatch& d) const override {
+    void record(VkCommandBuffer cmd, VkDescriptorSet set, const ConvDispatch& d, uint32_t variant) const override {
         const uint32_t nf = nf_of(d.out_blocks);
         uint32_t rows = uint64_t(d.width) * d.height >= kRows4Pixels ? 4 : 2;
+        if (variant == 1 || variant == 2) rows = variant * 2;  // variants(): rows 2, rows 4
         if (force_rows_) rows = force_rows_;
         const rhi::Pipeline& pipeline = pipelines_[(rows == 4 ? 2 : 0) + (nf == 2 ? 1 : 0)];
         vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.handle());
@@ -96,6 +97,9 @@ public:
     }
 
     [[nodiscard]] const char* name() const override { return name_; }
+    // Rows of 16-pixel fragments per subgroup: 2 (8-row workgroups, more of them) or 4 (16 rows,
+    // weights read half as often). The rule: 4 for layers of at least 512x512 pixels.
+    [[nodiscard]] std::vector<std::string> variants() const override { return {"rows 2", "rows 4"}; }
 
 private:
     // Two N-blocks per workgroup where the layer has an even count (no padded work), else one.

@@ -111,6 +111,34 @@ double GpuUnet::executed_flops(uint32_t padded_width, uint32_t padded_height) co
     return flops;
 }
 
+std::vector<std::string> GpuUnet::layer_names() const {
+    std::vector<std::string> names;
+    for (const Layer& layer : layers_) names.push_back(layer.name);
+    return names;
+}
+
+std::vector<std::string> GpuUnet::variants() const {
+    return conv_->variants();
+}
+
+Status GpuUnet::set_layer_variants(std::vector<uint32_t> variants) {
+    if (variants.size() != layers_.size()) {
+        return make_error(ErrorCode::kInvalidArgument, "gpu unet: " + std::to_string(variants.size()) +
+                                                           " layer variants for " + std::to_string(layers_.size()) +
+                                                           " layers");
+    }
+    const size_t count = conv_->variants().size();
+    for (const uint32_t v : variants) {
+        if (v > count) {
+            return make_error(ErrorCode::kInvalidArgument, "gpu unet: variant " + std::to_string(v) + " of the " +
+                                                               kernel_name() + " kernel, which has " +
+                                                               std::to_string(count));
+        }
+    }
+    layer_variants_ = std::move(variants);
+    return {};
+}
+
 bool GpuUnet::subpixel() const {
     return std::any_of(layers_.begin(), layers_.end(), [](const Layer& l) { return l.subpixel; });
 }
@@ -244,6 +272,7 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::s
                     : create_coopmat_conv_kernel(ctx, unet->set_layout_, emulated, acc16);
     if (!conv) return conv.error();
     unet->conv_ = std::move(*conv);
+    unet->layer_variants_.assign(unet->layers_.size(), 0);
 
     // Weights, repacked once into the kernel's layout, one buffer for the whole network.
     std::vector<float> packed;
@@ -484,6 +513,7 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
             });
 
         for (const Layer& layer : layers_) {
+            const size_t k = size_t(&layer - layers_.data());
             ConvDispatch push{};
             push.src0 = uint32_t(tensor_offsets_[size_t(layer.src0)]);
             push.src1 = layer.src1 >= 0 ? uint32_t(tensor_offsets_[size_t(layer.src1)]) : 0u;
@@ -513,7 +543,13 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
             if (layer.final)
                 pass.use(state, graph::Use::kStorageReadCompute).use(output, graph::Use::kStorageWriteCompute);
             const VkDescriptorSet set = layer.final ? sets[1] : sets[0];
-            pass.execute([this, set, push](VkCommandBuffer cmd) { conv_->record(cmd, set, push); });
+            const uint32_t variant = layer_variants_[k];
+            const rhi::GpuTimer* timer = &tile == tiles.tiles.data() ? layer_timer_ : nullptr;
+            pass.execute([this, set, push, variant, timer, k](VkCommandBuffer cmd) {
+                if (timer) timer->write(cmd, uint32_t(2 * k));
+                conv_->record(cmd, set, push, variant);
+                if (timer) timer->write(cmd, uint32_t(2 * k + 1));
+            });
         }
     }
     return {};

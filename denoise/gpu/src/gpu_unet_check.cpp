@@ -30,23 +30,29 @@ KernelAgreement compare_kernel_outputs(const std::vector<float>& actual, const s
     return r;
 }
 
-Result<std::vector<float>> GpuUnet::probe(uint32_t width, uint32_t height) {
-    if (width == 0 || height == 0) return make_error(ErrorCode::kInvalidArgument, "gpu unet: empty probe");
-    const VkDeviceSize bytes = VkDeviceSize(width) * height * 4 * sizeof(float);
+struct GpuUnet::ProbeImages {
     rhi::Buffer images[4];  // color, albedo, normal, output
     graph::ResourceState states[4];
-    GpuUnetRequest req;
+    GpuUnetRequest request;
+    VkDeviceSize bytes = 0;
+};
+
+Result<std::unique_ptr<GpuUnet::ProbeImages>> GpuUnet::make_probe(uint32_t width, uint32_t height) {
+    if (width == 0 || height == 0) return make_error(ErrorCode::kInvalidArgument, "gpu unet: empty probe");
+    auto p = std::make_unique<ProbeImages>();
+    p->bytes = VkDeviceSize(width) * height * 4 * sizeof(float);
+    GpuUnetRequest& req = p->request;
     req.width = width;
     req.height = height;
     const uint32_t inputs = network().input_channels();
     for (uint32_t i = 0; i < 4; ++i) {
         if (i > 0 && i < 3 && inputs < 3 * (i + 1)) continue;
         auto b = rhi::Buffer::create(
-            *ctx_, {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
+            *ctx_, {p->bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                     i == 3 ? rhi::MemoryUsage::kGpuToCpu : rhi::MemoryUsage::kCpuToGpu, "gpu unet probe"});
         if (!b) return b.error();
-        images[i] = std::move(*b);
-        auto* px = static_cast<float*>(images[i].mapped());
+        p->images[i] = std::move(*b);
+        auto* px = static_cast<float*>(p->images[i].mapped());
         for (uint32_t k = 0; k < width * height * 4; ++k) {
             uint32_t hash = (k + 1) * 2654435761u ^ (i * 0x9e3779b9u);
             hash ^= hash >> 15;
@@ -55,21 +61,88 @@ Result<std::vector<float>> GpuUnet::probe(uint32_t width, uint32_t height) {
             const float smooth = 0.5f + 0.4f * std::sin(float(x) * 0.05f + float(i)) * std::cos(float(y) * 0.07f);
             px[k] = i == 0 ? smooth * (0.5f + u) * 2.0f : i == 2 ? 2.0f * smooth - 1.0f : smooth;
         }
-        HIMALAYA_TRY(images[i].flush());
+        HIMALAYA_TRY(p->images[i].flush());
         (i == 0   ? req.color
          : i == 1 ? req.albedo
          : i == 2 ? req.normal
-                  : req.output) = GpuUnetImage{images[i].handle(), bytes, 0, 0, &states[i]};
+                  : req.output) = GpuUnetImage{p->images[i].handle(), p->bytes, 0, 0, &p->states[i]};
     }
+    return p;
+}
+
+Result<std::vector<float>> GpuUnet::probe(uint32_t width, uint32_t height) {
+    auto p = make_probe(width, height);
+    if (!p) return p.error();
     graph::RenderGraph graph(ctx_);
-    HIMALAYA_TRY(add_passes(graph, req));
-    const graph::BufferId out = graph.import_buffer("gpu unet probe output", images[3].handle(), bytes, states[3]);
+    HIMALAYA_TRY(add_passes(graph, (*p)->request));
+    const graph::BufferId out =
+        graph.import_buffer("gpu unet probe output", (*p)->images[3].handle(), (*p)->bytes, (*p)->states[3]);
     graph.add_pass("gpu unet probe readback").use(out, graph::Use::kHostRead);
     HIMALAYA_TRY(graph.compile());
     HIMALAYA_TRY(rhi::one_time_submit(*ctx_, [&](VkCommandBuffer cmd) { graph.execute(cmd); }));
-    HIMALAYA_TRY(images[3].invalidate());
-    const auto* px = static_cast<const float*>(images[3].mapped());
+    HIMALAYA_TRY((*p)->images[3].invalidate());
+    const auto* px = static_cast<const float*>((*p)->images[3].mapped());
     return std::vector<float>(px, px + size_t(width) * height * 4);
+}
+
+Result<std::vector<GpuUnetLayerTuning>> GpuUnet::tune(uint32_t width, uint32_t height, uint32_t repeats) {
+    const std::vector<std::string> names = variants();
+    if (names.empty())
+        return make_error(ErrorCode::kUnsupported,
+                          std::string("gpu unet: the ") + kernel_name() + " kernel has no variants to tune");
+    if (repeats == 0) return make_error(ErrorCode::kInvalidArgument, "gpu unet: tune needs at least one repeat");
+    auto timer = rhi::GpuTimer::create(*ctx_, uint32_t(2 * layer_variants_.size()));
+    if (!timer) return timer.error();
+    auto p = make_probe(width, height);
+    if (!p) return p.error();
+    std::vector<GpuUnetLayerTuning> result(layer_variants_.size());
+    const std::vector<std::string> layers = layer_names();
+    for (size_t k = 0; k < layers.size(); ++k) result[k].layer = layers[k];
+    const std::vector<uint32_t> kept = layer_variants_;
+    // Restores the table on every way out; a successful run replaces it below.
+    struct Restore {
+        GpuUnet* unet;
+        std::vector<uint32_t> table;
+        ~Restore() {
+            unet->layer_variants_ = std::move(table);
+            unet->layer_timer_ = nullptr;
+        }
+    } restore{this, kept};
+    layer_timer_ = &*timer;
+    for (uint32_t v = 1; v <= names.size(); ++v) {
+        layer_variants_.assign(layer_variants_.size(), v);
+        std::vector<std::vector<double>> ms(layer_variants_.size());
+        for (uint32_t r = 0; r < repeats; ++r) {
+            graph::RenderGraph graph(ctx_);
+            HIMALAYA_TRY(add_passes(graph, (*p)->request));
+            if (last_tile_count_ != 1) {
+                return make_error(ErrorCode::kInvalidArgument, "gpu unet: tune at " + std::to_string(width) + "x" +
+                                                                   std::to_string(height) +
+                                                                   " would be tiled; tune at a smaller size");
+            }
+            HIMALAYA_TRY(graph.compile());
+            HIMALAYA_TRY(rhi::one_time_submit(*ctx_, [&](VkCommandBuffer cmd) {
+                timer->begin(cmd);
+                graph.execute(cmd);
+            }));
+            auto ticks = timer->read(uint32_t(2 * layer_variants_.size()));
+            if (!ticks) return ticks.error();
+            for (size_t k = 0; k < layer_variants_.size(); ++k)
+                ms[k].push_back(timer->ticks_to_ms((*ticks)[2 * k + 1] - (*ticks)[2 * k]));
+        }
+        for (size_t k = 0; k < layer_variants_.size(); ++k) {
+            std::sort(ms[k].begin(), ms[k].end());
+            result[k].ms.push_back(ms[k][ms[k].size() / 2]);
+        }
+    }
+    std::vector<uint32_t> table(layer_variants_.size());
+    for (size_t k = 0; k < layer_variants_.size(); ++k) {
+        const auto best = std::min_element(result[k].ms.begin(), result[k].ms.end());
+        result[k].variant = uint32_t(best - result[k].ms.begin()) + 1;
+        table[k] = result[k].variant;
+    }
+    restore.table = std::move(table);
+    return result;
 }
 
 Result<std::unique_ptr<GpuUnet>> GpuUnet::create_checked(rhi::Context& ctx,

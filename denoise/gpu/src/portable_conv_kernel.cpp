@@ -52,7 +52,7 @@ public:
         return {weights, bias};
     }
 
-    void record(VkCommandBuffer cmd, VkDescriptorSet set, const ConvDispatch& d) const override {
+    void record(VkCommandBuffer cmd, VkDescriptorSet set, const ConvDispatch& d, uint32_t /*variant*/) const override {
         vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_.handle());
         vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_.layout(), 0, 1, &set, 0, nullptr);
         vkCmdPushConstants(cmd, pipeline_.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, kPushBytes, &d);

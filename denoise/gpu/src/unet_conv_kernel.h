@@ -8,6 +8,7 @@
 #include <himalaya/rhi/pipeline.h>
 
 #include <memory>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -80,8 +81,12 @@ public:
     // their offsets (floats).
     virtual std::pair<uint32_t, uint32_t> pack(const UnetConv& conv, const ConvShape& shape,
                                                std::vector<float>& packed) const = 0;
-    // Binds the kernel and `set` (GpuUnet's set layout) and records one layer.
-    virtual void record(VkCommandBuffer cmd, VkDescriptorSet set, const ConvDispatch& dispatch) const = 0;
+    // Binds the kernel and `set` (GpuUnet's set layout) and records one layer. `variant`: 0 = the
+    // kernel's own rule, k = variants()[k - 1] (GpuUnet::tune); an environment override wins.
+    virtual void record(VkCommandBuffer cmd, VkDescriptorSet set, const ConvDispatch& dispatch,
+                        uint32_t variant) const = 0;
+    // The ways this kernel can run any layer with the same packed weights (none: nothing to tune).
+    [[nodiscard]] virtual std::vector<std::string> variants() const { return {}; }
     // "portable", "coopmat", "coopmat-emulated", "coopmat-acc16" or "coopmat-acc16-emulated".
     [[nodiscard]] virtual const char* name() const = 0;
 };

@@ -15,6 +15,7 @@
 #include <himalaya/rhi/buffer.h>
 #include <himalaya/rhi/descriptors.h>
 #include <himalaya/rhi/pipeline.h>
+#include <himalaya/rhi/timestamps.h>
 
 #include <limits>
 #include <memory>
@@ -78,6 +79,13 @@ struct GpuUnetRequest {
     uint32_t min_tile = 0;  // smallest tile side; 0: OIDN's max(4 x overlap, 768)
 };
 
+// One convolution layer's tuning (GpuUnet::tune): the kernel variant kept and each one's GPU time.
+struct GpuUnetLayerTuning {
+    std::string layer;       // e.g. "dec_conv1a"
+    uint32_t variant = 0;    // 1-based index into GpuUnet::variants()
+    std::vector<double> ms;  // per variant: median GPU ms over the repeats
+};
+
 // The convolution kernel. Both share everything else (program, arena, transforms, passes).
 enum class GpuUnetKernel {
     kAuto,                  // kCoopmat where the device runs it and it passes its check at creation, else kPortable
@@ -131,6 +139,19 @@ public:
     // every input the network takes, automatic exposure) and reads back its RGBA fp32 result. Waits for
     // the GPU: for checks and benchmarks, not per frame.
     [[nodiscard]] Result<std::vector<float>> probe(uint32_t width, uint32_t height);
+    // The ways the kernel can run a layer: "rows 2", "rows 4" (16-pixel fragment rows per subgroup)
+    // for the fast path; none for the portable kernel.
+    [[nodiscard]] std::vector<std::string> variants() const;
+    // Times every variant of every layer on a probe of width x height (a timestamp before and after
+    // each layer's dispatch; `repeats` runs per variant, the median) and keeps the fastest per layer
+    // for every later run, at any size. Waits for the GPU (load time, not per frame). kUnsupported
+    // when the kernel has no variants or the queue no timestamps; kInvalidArgument for a size that
+    // would be tiled (tune at the size you denoise, up to the arena cap) or repeats == 0.
+    [[nodiscard]] Result<std::vector<GpuUnetLayerTuning>> tune(uint32_t width, uint32_t height, uint32_t repeats = 3);
+    // The variant each layer runs (0: the kernel's rule, by layer size), in layer order; a table
+    // tuned earlier can be set back (kInvalidArgument for a wrong count or an unknown variant).
+    [[nodiscard]] const std::vector<uint32_t>& layer_variants() const { return layer_variants_; }
+    [[nodiscard]] Status set_layer_variants(std::vector<uint32_t> variants);
     // Bytes of the repacked weights on the device, and of the activation arena last allocated.
     [[nodiscard]] uint64_t weight_bytes() const { return weights_.size(); }
     [[nodiscard]] uint64_t arena_bytes() const { return arena_.valid() ? arena_.size() : 0; }
@@ -154,6 +175,10 @@ public:
 private:
     GpuUnet() = default;
     [[nodiscard]] Status ensure_size(uint32_t padded_width, uint32_t padded_height, uint32_t bins);
+    // The probe's images (deterministic synthetic inputs, host-visible) and its request.
+    struct ProbeImages;
+    [[nodiscard]] std::vector<std::string> layer_names() const;
+    [[nodiscard]] Result<std::unique_ptr<ProbeImages>> make_probe(uint32_t width, uint32_t height);
 
     rhi::Context* ctx_ = nullptr;
     std::shared_ptr<const UnetNetwork> network_;
@@ -163,6 +188,9 @@ private:
     rhi::DescriptorSetLayout set_layout_;
     std::unique_ptr<UnetConvKernel> conv_;
     std::string kernel_note_;
+    std::vector<uint32_t> layer_variants_;  // per layer, 0 = the kernel's rule
+    // While tune() runs: timestamps 2k and 2k + 1 around layer k of the first tile.
+    const rhi::GpuTimer* layer_timer_ = nullptr;
     rhi::Pipeline input_;
     rhi::Pipeline exposure_bins_;
     rhi::Pipeline exposure_;
