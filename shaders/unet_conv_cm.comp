@@ -2,7 +2,8 @@
 // GPU UNet, fast path: one 3x3 convolution (+ bias, ReLU) as an implicit GEMM on cooperative
 // matrices (fp16 operands, fp32 accumulation; docs/gpu-unet.md). M = pixels, N = output channels,
 // K = taps x 16-channel input chunks. Built in variants (cmake: CM_ROWS, CM_NF, CM_EMULATE,
-// CM_ACC16 = fp16 accumulators):
+// CM_ACC16 = fp16 accumulators, CM_PREFETCH = the next dense chunk read into registers during this
+// one's MMAs):
 //   workgroup = 4 subgroups of 32; it covers (4 CM_ROWS) rows x 32 px x (16 CM_NF) output channels.
 //   A subgroup owns CM_ROWS consecutive rows x 2 fragments of 16 px x CM_NF N-blocks: 2 CM_ROWS
 //   CM_NF accumulators (fp32; fp16 with CM_ACC16), preloaded with the bias.
@@ -32,6 +33,10 @@
 #endif
 #extension GL_EXT_control_flow_attributes : require
 #include "common/unet.glsl"
+
+#ifndef CM_PREFETCH  // 1: each dense chunk's tile and weights are read into registers during the
+#define CM_PREFETCH 0  // previous chunk's MMAs (variants "... prefetch"; GpuUnet::tune picks)
+#endif
 
 // The GPU build unrolls the tile loops (constant accumulator indices: registers); the emulated one
 // keeps them loops, or lavapipe's compile of the four variants takes many minutes.
@@ -106,6 +111,58 @@ void store_channels(uint at, vec4 c0, vec4 c1, vec4 c2, vec4 c3) {
                            unet_pack_half2(c3.z, c3.w));
 }
 
+// Word i (pixel i / 2, half i & 1) of a dense chunk's (kRows + 2) x 34 px input tile: zero
+// outside the tensor; `shift` 1 reads source 0 through the nearest 2x upsample.
+uvec4 dense_word(uint base, uint shift, uint sw, int x0, int y0, uint i) {
+    uint p = i >> 1;
+    int gx = x0 + int(p % kHaloW) - 1;
+    int gy = y0 + int(p / kHaloW) - 1;
+    if (gx < 0 || gy < 0 || gx >= int(pc.width) || gy >= int(pc.height)) return uvec4(0u);
+    return arena[base + ((uint(gy) >> shift) * sw + (uint(gx) >> shift)) * 2u + (i & 1u)];
+}
+
+// Word i of the chunk's 9 x CM_NF weight tiles.
+uvec4 weight_word(uint first_tap, uint nb0, uint padded_blocks, uint i) {
+    uint t = i / (CM_NF * 32u);
+    uint rest = i % (CM_NF * 32u);
+    return wbuf[pc.weights / 4u + ((first_tap + t) * padded_blocks + nb0) * 32u + rest];
+}
+
+// Where K-chunk kc's plane starts (uvec4), its upsample shift, row length and first tap.
+void chunk_source(uint kc, uint taps0, out uint base, out uint shift, out uint sw, out uint first_tap) {
+    uint w = pc.width, h = pc.height;
+    shift = 0u;
+    if (kc < pc.chunks0) {
+        shift = min(pc.up0, 1u);
+        base = pc.src0 / 4u + kc * (w >> shift) * (h >> shift) * 2u;
+    } else {
+        base = pc.src1 / 4u + (kc - pc.chunks0) * w * h * 2u;
+    }
+    sw = w >> shift;
+    first_tap = kc <= pc.chunks0 ? kc * taps0 : pc.chunks0 * taps0 + (kc - pc.chunks0) * 9u;
+}
+
+#if CM_PREFETCH
+const uint kInRegs = (kTilePixels * 2u + 127u) / 128u;  // per invocation
+const uint kWRegs = (9u * CM_NF * 32u + 127u) / 128u;
+
+// This invocation's words of dense chunk kc (tile and weights) into registers.
+void load_chunk(uint kc, int x0, int y0, uint nb0, uint padded_blocks, uint taps0, out uvec4 pin[kInRegs],
+                out uvec4 pwt[kWRegs]) {
+    uint base, shift, sw, first_tap;
+    chunk_source(kc, taps0, base, shift, sw, first_tap);
+    uint lid = gl_LocalInvocationIndex;
+    CM_UNROLL for (uint j = 0u; j < kInRegs; ++j) {
+        uint i = lid + j * 128u;
+        pin[j] = i < kTilePixels * 2u ? dense_word(base, shift, sw, x0, y0, i) : uvec4(0u);
+    }
+    CM_UNROLL for (uint j = 0u; j < kWRegs; ++j) {
+        uint i = lid + j * 128u;
+        pwt[j] = i < 9u * CM_NF * 32u ? weight_word(first_tap, nb0, padded_blocks, i) : uvec4(0u);
+    }
+}
+#endif
+
 void main() {
     uint lid = gl_LocalInvocationIndex;
     uint sg = CM_SUBGROUP;
@@ -127,19 +184,16 @@ void main() {
     uint taps0 = sub_layer ? 16u : 9u;
     uint frag_step = sub_layer ? 1u : 16u;  // staged pixels from fragment 0 to fragment 1
     uint a_stride = sub_layer ? 2u * CM_PX : CM_PX;
+#if CM_PREFETCH
+    uvec4 pin[kInRegs];
+    uvec4 pwt[kWRegs];
+    bool prefetched = false;
+#endif
     for (uint kc = 0u; kc < chunks; ++kc) {
         barrier();
         bool sub = sub_layer && kc < pc.chunks0;
-        uint shift = 0u;
-        uint base;  // uvec4 offset of this chunk's plane
-        if (kc < pc.chunks0) {
-            shift = min(pc.up0, 1u);
-            base = pc.src0 / 4u + kc * uint(w >> shift) * uint(h >> shift) * 2u;
-        } else {
-            base = pc.src1 / 4u + (kc - pc.chunks0) * uint(w) * uint(h) * 2u;
-        }
-        uint sw = uint(w) >> shift;
-        uint first_tap = kc <= pc.chunks0 ? kc * taps0 : pc.chunks0 * taps0 + (kc - pc.chunks0) * 9u;
+        uint base, shift, sw, first_tap;  // this chunk's plane (uvec4), upsample shift, row, first tap
+        chunk_source(kc, taps0, base, shift, sw, first_tap);
         if (sub) {  // the source's pixels (x0/2 - 1 .. x0/2 + 16, y0/2 - 1 .. y0/2 + kRows/2)
             int sh = h >> 1;
             for (uint i = lid; i < kSubW * kSubH * 2u; i += 128u) {
@@ -190,21 +244,27 @@ void main() {
             }
             continue;
         }
-        for (uint i = lid; i < kTilePixels * 2u; i += 128u) {
-            uint p = i >> 1;
-            int gx = x0 + int(p % kHaloW) - 1;
-            int gy = y0 + int(p / kHaloW) - 1;
-            uvec4 v = uvec4(0u);
-            if (gx >= 0 && gy >= 0 && gx < w && gy < h)
-                v = arena[base + ((uint(gy) >> shift) * sw + (uint(gx) >> shift)) * 2u + (i & 1u)];
-            s_in[p * CM_PX + (i & 1u)] = v;
+#if CM_PREFETCH
+        // The chunk's words were read into registers while the previous chunk computed (the
+        // first dense chunk reads them here); next chunk's are read below, before this one's MMAs.
+        if (!prefetched) load_chunk(kc, x0, y0, nb0, padded_blocks, taps0, pin, pwt);
+        CM_UNROLL for (uint j = 0u; j < kInRegs; ++j) {
+            uint i = lid + j * 128u;
+            if (i < kTilePixels * 2u) s_in[(i >> 1) * CM_PX + (i & 1u)] = pin[j];
         }
-        for (uint i = lid; i < 9u * CM_NF * 32u; i += 128u) {
-            uint t = i / (CM_NF * 32u);
-            uint rest = i % (CM_NF * 32u);
-            s_w[i] = wbuf[pc.weights / 4u + ((first_tap + t) * padded_blocks + nb0) * 32u + rest];
+        CM_UNROLL for (uint j = 0u; j < kWRegs; ++j) {
+            uint i = lid + j * 128u;
+            if (i < 9u * CM_NF * 32u) s_w[i] = pwt[j];
         }
         barrier();
+        prefetched = kc + 1u < chunks;
+        if (prefetched) load_chunk(kc + 1u, x0, y0, nb0, padded_blocks, taps0, pin, pwt);
+#else
+        for (uint i = lid; i < kTilePixels * 2u; i += 128u) s_in[(i >> 1) * CM_PX + (i & 1u)] =
+            dense_word(base, shift, sw, x0, y0, i);
+        for (uint i = lid; i < 9u * CM_NF * 32u; i += 128u) s_w[i] = weight_word(first_tap, nb0, padded_blocks, i);
+        barrier();
+#endif
 
         CM_UNROLL for (uint kx = 0u; kx < 3u; ++kx) {
             CM_OPERAND b[3 * CM_NF];

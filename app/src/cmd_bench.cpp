@@ -518,11 +518,11 @@ Status bench_gpu_unet_tuned(rhi::Context& ctx, const BenchArgs& args, denoise::G
     const std::vector<std::string> variants = unet.variants();
     std::printf("%s per-layer tuning at %ux%u (GPU ms, median of 3):\n  %-12s", filter.name, size.width, size.height,
                 "layer");
-    for (const std::string& v : variants) std::printf(" %10s", v.c_str());
+    for (const std::string& v : variants) std::printf(" %16s", v.c_str());
     std::printf("  kept\n");
     for (const denoise::GpuUnetLayerTuning& t : *tuned) {
         std::printf("  %-12s", t.layer.c_str());
-        for (const double ms : t.ms) std::printf(" %10.3f", ms);
+        for (const double ms : t.ms) std::printf(" %16.3f", ms);
         std::printf("  %s\n", variants[t.variant - 1].c_str());
     }
     filter.name = name.c_str();

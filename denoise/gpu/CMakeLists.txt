@@ -9,19 +9,24 @@ set(_atrous_shaders atrous_load.comp atrous_demodulate.comp atrous_fireflies.com
 set(_gpu_shaders ${_unet_shaders} ${_atrous_shaders})
 list(TRANSFORM _gpu_shaders PREPEND "${PROJECT_SOURCE_DIR}/shaders/")
 # Fast-path variants: rows per subgroup (2, 4) x N-blocks per workgroup (1, 2) x fp32 or fp16
-# accumulators (suffix _h), real and emulated.
+# accumulators (suffix _h) x register prefetch of the next chunk (suffix _p), real and emulated.
 set(_unet_cm_variants)
 foreach(_rows 2 4)
   foreach(_nf 1 2)
     foreach(_acc 0 1)
-      set(_suffix "")
-      if(_acc)
-        set(_suffix "_h")
-      endif()
-      set(_defs "CM_ROWS=${_rows},CM_NF=${_nf},CM_ACC16=${_acc}")
-      list(APPEND _unet_cm_variants
-        unet_conv_cm_r${_rows}_n${_nf}${_suffix}.comp "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp" "CM_EMULATE=0,${_defs}"
-        unet_conv_em_r${_rows}_n${_nf}${_suffix}.comp "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp" "CM_EMULATE=1,${_defs}")
+      foreach(_pf 0 1)
+        set(_suffix "")
+        if(_acc)
+          set(_suffix "_h")
+        endif()
+        if(_pf)
+          set(_suffix "${_suffix}_p")
+        endif()
+        set(_defs "CM_ROWS=${_rows},CM_NF=${_nf},CM_ACC16=${_acc},CM_PREFETCH=${_pf}")
+        list(APPEND _unet_cm_variants
+          unet_conv_cm_r${_rows}_n${_nf}${_suffix}.comp "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp" "CM_EMULATE=0,${_defs}"
+          unet_conv_em_r${_rows}_n${_nf}${_suffix}.comp "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp" "CM_EMULATE=1,${_defs}")
+      endforeach()
     endforeach()
   endforeach()
 endforeach()

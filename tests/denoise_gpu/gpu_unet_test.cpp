@@ -865,10 +865,14 @@ TEST_F(GpuUnetTest, EmulatedFastPathTuneKeepsTheFasterVariantPerLayer) {
     auto network = UnetNetwork::load(weights);
     ASSERT_TRUE(network) << network.error().message;
     const auto shared = std::make_shared<const UnetNetwork>(std::move(*network));
+    // Two N-blocks per workgroup in every layer (dec_conv0's one padded): 4 pipelines for lavapipe
+    // to compile on first use instead of 8 (its JIT is most of this test's time).
+    setenv("HIMALAYA_GPU_UNET_NF", "2", 1);
     auto made = GpuUnet::create(ctx(), shared, GpuUnetKernel::kCoopmatEmulated);
+    unsetenv("HIMALAYA_GPU_UNET_NF");
     ASSERT_TRUE(made) << made.error().message;
     GpuUnet& unet = **made;
-    ASSERT_EQ(unet.variants(), (std::vector<std::string>{"rows 2", "rows 4"}));
+    ASSERT_EQ(unet.variants(), (std::vector<std::string>{"rows 2", "rows 4", "rows 2 prefetch", "rows 4 prefetch"}));
     const size_t layers = shared->convs().size();
     ASSERT_EQ(unet.layer_variants(), std::vector<uint32_t>(layers, 0));
     auto tuned = unet.tune(32, 16, 1);
@@ -877,21 +881,25 @@ TEST_F(GpuUnetTest, EmulatedFastPathTuneKeepsTheFasterVariantPerLayer) {
     for (size_t k = 0; k < layers; ++k) {
         const GpuUnetLayerTuning& t = (*tuned)[k];
         EXPECT_EQ(t.layer, shared->convs()[k].name);
-        ASSERT_EQ(t.ms.size(), 2u) << t.layer;
-        EXPECT_GT(t.ms[0], 0.0) << t.layer;
-        EXPECT_GT(t.ms[1], 0.0) << t.layer;
-        EXPECT_EQ(t.variant, t.ms[1] < t.ms[0] ? 2u : 1u) << t.layer;
+        ASSERT_EQ(t.ms.size(), 4u) << t.layer;
+        for (const double ms : t.ms) EXPECT_GT(ms, 0.0) << t.layer;
+        EXPECT_EQ(t.variant, uint32_t(std::min_element(t.ms.begin(), t.ms.end()) - t.ms.begin()) + 1) << t.layer;
         EXPECT_EQ(unet.layer_variants()[k], t.variant) << t.layer;
-        std::printf("%-12s rows 2 %.3f ms, rows 4 %.3f ms\n", t.layer.c_str(), t.ms[0], t.ms[1]);
+        std::printf("%-12s %.3f / %.3f / %.3f / %.3f ms\n", t.layer.c_str(), t.ms[0], t.ms[1], t.ms[2], t.ms[3]);
     }
+    // Every variant, and a mixed table, give the same bits.
     std::vector<std::vector<float>> outputs;
-    for (const uint32_t v : {1u, 2u}) {
-        ASSERT_TRUE(unet.set_layer_variants(std::vector<uint32_t>(layers, v)));
+    for (const uint32_t v : {1u, 2u, 3u, 4u, 0u}) {
+        std::vector<uint32_t> table(layers, v);
+        if (v == 0)
+            for (size_t k = 0; k < layers; ++k) table[k] = uint32_t(k % 4) + 1;
+        ASSERT_TRUE(unet.set_layer_variants(table));
         auto out = unet.probe(32, 16);
         ASSERT_TRUE(out) << out.error().message;
         outputs.push_back(std::move(*out));
     }
-    EXPECT_EQ(std::memcmp(outputs[0].data(), outputs[1].data(), outputs[0].size() * sizeof(float)), 0);
+    for (size_t i = 1; i < outputs.size(); ++i)
+        EXPECT_EQ(std::memcmp(outputs[0].data(), outputs[i].data(), outputs[0].size() * sizeof(float)), 0) << i;
     bool varies = false;  // a real image, not a constant
     for (size_t i = 0; i < outputs[0].size(); i += 4) varies = varies || outputs[0][i] != outputs[0][0];
     EXPECT_TRUE(varies);
@@ -899,9 +907,9 @@ TEST_F(GpuUnetTest, EmulatedFastPathTuneKeepsTheFasterVariantPerLayer) {
     const Status short_table = unet.set_layer_variants(std::vector<uint32_t>(layers - 1, 1));
     ASSERT_FALSE(short_table);
     EXPECT_EQ(short_table.error().code, ErrorCode::kInvalidArgument);
-    const Status unknown = unet.set_layer_variants(std::vector<uint32_t>(layers, 3));
+    const Status unknown = unet.set_layer_variants(std::vector<uint32_t>(layers, 5));
     ASSERT_FALSE(unknown);
-    EXPECT_NE(unknown.error().message.find("variant 3 of the coopmat-emulated kernel, which has 2"), std::string::npos)
+    EXPECT_NE(unknown.error().message.find("variant 5 of the coopmat-emulated kernel, which has 4"), std::string::npos)
         << unknown.error().message;
     EXPECT_EQ(unet.layer_variants(), before);
     auto no_repeats = unet.tune(32, 16, 0);

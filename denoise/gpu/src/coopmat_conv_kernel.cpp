@@ -8,6 +8,7 @@
 #include <array>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <string>
 
 namespace himalaya::denoise {
@@ -35,7 +36,7 @@ uint32_t env_choice(const char* name, uint32_t a, uint32_t b) {
 
 class CoopmatConvKernel final : public UnetConvKernel {
 public:
-    CoopmatConvKernel(std::array<rhi::Pipeline, 4> pipelines, const char* name, uint32_t rows, uint32_t nf)
+    CoopmatConvKernel(std::array<rhi::Pipeline, 8> pipelines, const char* name, uint32_t rows, uint32_t nf)
         : pipelines_(std::move(pipelines)), name_(name), force_rows_(rows), force_nf_(nf) {}
 
     // [K-chunk][tap][N-block padded to NF][16 in][16 out] fp16 (16 sub-pixel taps for source 0's
@@ -86,9 +87,10 @@ public:
     void record(VkCommandBuffer cmd, VkDescriptorSet set, const ConvDispatch& d, uint32_t variant) const override {
         const uint32_t nf = nf_of(d.out_blocks);
         uint32_t rows = uint64_t(d.width) * d.height >= kRows4Pixels ? 4 : 2;
-        if (variant == 1 || variant == 2) rows = variant * 2;  // variants(): rows 2, rows 4
+        if (variant >= 1 && variant <= 4) rows = (variant - 1) % 2 == 0 ? 2 : 4;  // variants(), in order
         if (force_rows_) rows = force_rows_;
-        const rhi::Pipeline& pipeline = pipelines_[(rows == 4 ? 2 : 0) + (nf == 2 ? 1 : 0)];
+        const bool prefetch = variant >= 3 && variant <= 4;
+        const rhi::Pipeline& pipeline = pipelines_[(prefetch ? 4 : 0) + (rows == 4 ? 2 : 0) + (nf == 2 ? 1 : 0)];
         vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.handle());
         vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout(), 0, 1, &set, 0, nullptr);
         vkCmdPushConstants(cmd, pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(ConvDispatch), &d);
@@ -97,9 +99,22 @@ public:
     }
 
     [[nodiscard]] const char* name() const override { return name_; }
+    // Builds the prefetch pipelines the first time a table uses a prefetch variant (so that the
+    // kernel's creation compiles only the four a default run needs).
+    [[nodiscard]] Status prepare(const std::vector<uint32_t>& variants) override {
+        const bool wanted = std::any_of(variants.begin(), variants.end(), [](uint32_t v) { return v >= 3; });
+        if (!wanted || pipelines_[4].valid()) return {};
+        return prefetch_builder(&pipelines_[4]);
+    }
+
+    std::function<Status(rhi::Pipeline*)> prefetch_builder;
     // Rows of 16-pixel fragments per subgroup: 2 (8-row workgroups, more of them) or 4 (16 rows,
     // weights read half as often). The rule: 4 for layers of at least 512x512 pixels.
-    [[nodiscard]] std::vector<std::string> variants() const override { return {"rows 2", "rows 4"}; }
+    // "prefetch": each dense chunk's tile and weights are read into registers while the previous
+    // chunk's MMAs run (more registers, global latency hidden).
+    [[nodiscard]] std::vector<std::string> variants() const override {
+        return {"rows 2", "rows 4", "rows 2 prefetch", "rows 4 prefetch"};
+    }
 
 private:
     // Two N-blocks per workgroup where the layer has an even count (no padded work), else one.
@@ -112,7 +127,7 @@ private:
         return (out_blocks + nf - 1) / nf * nf;
     }
 
-    std::array<rhi::Pipeline, 4> pipelines_;  // rows 2 / 4 x NF 1 / 2
+    std::array<rhi::Pipeline, 8> pipelines_;  // (plain, prefetch) x rows 2 / 4 x NF 1 / 2
     const char* name_;
     uint32_t force_rows_;
     uint32_t force_nf_;
@@ -120,24 +135,34 @@ private:
 
 }  // namespace
 
+// The four pipelines (rows 2 / 4 x NF 1 / 2) of one build: "" or the prefetch one ("_p").
+Status make_pipelines(rhi::Context& ctx, const rhi::DescriptorSetLayout& layout, bool emulated, bool acc16,
+                      const char* build, rhi::Pipeline* out) {
+    const char* prefix = emulated ? "unet_conv_em_" : "unet_conv_cm_";
+    for (const char* variant : {"r2_n1", "r2_n2", "r4_n1", "r4_n2"}) {
+        const std::string shader = std::string(prefix) + variant + (acc16 ? "_h" : "") + build + ".comp";
+        auto pipeline = make_unet_pipeline(ctx, shader.c_str(), layout, sizeof(ConvDispatch));
+        if (!pipeline) return pipeline.error();
+        *out++ = std::move(*pipeline);
+    }
+    return {};
+}
+
 Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(rhi::Context& ctx,
                                                                    const rhi::DescriptorSetLayout& layout,
                                                                    bool emulated, bool acc16) {
-    std::array<rhi::Pipeline, 4> pipelines;
-    const char* prefix = emulated ? "unet_conv_em_" : "unet_conv_cm_";
-    size_t i = 0;
-    for (const char* variant : {"r2_n1", "r2_n2", "r4_n1", "r4_n2"}) {
-        const std::string shader = std::string(prefix) + variant + (acc16 ? "_h" : "") + ".comp";
-        auto pipeline = make_unet_pipeline(ctx, shader.c_str(), layout, sizeof(ConvDispatch));
-        if (!pipeline) return pipeline.error();
-        pipelines[i++] = std::move(*pipeline);
-    }
+    std::array<rhi::Pipeline, 8> pipelines;  // the prefetch half is built when a variant needs it
+    HIMALAYA_TRY(make_pipelines(ctx, layout, emulated, acc16, "", pipelines.data()));
     // Tuning overrides (benchmarks): HIMALAYA_GPU_UNET_ROWS=2|4, HIMALAYA_GPU_UNET_NF=1|2.
     const char* name =
         acc16 ? (emulated ? "coopmat-acc16-emulated" : "coopmat-acc16") : (emulated ? "coopmat-emulated" : "coopmat");
-    return std::unique_ptr<UnetConvKernel>(new CoopmatConvKernel(std::move(pipelines), name,
-                                                                 env_choice("HIMALAYA_GPU_UNET_ROWS", 2, 4),
-                                                                 env_choice("HIMALAYA_GPU_UNET_NF", 1, 2)));
+    auto kernel =
+        std::make_unique<CoopmatConvKernel>(std::move(pipelines), name, env_choice("HIMALAYA_GPU_UNET_ROWS", 2, 4),
+                                            env_choice("HIMALAYA_GPU_UNET_NF", 1, 2));
+    kernel->prefetch_builder = [&ctx, &layout, emulated, acc16](rhi::Pipeline* out) {
+        return make_pipelines(ctx, layout, emulated, acc16, "_p", out);
+    };
+    return std::unique_ptr<UnetConvKernel>(std::move(kernel));
 }
 
 }  // namespace himalaya::denoise

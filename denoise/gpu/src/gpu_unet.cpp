@@ -121,6 +121,10 @@ std::vector<std::string> GpuUnet::variants() const {
     return conv_->variants();
 }
 
+Status GpuUnet::prepare_variants(const std::vector<uint32_t>& table) {
+    return conv_->prepare(table);
+}
+
 Status GpuUnet::set_layer_variants(std::vector<uint32_t> variants) {
     if (variants.size() != layers_.size()) {
         return make_error(ErrorCode::kInvalidArgument, "gpu unet: " + std::to_string(variants.size()) +
@@ -135,6 +139,7 @@ Status GpuUnet::set_layer_variants(std::vector<uint32_t> variants) {
                                                                std::to_string(count));
         }
     }
+    HIMALAYA_TRY(conv_->prepare(variants));
     layer_variants_ = std::move(variants);
     return {};
 }

@@ -91,6 +91,9 @@ Result<std::vector<GpuUnetLayerTuning>> GpuUnet::tune(uint32_t width, uint32_t h
         return make_error(ErrorCode::kUnsupported,
                           std::string("gpu unet: the ") + kernel_name() + " kernel has no variants to tune");
     if (repeats == 0) return make_error(ErrorCode::kInvalidArgument, "gpu unet: tune needs at least one repeat");
+    std::vector<uint32_t> all(names.size());
+    for (size_t v = 0; v < all.size(); ++v) all[v] = uint32_t(v + 1);
+    HIMALAYA_TRY(prepare_variants(all));
     auto timer = rhi::GpuTimer::create(*ctx_, uint32_t(2 * layer_variants_.size()));
     if (!timer) return timer.error();
     auto p = make_probe(width, height);

@@ -87,6 +87,8 @@ public:
                         uint32_t variant) const = 0;
     // The ways this kernel can run any layer with the same packed weights (none: nothing to tune).
     [[nodiscard]] virtual std::vector<std::string> variants() const { return {}; }
+    // Builds whatever the variants of `table` need beyond what creation built (load time).
+    [[nodiscard]] virtual Status prepare(const std::vector<uint32_t>& /*table*/) { return {}; }
     // "portable", "coopmat", "coopmat-emulated", "coopmat-acc16" or "coopmat-acc16-emulated".
     [[nodiscard]] virtual const char* name() const = 0;
 };

@@ -178,6 +178,7 @@ private:
     // The probe's images (deterministic synthetic inputs, host-visible) and its request.
     struct ProbeImages;
     [[nodiscard]] std::vector<std::string> layer_names() const;
+    [[nodiscard]] Status prepare_variants(const std::vector<uint32_t>& table);
     [[nodiscard]] Result<std::unique_ptr<ProbeImages>> make_probe(uint32_t width, uint32_t height);
 
     rhi::Context* ctx_ = nullptr;
