@@ -811,16 +811,23 @@ TEST_F(GpuUnetPerf, DISABLED_Unet9At256) {
     }
 }
 
+// Random unet_small weights (9 inputs) written to `path` and loaded; null (with a failure) if not.
+std::shared_ptr<const UnetNetwork> synthetic_unet_small(const std::filesystem::path& path, uint32_t seed) {
+    const Status written = write_synthetic_unet_weights(path, "unet_small", 9, seed);
+    EXPECT_TRUE(written) << written.error().message;
+    auto network = UnetNetwork::load(path);
+    EXPECT_TRUE(network) << network.error().message;
+    if (!written || !network) return nullptr;
+    return std::make_shared<const UnetNetwork>(std::move(*network));
+}
+
 // kAuto's choice at creation: a candidate kernel is kept only where its probe output agrees with
 // the portable kernel's. On lavapipe the emulated fast path stands in for the real one: it agrees
 // within the default bound (mean relErr 1e-3 at 16x16), and is rejected for the portable kernel
 // under a bound it cannot meet.
 TEST_F(GpuUnetTest, CheckedCreationKeepsOnlyAnAgreeingKernel) {
-    const auto weights = test::output_dir() / "checked.tza";
-    ASSERT_TRUE(write_synthetic_unet_weights(weights, "unet_small", 9, 11));
-    auto network = UnetNetwork::load(weights);
-    ASSERT_TRUE(network) << network.error().message;
-    const auto shared = std::make_shared<const UnetNetwork>(std::move(*network));
+    const auto shared = synthetic_unet_small(test::output_dir() / "checked.tza", 11);
+    ASSERT_TRUE(shared);
 
     auto kept = GpuUnet::create_checked(ctx(), shared, GpuUnetKernel::kCoopmatEmulated, 16);
     ASSERT_TRUE(kept) << kept.error().message;
@@ -856,15 +863,12 @@ TEST_F(GpuUnetTest, CheckedCreationKeepsOnlyAnAgreeingKernel) {
 }
 
 // Per-layer tuning on the fast path's emulated build (the same variants as the real one): every
-// layer timed in both variants, the faster kept; the variants compute the same sums (only the
-// workgroup shape differs), so any table gives bit-identical output. Bad tables are refused, and
-// the portable kernel has nothing to tune.
+// layer timed in each variant, the fastest kept; the variants compute the same sums (only the
+// workgroup shape and when the words are read differ), so any table gives bit-identical output. Bad tables are refused,
+// and the portable kernel has nothing to tune.
 TEST_F(GpuUnetTest, EmulatedFastPathTuneKeepsTheFasterVariantPerLayer) {
-    const auto weights = test::output_dir() / "tune.tza";
-    ASSERT_TRUE(write_synthetic_unet_weights(weights, "unet_small", 9, 12));
-    auto network = UnetNetwork::load(weights);
-    ASSERT_TRUE(network) << network.error().message;
-    const auto shared = std::make_shared<const UnetNetwork>(std::move(*network));
+    const auto shared = synthetic_unet_small(test::output_dir() / "tune.tza", 12);
+    ASSERT_TRUE(shared);
     // Two N-blocks per workgroup in every layer (dec_conv0's one padded): 4 pipelines for lavapipe
     // to compile on first use instead of 8 (its JIT is most of this test's time).
     setenv("HIMALAYA_GPU_UNET_NF", "2", 1);
