@@ -169,7 +169,7 @@ Status UnetDenoiser::run(const DenoiseRequest& request, const DenoiseControl& co
     const size_t plane = size_t(tw) * th;
     const double tile_share = 1.0 / double(tiles.tiles.size());
     std::atomic<bool> non_finite = false;
-    const uint32_t threads = options_.threads ? options_.threads : std::max(1u, std::thread::hardware_concurrency());
+    const uint32_t threads = unet_thread_count(options_.threads);
     // Timings of this request: "input" (encoding into the tile), the engine's steps, "output".
     std::vector<UnetStepTiming> timings{{"input", 0.0, 0.0}};
     for (const UnetStepTiming& t : engine_->step_timings()) timings.push_back({t.label, 0.0, 0.0});

@@ -312,8 +312,11 @@ void set_unet_threads(uint32_t threads) {
     using SetThreads = void (*)(int);
     static const auto set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "omp_set_num_threads"));
     if (!set) return;
-    const uint32_t n = threads ? threads : std::max(1u, std::thread::hardware_concurrency());
-    set(int(n));
+    set(int(unet_thread_count(threads)));
+}
+
+uint32_t unet_thread_count(uint32_t threads) {
+    return threads ? threads : std::max(1u, std::thread::hardware_concurrency());
 }
 
 struct UnetEngine::Impl {

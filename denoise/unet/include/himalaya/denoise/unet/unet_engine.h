@@ -22,6 +22,9 @@ struct UnetStepTiming {
     double flops = 0.0;
 };
 
+// The thread count that `threads` means (0 = all hardware threads, at least 1).
+[[nodiscard]] uint32_t unet_thread_count(uint32_t threads);
+
 // Sets the number of OpenMP threads that oneDNN uses for calls made from this thread (0 = all
 // hardware threads).
 void set_unet_threads(uint32_t threads);
