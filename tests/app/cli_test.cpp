@@ -601,15 +601,18 @@ TEST(Cli, BenchPrintsNumbers) {
     ASSERT_EQ(d.code, 0) << d.output;
     EXPECT_NE(d.output.find("atrous"), std::string::npos);
     // --per-pass on the CPU unet: the transforms, the step kinds and every conv with its GFLOP/s.
-    const CommandResult u = run_himalaya(
-        "bench denoise --width 48 --height 32 --denoise-device cpu --denoiser unet --synthetic-weights unet_small "
-        "--per-pass --threads 2");
+    // In the blocked layout (HIMALAYA_UNET_LAYOUT, any ISA) OIDN's concats run in place.
+    CommandResult u;
+    u.code = run_command("HIMALAYA_UNET_LAYOUT=blocked " + himalaya_binary().string() +
+                             " bench denoise --width 48 --height 32 --denoise-device cpu --denoiser unet "
+                             "--synthetic-weights unet_small --per-pass --threads 2",
+                         &u.output);
     ASSERT_EQ(u.code, 0) << u.output;
     EXPECT_NE(u.output.find("unet cpu steps 48x32, 2 threads, 1 tile(s)"), std::string::npos) << u.output;
     for (const char* line :
          {"  input ", "  conv ", "  pool ", "  upsample ", "  output ", "    enc_conv0 ", "    dec_conv0 "})
         EXPECT_NE(u.output.find(line), std::string::npos) << line << "\n" << u.output;
-    EXPECT_EQ(u.output.find("  concat "), std::string::npos) << u.output;  // OIDN's concats run in place
+    EXPECT_EQ(u.output.find("  concat "), std::string::npos) << u.output;
 }
 
 TEST(Cli, RenderWithAnEnvironmentMapAndBrokenMaps) {

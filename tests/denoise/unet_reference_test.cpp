@@ -127,6 +127,7 @@ struct Case {
     size_t max_memory_mb = 0;
     size_t expect_tiles = 1;
     uint32_t seed = 1;
+    UnetLayout layout = UnetLayout::kAuto;
 };
 
 // One case after our backend ran: our output (as read back) and the reference's job arguments.
@@ -192,6 +193,7 @@ Prepared run_ours(const std::string& name, const Case& c, const std::filesystem:
     options.threads = 2;
     options.min_tile = c.min_tile;
     options.max_memory_mb = c.max_memory_mb;
+    options.layout = c.layout;
     auto denoiser = UnetDenoiser::create(options);
     if (!denoiser) {
         ADD_FAILURE() << denoiser.error().message;
@@ -429,10 +431,11 @@ std::vector<std::pair<std::string, Case>> reference_cases() {
     c.seed = 9;
     cases.emplace_back("tiled_grid_in_place_non_finite", c);
 
-    // Channel counts that do not fill whole layout blocks: two of the four concats run as oneDNN
-    // steps, the other two in place (UnetEngine.ConcatsRunInPlaceWhereBlocksAllow).
+    // Channel counts that do not fill whole layout blocks: in the blocked layout two of the four
+    // concats run as oneDNN steps, the other two in place (UnetEngine.ConcatsRunInPlaceWhereBlocksAllow).
     c = Case{};
     c.layers = odd_channel_unet();
+    c.layout = UnetLayout::kBlocked;
     c.width = 50;
     c.height = 35;
     c.seed = 10;
@@ -447,6 +450,15 @@ std::vector<std::pair<std::string, Case>> reference_cases() {
     c.color_format = PixelFormat::kHalf4;
     c.seed = 11;
     cases.emplace_back("threaded_transforms", c);
+
+    // OIDN's unet with every concat in place (the blocked layout; oneDNN's choice on AVX2 hosts).
+    c = Case{};
+    c.layers = unet(9);
+    c.width = 51;
+    c.height = 34;
+    c.layout = UnetLayout::kBlocked;
+    c.seed = 12;
+    cases.emplace_back("blocked_layout", c);
     return cases;
 }
 
@@ -470,12 +482,13 @@ TEST(UnetReference, MatchesPyTorch) {
 // ---------------------------------------------------------------------------------------------
 // Engine plan: concats in place, step timings
 
-std::vector<std::string> step_labels(const std::vector<LayerSpec>& layers, const std::filesystem::path& path) {
+std::vector<std::string> step_labels(const std::vector<LayerSpec>& layers, const std::filesystem::path& path,
+                                     UnetLayout layout) {
     write_weights(path, layers, 3);
     auto net = UnetNetwork::load(path);
     EXPECT_TRUE(net);
     if (!net) return {};
-    auto engine = UnetEngine::create(std::make_shared<const UnetNetwork>(std::move(*net)), 64, 48);
+    auto engine = UnetEngine::create(std::make_shared<const UnetNetwork>(std::move(*net)), 64, 48, layout);
     EXPECT_TRUE(engine);
     if (!engine) return {};
     std::fill((*engine)->input().begin(), (*engine)->input().end(), 0.5f);
@@ -488,24 +501,31 @@ std::vector<std::string> step_labels(const std::vector<LayerSpec>& layers, const
     return labels;
 }
 
-// OIDN's networks concatenate tensors whose channels fill whole layout blocks: every concat is
-// free (its inputs are written side by side), so no concat step runs; custom channel counts that
-// do not fill them fall back to oneDNN's concat for those levels only. Every conv is a step, in
-// program order, with its FLOPs.
+// OIDN's networks concatenate tensors whose channels fill whole layout blocks: in the blocked
+// layout every concat is free (its inputs are written side by side), so no concat step runs;
+// custom channel counts that do not fill them fall back to oneDNN's concat for those levels only.
+// With oneDNN's own choice (kAuto) the concats are free exactly where it picks a blocked layout
+// (AVX2), else all run (NHWC on some AVX-512 hosts). Every conv is a step, in program order.
 TEST(UnetEngine, ConcatsRunInPlaceWhereBlocksAllow) {
     const auto dir = test::output_dir();
     for (const auto& [name, layers] :
          {std::pair{"unet", unet(9)}, std::pair{"unet_small", unet_small(3)}, std::pair{"unet_large", unet_large(6)}}) {
-        const std::vector<std::string> labels = step_labels(layers, dir / (std::string(name) + ".tza"));
+        const auto path = dir / (std::string(name) + ".tza");
+        const std::vector<std::string> labels = step_labels(layers, path, UnetLayout::kBlocked);
         EXPECT_EQ(std::count(labels.begin(), labels.end(), "concat"), 0) << name;
-        std::vector<std::string> convs;
-        for (const std::string& l : labels) {
-            if (l != "pool" && l != "upsample" && l != "reorder") convs.push_back(l);
+        const std::vector<std::string> chosen = step_labels(layers, path, UnetLayout::kAuto);
+        const auto concats = std::count(chosen.begin(), chosen.end(), "concat");
+        EXPECT_TRUE(concats == 0 || concats == 4) << name << ": " << concats;
+        for (const std::vector<std::string>* run : {&labels, &chosen}) {
+            std::vector<std::string> convs;
+            for (const std::string& l : *run) {
+                if (l != "pool" && l != "upsample" && l != "reorder" && l != "concat") convs.push_back(l);
+            }
+            ASSERT_EQ(convs.size(), layers.size()) << name;
+            for (size_t i = 0; i < layers.size(); ++i) EXPECT_EQ(convs[i], layers[i].name) << name;
         }
-        ASSERT_EQ(convs.size(), layers.size()) << name;
-        for (size_t i = 0; i < layers.size(); ++i) EXPECT_EQ(convs[i], layers[i].name) << name;
     }
-    const std::vector<std::string> odd = step_labels(odd_channel_unet(), dir / "odd.tza");
+    const std::vector<std::string> odd = step_labels(odd_channel_unet(), dir / "odd.tza", UnetLayout::kBlocked);
     EXPECT_EQ(std::count(odd.begin(), odd.end(), "concat"), 2);
 }
 

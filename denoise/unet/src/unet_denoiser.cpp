@@ -112,8 +112,8 @@ UnetTilePlan UnetDenoiser::plan(const UnetNetwork& network, uint32_t width, uint
         rules.max_pixels = 0;
         const uint64_t budget = uint64_t(options_.max_memory_mb) << 20;
         // Packed weights and the fp32 copy, plus the activation arena of that tile size.
-        rules.fits = [&network, budget](uint32_t w, uint32_t h) {
-            auto bytes = UnetEngine::estimate_bytes(network, w, h);
+        rules.fits = [&network, budget, layout = options_.layout](uint32_t w, uint32_t h) {
+            auto bytes = UnetEngine::estimate_bytes(network, w, h, layout);
             return bytes && 2 * network.weight_bytes() + *bytes <= budget;
         };
     }
@@ -152,7 +152,7 @@ Status UnetDenoiser::run(const DenoiseRequest& request, const DenoiseControl& co
     if (!engine_ || &engine_->network() != &net || engine_->width() != tiles.tile_width ||
         engine_->height() != tiles.tile_height) {
         engine_.reset();
-        auto engine = UnetEngine::create(*network, tiles.tile_width, tiles.tile_height);
+        auto engine = UnetEngine::create(*network, tiles.tile_width, tiles.tile_height, options_.layout);
         if (!engine) return engine.error();
         engine_ = std::move(*engine);
     }

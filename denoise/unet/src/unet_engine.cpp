@@ -96,15 +96,14 @@ uint64_t place_buffers(std::vector<Buffer>& buffers) {
     return total;
 }
 
-// HIMALAYA_UNET_LAYOUT=blocked: convs take nChw16c (or nChw8c) activations even where oneDNN's own
-// choice is another layout (NHWC on some AVX-512 hosts), so that concats run in place there too;
-// the A/B for a host where they differ (docs/unet.md). Read once.
-bool force_blocked() {
-    static const bool blocked = [] {
+// UnetLayout::kBlocked, or kAuto under HIMALAYA_UNET_LAYOUT=blocked (read once): convs take
+// nChw16c (or nChw8c) activations even where oneDNN's own choice is another layout.
+bool blocked_layout(UnetLayout layout) {
+    static const bool env_blocked = [] {
         const char* v = std::getenv("HIMALAYA_UNET_LAYOUT");
         return v && std::string_view(v) == "blocked";
     }();
-    return blocked;
+    return layout == UnetLayout::kBlocked || env_blocked;
 }
 
 // The channel-blocked layout (nChw8c or nChw16c) that `desc` has, or none.
@@ -129,8 +128,9 @@ dnnl::primitive_attr make_attr(bool relu) {
 }
 
 // Plans buffers and steps (primitive descriptors only, no JIT, no allocation).
-Plan make_plan(const UnetNetwork& net, const dnnl::engine& eng, uint32_t width, uint32_t height) {
+Plan make_plan(const UnetNetwork& net, const dnnl::engine& eng, uint32_t width, uint32_t height, UnetLayout layout) {
     Plan plan;
+    const bool blocked = blocked_layout(layout);
     auto add_buffer = [&](const memory::desc& desc, int first) {
         plan.buffers.push_back({desc, align_up(desc.get_size()), first, first, 0});
         return int(plan.buffers.size() - 1);
@@ -176,11 +176,11 @@ Plan make_plan(const UnetNetwork& net, const dnnl::engine& eng, uint32_t width, 
             return dnnl::convolution_forward::primitive_desc(desc, make_attr(true), eng);
         };
         dnnl::convolution_forward::primitive_desc pd = make(Tag::any);
-        if (force_blocked() && !channel_blocked_tag(pd.src_desc())) {
+        if (blocked && !channel_blocked_tag(pd.src_desc())) {
             for (const Tag tag : {Tag::nChw16c, Tag::nChw8c}) {
                 try {
-                    dnnl::convolution_forward::primitive_desc blocked = make(tag);
-                    if (std::string_view(blocked.impl_info_str()).substr(0, 3) != "ref") return blocked;
+                    dnnl::convolution_forward::primitive_desc forced = make(tag);
+                    if (std::string_view(forced.impl_info_str()).substr(0, 3) != "ref") return forced;
                 } catch (const dnnl::error&) {  // this ISA has no kernel for the layout: try the next
                 }
             }
@@ -342,20 +342,21 @@ struct UnetEngine::Impl {
 UnetEngine::UnetEngine(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 UnetEngine::~UnetEngine() = default;
 
-Result<uint64_t> UnetEngine::estimate_bytes(const UnetNetwork& network, uint32_t width, uint32_t height) {
+Result<uint64_t> UnetEngine::estimate_bytes(const UnetNetwork& network, uint32_t width, uint32_t height,
+                                            UnetLayout layout) {
     if (width == 0 || height == 0 || width % 16 || height % 16) {
         return make_error(ErrorCode::kInvalidArgument, "unet: tile size must be a positive multiple of 16");
     }
     try {
         const dnnl::engine eng(dnnl::engine::kind::cpu, 0);
-        return make_plan(network, eng, width, height).arena_size;
+        return make_plan(network, eng, width, height, layout).arena_size;
     } catch (const dnnl::error& e) {
         return dnnl_failure(e, width, height);
     }
 }
 
 Result<std::unique_ptr<UnetEngine>> UnetEngine::create(std::shared_ptr<const UnetNetwork> network, uint32_t width,
-                                                       uint32_t height) {
+                                                       uint32_t height, UnetLayout layout) {
     if (!network || width == 0 || height == 0 || width % 16 || height % 16) {
         return make_error(ErrorCode::kInvalidArgument, "unet: tile size must be a positive multiple of 16");
     }
@@ -366,7 +367,7 @@ Result<std::unique_ptr<UnetEngine>> UnetEngine::create(std::shared_ptr<const Une
     try {
         impl->engine = dnnl::engine(dnnl::engine::kind::cpu, 0);
         impl->stream = dnnl::stream(impl->engine);
-        impl->plan = make_plan(*impl->network, impl->engine, width, height);
+        impl->plan = make_plan(*impl->network, impl->engine, width, height, layout);
         Plan& plan = impl->plan;
         impl->arena.reset(static_cast<uint8_t*>(
             std::aligned_alloc(kArenaAlignment, std::max<uint64_t>(plan.arena_size, kArenaAlignment))));

@@ -19,9 +19,10 @@ namespace himalaya::denoise {
 struct UnetDenoiserOptions {
     std::filesystem::path weights;  // a .tza file, or a folder of OIDN weight files
     DenoiseQuality quality = DenoiseQuality::kHigh;
-    uint32_t threads = 0;      // oneDNN threads; 0 = all hardware threads
-    size_t max_memory_mb = 0;  // 0: OIDN's default 2160x2160-px tile cap; else a memory budget
-    uint32_t min_tile = 0;     // 0: OIDN's rule (768 px); tests lower it to tile small images
+    uint32_t threads = 0;                   // oneDNN threads; 0 = all hardware threads
+    size_t max_memory_mb = 0;               // 0: OIDN's default 2160x2160-px tile cap; else a memory budget
+    uint32_t min_tile = 0;                  // 0: OIDN's rule (768 px); tests lower it to tile small images
+    UnetLayout layout = UnetLayout::kAuto;  // the convs' activation layout (unet_engine.h)
 };
 
 class UnetDenoiser final : public DenoiseBackend {

@@ -29,15 +29,24 @@ struct UnetStepTiming {
 // hardware threads).
 void set_unet_threads(uint32_t threads);
 
+// The activation layout of the convolutions. kAuto: oneDNN's choice per conv from the shapes
+// (channel-blocked nChw8c / nChw16c on AVX2, NHWC on some AVX-512 hosts, where each concat then
+// runs as a step); HIMALAYA_UNET_LAYOUT=blocked makes kAuto kBlocked. kBlocked: nChw16c (or nChw8c)
+// wherever this ISA has a non-reference kernel for it, so every concat of OIDN's networks runs in
+// place (docs/unet.md, "Compute").
+enum class UnetLayout { kAuto, kBlocked };
+
 class UnetEngine {
 public:
     // Builds the primitives for a tile tensor of width x height (multiples of 16). kInvalidArgument
     // for a bad size, kInternal (with oneDNN's message) when oneDNN refuses.
     [[nodiscard]] static Result<std::unique_ptr<UnetEngine>> create(std::shared_ptr<const UnetNetwork> network,
-                                                                    uint32_t width, uint32_t height);
+                                                                    uint32_t width, uint32_t height,
+                                                                    UnetLayout layout = UnetLayout::kAuto);
     // Bytes create() would allocate for this size (activation arena + oneDNN scratchpads), without
     // building any primitive; used by the tiling memory cap.
-    [[nodiscard]] static Result<uint64_t> estimate_bytes(const UnetNetwork& network, uint32_t width, uint32_t height);
+    [[nodiscard]] static Result<uint64_t> estimate_bytes(const UnetNetwork& network, uint32_t width, uint32_t height,
+                                                         UnetLayout layout = UnetLayout::kAuto);
     ~UnetEngine();
     UnetEngine(const UnetEngine&) = delete;
     UnetEngine& operator=(const UnetEngine&) = delete;
