@@ -15,7 +15,7 @@ void main() {
     uvec2 p = gl_GlobalInvocationID.xy;
     if (p.x >= pc.width || p.y >= pc.height) return;
     uint i = p.y * pc.width + p.x;
-    vec3 c = UNET_LOAD_RGB(color, pc.color_pixel + p.y * pc.color_row + p.x, (pc.formats & ATROUS_HALF_COLOR) != 0u);
+    vec3 c = UNET_LOAD_RGB(color, pc.color_pixel + p.y * pc.color_row + p.x, UNET_FORMAT(pc.formats, UNET_SLOT_COLOR));
     for (uint k = 0u; k < 3u; ++k) {
         float v = atrous_finite_or_zero(c[k]);
         if ((pc.flags & ATROUS_HDR) != 0u) {
@@ -30,13 +30,13 @@ void main() {
     vec3 a = vec3(0.0);
     if (atrous_has_albedo()) {
         vec3 v = UNET_LOAD_RGB(albedo, pc.albedo_pixel + p.y * pc.albedo_row + p.x,
-                               (pc.formats & ATROUS_HALF_ALBEDO) != 0u);
+                               UNET_FORMAT(pc.formats, UNET_SLOT_ALBEDO));
         for (uint k = 0u; k < 3u; ++k) a[k] = clamp(atrous_finite_or_zero(v[k]), 0.0, 1.0);
     }
     vec4 n = vec4(0.0);
     if (atrous_has_normal()) {
         vec3 v = UNET_LOAD_RGB(normal, pc.normal_pixel + p.y * pc.normal_row + p.x,
-                               (pc.formats & ATROUS_HALF_NORMAL) != 0u);
+                               UNET_FORMAT(pc.formats, UNET_SLOT_NORMAL));
         for (uint k = 0u; k < 3u; ++k) v[k] = clamp(atrous_finite_or_zero(v[k]), -1.0, 1.0);
         float len = sqrt(v.x * v.x + v.y * v.y + v.z * v.z);
         if (len > 1e-6) n = vec4(v / len, 1.0);

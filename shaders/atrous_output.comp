@@ -1,11 +1,11 @@
 #version 460
 // GPU atrous, last step: remodulated (x max(albedo, 0.01)), x the output scale, NaN/Inf -> 0,
 // LDR clamped to [0, 1] (and sRGB-encoded when the input was), written to the caller's image
-// with alpha 1 (RGBA fp16 output clamped to +-65504, so it never holds Inf).
+// in its format (UNET_STORE_RGB: alpha 1 in RGBA, fp16 clamped to +-65504, so it never holds Inf).
 #include "common/atrous.glsl"
 
 layout(local_size_x = 16, local_size_y = 8) in;
-layout(set = 0, binding = ATROUS_BINDING_OUTPUT, std430) writeonly buffer Output { uint out_pixels[]; };
+layout(set = 0, binding = ATROUS_BINDING_OUTPUT, std430) buffer Output { uint out_pixels[]; };  // not writeonly: UNET_STORE_RGB
 layout(set = 0, binding = ATROUS_BINDING_STATE, std430) readonly buffer State { float state[]; };
 layout(set = 0, binding = ATROUS_BINDING_SRC, std430) readonly buffer Src { vec4 src[]; };
 layout(set = 0, binding = ATROUS_BINDING_GUIDES, std430) readonly buffer Guides { vec4 guides[]; };
@@ -24,14 +24,5 @@ void main() {
     }
     if ((pc.flags & (ATROUS_HDR | ATROUS_SRGB)) == ATROUS_SRGB) c = srgb_encode(c);
     uint at = pc.out_pixel + p.y * pc.out_row + p.x;
-    if ((pc.formats & ATROUS_HALF_OUTPUT) != 0u) {
-        c = clamp(c, vec3(-65504.0), vec3(65504.0));
-        out_pixels[at * 2u] = packHalf2x16(c.rg);
-        out_pixels[at * 2u + 1u] = packHalf2x16(vec2(c.b, 1.0));
-    } else {
-        out_pixels[at * 4u] = floatBitsToUint(c.r);
-        out_pixels[at * 4u + 1u] = floatBitsToUint(c.g);
-        out_pixels[at * 4u + 2u] = floatBitsToUint(c.b);
-        out_pixels[at * 4u + 3u] = floatBitsToUint(1.0);
-    }
+    UNET_STORE_RGB(out_pixels, at, UNET_FORMAT(pc.formats, UNET_SLOT_OUTPUT), c);
 }

@@ -18,7 +18,7 @@ layout(local_size_x = 16, local_size_y = 8) in;
 layout(set = 0, binding = 0, std430) buffer Arena { uint arena[]; };  // fp16 pairs
 layout(set = 0, binding = 1, std430) readonly buffer Weights { float weights[]; };
 layout(set = 0, binding = 2, std430) readonly buffer State { float state[]; };
-layout(set = 0, binding = 6, std430) writeonly buffer Output { uint out_pixels[]; };
+layout(set = 0, binding = 6, std430) buffer Output { uint out_pixels[]; };  // not writeonly: UNET_STORE_RGB
 layout(push_constant) uniform Params {
     uint src0;      // word offset of source 0 in the arena
     uint src1;      // word offset of source 1 (the skip of a concatenation)
@@ -38,7 +38,7 @@ layout(push_constant) uniform Params {
     uint transfer;
     uint hdr;
     float rcp_norm_scale;
-    uint out_half;  // mode 2: 1 = the output image is RGBA fp16 (finite: clamped to +-65504)
+    uint out_format;  // mode 2: UNET_FORMAT of the output image (UNET_STORE_RGB)
     uint keep_x;  // mode 2: tensor pixel written to out_pixel (a tile's kept region starts there)
     uint keep_y;
 } pc;
@@ -183,16 +183,7 @@ void main() {
                             unet_decode_color(acc[1], scale, pc.transfer, hdr, pc.rcp_norm_scale),
                             unet_decode_color(acc[2], scale, pc.transfer, hdr, pc.rcp_norm_scale));
             uint at = pc.out_pixel + uint(ky) * pc.out_row + uint(kx);
-            if (pc.out_half != 0u) {
-                rgb = clamp(rgb, vec3(-65504.0), vec3(65504.0));
-                out_pixels[at * 2u] = packHalf2x16(rgb.rg);
-                out_pixels[at * 2u + 1u] = packHalf2x16(vec2(rgb.b, 1.0));
-            } else {
-                out_pixels[at * 4u] = floatBitsToUint(rgb.r);
-                out_pixels[at * 4u + 1u] = floatBitsToUint(rgb.g);
-                out_pixels[at * 4u + 2u] = floatBitsToUint(rgb.b);
-                out_pixels[at * 4u + 3u] = floatBitsToUint(1.0);
-            }
+            UNET_STORE_RGB(out_pixels, at, pc.out_format, rgb);
         }
     }
 }

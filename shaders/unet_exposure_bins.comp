@@ -15,7 +15,7 @@ layout(push_constant) uniform Params {
     uint height;
     uint bins_x;
     uint bins_y;
-    uint formats;  // UNET_HALF_COLOR
+    uint formats;  // UNET_FORMAT of the colour (slot 0)
 } pc;
 
 shared float partial[256];
@@ -29,7 +29,7 @@ void main() {
     uint y = y0 + gl_LocalInvocationID.y;
     float l = 0.0;
     if (x < x1 && y < y1) {
-        vec3 c = UNET_LOAD_RGB(color, pc.color_pixel + y * pc.color_row + x, (pc.formats & UNET_HALF_COLOR) != 0u);
+        vec3 c = UNET_LOAD_RGB(color, pc.color_pixel + y * pc.color_row + x, UNET_FORMAT(pc.formats, UNET_SLOT_COLOR));
         c = vec3(unet_nan_to_zero(c.r), unet_nan_to_zero(c.g), unet_nan_to_zero(c.b));
         c = clamp(c, vec3(0.0), vec3(UNET_FLT_MAX)) * (0.5 / float((y1 - y0) * (x1 - x0)));
         l = dot(c, vec3(0.212671, 0.715160, 0.072169));

@@ -26,7 +26,7 @@ layout(push_constant) uniform Params {
     uint transfer;
     uint hdr;
     float norm_scale;
-    uint formats;  // UNET_HALF_* bits
+    uint formats;  // UNET_FORMAT of each image
     uint tensor_x;  // tensor pixel of image pixel (0, 0) of this region (tiles)
     uint tensor_y;
 } pc;
@@ -43,14 +43,14 @@ void main() {
         uint px = uint(ix);
         uint py = uint(iy);
         float scale = state[UNET_STATE_INPUT_SCALE];
-        vec3 rgb = UNET_LOAD_RGB(color, pc.color_pixel + py * pc.color_row + px, (pc.formats & UNET_HALF_COLOR) != 0u);
+        vec3 rgb = UNET_LOAD_RGB(color, pc.color_pixel + py * pc.color_row + px, UNET_FORMAT(pc.formats, UNET_SLOT_COLOR));
         for (uint c = 0u; c < 3u; ++c) v[c] = unet_encode_color(rgb[c], scale, pc.transfer, pc.hdr != 0u, pc.norm_scale);
         if (pc.channels >= 6u) {
-            vec3 a = UNET_LOAD_RGB(albedo, pc.albedo_pixel + py * pc.albedo_row + px, (pc.formats & UNET_HALF_ALBEDO) != 0u);
+            vec3 a = UNET_LOAD_RGB(albedo, pc.albedo_pixel + py * pc.albedo_row + px, UNET_FORMAT(pc.formats, UNET_SLOT_ALBEDO));
             for (uint c = 0u; c < 3u; ++c) v[3u + c] = clamp(unet_nan_to_zero(a[c]), 0.0, 1.0);
         }
         if (pc.channels >= 9u) {
-            vec3 n = UNET_LOAD_RGB(normal, pc.normal_pixel + py * pc.normal_row + px, (pc.formats & UNET_HALF_NORMAL) != 0u);
+            vec3 n = UNET_LOAD_RGB(normal, pc.normal_pixel + py * pc.normal_row + px, UNET_FORMAT(pc.formats, UNET_SLOT_NORMAL));
             for (uint c = 0u; c < 3u; ++c) v[6u + c] = clamp(unet_nan_to_zero(n[c]), -1.0, 1.0) * 0.5 + 0.5;
         }
     }

@@ -20,10 +20,6 @@
 #define ATROUS_BINDING_GUIDES 7
 
 // Push-constant bits.
-#define ATROUS_HALF_COLOR 1u  // formats: the image is RGBA fp16
-#define ATROUS_HALF_ALBEDO 2u
-#define ATROUS_HALF_NORMAL 4u
-#define ATROUS_HALF_OUTPUT 8u
 #define ATROUS_ALBEDO 1u  // flags: albedo given
 #define ATROUS_NORMAL 2u  // normal given
 #define ATROUS_HDR 4u     // HDR colour, else LDR in [0, 1]
@@ -40,7 +36,7 @@ layout(push_constant) uniform Params {
     uint normal_row;
     uint out_pixel;
     uint out_row;
-    uint formats;  // ATROUS_HALF_* bits
+    uint formats;  // UNET_FORMAT of each caller image (common/unet.glsl)
     uint flags;    // ATROUS_ALBEDO, ...
     uint step;     // atrous_pass.comp: tap spacing
     uint normal_power_log2;

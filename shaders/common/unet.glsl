@@ -27,16 +27,65 @@ float unet_linear_from_srgb(float x) {
     return x <= 0.04045 ? x / 12.92 : pow((x + 0.055) / 1.055, 2.4);
 }
 
-// Caller images are raw uint buffers: RGBA fp32 (4 words per pixel) or RGBA fp16 (2 words), per
-// image, so the engine's RGBA16F aux and denoised images travel without a conversion pass.
-#define UNET_LOAD_RGB(buf, idx, half)                                                                   \
-    ((half) ? vec3(unpackHalf2x16(buf[(idx) * 2u]), unpackHalf2x16(buf[(idx) * 2u + 1u]).x)           \
-            : vec3(uintBitsToFloat(buf[(idx) * 4u]), uintBitsToFloat(buf[(idx) * 4u + 1u]),              \
-                   uintBitsToFloat(buf[(idx) * 4u + 2u])))
-// Format bits of the push constants' `formats`: set = RGBA fp16.
-#define UNET_HALF_COLOR 1u
-#define UNET_HALF_ALBEDO 2u
-#define UNET_HALF_NORMAL 4u
+// Caller images (GpuUnetImage) are raw uint buffers in one of four formats, 2 bits per image in the
+// push constants' `formats` (UNET_FORMAT): RGBA fp32 (4 words per pixel), RGBA fp16 (2 words: the
+// engine's RGBA16F images travel without a conversion pass), packed RGB fp32 (3 words) or packed
+// RGB fp16 (3 halves, so neighbouring pixels share a word): OIDN's FLOAT3 / HALF3 buffers.
+#define UNET_FMT_HALF 1u
+#define UNET_FMT_RGB 2u
+#define UNET_SLOT_COLOR 0u
+#define UNET_SLOT_ALBEDO 1u
+#define UNET_SLOT_NORMAL 2u
+#define UNET_SLOT_OUTPUT 3u
+#define UNET_FORMAT(formats, slot) (((formats) >> (2u * (slot))) & 3u)
+#define UNET_HALF_AT(buf, h) \
+    ((((h) & 1u) != 0u) ? unpackHalf2x16(buf[(h) >> 1u]).y : unpackHalf2x16(buf[(h) >> 1u]).x)
+#define UNET_LOAD_RGB(buf, idx, fmt)                                                                           \
+    ((fmt) == 0u ? vec3(uintBitsToFloat(buf[(idx) * 4u]), uintBitsToFloat(buf[(idx) * 4u + 1u]),               \
+                        uintBitsToFloat(buf[(idx) * 4u + 2u]))                                                 \
+     : (fmt) == UNET_FMT_HALF                                                                                  \
+         ? vec3(unpackHalf2x16(buf[(idx) * 2u]), unpackHalf2x16(buf[(idx) * 2u + 1u]).x)                       \
+     : (fmt) == UNET_FMT_RGB ? vec3(uintBitsToFloat(buf[(idx) * 3u]), uintBitsToFloat(buf[(idx) * 3u + 1u]),   \
+                                    uintBitsToFloat(buf[(idx) * 3u + 2u]))                                     \
+                             : vec3(UNET_HALF_AT(buf, (idx) * 3u), UNET_HALF_AT(buf, (idx) * 3u + 1u),         \
+                                    UNET_HALF_AT(buf, (idx) * 3u + 2u)))
+// Writes `value` to pixel `idx` of a caller image (alpha 1 in the RGBA formats; fp16 clamped to
+// the finite range, so it never holds Inf). A packed RGB fp16 pixel shares one word with a
+// neighbour: its half there is written with two atomics (its bits cleared, then set), so the
+// buffer is declared without writeonly and the neighbour's half is never touched.
+#define UNET_STORE_RGB(buf, idx, fmt, value)                                                           \
+    {                                                                                                  \
+        uint f_ = (fmt);                                                                               \
+        uint i_ = (idx);                                                                               \
+        vec3 v_ = (f_ & UNET_FMT_HALF) != 0u ? clamp((value), vec3(-65504.0), vec3(65504.0)) : (value); \
+        if (f_ == 0u) {                                                                                \
+            buf[i_ * 4u] = floatBitsToUint(v_.r);                                                      \
+            buf[i_ * 4u + 1u] = floatBitsToUint(v_.g);                                                 \
+            buf[i_ * 4u + 2u] = floatBitsToUint(v_.b);                                                 \
+            buf[i_ * 4u + 3u] = floatBitsToUint(1.0);                                                  \
+        } else if (f_ == UNET_FMT_HALF) {                                                              \
+            buf[i_ * 2u] = packHalf2x16(v_.rg);                                                        \
+            buf[i_ * 2u + 1u] = packHalf2x16(vec2(v_.b, 1.0));                                         \
+        } else if (f_ == UNET_FMT_RGB) {                                                               \
+            buf[i_ * 3u] = floatBitsToUint(v_.r);                                                      \
+            buf[i_ * 3u + 1u] = floatBitsToUint(v_.g);                                                 \
+            buf[i_ * 3u + 2u] = floatBitsToUint(v_.b);                                                 \
+        } else {                                                                                       \
+            uint h_ = i_ * 3u;                                                                         \
+            uint w_ = h_ >> 1u;                                                                        \
+            uint r_ = packHalf2x16(vec2(v_.r, 0.0)), g_ = packHalf2x16(vec2(v_.g, 0.0));               \
+            uint b_ = packHalf2x16(vec2(v_.b, 0.0));                                                   \
+            if ((h_ & 1u) == 0u) {                                                                     \
+                buf[w_] = r_ | (g_ << 16u);                                                            \
+                atomicAnd(buf[w_ + 1u], 0xffff0000u);                                                  \
+                atomicOr(buf[w_ + 1u], b_);                                                            \
+            } else {                                                                                   \
+                atomicAnd(buf[w_], 0x0000ffffu);                                                       \
+                atomicOr(buf[w_], r_ << 16u);                                                          \
+                buf[w_ + 1u] = g_ | (b_ << 16u);                                                       \
+            }                                                                                          \
+        }                                                                                              \
+    }
 
 // fp32 -> fp16 bits, rounded to nearest even on every device: GLSL leaves packHalf2x16's rounding
 // to the implementation, and one that truncates would bias every layer's rounding the same way.

@@ -11,6 +11,7 @@
 #include <himalaya/rhi/commands.h>
 
 #include "support/gpu_fixture.h"
+#include "support/packed_run.h"
 #include "support/ref_rule.h"
 #include "support/test_paths.h"
 
@@ -819,6 +820,75 @@ std::shared_ptr<const UnetNetwork> synthetic_unet_small(const std::filesystem::p
     EXPECT_TRUE(network) << network.error().message;
     if (!written || !network) return nullptr;
     return std::make_shared<const UnetNetwork>(std::move(*network));
+}
+
+// Caller images as packed RGB (OIDN's FLOAT3 / HALF3), at odd first pixels and row strides so that
+// fp16 pixels straddle 4-byte words: the same pixels as RGBA images of the same precision, bit for
+// bit, with both kernels' output epilogues, in place too; no byte outside the output image changes
+// (the neighbour's half of a shared word is kept through the atomics).
+TEST_F(GpuUnetTest, PackedRgbBuffersMatchRgba) {
+    const auto network = synthetic_unet_small(test::output_dir() / "packed.tza", 7);
+    ASSERT_TRUE(network);
+    Case c;
+    c.width = 29;
+    c.height = 21;
+    const Inputs in = make_inputs(c);
+    const std::vector<float>* const inputs[3] = {&in.color, &in.albedo, &in.normal};
+    GpuUnetRequest request;
+    request.width = c.width;
+    request.height = c.height;
+    using test::ImageLayout;
+    for (const GpuUnetKernel kernel : {GpuUnetKernel::kPortable, GpuUnetKernel::kCoopmatEmulated}) {
+        auto gpu = GpuUnet::create(ctx(), network, kernel);
+        ASSERT_TRUE(gpu) << gpu.error().message;
+        SCOPED_TRACE((*gpu)->kernel_name());
+        // RGBA: colour fp32, albedo fp16, normal fp32; output fp16, then fp32.
+        ImageLayout rgba[4] = {{}, {true, false}, {}, {true, false}};
+        const test::PackedRun rgba16 = test::run_packed(ctx(), **gpu, request, inputs, rgba, false);
+        rgba[3].half = false;
+        const test::PackedRun rgba32 = test::run_packed(ctx(), **gpu, request, inputs, rgba, false);
+        ASSERT_EQ(rgba16.output.size(), in.color.size());
+        EXPECT_GT(test::rgb_mismatches(rgba16.output, rgba32.output), 0u);  // fp16 output is rounded
+        EXPECT_EQ(rgba32.output[3], 1.0f);
+        // Packed RGB in the same precisions; the fp16 output at odd first pixels and strides.
+        ImageLayout packed[4] = {{false, true, 1, 31}, {true, true, 3, 33}, {false, true, 0, 0}, {true, true, 1, 31}};
+        const test::PackedRun rgb16 = test::run_packed(ctx(), **gpu, request, inputs, packed, false);
+        EXPECT_EQ(test::rgb_mismatches(rgb16.output, rgba16.output), 0u);
+        EXPECT_EQ(rgb16.changed_outside, 0u);
+        packed[3] = {false, true, 2, 0};
+        const test::PackedRun rgb32 = test::run_packed(ctx(), **gpu, request, inputs, packed, false);
+        EXPECT_EQ(test::rgb_mismatches(rgb32.output, rgba32.output), 0u);
+        EXPECT_EQ(rgb32.changed_outside, 0u);
+        // In place over a packed RGB fp32 colour.
+        const test::PackedRun in_place = test::run_packed(ctx(), **gpu, request, inputs, packed, true);
+        EXPECT_EQ(test::rgb_mismatches(in_place.output, rgba32.output), 0u);
+        EXPECT_EQ(in_place.changed_outside, 0u);
+    }
+}
+
+// A packed RGB fp16 image ends inside a 4-byte word the shaders access whole: its buffer must
+// hold that word.
+TEST(GpuUnetImage, SizesCoverWholeWords) {
+    graph::ResourceState state;
+    GpuUnetImage image{VK_NULL_HANDLE, 18, 0, 0, &state, true, true};
+    EXPECT_EQ(image.texel_bytes(), 6u);
+    EXPECT_EQ(image.bytes_needed(3, 1), 20u);  // 9 halves
+    const Status small = check_gpu_image(image, "gpu unet", "color", 3, 1, 1u << 27);
+    ASSERT_FALSE(small);
+    EXPECT_EQ(small.error().code, ErrorCode::kInvalidArgument);
+    EXPECT_EQ(small.error().message, "gpu unet: color buffer holds 18 bytes, a 3x1 image needs 20");
+    image.size = 20;
+    EXPECT_TRUE(check_gpu_image(image, "gpu unet", "color", 3, 1, 1u << 27));
+    EXPECT_FALSE(check_gpu_image(image, "gpu unet", "color", 3, 1, 16));  // above maxStorageBufferRange
+    image.row_pixels = 2;                                                 // narrower than the image
+    EXPECT_FALSE(check_gpu_image(image, "gpu unet", "color", 3, 1, 1u << 27));
+    const GpuUnetImage formats[4] = {{}, {.half = true}, {.rgb = true}, {.half = true, .rgb = true}};
+    const uint32_t texels[4] = {16, 8, 12, 6};
+    for (uint32_t f = 0; f < 4; ++f) {
+        EXPECT_EQ(formats[f].format(), f);
+        EXPECT_EQ(formats[f].texel_bytes(), texels[f]);
+        EXPECT_EQ(formats[f].bytes_needed(5, 3), (size_t(texels[f]) * 15 + 3) / 4 * 4);
+    }
 }
 
 // kAuto's choice at creation: a candidate kernel is kept only where its probe output agrees with

@@ -26,7 +26,6 @@ constexpr VkDeviceSize kGuidesTexel = 32;    // (albedo, 0), (normal, valid)
 
 // shaders/common/atrous.glsl's bindings and push-constant bits.
 enum Binding : uint32_t { kOutput, kDst, kState, kSrc, kAlbedo, kNormal, kColor, kGuides, kBindingCount };
-constexpr uint32_t kHalfColor = 1, kHalfAlbedo = 2, kHalfNormal = 4, kHalfOutput = 8;
 constexpr uint32_t kFlagAlbedo = 1, kFlagNormal = 2, kFlagHdr = 4, kFlagSrgb = 8;
 
 // Push constants (std430: 4-byte members in order).
@@ -146,23 +145,9 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
     const char* names[] = {"color", "albedo", "normal", "output"};
     auto row_of = [&](const GpuUnetImage& image) { return image.row_pixels ? image.row_pixels : request.width; };
     for (size_t i = 0; i < 4; ++i) {
-        const GpuUnetImage& image = *images[i];
-        if (!image.buffer) continue;
-        if (!image.state)
-            return make_error(ErrorCode::kInvalidArgument, std::string("gpu atrous: ") + names[i] + " has no state");
-        const uint32_t row = row_of(image);
-        const uint64_t texel = image.half ? 8 : 16;
-        const uint64_t need =
-            (uint64_t(image.first_pixel) + uint64_t(request.height - 1) * row + request.width) * texel;
-        if (row < request.width || need > image.size) {
-            return make_error(ErrorCode::kInvalidArgument,
-                              std::string("gpu atrous: ") + names[i] + " buffer holds " + std::to_string(image.size) +
-                                  " bytes, a " + std::to_string(request.width) + "x" + std::to_string(request.height) +
-                                  " image needs " + std::to_string(need));
-        }
-        if (image.size > props.limits.maxStorageBufferRange)
-            return make_error(ErrorCode::kUnsupported,
-                              std::string("gpu atrous: ") + names[i] + " buffer is above maxStorageBufferRange");
+        if (images[i]->buffer)
+            HIMALAYA_TRY(check_gpu_image(*images[i], "gpu atrous", names[i], request.width, request.height,
+                                         props.limits.maxStorageBufferRange));
     }
 
     const bool autoexposure = request.hdr && std::isnan(request.input_scale);
@@ -221,8 +206,8 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
     push.normal_row = has_normal ? row_of(request.normal) : 0u;
     push.out_pixel = request.output.first_pixel;
     push.out_row = row_of(request.output);
-    push.formats = (request.color.half ? kHalfColor : 0u) | (has_albedo && request.albedo.half ? kHalfAlbedo : 0u) |
-                   (has_normal && request.normal.half ? kHalfNormal : 0u) | (request.output.half ? kHalfOutput : 0u);
+    push.formats = request.color.format() | (has_albedo ? request.albedo.format() << 2 : 0u) |
+                   (has_normal ? request.normal.format() << 4 : 0u) | request.output.format() << 6;
     push.flags = (has_albedo ? kFlagAlbedo : 0u) | (has_normal ? kFlagNormal : 0u) | (request.hdr ? kFlagHdr : 0u) |
                  (request.srgb ? kFlagSrgb : 0u);
     push.normal_power_log2 = normal_power_log2;
@@ -297,7 +282,7 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
         pass.use(radiance[cur], graph::Use::kStorageReadCompute)
             .use(guides, graph::Use::kStorageReadCompute)
             .use(state, graph::Use::kStorageReadCompute)
-            .use(output, graph::Use::kStorageWriteCompute);
+            .use(output, graph::Use::kStorageReadWriteCompute);  // atomics: UNET_STORE_RGB
         image_pass(pass, output_, cur, push);
     }
     return {};

@@ -61,14 +61,12 @@ struct InputPush {
     uint32_t color_pixel, color_row, albedo_pixel, albedo_row, normal_pixel, normal_row;
     uint32_t width, height, padded_width, padded_height, dst, channels, transfer, hdr;
     float norm_scale;
-    uint32_t formats;  // kHalf* bits
+    uint32_t formats;  // GpuUnetImage::format() of colour, albedo, normal: 2 bits each
     uint32_t tensor_x, tensor_y;
 };
 struct BinsPush {
     uint32_t color_pixel, color_row, width, height, bins_x, bins_y, formats;
 };
-// Format bits (shaders/common/unet.glsl UNET_HALF_*).
-constexpr uint32_t kHalfColor = 1, kHalfAlbedo = 2, kHalfNormal = 4;
 struct ExposurePush {
     uint32_t bins, use_given;
     float given_scale;
@@ -119,6 +117,28 @@ std::vector<std::string> GpuUnet::layer_names() const {
 
 std::vector<std::string> GpuUnet::variants() const {
     return conv_->variants();
+}
+
+uint64_t GpuUnetImage::bytes_needed(uint32_t width, uint32_t height) const {
+    if (width == 0 || height == 0) return 0;
+    const uint64_t row = row_pixels ? row_pixels : width;
+    const uint64_t end = (uint64_t(first_pixel) + uint64_t(height - 1) * row + width) * texel_bytes();
+    return (end + 3) / 4 * 4;
+}
+
+Status check_gpu_image(const GpuUnetImage& image, const char* who, const char* name, uint32_t width, uint32_t height,
+                       uint64_t max_storage_range) {
+    const std::string what = std::string(who) + ": " + name;
+    if (!image.state) return make_error(ErrorCode::kInvalidArgument, what + " has no state");
+    const uint64_t need = image.bytes_needed(width, height);
+    if ((image.row_pixels && image.row_pixels < width) || need > image.size) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          what + " buffer holds " + std::to_string(image.size) + " bytes, a " + std::to_string(width) +
+                              "x" + std::to_string(height) + " image needs " + std::to_string(need));
+    }
+    if (image.size > max_storage_range)
+        return make_error(ErrorCode::kUnsupported, what + " buffer is above maxStorageBufferRange");
+    return {};
 }
 
 Status GpuUnet::prepare_variants(const std::vector<uint32_t>& table) {
@@ -370,28 +390,13 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
     const GpuUnetImage* images[] = {&request.color, &request.albedo, &request.normal, &request.output};
     const char* names[] = {"color", "albedo", "normal", "output"};
     for (size_t i = 0; i < 4; ++i) {
-        const GpuUnetImage& image = *images[i];
-        if (!image.buffer) continue;
-        if (!image.state)
-            return make_error(ErrorCode::kInvalidArgument, std::string("gpu unet: ") + names[i] + " has no state");
-        const uint32_t row = image.row_pixels ? image.row_pixels : request.width;
-        const uint64_t texel = image.half ? 8 : 16;
-        const uint64_t need =
-            (uint64_t(image.first_pixel) + uint64_t(request.height - 1) * row + request.width) * texel;
-        if (row < request.width || need > image.size) {
-            return make_error(ErrorCode::kInvalidArgument,
-                              std::string("gpu unet: ") + names[i] + " buffer holds " + std::to_string(image.size) +
-                                  " bytes, a " + std::to_string(request.width) + "x" + std::to_string(request.height) +
-                                  " image needs " + std::to_string(need));
-        }
-        if (image.size > props.limits.maxStorageBufferRange)
-            return make_error(ErrorCode::kUnsupported,
-                              std::string("gpu unet: ") + names[i] + " buffer is above maxStorageBufferRange");
+        if (images[i]->buffer)
+            HIMALAYA_TRY(check_gpu_image(*images[i], "gpu unet", names[i], request.width, request.height,
+                                         props.limits.maxStorageBufferRange));
     }
 
-    const uint32_t formats = (request.color.half ? kHalfColor : 0u) |
-                             (has_albedo && request.albedo.half ? kHalfAlbedo : 0u) |
-                             (has_normal && request.normal.half ? kHalfNormal : 0u);
+    const uint32_t formats = request.color.format() | (has_albedo ? request.albedo.format() << 2 : 0u) |
+                             (has_normal ? request.normal.format() << 4 : 0u);
     // Tiles when the whole image's arena is above the cap (one tile of the padded image otherwise).
     UnetTileRules rules;
     rules.overlap = network_->tile_overlap();
@@ -538,7 +543,7 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
             push.transfer = transfer;
             push.hdr = request.hdr ? 1u : 0u;
             push.rcp_norm_scale = pu_rcp_norm_scale();
-            push.out_half = request.output.half ? 1u : 0u;
+            push.out_format = request.output.format();
             push.keep_x = tile.tensor_x + (tile.out_x - tile.in_x);
             push.keep_y = tile.tensor_y + (tile.out_y - tile.in_y);
             push.out_blocks = layer.out_blocks;
@@ -546,7 +551,8 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
             pass.use(arena, layer.final ? graph::Use::kStorageReadCompute : graph::Use::kStorageReadWriteCompute)
                 .use(weights, graph::Use::kStorageReadCompute);
             if (layer.final)
-                pass.use(state, graph::Use::kStorageReadCompute).use(output, graph::Use::kStorageWriteCompute);
+                pass.use(state, graph::Use::kStorageReadCompute)
+                    .use(output, graph::Use::kStorageReadWriteCompute);  // atomics: UNET_STORE_RGB
             const VkDescriptorSet set = layer.final ? sets[1] : sets[0];
             const uint32_t variant = layer_variants_[k];
             const rhi::GpuTimer* timer = &tile == tiles.tiles.data() ? layer_timer_ : nullptr;

@@ -69,7 +69,7 @@ struct ConvDispatch {
     ConvMode mode;
     uint32_t out_pixel, out_row, image_width, image_height, transfer, hdr;  // kOutput only
     float rcp_norm_scale;
-    uint32_t out_half;        // kOutput only: 1 = RGBA fp16 output image
+    uint32_t out_format;      // kOutput only: GpuUnetImage::format() of the output image
     uint32_t keep_x, keep_y;  // kOutput only: tensor pixel of image pixel out_pixel (tiles)
     uint32_t out_blocks;
 };

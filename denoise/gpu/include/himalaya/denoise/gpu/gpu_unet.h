@@ -42,10 +42,13 @@ struct KernelAgreement {
 [[nodiscard]] KernelAgreement compare_kernel_outputs(const std::vector<float>& actual,
                                                      const std::vector<float>& expected);
 
-// An RGBA image in a storage buffer (usage STORAGE_BUFFER), fp32 (16 B/px) or fp16 (`half`, 8 B/px:
-// the layout of a copy of an R16G16B16A16_SFLOAT image): pixel (x, y) is the texel at index
-// first_pixel + y * row_pixels + x. Only RGB is read; the output gets alpha 1 (fp16 output is
-// clamped to the finite range, so it never holds Inf).
+// An image in a storage buffer (usage STORAGE_BUFFER): RGBA fp32 (16 B/px), RGBA fp16 (`half`, 8
+// B/px: the layout of a copy of an R16G16B16A16_SFLOAT image), or packed RGB (`rgb`: 12 B/px fp32,
+// 6 B/px fp16, OIDN's FLOAT3 / HALF3); pixel (x, y) is the texel at index first_pixel + y *
+// row_pixels + x. Only RGB is read; RGBA output gets alpha 1 (fp16 output is clamped to the finite
+// range, so it never holds Inf). Packed RGB fp16 pixels share 4-byte words with their neighbours:
+// the shaders read and write whole words (the neighbour's half left as it was, through atomics), so
+// such a buffer's `size` must cover the last pixel's word (bytes_needed rounds up to 4).
 struct GpuUnetImage {
     VkBuffer buffer = VK_NULL_HANDLE;  // VK_NULL_HANDLE: absent (albedo, normal)
     VkDeviceSize size = 0;             // bytes of the buffer
@@ -55,8 +58,20 @@ struct GpuUnetImage {
     // Required by add_passes; record() treats null as "made visible by the caller" and leaves
     // synchronization with later uses to the caller.
     graph::ResourceState* state = nullptr;
-    bool half = false;  // RGBA fp16 texels instead of RGBA fp32
+    bool half = false;  // fp16 channels instead of fp32
+    bool rgb = false;   // packed RGB texels instead of RGBA
+
+    [[nodiscard]] uint32_t texel_bytes() const { return (half ? 2u : 4u) * (rgb ? 3u : 4u); }
+    // The shaders' format code (common/unet.glsl UNET_FORMAT): bit 0 fp16, bit 1 packed RGB.
+    [[nodiscard]] uint32_t format() const { return (half ? 1u : 0u) | (rgb ? 2u : 0u); }
+    // Bytes from the buffer's start through the last pixel of a width x height image (whole words).
+    [[nodiscard]] uint64_t bytes_needed(uint32_t width, uint32_t height) const;
 };
+// Checks one image of a request (`who`: "gpu unet", `name`: "color"): a state, a row at least
+// `width` wide, a buffer large enough (kInvalidArgument, naming the bytes held and needed) and
+// within maxStorageBufferRange (kUnsupported).
+[[nodiscard]] Status check_gpu_image(const GpuUnetImage& image, const char* who, const char* name, uint32_t width,
+                                     uint32_t height, uint64_t max_storage_range);
 
 // One denoise. The output may be the color buffer (in place).
 struct GpuUnetRequest {

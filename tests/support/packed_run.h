@@ -1,0 +1,65 @@
+#pragma once
+// One GPU run of a GPU filter (GpuUnet, GpuAtrous) with its caller images in given layouts
+// (support/packed_images.h), for the layout tests of tests/denoise_gpu.
+#include <himalaya/graph/render_graph.h>
+#include <himalaya/rhi/buffer.h>
+#include <himalaya/rhi/commands.h>
+
+#include "support/packed_images.h"
+
+#include <gtest/gtest.h>
+
+namespace himalaya::test {
+
+struct PackedRun {
+    std::vector<float> output;   // RGBA fp32 (alpha as stored)
+    size_t changed_outside = 0;  // bytes_changed_outside of the output buffer
+};
+
+// Runs `filter.add_passes(graph, request)` with colour / albedo / normal (RGBA fp32 host images;
+// null: absent) in layouts[0..2] and the output in layouts[3], or written over the colour when
+// `in_place` (then layouts[3] is unused). `request` carries everything but the images.
+template <class Filter, class Request>
+PackedRun run_packed(rhi::Context& ctx, Filter& filter, Request request, const std::vector<float>* const inputs[3],
+                     const ImageLayout layouts[4], bool in_place) {
+    const uint32_t w = request.width, h = request.height;
+    PackedRun run;
+    rhi::Buffer buffers[4];
+    graph::ResourceState states[4];
+    decltype(request.color)* images[4] = {&request.color, &request.albedo, &request.normal, &request.output};
+    const std::vector<float> blank(size_t(w) * h * 4, -1.0f);
+    for (int i = 0; i < 4; ++i) {
+        if (i < 3 && !inputs[i]) continue;
+        if (i == 3 && in_place) break;
+        const std::vector<uint8_t> bytes = pack_image(i < 3 ? *inputs[i] : blank, w, h, layouts[i]);
+        auto buffer = rhi::Buffer::create(
+            ctx, {bytes.size(), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, rhi::MemoryUsage::kGpuToCpu, "test image"});
+        EXPECT_TRUE(buffer);
+        if (!buffer) return run;
+        std::memcpy(buffer->mapped(), bytes.data(), bytes.size());
+        EXPECT_TRUE(buffer->flush());
+        buffers[i] = std::move(*buffer);
+        *images[i] = {buffers[i].handle(), bytes.size(),    layouts[i].first, layouts[i].row,
+                      &states[i],          layouts[i].half, layouts[i].rgb};
+    }
+    if (in_place) request.output = request.color;
+    const int out = in_place ? 0 : 3;
+    graph::RenderGraph graph(&ctx);
+    const Status added = filter.add_passes(graph, request);
+    EXPECT_TRUE(added) << added.error().message;
+    if (!added) return run;
+    const graph::BufferId id =
+        graph.import_buffer("test output", buffers[out].handle(), buffers[out].size(), states[out]);
+    graph.add_pass("test readback").use(id, graph::Use::kHostRead);
+    EXPECT_TRUE(graph.compile());
+    const Status submitted = rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) { graph.execute(cmd); });
+    EXPECT_TRUE(submitted) << submitted.error().message;
+    EXPECT_TRUE(buffers[out].invalidate());
+    const auto* bytes = static_cast<const uint8_t*>(buffers[out].mapped());
+    const ImageLayout& layout = layouts[out];
+    run.output = unpack_image(bytes, w, h, layout);
+    run.changed_outside = bytes_changed_outside(bytes, buffers[out].size(), w, h, layout);
+    return run;
+}
+
+}  // namespace himalaya::test
