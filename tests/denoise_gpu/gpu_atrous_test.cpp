@@ -290,9 +290,8 @@ TEST_F(GpuAtrousTest, CatchesAMissingPass) {
     EXPECT_GT(r.mean_rel, 1e-3);
 }
 
-// Caller images as packed RGB (OIDN's FLOAT3 / HALF3) at odd first pixels and strides: the same
-// pixels as RGBA images of the same precision, bit for bit, in place too, and no byte outside the
-// output image changes.
+// Caller images as packed RGB (OIDN's FLOAT3 / HALF3): the same pixels as RGBA images of the same
+// precision, bit for bit (test::expect_packed_matches_rgba).
 TEST_F(GpuAtrousTest, PackedRgbBuffersMatchRgba) {
     Case c;
     c.width = 29;
@@ -304,20 +303,7 @@ TEST_F(GpuAtrousTest, PackedRgbBuffersMatchRgba) {
     GpuAtrousRequest request;
     request.width = c.width;
     request.height = c.height;
-    using test::ImageLayout;
-    ImageLayout rgba[4] = {{}, {true, false}, {}, {true, false}};
-    const test::PackedRun rgba16 = test::run_packed(ctx(), **gpu, request, inputs, rgba, false);
-    rgba[3].half = false;
-    const test::PackedRun rgba32 = test::run_packed(ctx(), **gpu, request, inputs, rgba, false);
-    ASSERT_EQ(rgba16.output.size(), in.color.size());
-    EXPECT_GT(test::rgb_mismatches(rgba16.output, rgba32.output), 0u);
-    ImageLayout packed[4] = {{false, true, 1, 31}, {true, true, 3, 33}, {false, true, 0, 0}, {true, true, 1, 31}};
-    const test::PackedRun rgb16 = test::run_packed(ctx(), **gpu, request, inputs, packed, false);
-    EXPECT_EQ(test::rgb_mismatches(rgb16.output, rgba16.output), 0u);
-    EXPECT_EQ(rgb16.changed_outside, 0u);
-    const test::PackedRun in_place = test::run_packed(ctx(), **gpu, request, inputs, packed, true);
-    EXPECT_EQ(test::rgb_mismatches(in_place.output, rgba32.output), 0u);
-    EXPECT_EQ(in_place.changed_outside, 0u);
+    test::expect_packed_matches_rgba(ctx(), **gpu, request, inputs);
 }
 
 TEST_F(GpuAtrousTest, RejectsBadRequests) {

@@ -822,10 +822,8 @@ std::shared_ptr<const UnetNetwork> synthetic_unet_small(const std::filesystem::p
     return std::make_shared<const UnetNetwork>(std::move(*network));
 }
 
-// Caller images as packed RGB (OIDN's FLOAT3 / HALF3), at odd first pixels and row strides so that
-// fp16 pixels straddle 4-byte words: the same pixels as RGBA images of the same precision, bit for
-// bit, with both kernels' output epilogues, in place too; no byte outside the output image changes
-// (the neighbour's half of a shared word is kept through the atomics).
+// Caller images as packed RGB (OIDN's FLOAT3 / HALF3): the same pixels as RGBA images of the same
+// precision, bit for bit, with both kernels' output epilogues (test::expect_packed_matches_rgba).
 TEST_F(GpuUnetTest, PackedRgbBuffersMatchRgba) {
     const auto network = synthetic_unet_small(test::output_dir() / "packed.tza", 7);
     ASSERT_TRUE(network);
@@ -837,32 +835,11 @@ TEST_F(GpuUnetTest, PackedRgbBuffersMatchRgba) {
     GpuUnetRequest request;
     request.width = c.width;
     request.height = c.height;
-    using test::ImageLayout;
     for (const GpuUnetKernel kernel : {GpuUnetKernel::kPortable, GpuUnetKernel::kCoopmatEmulated}) {
         auto gpu = GpuUnet::create(ctx(), network, kernel);
         ASSERT_TRUE(gpu) << gpu.error().message;
         SCOPED_TRACE((*gpu)->kernel_name());
-        // RGBA: colour fp32, albedo fp16, normal fp32; output fp16, then fp32.
-        ImageLayout rgba[4] = {{}, {true, false}, {}, {true, false}};
-        const test::PackedRun rgba16 = test::run_packed(ctx(), **gpu, request, inputs, rgba, false);
-        rgba[3].half = false;
-        const test::PackedRun rgba32 = test::run_packed(ctx(), **gpu, request, inputs, rgba, false);
-        ASSERT_EQ(rgba16.output.size(), in.color.size());
-        EXPECT_GT(test::rgb_mismatches(rgba16.output, rgba32.output), 0u);  // fp16 output is rounded
-        EXPECT_EQ(rgba32.output[3], 1.0f);
-        // Packed RGB in the same precisions; the fp16 output at odd first pixels and strides.
-        ImageLayout packed[4] = {{false, true, 1, 31}, {true, true, 3, 33}, {false, true, 0, 0}, {true, true, 1, 31}};
-        const test::PackedRun rgb16 = test::run_packed(ctx(), **gpu, request, inputs, packed, false);
-        EXPECT_EQ(test::rgb_mismatches(rgb16.output, rgba16.output), 0u);
-        EXPECT_EQ(rgb16.changed_outside, 0u);
-        packed[3] = {false, true, 2, 0};
-        const test::PackedRun rgb32 = test::run_packed(ctx(), **gpu, request, inputs, packed, false);
-        EXPECT_EQ(test::rgb_mismatches(rgb32.output, rgba32.output), 0u);
-        EXPECT_EQ(rgb32.changed_outside, 0u);
-        // In place over a packed RGB fp32 colour.
-        const test::PackedRun in_place = test::run_packed(ctx(), **gpu, request, inputs, packed, true);
-        EXPECT_EQ(test::rgb_mismatches(in_place.output, rgba32.output), 0u);
-        EXPECT_EQ(in_place.changed_outside, 0u);
+        test::expect_packed_matches_rgba(ctx(), **gpu, request, inputs);
     }
 }
 

@@ -62,4 +62,32 @@ PackedRun run_packed(rhi::Context& ctx, Filter& filter, Request request, const s
     return run;
 }
 
+// The layout check of both GPU filters: colour fp32, albedo fp16, normal fp32 as RGBA and as
+// packed RGB at odd first pixels and strides (fp16 pixels straddle 4-byte words, some rows end
+// just before a word another pixel does not use), the output fp16 and fp32, then in place over
+// the packed colour: the packed runs give the RGBA runs' pixels bit for bit and change no byte
+// outside the output image.
+template <class Filter, class Request>
+void expect_packed_matches_rgba(rhi::Context& ctx, Filter& filter, const Request& request,
+                                const std::vector<float>* const inputs[3]) {
+    ImageLayout rgba[4] = {{}, {true, false}, {}, {true, false}};
+    const PackedRun rgba16 = run_packed(ctx, filter, request, inputs, rgba, false);
+    rgba[3].half = false;
+    const PackedRun rgba32 = run_packed(ctx, filter, request, inputs, rgba, false);
+    ASSERT_EQ(rgba16.output.size(), size_t(request.width) * request.height * 4);
+    EXPECT_GT(rgb_mismatches(rgba16.output, rgba32.output), 0u);  // fp16 output is rounded
+    EXPECT_EQ(rgba32.output[3], 1.0f);
+    ImageLayout packed[4] = {{false, true, 1, 31}, {true, true, 3, 33}, {false, true, 0, 0}, {true, true, 1, 31}};
+    const PackedRun rgb16 = run_packed(ctx, filter, request, inputs, packed, false);
+    EXPECT_EQ(rgb_mismatches(rgb16.output, rgba16.output), 0u);
+    EXPECT_EQ(rgb16.changed_outside, 0u);
+    packed[3] = {false, true, 2, 0};
+    const PackedRun rgb32 = run_packed(ctx, filter, request, inputs, packed, false);
+    EXPECT_EQ(rgb_mismatches(rgb32.output, rgba32.output), 0u);
+    EXPECT_EQ(rgb32.changed_outside, 0u);
+    const PackedRun in_place = run_packed(ctx, filter, request, inputs, packed, true);
+    EXPECT_EQ(rgb_mismatches(in_place.output, rgba32.output), 0u);
+    EXPECT_EQ(in_place.changed_outside, 0u);
+}
+
 }  // namespace himalaya::test
