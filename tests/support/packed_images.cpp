@@ -1,5 +1,7 @@
 #include "support/packed_images.h"
 
+#include <bit>
+
 namespace himalaya::test {
 namespace {
 
@@ -82,7 +84,12 @@ size_t bytes_changed_outside(const uint8_t* bytes, size_t size, uint32_t width, 
 size_t rgb_mismatches(const std::vector<float>& a, const std::vector<float>& b) {
     if (a.size() != b.size()) return a.size() / 4 + 1;
     size_t n = 0;
-    for (size_t i = 0; i < a.size(); i += 4) n += std::memcmp(&a[i], &b[i], 3 * sizeof(float)) != 0;
+    for (size_t i = 0; i < a.size(); i += 4) {
+        bool same = true;
+        for (size_t k = 0; k < 3; ++k)
+            same = same && std::bit_cast<uint32_t>(a[i + k]) == std::bit_cast<uint32_t>(b[i + k]);
+        n += !same;
+    }
     return n;
 }
 
