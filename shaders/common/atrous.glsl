@@ -2,7 +2,7 @@
 // and tap for tap in the same order), shared by shaders/atrous_*.comp. Working images are fp32:
 // radiance vec4(r, g, b, variance) ping-ponged between two buffers, guides two vec4 per pixel
 // (albedo, 0) and (normal, 1 where the pixel has one). The caller's images are read and written
-// through common/unet.glsl's RGBA fp32 / fp16 loads.
+// through common/unet.glsl's UNET_LOAD_RGB / UNET_STORE_RGB (RGBA or packed RGB, fp32 or fp16).
 #ifndef HIMALAYA_ATROUS_GLSL
 #define HIMALAYA_ATROUS_GLSL
 

@@ -841,6 +841,27 @@ TEST_F(GpuUnetTest, PackedRgbBuffersMatchRgba) {
         SCOPED_TRACE((*gpu)->kernel_name());
         test::expect_packed_matches_rgba(ctx(), **gpu, request, inputs);
     }
+    // Tiles write a packed fp16 output in separate dispatches; the words shared across the tile
+    // boundary keep both tiles' halves: the tiled image is the untiled one, bit for bit.
+    Case wide;
+    wide.width = 250;
+    wide.height = 40;
+    const Inputs wide_in = make_inputs(wide);
+    const std::vector<float>* const wide_inputs[3] = {&wide_in.color, &wide_in.albedo, &wide_in.normal};
+    auto gpu = GpuUnet::create(ctx(), network, GpuUnetKernel::kPortable);
+    ASSERT_TRUE(gpu) << gpu.error().message;
+    GpuUnetRequest wide_request;
+    wide_request.width = wide.width;
+    wide_request.height = wide.height;
+    const test::ImageLayout layouts[4] = {{}, {}, {}, {true, true, 1, 251}};
+    const test::PackedRun whole = test::run_packed(ctx(), **gpu, wide_request, wide_inputs, layouts, false);
+    EXPECT_EQ((*gpu)->last_tile_count(), 1u);
+    wide_request.max_arena_bytes = (*gpu)->plan_arena_bytes(224, 48);  // two tiles (kept 128 + 122 px)
+    wide_request.min_tile = 224;
+    const test::PackedRun tiled = test::run_packed(ctx(), **gpu, wide_request, wide_inputs, layouts, false);
+    EXPECT_EQ((*gpu)->last_tile_count(), 2u);
+    EXPECT_EQ(test::rgb_mismatches(whole.output, tiled.output), 0u);
+    EXPECT_EQ(tiled.changed_outside, 0u);
 }
 
 // A packed RGB fp16 image ends inside a 4-byte word the shaders access whole: its buffer must

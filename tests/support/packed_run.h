@@ -62,11 +62,13 @@ PackedRun run_packed(rhi::Context& ctx, Filter& filter, Request request, const s
     return run;
 }
 
-// The layout check of both GPU filters: colour fp32, albedo fp16, normal fp32 as RGBA and as
-// packed RGB at odd first pixels and strides (fp16 pixels straddle 4-byte words, some rows end
-// just before a word another pixel does not use), the output fp16 and fp32, then in place over
-// the packed colour: the packed runs give the RGBA runs' pixels bit for bit and change no byte
-// outside the output image.
+// The layout check of both GPU filters, in two precision sets so that every format is tried in
+// every slot: (A) colour fp32, albedo fp16, normal fp32, then (B) colour fp16, albedo fp32, normal
+// fp16; each as RGBA and as packed RGB at odd first pixels and strides (fp16 pixels straddle 4-byte
+// words, rows end just before a word another pixel does not use, and one tight fp16 buffer ends
+// half-way into its last word). A: output fp16 and fp32, then in place over the packed fp32
+// colour; B: in place over the packed fp16 colour. The packed runs give the RGBA runs' pixels bit
+// for bit and change no byte outside the output image.
 template <class Filter, class Request>
 void expect_packed_matches_rgba(rhi::Context& ctx, Filter& filter, const Request& request,
                                 const std::vector<float>* const inputs[3]) {
@@ -88,6 +90,15 @@ void expect_packed_matches_rgba(rhi::Context& ctx, Filter& filter, const Request
     const PackedRun in_place = run_packed(ctx, filter, request, inputs, packed, true);
     EXPECT_EQ(rgb_mismatches(in_place.output, rgba32.output), 0u);
     EXPECT_EQ(in_place.changed_outside, 0u);
+
+    const ImageLayout rgba_b[4] = {{true, false}, {}, {true, false}, {true, false}};
+    const PackedRun b16 = run_packed(ctx, filter, request, inputs, rgba_b, false);
+    // The colour ends on an even pixel index (2 + 20 x 31 + 28): half of its last word is padding.
+    const ImageLayout packed_b[4] = {{true, true, 2, 31}, {false, true, 3, 30}, {true, true, 5, 0}, {}};
+    ASSERT_EQ(packed_bytes(request.width, request.height, packed_b[0]) % 6, 2u);
+    const PackedRun b_in_place = run_packed(ctx, filter, request, inputs, packed_b, true);
+    EXPECT_EQ(rgb_mismatches(b_in_place.output, b16.output), 0u);
+    EXPECT_EQ(b_in_place.changed_outside, 0u);
 }
 
 }  // namespace himalaya::test

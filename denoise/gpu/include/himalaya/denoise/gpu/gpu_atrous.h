@@ -21,8 +21,8 @@
 
 namespace himalaya::denoise {
 
-// One denoise: the images and options of a GPU UNet request (RGBA fp32 or fp16 storage buffers,
-// the output may be the colour buffer), plus how far the guides are trusted.
+// One denoise: the images and options of a GPU UNet request (storage buffers, RGBA or packed RGB,
+// fp32 or fp16; the output may be the colour buffer), plus how far the guides are trusted.
 struct GpuAtrousRequest : GpuUnetRequest {
     bool clean_aux = true;  // false: normal power / 4, albedo sigma x 2.5 (as DenoiseRequest::clean_aux)
 };
