@@ -823,7 +823,8 @@ std::shared_ptr<const UnetNetwork> synthetic_unet_small(const std::filesystem::p
 }
 
 // Caller images as packed RGB (OIDN's FLOAT3 / HALF3): the same pixels as RGBA images of the same
-// precision, bit for bit, with both kernels' output epilogues (test::expect_packed_matches_rgba).
+// precision, bit for bit (test::expect_packed_matches_rgba; the fast path's emulated build: its
+// output epilogue).
 TEST_F(GpuUnetTest, PackedRgbBuffersMatchRgba) {
     const auto network = synthetic_unet_small(test::output_dir() / "packed.tza", 7);
     ASSERT_TRUE(network);
@@ -839,7 +840,7 @@ TEST_F(GpuUnetTest, PackedRgbBuffersMatchRgba) {
         auto gpu = GpuUnet::create(ctx(), network, kernel);
         ASSERT_TRUE(gpu) << gpu.error().message;
         SCOPED_TRACE((*gpu)->kernel_name());
-        test::expect_packed_matches_rgba(ctx(), **gpu, request, inputs);
+        test::expect_packed_matches_rgba(ctx(), **gpu, request, inputs, kernel != GpuUnetKernel::kPortable);
     }
     // Tiles write a packed fp16 output in separate dispatches; the words shared across the tile
     // boundary keep both tiles' halves: the tiled image is the untiled one, bit for bit.

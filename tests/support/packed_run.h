@@ -68,21 +68,25 @@ PackedRun run_packed(rhi::Context& ctx, Filter& filter, Request request, const s
 // words, rows end just before a word another pixel does not use, and one tight fp16 buffer ends
 // half-way into its last word). A: output fp16 and fp32, then in place over the packed fp32
 // colour; B: in place over the packed fp16 colour. The packed runs give the RGBA runs' pixels bit
-// for bit and change no byte outside the output image.
+// for bit and change no byte outside the output image. `output_only`: only A's packed fp16 output
+// against RGBA (another kernel's output epilogue, on inputs the first check covered).
 template <class Filter, class Request>
 void expect_packed_matches_rgba(rhi::Context& ctx, Filter& filter, const Request& request,
-                                const std::vector<float>* const inputs[3]) {
+                                const std::vector<float>* const inputs[3], bool output_only = false) {
     ImageLayout rgba[4] = {{}, {true, false}, {}, {true, false}};
     const PackedRun rgba16 = run_packed(ctx, filter, request, inputs, rgba, false);
-    rgba[3].half = false;
-    const PackedRun rgba32 = run_packed(ctx, filter, request, inputs, rgba, false);
     ASSERT_EQ(rgba16.output.size(), size_t(request.width) * request.height * 4);
-    EXPECT_GT(rgb_mismatches(rgba16.output, rgba32.output), 0u);  // fp16 output is rounded
-    EXPECT_EQ(rgba32.output[3], 1.0f);
+    EXPECT_EQ(rgba16.output[3], 1.0f);
+    rgba[3].half = false;
+    const PackedRun rgba32 = output_only ? rgba16 : run_packed(ctx, filter, request, inputs, rgba, false);
+    if (!output_only) {
+        EXPECT_GT(rgb_mismatches(rgba16.output, rgba32.output), 0u);  // fp16 output is rounded
+    }
     ImageLayout packed[4] = {{false, true, 1, 31}, {true, true, 3, 33}, {false, true, 0, 0}, {true, true, 1, 31}};
     const PackedRun rgb16 = run_packed(ctx, filter, request, inputs, packed, false);
     EXPECT_EQ(rgb_mismatches(rgb16.output, rgba16.output), 0u);
     EXPECT_EQ(rgb16.changed_outside, 0u);
+    if (output_only) return;
     packed[3] = {false, true, 2, 0};
     const PackedRun rgb32 = run_packed(ctx, filter, request, inputs, packed, false);
     EXPECT_EQ(rgb_mismatches(rgb32.output, rgba32.output), 0u);
