@@ -56,7 +56,8 @@ struct GpuUnetImage {
     uint32_t row_pixels = 0;  // 0: the request's width
     // Last access of the buffer, carried across frames by its owner (see graph::ResourceState).
     // Required by add_passes; record() treats null as "made visible by the caller" and leaves
-    // synchronization with later uses to the caller.
+    // synchronization with later uses to the caller (the output is read as well as written, for
+    // the packed fp16 atomics: make earlier accesses visible to compute-shader reads and writes).
     graph::ResourceState* state = nullptr;
     bool half = false;  // fp16 channels instead of fp32
     bool rgb = false;   // packed RGB texels instead of RGBA
