@@ -1,7 +1,8 @@
 #version 460
 // GPU UNet input transform: color (PU / sRGB / linear with the input scale), albedo, normal, NaN
 // and Inf sanitized, written as the 16-channel network input; zero outside the image (padding to
-// a multiple of 16, in the encoded domain), as fp16.
+// a multiple of 16, in the encoded domain), as fp16. Built once more with UNET_IMAGE_INPUTS
+// (unet_input_img.comp): inputs may then be sampled images.
 #include "common/unet.glsl"
 
 layout(local_size_x = 16, local_size_y = 8) in;
@@ -10,6 +11,11 @@ layout(set = 0, binding = 2, std430) readonly buffer State { float state[]; };
 layout(set = 0, binding = 3, std430) readonly buffer Color { uint color[]; };
 layout(set = 0, binding = 4, std430) readonly buffer Albedo { uint albedo[]; };
 layout(set = 0, binding = 5, std430) readonly buffer Normal { uint normal[]; };
+#ifdef UNET_IMAGE_INPUTS
+layout(set = 0, binding = 7) uniform sampler2D color_image;
+layout(set = 0, binding = 8) uniform sampler2D albedo_image;
+layout(set = 0, binding = 9) uniform sampler2D normal_image;
+#endif
 layout(push_constant) uniform Params {
     uint color_pixel;
     uint color_row;
@@ -43,14 +49,14 @@ void main() {
         uint px = uint(ix);
         uint py = uint(iy);
         float scale = state[UNET_STATE_INPUT_SCALE];
-        vec3 rgb = UNET_LOAD_RGB(color, pc.color_pixel + py * pc.color_row + px, UNET_FORMAT(pc.formats, UNET_SLOT_COLOR));
+        vec3 rgb = UNET_LOAD_INPUT(color, color_image, pc.color_pixel + py * pc.color_row + px, UNET_FORMAT(pc.formats, UNET_SLOT_COLOR));
         for (uint c = 0u; c < 3u; ++c) v[c] = unet_encode_color(rgb[c], scale, pc.transfer, pc.hdr != 0u, pc.norm_scale);
         if (pc.channels >= 6u) {
-            vec3 a = UNET_LOAD_RGB(albedo, pc.albedo_pixel + py * pc.albedo_row + px, UNET_FORMAT(pc.formats, UNET_SLOT_ALBEDO));
+            vec3 a = UNET_LOAD_INPUT(albedo, albedo_image, pc.albedo_pixel + py * pc.albedo_row + px, UNET_FORMAT(pc.formats, UNET_SLOT_ALBEDO));
             for (uint c = 0u; c < 3u; ++c) v[3u + c] = clamp(unet_nan_to_zero(a[c]), 0.0, 1.0);
         }
         if (pc.channels >= 9u) {
-            vec3 n = UNET_LOAD_RGB(normal, pc.normal_pixel + py * pc.normal_row + px, UNET_FORMAT(pc.formats, UNET_SLOT_NORMAL));
+            vec3 n = UNET_LOAD_INPUT(normal, normal_image, pc.normal_pixel + py * pc.normal_row + px, UNET_FORMAT(pc.formats, UNET_SLOT_NORMAL));
             for (uint c = 0u; c < 3u; ++c) v[6u + c] = clamp(unet_nan_to_zero(n[c]), -1.0, 1.0) * 0.5 + 0.5;
         }
     }

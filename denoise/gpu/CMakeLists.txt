@@ -30,6 +30,11 @@ foreach(_rows 2 4)
     endforeach()
   endforeach()
 endforeach()
+# Sampled-image inputs (GpuUnetImage::image): the three shaders that read the caller's inputs.
+list(APPEND _unet_cm_variants
+  unet_input_img.comp "${PROJECT_SOURCE_DIR}/shaders/unet_input.comp" "UNET_IMAGE_INPUTS=1"
+  unet_exposure_bins_img.comp "${PROJECT_SOURCE_DIR}/shaders/unet_exposure_bins.comp" "UNET_IMAGE_INPUTS=1"
+  atrous_load_img.comp "${PROJECT_SOURCE_DIR}/shaders/atrous_load.comp" "UNET_IMAGE_INPUTS=1")
 himalaya_module(denoise_gpu DIR denoise/gpu
   PUBLIC himalaya::denoise himalaya::denoise_unet himalaya::denoise_atrous himalaya::graph PRIVATE spdlog::spdlog
   SHADERS ${_gpu_shaders} SHADER_VARIANTS ${_unet_cm_variants})

@@ -16,7 +16,7 @@ namespace himalaya::renderer {
 namespace {
 
 graph::ImportedImage imported(const rhi::Image& image, VkImageAspectFlags aspect = VK_IMAGE_ASPECT_COLOR_BIT) {
-    return {image.handle(), image.view(), image.format(), image.extent(), aspect};
+    return {image.handle(), image.view(), image.format(), image.extent(), aspect, image.usage()};
 }
 
 bool path_tracing_changed(const RenderSettings& a, const RenderSettings& b) {

@@ -18,6 +18,9 @@
 #define ATROUS_BINDING_NORMAL 5
 #define ATROUS_BINDING_COLOR 6
 #define ATROUS_BINDING_GUIDES 7
+#define ATROUS_BINDING_COLOR_IMAGE 8  // sampled-image inputs (atrous_load_img.comp)
+#define ATROUS_BINDING_ALBEDO_IMAGE 9
+#define ATROUS_BINDING_NORMAL_IMAGE 10
 
 // Push-constant bits.
 #define ATROUS_ALBEDO 1u  // flags: albedo given

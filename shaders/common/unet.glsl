@@ -27,17 +27,21 @@ float unet_linear_from_srgb(float x) {
     return x <= 0.04045 ? x / 12.92 : pow((x + 0.055) / 1.055, 2.4);
 }
 
-// Caller images (GpuUnetImage) are raw uint buffers in one of four formats, 2 bits per image in the
+// Caller images (GpuUnetImage) are raw uint buffers in one of four formats, 3 bits per image in the
 // push constants' `formats` (UNET_FORMAT): RGBA fp32 (4 words per pixel), RGBA fp16 (2 words: the
 // engine's RGBA16F images travel without a conversion pass), packed RGB fp32 (3 words) or packed
-// RGB fp16 (3 halves, so neighbouring pixels share a word): OIDN's FLOAT3 / HALF3 buffers.
+// RGB fp16 (3 halves, so neighbouring pixels share a word): OIDN's FLOAT3 / HALF3 buffers. Inputs
+// may instead be sampled images (UNET_FMT_IMAGE, read with UNET_LOAD_INPUT in the shaders built
+// with UNET_IMAGE_INPUTS): their pixel index is y * 65536 + x, so the index arithmetic (first
+// pixel, row stride, tile offsets) is the same as for buffers.
 #define UNET_FMT_HALF 1u
 #define UNET_FMT_RGB 2u
+#define UNET_FMT_IMAGE 4u
 #define UNET_SLOT_COLOR 0u
 #define UNET_SLOT_ALBEDO 1u
 #define UNET_SLOT_NORMAL 2u
 #define UNET_SLOT_OUTPUT 3u
-#define UNET_FORMAT(formats, slot) (((formats) >> (2u * (slot))) & 3u)
+#define UNET_FORMAT(formats, slot) (((formats) >> (3u * (slot))) & 7u)
 #define UNET_HALF_AT(buf, h) \
     ((((h) & 1u) != 0u) ? unpackHalf2x16(buf[(h) >> 1u]).y : unpackHalf2x16(buf[(h) >> 1u]).x)
 #define UNET_LOAD_RGB(buf, idx, fmt)                                                                           \
@@ -49,6 +53,15 @@ float unet_linear_from_srgb(float x) {
                                     uintBitsToFloat(buf[(idx) * 3u + 2u]))                                     \
                              : vec3(UNET_HALF_AT(buf, (idx) * 3u), UNET_HALF_AT(buf, (idx) * 3u + 1u),         \
                                     UNET_HALF_AT(buf, (idx) * 3u + 2u)))
+// An input pixel from a caller buffer or, in shaders built with UNET_IMAGE_INPUTS, a sampled image
+// (texel (idx & 0xffff, idx >> 16) of `img`, mip 0).
+#ifdef UNET_IMAGE_INPUTS
+#define UNET_LOAD_INPUT(buf, img, idx, fmt)                                                       \
+    (((fmt) & UNET_FMT_IMAGE) != 0u ? texelFetch(img, ivec2(int((idx) & 0xffffu), int((idx) >> 16u)), 0).rgb \
+                                    : UNET_LOAD_RGB(buf, idx, fmt))
+#else
+#define UNET_LOAD_INPUT(buf, img, idx, fmt) UNET_LOAD_RGB(buf, idx, fmt)
+#endif
 // Writes `value` to pixel `idx` of a caller image (alpha 1 in the RGBA formats; fp16 clamped to
 // the finite range, so it never holds Inf). A packed RGB fp16 pixel shares one word with a
 // neighbour: its half there is written with two atomics (its bits cleared, then set), so the

@@ -306,6 +306,22 @@ TEST_F(GpuAtrousTest, PackedRgbBuffersMatchRgba) {
     test::expect_packed_matches_rgba(ctx(), **gpu, request, inputs);
 }
 
+// Sampled-image inputs (the engine stage's path): the buffer runs' pixels, bit for bit
+// (test::expect_images_match_buffers).
+TEST_F(GpuAtrousTest, SampledImageInputsMatchBuffers) {
+    Case c;
+    c.width = 29;
+    c.height = 21;
+    const Inputs in = make_inputs(c);
+    const std::vector<float>* const inputs[3] = {&in.color, &in.albedo, &in.normal};
+    auto gpu = GpuAtrous::create(ctx(), {});
+    ASSERT_TRUE(gpu) << gpu.error().message;
+    GpuAtrousRequest request;
+    request.width = c.width;
+    request.height = c.height;
+    test::expect_images_match_buffers(ctx(), **gpu, request, inputs);
+}
+
 TEST_F(GpuAtrousTest, RejectsBadRequests) {
     auto gpu = GpuAtrous::create(ctx(), {});
     ASSERT_TRUE(gpu) << gpu.error().message;

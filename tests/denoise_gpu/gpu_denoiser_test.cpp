@@ -24,6 +24,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <thread>
 #include <vector>
@@ -108,9 +109,17 @@ protected:
         out = std::move(*uploaded);
     }
 
-    static graph::ImportedImage imported(const rhi::Image& image) {
-        return graph::ImportedImage{image.handle(), image.view(), image.format(), image.extent()};
+    // With declare_usage_ the graph knows the images' usage (as the Renderer imports them): the
+    // stage samples them instead of copying.
+    graph::ImportedImage imported(const rhi::Image& image) const {
+        return graph::ImportedImage{image.handle(),
+                                    image.view(),
+                                    image.format(),
+                                    image.extent(),
+                                    VK_IMAGE_ASPECT_COLOR_BIT,
+                                    declare_usage_ ? image.usage() : 0u};
     }
+    bool declare_usage_ = false;
 
     DenoiserOptions gpu_options() {
         DenoiserOptions options;
@@ -334,6 +343,35 @@ TEST_F(GpuDenoiserTest, CycleMatchesTheCpuUnet) {
     start(d, 2);  // the stage is made again
     finish(d, 2);
     EXPECT_LE(mean_rel_error(read_denoised(), cpu), 0.003);
+}
+
+// Images the graph knows to be sampleable are read by the filter itself: no copies, 32 B/px less
+// memory (beauty 16, albedo 8, normal 8), and the same denoised image bit for bit; for the unet
+// and the atrous stage.
+TEST_F(GpuDenoiserTest, SampledInputsNeedNoCopies) {
+    for (const char* backend : {"unet", "atrous"}) {
+        SCOPED_TRACE(backend);
+        DenoiserOptions options = gpu_options();
+        options.backend.name = backend;
+        std::vector<uint16_t> results[2];
+        uint64_t memory[2] = {};
+        for (int sampled = 0; sampled < 2; ++sampled) {
+            declare_usage_ = sampled != 0;
+            Denoiser& d = make(options);
+            start(d, 1);
+            memory[sampled] = d.memory_bytes();
+            finish(d, 1);
+            auto bytes = graph::download_texels(ctx(), imported(denoised_), denoised_state_);
+            ASSERT_TRUE(bytes) << bytes.error().message;
+            results[sampled].resize(bytes->size() / 2);
+            std::memcpy(results[sampled].data(), bytes->data(), bytes->size());
+            denoiser_.reset();
+        }
+        EXPECT_EQ(memory[0] - memory[1], uint64_t(w_) * h_ * 32);
+        EXPECT_EQ(results[0], results[1]);
+        EXPECT_NE(results[1][0], base::float_to_half(7.0f));  // the sentinel was overwritten
+    }
+    declare_usage_ = false;
 }
 
 // A generation change while the GPU works: the result is never offered; the next cycle works.

@@ -8,6 +8,7 @@
 #include <himalaya/denoise/gpu/gpu_unet_denoiser.h>
 #include <himalaya/denoise/unet/unet_denoiser.h>
 #include <himalaya/denoise/unet/unet_synthetic.h>
+#include <himalaya/graph/gpu_transfer.h>
 #include <himalaya/rhi/commands.h>
 
 #include "support/gpu_fixture.h"
@@ -863,6 +864,104 @@ TEST_F(GpuUnetTest, PackedRgbBuffersMatchRgba) {
     EXPECT_EQ((*gpu)->last_tile_count(), 2u);
     EXPECT_EQ(test::rgb_mismatches(whole.output, tiled.output), 0u);
     EXPECT_EQ(tiled.changed_outside, 0u);
+}
+
+// Sampled-image inputs (the engine stage's path): the buffer runs' pixels bit for bit
+// (test::expect_images_match_buffers), also with the autoexposure bins read from the image, and
+// tiled (each tile's texel offsets) against the untiled buffer run.
+TEST_F(GpuUnetTest, SampledImageInputsMatchBuffers) {
+    const auto network = synthetic_unet_small(test::output_dir() / "images.tza", 7);
+    ASSERT_TRUE(network);
+    Case c;
+    c.width = 29;
+    c.height = 21;
+    const Inputs in = make_inputs(c);
+    const std::vector<float>* const inputs[3] = {&in.color, &in.albedo, &in.normal};
+    auto gpu = GpuUnet::create(ctx(), network, GpuUnetKernel::kPortable);
+    ASSERT_TRUE(gpu) << gpu.error().message;
+    GpuUnetRequest request;
+    request.width = c.width;
+    request.height = c.height;
+    test::expect_images_match_buffers(ctx(), **gpu, request, inputs);
+    request.input_scale = 0.7f;  // no autoexposure: only the input kernel reads the images
+    test::expect_images_match_buffers(ctx(), **gpu, request, inputs);
+
+    Case wide;
+    wide.width = 250;
+    wide.height = 40;
+    const Inputs wide_in = make_inputs(wide);
+    const std::vector<float>* const wide_inputs[3] = {&wide_in.color, &wide_in.albedo, &wide_in.normal};
+    GpuUnetRequest wide_request;
+    wide_request.width = wide.width;
+    wide_request.height = wide.height;
+    const test::ImageLayout buffers[4] = {};
+    const test::PackedRun whole = test::run_packed(ctx(), **gpu, wide_request, wide_inputs, buffers, false);
+    wide_request.max_arena_bytes = (*gpu)->plan_arena_bytes(224, 48);  // two tiles (kept 128 + 122 px)
+    wide_request.min_tile = 224;
+    test::ImageLayout images[4] = {};
+    for (int i = 0; i < 3; ++i) images[i].image = true;
+    const test::PackedRun tiled = test::run_packed(ctx(), **gpu, wide_request, wide_inputs, images, false);
+    EXPECT_EQ((*gpu)->last_tile_count(), 2u);
+    EXPECT_EQ(test::rgb_mismatches(whole.output, tiled.output), 0u);
+}
+
+// Image inputs that cannot work: one line naming the problem, nothing recorded.
+TEST_F(GpuUnetTest, RejectsBadImageInputs) {
+    const auto network = synthetic_unet_small(test::output_dir() / "bad_images.tza", 7);
+    ASSERT_TRUE(network);
+    auto gpu = GpuUnet::create(ctx(), network, GpuUnetKernel::kPortable);
+    ASSERT_TRUE(gpu) << gpu.error().message;
+    graph::ResourceState states[4];
+    base::HostImage host(16, 8, 4, 0.5f);
+    auto texture = graph::upload_image(ctx(), host, VK_FORMAT_R16G16B16A16_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT,
+                                       states[0], "small input", graph::Use::kSampledCompute);
+    ASSERT_TRUE(texture) << texture.error().message;
+    const graph::ImportedImage imported{texture->handle(), texture->view(), VK_FORMAT_R16G16B16A16_SFLOAT, {16, 8}};
+    const VkDeviceSize bytes = VkDeviceSize(16) * 9 * 16;
+    auto buffer =
+        rhi::Buffer::create(ctx(), {bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, rhi::MemoryUsage::kGpuOnly, "x"});
+    ASSERT_TRUE(buffer);
+    GpuUnetRequest req;
+    req.width = 16;
+    req.height = 8;
+    for (int i = 0; i < 3; ++i) {
+        GpuUnetImage* slot = i == 0 ? &req.color : i == 1 ? &req.albedo : &req.normal;
+        slot->image = imported;
+        slot->state = &states[0];
+    }
+    req.output = {buffer->handle(), bytes, 0, 0, &states[3]};
+    auto expect_refused = [&](const GpuUnetRequest& r, const char* words, bool record) {
+        Status status;
+        if (record) {
+            const Status submitted =
+                rhi::one_time_submit(ctx(), [&](VkCommandBuffer cmd) { status = (*gpu)->record(cmd, r); });
+            ASSERT_TRUE(submitted) << submitted.error().message;
+        } else {
+            graph::RenderGraph graph(&ctx());
+            status = (*gpu)->add_passes(graph, r);
+        }
+        ASSERT_FALSE(status) << words;
+        EXPECT_EQ(status.error().code, ErrorCode::kInvalidArgument);
+        EXPECT_NE(status.error().message.find(words), std::string::npos) << status.error().message;
+    };
+    {
+        graph::RenderGraph graph(&ctx());
+        EXPECT_TRUE((*gpu)->add_passes(graph, req));  // the valid request these variations break
+    }
+    GpuUnetRequest taller = req;
+    taller.height = 9;  // the image is 16x8
+    expect_refused(taller, "color image is 16x8, the request 16x9", false);
+    GpuUnetRequest output_image = req;
+    output_image.output = req.color;
+    expect_refused(output_image, "output must be a storage buffer", false);
+    GpuUnetRequest stateless = req;
+    stateless.albedo.state = nullptr;
+    expect_refused(stateless, "albedo has no state", false);
+    // graph_image names an image of the caller's graph: record() has none.
+    GpuUnetRequest in_graph = req;
+    in_graph.color = {};
+    in_graph.color.graph_image = graph::ImageId{0};
+    expect_refused(in_graph, "graph_image is for add_passes", true);
 }
 
 // A packed RGB fp16 image ends inside a 4-byte word the shaders access whole: its buffer must

@@ -1,6 +1,7 @@
 #pragma once
 // One GPU run of a GPU filter (GpuUnet, GpuAtrous) with its caller images in given layouts
 // (support/packed_images.h), for the layout tests of tests/denoise_gpu.
+#include <himalaya/graph/gpu_transfer.h>
 #include <himalaya/graph/render_graph.h>
 #include <himalaya/rhi/buffer.h>
 #include <himalaya/rhi/commands.h>
@@ -25,12 +26,31 @@ PackedRun run_packed(rhi::Context& ctx, Filter& filter, Request request, const s
     const uint32_t w = request.width, h = request.height;
     PackedRun run;
     rhi::Buffer buffers[4];
+    rhi::Image textures[3];
     graph::ResourceState states[4];
     decltype(request.color)* images[4] = {&request.color, &request.albedo, &request.normal, &request.output};
     const std::vector<float> blank(size_t(w) * h * 4, -1.0f);
+    graph::RenderGraph graph(&ctx);
     for (int i = 0; i < 4; ++i) {
         if (i < 3 && !inputs[i]) continue;
         if (i == 3 && in_place) break;
+        if (layouts[i].image) {
+            base::HostImage host(w, h, 4);
+            host.pixels = *inputs[i];
+            const VkFormat format = layouts[i].half ? VK_FORMAT_R16G16B16A16_SFLOAT : VK_FORMAT_R32G32B32A32_SFLOAT;
+            auto texture = graph::upload_image(ctx, host, format, VK_IMAGE_USAGE_SAMPLED_BIT, states[i], "test input",
+                                               graph::Use::kSampledCompute);
+            EXPECT_TRUE(texture) << texture.error().message;
+            if (!texture) return run;
+            textures[i] = std::move(*texture);
+            const graph::ImportedImage imported{textures[i].handle(), textures[i].view(), format, {w, h}};
+            *images[i] = {};
+            if (layouts[i].in_graph)
+                images[i]->graph_image = graph.import_image("test input image", imported, states[i]);
+            else
+                images[i]->image = imported, images[i]->state = &states[i];
+            continue;
+        }
         const std::vector<uint8_t> bytes = pack_image(i < 3 ? *inputs[i] : blank, w, h, layouts[i]);
         auto buffer = rhi::Buffer::create(
             ctx, {bytes.size(), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, rhi::MemoryUsage::kGpuToCpu, "test image"});
@@ -44,7 +64,6 @@ PackedRun run_packed(rhi::Context& ctx, Filter& filter, Request request, const s
     }
     if (in_place) request.output = request.color;
     const int out = in_place ? 0 : 3;
-    graph::RenderGraph graph(&ctx);
     const Status added = filter.add_passes(graph, request);
     EXPECT_TRUE(added) << added.error().message;
     if (!added) return run;
@@ -103,6 +122,29 @@ void expect_packed_matches_rgba(rhi::Context& ctx, Filter& filter, const Request
     const PackedRun b_in_place = run_packed(ctx, filter, request, inputs, packed_b, true);
     EXPECT_EQ(rgb_mismatches(b_in_place.output, b16.output), 0u);
     EXPECT_EQ(b_in_place.changed_outside, 0u);
+}
+
+// Sampled-image inputs against buffers: colour, albedo and normal as RGBA32F / RGBA16F images in
+// both precision sets of expect_packed_matches_rgba, one set with every input an image, the other
+// mixed (colour and normal images, albedo a packed buffer) and its colour imported into the graph
+// by the caller (graph_image): each gives the buffer run's pixels bit for bit.
+template <class Filter, class Request>
+void expect_images_match_buffers(rhi::Context& ctx, Filter& filter, const Request& request,
+                                 const std::vector<float>* const inputs[3]) {
+    const ImageLayout a_buffers[4] = {{}, {true, false}, {}, {}};
+    const PackedRun a = run_packed(ctx, filter, request, inputs, a_buffers, false);
+    ASSERT_EQ(a.output.size(), size_t(request.width) * request.height * 4);
+    ImageLayout a_images[4] = {{}, {true, false}, {}, {}};
+    for (int i = 0; i < 3; ++i) a_images[i].image = true;
+    EXPECT_EQ(rgb_mismatches(run_packed(ctx, filter, request, inputs, a_images, false).output, a.output), 0u);
+
+    const ImageLayout b_buffers[4] = {{true, false}, {}, {true, false}, {true, false}};
+    const PackedRun b = run_packed(ctx, filter, request, inputs, b_buffers, false);
+    EXPECT_GT(rgb_mismatches(b.output, a.output), 0u);  // other inputs: another image
+    ImageLayout b_mixed[4] = {{true, false}, {false, true, 3, 30}, {true, false}, {true, false}};
+    b_mixed[0].image = b_mixed[0].in_graph = true;
+    b_mixed[2].image = true;
+    EXPECT_EQ(rgb_mismatches(run_packed(ctx, filter, request, inputs, b_mixed, false).output, b.output), 0u);
 }
 
 }  // namespace himalaya::test

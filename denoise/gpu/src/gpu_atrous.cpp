@@ -2,7 +2,7 @@
 
 #include <himalaya/shaders_denoise_gpu.h>
 
-#include "own_graph.h"
+#include "caller_images.h"
 #include "unet_conv_kernel.h"
 
 #include <algorithm>
@@ -25,7 +25,8 @@ constexpr VkDeviceSize kRadianceTexel = 16;  // vec4(r, g, b, variance)
 constexpr VkDeviceSize kGuidesTexel = 32;    // (albedo, 0), (normal, valid)
 
 // shaders/common/atrous.glsl's bindings and push-constant bits.
-enum Binding : uint32_t { kOutput, kDst, kState, kSrc, kAlbedo, kNormal, kColor, kGuides, kBindingCount };
+enum Binding : uint32_t { kOutput, kDst, kState, kSrc, kAlbedo, kNormal, kColor, kGuides, kBufferBindings };
+constexpr InputImageBindings kImageBindings{8, 9, 10};  // ATROUS_BINDING_*_IMAGE
 constexpr uint32_t kFlagAlbedo = 1, kFlagNormal = 2, kFlagHdr = 4, kFlagSrgb = 8;
 
 // Push constants (std430: 4-byte members in order).
@@ -56,16 +57,18 @@ Result<std::unique_ptr<GpuAtrous>> GpuAtrous::create(rhi::Context& ctx, const At
     atrous->ctx_ = &ctx;
     atrous->settings_ = settings;
     atrous->settings_.iterations = std::min(settings.iterations, kMaxIterations);
-    std::vector<VkDescriptorSetLayoutBinding> bindings;
-    for (uint32_t b = 0; b < kBindingCount; ++b)
-        bindings.push_back({b, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr});
-    auto set_layout = rhi::DescriptorSetLayout::create(ctx, bindings, "gpu atrous");
+    auto set_layout = make_caller_set_layout(ctx, kBufferBindings, kImageBindings, "gpu atrous");
     if (!set_layout) return set_layout.error();
     atrous->set_layout_ = std::move(*set_layout);
-    const std::pair<rhi::Pipeline*, const char*> atrous_shaders[] = {
-        {&atrous->load_, "atrous_load.comp"},           {&atrous->demodulate_, "atrous_demodulate.comp"},
-        {&atrous->fireflies_, "atrous_fireflies.comp"}, {&atrous->variance_, "atrous_variance.comp"},
-        {&atrous->pass_, "atrous_pass.comp"},           {&atrous->output_, "atrous_output.comp"}};
+    atrous->spares_ = std::make_unique<InputImageSpares>();
+    HIMALAYA_TRY(atrous->spares_->create(ctx, "gpu atrous spare input"));
+    const std::pair<rhi::Pipeline*, const char*> atrous_shaders[] = {{&atrous->load_, "atrous_load.comp"},
+                                                                     {&atrous->load_img_, "atrous_load_img.comp"},
+                                                                     {&atrous->demodulate_, "atrous_demodulate.comp"},
+                                                                     {&atrous->fireflies_, "atrous_fireflies.comp"},
+                                                                     {&atrous->variance_, "atrous_variance.comp"},
+                                                                     {&atrous->pass_, "atrous_pass.comp"},
+                                                                     {&atrous->output_, "atrous_output.comp"}};
     for (const auto& [pipeline, shader] : atrous_shaders) {
         auto made = make_unet_pipeline(ctx, shader, atrous->set_layout_, sizeof(AtrousPush));
         if (!made) return made.error();
@@ -126,29 +129,18 @@ Status GpuAtrous::ensure_size(uint32_t width, uint32_t height, uint32_t bins) {
     return {};
 }
 
-Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& request) {
-    if (request.width == 0 || request.height == 0)
-        return make_error(ErrorCode::kInvalidArgument, "gpu atrous: empty image");
-    if (!request.color.buffer || !request.output.buffer)
-        return make_error(ErrorCode::kInvalidArgument, "gpu atrous: color and output are required");
+Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& caller_request) {
+    const GpuAtrousRequest request = resolve_graph_images(graph, caller_request);
+    HIMALAYA_TRY(check_caller_images(*ctx_, request, "gpu atrous"));
     if (request.hdr && request.srgb)
         return make_error(ErrorCode::kInvalidArgument, "gpu atrous: hdr and srgb cannot both be set");
     if (!std::isnan(request.input_scale) && !(std::isfinite(request.input_scale) && request.input_scale > 0.0f))
         return make_error(ErrorCode::kInvalidArgument, "gpu atrous: input_scale must be NaN (automatic) or > 0");
-    const bool has_albedo = request.albedo.buffer != VK_NULL_HANDLE;
-    const bool has_normal = request.normal.buffer != VK_NULL_HANDLE;
+    const bool has_albedo = request.albedo.present();
+    const bool has_normal = request.normal.present();
     if (has_normal && !has_albedo)
         return make_error(ErrorCode::kInvalidArgument, "gpu atrous: normal requires albedo (as on the CPU)");
-    VkPhysicalDeviceProperties props;
-    vkGetPhysicalDeviceProperties(ctx_->physical_device(), &props);
-    const GpuUnetImage* images[] = {&request.color, &request.albedo, &request.normal, &request.output};
-    const char* names[] = {"color", "albedo", "normal", "output"};
-    auto row_of = [&](const GpuUnetImage& image) { return image.row_pixels ? image.row_pixels : request.width; };
-    for (size_t i = 0; i < 4; ++i) {
-        if (images[i]->buffer)
-            HIMALAYA_TRY(check_gpu_image(*images[i], "gpu atrous", names[i], request.width, request.height,
-                                         props.limits.maxStorageBufferRange));
-    }
+    const bool images = has_image_inputs(request);
 
     const bool autoexposure = request.hdr && std::isnan(request.input_scale);
     const uint32_t bins_x = div_up(request.width, kBin);
@@ -170,9 +162,8 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
         rhi::write_storage_buffer(*ctx_, sets[k], kDst, radiance_[1 - k].handle());
         rhi::write_storage_buffer(*ctx_, sets[k], kState, state_.handle());
         rhi::write_storage_buffer(*ctx_, sets[k], kSrc, radiance_[k].handle());
-        rhi::write_storage_buffer(*ctx_, sets[k], kAlbedo, has_albedo ? request.albedo.buffer : request.color.buffer);
-        rhi::write_storage_buffer(*ctx_, sets[k], kNormal, has_normal ? request.normal.buffer : request.color.buffer);
-        rhi::write_storage_buffer(*ctx_, sets[k], kColor, request.color.buffer);
+        HIMALAYA_TRY(
+            write_caller_inputs(*ctx_, sets[k], request, {kColor, kAlbedo, kNormal}, kImageBindings, *spares_));
         rhi::write_storage_buffer(*ctx_, sets[k], kGuides, guides_.handle());
     }
 
@@ -183,10 +174,7 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
         graph.import_buffer("gpu atrous guides", guides_.handle(), guides_.size(), guides_state_);
     const graph::BufferId state = graph.import_buffer("gpu atrous state", state_.handle(), state_.size(), state_state_);
     const ImportedImages ids = import_images(graph, request, "gpu atrous");
-    const graph::BufferId color = ids.color;
-    const graph::BufferId albedo = ids.albedo;
-    const graph::BufferId normal = ids.normal;
-    const graph::BufferId output = ids.output;
+    const uint32_t w = request.width;
 
     // The CPU backend's job parameters.
     float sigma_albedo = std::max(settings_.sigma_albedo, 1e-4f);
@@ -198,16 +186,15 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
     AtrousPush push{};
     push.width = request.width;
     push.height = request.height;
-    push.color_pixel = request.color.first_pixel;
-    push.color_row = row_of(request.color);
-    push.albedo_pixel = has_albedo ? request.albedo.first_pixel : 0u;
-    push.albedo_row = has_albedo ? row_of(request.albedo) : 0u;
-    push.normal_pixel = has_normal ? request.normal.first_pixel : 0u;
-    push.normal_row = has_normal ? row_of(request.normal) : 0u;
-    push.out_pixel = request.output.first_pixel;
-    push.out_row = row_of(request.output);
-    push.formats = request.color.format() | (has_albedo ? request.albedo.format() << 2 : 0u) |
-                   (has_normal ? request.normal.format() << 4 : 0u) | request.output.format() << 6;
+    push.color_pixel = request.color.pixel_index(0, 0, w);
+    push.color_row = request.color.row_stride(w);
+    push.albedo_pixel = has_albedo ? request.albedo.pixel_index(0, 0, w) : 0u;
+    push.albedo_row = has_albedo ? request.albedo.row_stride(w) : 0u;
+    push.normal_pixel = has_normal ? request.normal.pixel_index(0, 0, w) : 0u;
+    push.normal_row = has_normal ? request.normal.row_stride(w) : 0u;
+    push.out_pixel = request.output.pixel_index(0, 0, w);
+    push.out_row = request.output.row_stride(w);
+    push.formats = caller_formats(request);
     push.flags = (has_albedo ? kFlagAlbedo : 0u) | (has_normal ? kFlagNormal : 0u) | (request.hdr ? kFlagHdr : 0u) |
                  (request.srgb ? kFlagSrgb : 0u);
     push.normal_power_log2 = normal_power_log2;
@@ -234,11 +221,9 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
     uint32_t cur = 0;  // the radiance buffer holding the current image
     {
         graph::PassBuilder pass = graph.add_pass("gpu atrous load");
-        pass.use(color, graph::Use::kStorageReadCompute);
-        if (has_albedo) pass.use(albedo, graph::Use::kStorageReadCompute);
-        if (has_normal) pass.use(normal, graph::Use::kStorageReadCompute);
+        ids.use_inputs(pass);
         pass.use(radiance[cur], graph::Use::kStorageWriteCompute).use(guides, graph::Use::kStorageWriteCompute);
-        image_pass(pass, load_, 1 - cur, push);
+        image_pass(pass, images ? load_img_ : load_, 1 - cur, push);
     }
     // 2. The input scale: OIDN's autoexposure of the sanitized radiance, or the given scale.
     if (autoexposure) {
@@ -282,7 +267,7 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
         pass.use(radiance[cur], graph::Use::kStorageReadCompute)
             .use(guides, graph::Use::kStorageReadCompute)
             .use(state, graph::Use::kStorageReadCompute)
-            .use(output, graph::Use::kStorageReadWriteCompute);  // atomics: UNET_STORE_RGB
+            .use(ids.output.buffer, graph::Use::kStorageReadWriteCompute);  // atomics: UNET_STORE_RGB
         image_pass(pass, output_, cur, push);
     }
     return {};

@@ -32,14 +32,14 @@ uint64_t GpuStageImages::bytes() const {
     return bytes;
 }
 
-Status GpuStageImages::ensure_buffers(uint32_t width, uint32_t height) {
-    if (width == width_ && height == height_ && images_[0].valid()) return {};
+Status GpuStageImages::ensure_buffers(uint32_t width, uint32_t height, bool sampled) {
+    if (width == width_ && height == height_ && sampled == sampled_ && images_[3].valid()) return {};
     const VkDeviceSize pixels = VkDeviceSize(width) * height;
     const char* names[4] = {" color", " albedo", " normal", " result"};
     for (uint32_t i = 0; i < 4; ++i) {
         images_[i] = {};  // deferred destruction of the old extent's buffer
         states_[i] = {};
-        if (!used_[i]) continue;
+        if (!used_[i] || (sampled && i < 3)) continue;
         const VkBufferUsageFlags usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
                                          (i == 3 ? VK_BUFFER_USAGE_TRANSFER_SRC_BIT : VK_BUFFER_USAGE_TRANSFER_DST_BIT);
         auto buffer = rhi::Buffer::create(*ctx_, {pixels * (i == 0 ? kColorTexel : kHalfTexel), usage,
@@ -49,6 +49,7 @@ Status GpuStageImages::ensure_buffers(uint32_t width, uint32_t height) {
     }
     width_ = width;
     height_ = height;
+    sampled_ = sampled;
     has_result_ = false;
     return {};
 }
@@ -70,7 +71,13 @@ Result<GpuUnetRequest> GpuStageImages::add_inputs(graph::RenderGraph& graph, con
                                                                std::to_string(inputs.height));
         }
     }
-    HIMALAYA_TRY(ensure_buffers(inputs.width, inputs.height));
+    bool sampled = true;
+    const graph::ImportedImage* used_images[3] = {&beauty, &albedo, &normal};
+    for (uint32_t i = 0; i < 3; ++i) {
+        if (used_[i] && (!used_images[i]->view || !(used_images[i]->usage & VK_IMAGE_USAGE_SAMPLED_BIT)))
+            sampled = false;
+    }
+    HIMALAYA_TRY(ensure_buffers(inputs.width, inputs.height, sampled));
     graph::BufferId ids[4];
     for (uint32_t i = 0; i < 4; ++i) {
         if (images_[i].valid())
@@ -82,7 +89,12 @@ Result<GpuUnetRequest> GpuStageImages::add_inputs(graph::RenderGraph& graph, con
             timer->write(cmd, 0);
         });
     }
-    {
+    GpuUnetRequest req;
+    if (sampled) {
+        req.color.graph_image = inputs.beauty;
+        if (used_[1]) req.albedo.graph_image = inputs.albedo;
+        if (used_[2]) req.normal.graph_image = inputs.normal;
+    } else {
         graph::PassBuilder pass = graph.add_pass(name_ + " inputs");
         const graph::ImageId sources[3] = {inputs.beauty, inputs.albedo, inputs.normal};
         VkImage images[3] = {beauty.image, albedo.image, normal.image};
@@ -98,11 +110,10 @@ Result<GpuUnetRequest> GpuStageImages::add_inputs(graph::RenderGraph& graph, con
             if (b1) copy_image_to_buffer(cmd, i1, b1, w, h);
             if (b2) copy_image_to_buffer(cmd, i2, b2, w, h);
         });
+        req.color = {images_[0].handle(), images_[0].size(), 0, 0, &states_[0], false};
+        if (images_[1].valid()) req.albedo = {images_[1].handle(), images_[1].size(), 0, 0, &states_[1], true};
+        if (images_[2].valid()) req.normal = {images_[2].handle(), images_[2].size(), 0, 0, &states_[2], true};
     }
-    GpuUnetRequest req;
-    req.color = {images_[0].handle(), images_[0].size(), 0, 0, &states_[0], false};
-    if (images_[1].valid()) req.albedo = {images_[1].handle(), images_[1].size(), 0, 0, &states_[1], true};
-    if (images_[2].valid()) req.normal = {images_[2].handle(), images_[2].size(), 0, 0, &states_[2], true};
     req.output = {images_[3].handle(), images_[3].size(), 0, 0, &states_[3], true};
     req.width = inputs.width;
     req.height = inputs.height;

@@ -6,7 +6,7 @@
 #include <himalaya/graph/gpu_transfer.h>
 #include <himalaya/shaders_denoise_gpu.h>
 
-#include "own_graph.h"
+#include "caller_images.h"
 #include "unet_conv_kernel.h"
 
 #include <algorithm>
@@ -54,14 +54,15 @@ constexpr uint32_t kTileH = 8;
 constexpr uint32_t kBin = 16;  // OIDN autoexposure bin size
 constexpr uint32_t kStateHeader = 4;
 
-enum Binding : uint32_t { kArena, kWeights, kState, kColor, kAlbedo, kNormal, kOutput, kBindingCount };
+enum Binding : uint32_t { kArena, kWeights, kState, kColor, kAlbedo, kNormal, kOutput, kBufferBindings };
+constexpr InputImageBindings kImageBindings{7, 8, 9};  // unet_input.comp, unet_exposure_bins.comp
 
 // Push constants of the shaders (std430: 4-byte members in order).
 struct InputPush {
     uint32_t color_pixel, color_row, albedo_pixel, albedo_row, normal_pixel, normal_row;
     uint32_t width, height, padded_width, padded_height, dst, channels, transfer, hdr;
     float norm_scale;
-    uint32_t formats;  // GpuUnetImage::format() of colour, albedo, normal: 2 bits each
+    uint32_t formats;  // caller_formats: GpuUnetImage::format() of each image, 3 bits each
     uint32_t tensor_x, tensor_y;
 };
 struct BinsPush {
@@ -129,7 +130,19 @@ uint64_t GpuUnetImage::bytes_needed(uint32_t width, uint32_t height) const {
 Status check_gpu_image(const GpuUnetImage& image, const char* who, const char* name, uint32_t width, uint32_t height,
                        uint64_t max_storage_range) {
     const std::string what = std::string(who) + ": " + name;
-    if (!image.state) return make_error(ErrorCode::kInvalidArgument, what + " has no state");
+    if (!image.state && !image.graph_image.valid())
+        return make_error(ErrorCode::kInvalidArgument, what + " has no state");
+    if (image.is_image()) {
+        const VkExtent2D e = image.image.extent;
+        if (e.width < width || e.height < height) {
+            return make_error(ErrorCode::kInvalidArgument, what + " image is " + std::to_string(e.width) + "x" +
+                                                               std::to_string(e.height) + ", the request " +
+                                                               std::to_string(width) + "x" + std::to_string(height));
+        }
+        if (width > 65535 || height > 65535)
+            return make_error(ErrorCode::kUnsupported, what + " image: at most 65535 pixels on a side");
+        return {};
+    }
     const uint64_t need = image.bytes_needed(width, height);
     if ((image.row_pixels && image.row_pixels < width) || need > image.size) {
         return make_error(ErrorCode::kInvalidArgument,
@@ -270,12 +283,11 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::s
     const bool subpixel = !subpixel_env || std::string(subpixel_env) != "0";
     for (Layer& layer : unet->layers_) layer.subpixel = subpixel && layer.up0 && !layer.pool && !layer.final;
 
-    std::vector<VkDescriptorSetLayoutBinding> bindings;
-    for (uint32_t b = 0; b < kBindingCount; ++b)
-        bindings.push_back({b, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr});
-    auto set_layout = rhi::DescriptorSetLayout::create(ctx, bindings, "gpu unet");
+    auto set_layout = make_caller_set_layout(ctx, kBufferBindings, kImageBindings, "gpu unet");
     if (!set_layout) return set_layout.error();
     unet->set_layout_ = std::move(*set_layout);
+    unet->spares_ = std::make_unique<InputImageSpares>();
+    HIMALAYA_TRY(unet->spares_->create(ctx, "gpu unet spare input"));
     if (kernel == GpuUnetKernel::kAuto) {
         const char* forced = std::getenv("HIMALAYA_GPU_UNET_KERNEL");
         const std::string name = forced ? forced : "";
@@ -306,15 +318,17 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::s
                               layer.subpixel};
         std::tie(layer.weights, layer.bias) = unet->conv_->pack(net.convs()[layer.conv], shape, packed);
     }
-    auto input = make_unet_pipeline(ctx, "unet_input.comp", unet->set_layout_, sizeof(InputPush));
-    if (!input) return input.error();
-    unet->input_ = std::move(*input);
-    auto bins = make_unet_pipeline(ctx, "unet_exposure_bins.comp", unet->set_layout_, sizeof(BinsPush));
-    if (!bins) return bins.error();
-    unet->exposure_bins_ = std::move(*bins);
-    auto exposure = make_unet_pipeline(ctx, "unet_exposure.comp", unet->set_layout_, sizeof(ExposurePush));
-    if (!exposure) return exposure.error();
-    unet->exposure_ = std::move(*exposure);
+    const std::tuple<rhi::Pipeline*, const char*, uint32_t> pipelines[] = {
+        {&unet->input_, "unet_input.comp", uint32_t(sizeof(InputPush))},
+        {&unet->input_img_, "unet_input_img.comp", uint32_t(sizeof(InputPush))},
+        {&unet->exposure_bins_, "unet_exposure_bins.comp", uint32_t(sizeof(BinsPush))},
+        {&unet->exposure_bins_img_, "unet_exposure_bins_img.comp", uint32_t(sizeof(BinsPush))},
+        {&unet->exposure_, "unet_exposure.comp", uint32_t(sizeof(ExposurePush))}};
+    for (const auto& [pipeline, shader, push_bytes] : pipelines) {
+        auto made = make_unet_pipeline(ctx, shader, unet->set_layout_, push_bytes);
+        if (!made) return made.error();
+        *pipeline = std::move(*made);
+    }
 
     const auto bytes = std::as_bytes(std::span<const float>(packed));
     auto weights = graph::upload_buffer(ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, graph::Use::kStorageReadCompute,
@@ -369,16 +383,14 @@ Status GpuUnet::ensure_size(uint32_t padded_width, uint32_t padded_height, uint3
     return {};
 }
 
-Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& request) {
+Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& caller_request) {
+    const GpuUnetRequest request = resolve_graph_images(graph, caller_request);
     const uint32_t ic = network_->input_channels();
-    if (request.width == 0 || request.height == 0)
-        return make_error(ErrorCode::kInvalidArgument, "gpu unet: empty image");
-    if (!request.color.buffer || !request.output.buffer)
-        return make_error(ErrorCode::kInvalidArgument, "gpu unet: color and output are required");
+    HIMALAYA_TRY(check_caller_images(*ctx_, request, "gpu unet"));
     if (request.hdr && request.srgb)
         return make_error(ErrorCode::kInvalidArgument, "gpu unet: hdr and srgb cannot both be set");
-    const bool has_albedo = request.albedo.buffer != VK_NULL_HANDLE;
-    const bool has_normal = request.normal.buffer != VK_NULL_HANDLE;
+    const bool has_albedo = request.albedo.present();
+    const bool has_normal = request.normal.present();
     const uint32_t given = 3 + (has_albedo ? 3 : 0) + (has_normal ? 3 : 0);
     if (given != ic || (has_normal && !has_albedo)) {
         return make_error(ErrorCode::kInvalidArgument, "gpu unet: weights " + network_->source() + " take " +
@@ -387,16 +399,8 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
     }
     VkPhysicalDeviceProperties props;
     vkGetPhysicalDeviceProperties(ctx_->physical_device(), &props);
-    const GpuUnetImage* images[] = {&request.color, &request.albedo, &request.normal, &request.output};
-    const char* names[] = {"color", "albedo", "normal", "output"};
-    for (size_t i = 0; i < 4; ++i) {
-        if (images[i]->buffer)
-            HIMALAYA_TRY(check_gpu_image(*images[i], "gpu unet", names[i], request.width, request.height,
-                                         props.limits.maxStorageBufferRange));
-    }
-
-    const uint32_t formats = request.color.format() | (has_albedo ? request.albedo.format() << 2 : 0u) |
-                             (has_normal ? request.normal.format() << 4 : 0u);
+    const uint32_t formats = caller_formats(request);
+    const bool images = has_image_inputs(request);
     // Tiles when the whole image's arena is above the cap (one tile of the padded image otherwise).
     UnetTileRules rules;
     rules.overlap = network_->tile_overlap();
@@ -407,7 +411,7 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
     const UnetTilePlan tiles = plan_unet_tiles(request.width, request.height, rules);
     if (tiles.tiles.size() > 1) {
         for (const GpuUnetImage* input : {&request.color, &request.albedo, &request.normal}) {
-            if (input->buffer == request.output.buffer)
+            if (input->buffer && !input->is_image() && input->buffer == request.output.buffer)
                 return make_error(ErrorCode::kInvalidArgument, "gpu unet: the output aliases an input, which " +
                                                                    std::to_string(tiles.tiles.size()) +
                                                                    " tiles would read back denoised");
@@ -437,9 +441,7 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
         rhi::write_storage_buffer(*ctx_, set, kArena, arena_.handle());
         rhi::write_storage_buffer(*ctx_, set, kWeights, weights_.handle());
         rhi::write_storage_buffer(*ctx_, set, kState, state_.handle());
-        rhi::write_storage_buffer(*ctx_, set, kColor, request.color.buffer);
-        rhi::write_storage_buffer(*ctx_, set, kAlbedo, has_albedo ? request.albedo.buffer : request.color.buffer);
-        rhi::write_storage_buffer(*ctx_, set, kNormal, has_normal ? request.normal.buffer : request.color.buffer);
+        HIMALAYA_TRY(write_caller_inputs(*ctx_, set, request, {kColor, kAlbedo, kNormal}, kImageBindings, *spares_));
         rhi::write_storage_buffer(*ctx_, set, kOutput, k == 0 ? arena_.handle() : request.output.buffer);
         sets[k] = set;
     }
@@ -449,12 +451,7 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
         graph.import_buffer("gpu unet weights", weights_.handle(), weights_.size(), weights_state_);
     const graph::BufferId state = graph.import_buffer("gpu unet state", state_.handle(), state_.size(), state_state_);
     const ImportedImages ids = import_images(graph, request, "gpu unet");
-    const graph::BufferId color = ids.color;
-    const graph::BufferId albedo = ids.albedo;
-    const graph::BufferId normal = ids.normal;
-    const graph::BufferId output = ids.output;
-
-    auto row_of = [&](const GpuUnetImage& image) { return image.row_pixels ? image.row_pixels : request.width; };
+    const uint32_t w = request.width;
     // The transforms' dispatches (the convolutions are recorded by the kernel).
     auto bind = [set = sets[0]](VkCommandBuffer cmd, const rhi::Pipeline& pipeline, const void* push,
                                 uint32_t push_bytes) {
@@ -464,15 +461,19 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
     };
 
     if (autoexposure) {
-        const BinsPush push{
-            request.color.first_pixel, row_of(request.color), request.width, request.height, bins_x, bins_y, formats};
-        graph.add_pass("gpu unet exposure bins")
-            .use(color, graph::Use::kStorageReadCompute)
-            .use(state, graph::Use::kStorageWriteCompute)
-            .execute([this, bind, push](VkCommandBuffer cmd) {
-                bind(cmd, exposure_bins_, &push, sizeof(push));
-                vkCmdDispatch(cmd, push.bins_x, push.bins_y, 1);
-            });
+        const BinsPush push{request.color.pixel_index(0, 0, w),
+                            request.color.row_stride(w),
+                            request.width,
+                            request.height,
+                            bins_x,
+                            bins_y,
+                            formats};
+        graph::PassBuilder pass = graph.add_pass("gpu unet exposure bins");
+        ids.use_inputs(pass, true);
+        pass.use(state, graph::Use::kStorageWriteCompute).execute([this, bind, push, images](VkCommandBuffer cmd) {
+            bind(cmd, images ? exposure_bins_img_ : exposure_bins_, &push, sizeof(push));
+            vkCmdDispatch(cmd, push.bins_x, push.bins_y, 1);
+        });
     }
     ExposurePush exposure_push{bins_x * bins_y, autoexposure ? 0u : 1u,
                                std::isnan(request.input_scale) ? 1.0f : request.input_scale};
@@ -489,15 +490,12 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
         const std::string suffix = suffix_tiles > 1 ? " (tile " + std::to_string(&tile - tiles.tiles.data() + 1) + "/" +
                                                           std::to_string(suffix_tiles) + ")"
                                                     : std::string();
-        auto first = [&](const GpuUnetImage& image, uint32_t x, uint32_t y) {
-            return image.first_pixel + y * row_of(image) + x;
-        };
-        const InputPush input_push{first(request.color, tile.in_x, tile.in_y),
-                                   row_of(request.color),
-                                   has_albedo ? first(request.albedo, tile.in_x, tile.in_y) : 0u,
-                                   has_albedo ? row_of(request.albedo) : 0u,
-                                   has_normal ? first(request.normal, tile.in_x, tile.in_y) : 0u,
-                                   has_normal ? row_of(request.normal) : 0u,
+        const InputPush input_push{request.color.pixel_index(tile.in_x, tile.in_y, w),
+                                   request.color.row_stride(w),
+                                   has_albedo ? request.albedo.pixel_index(tile.in_x, tile.in_y, w) : 0u,
+                                   has_albedo ? request.albedo.row_stride(w) : 0u,
+                                   has_normal ? request.normal.pixel_index(tile.in_x, tile.in_y, w) : 0u,
+                                   has_normal ? request.normal.row_stride(w) : 0u,
                                    tile.in_width,
                                    tile.in_height,
                                    pw,
@@ -511,13 +509,11 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
                                    tile.tensor_x,
                                    tile.tensor_y};
         graph::PassBuilder input = graph.add_pass("gpu unet input" + suffix);
-        input.use(color, graph::Use::kStorageReadCompute);
-        if (has_albedo) input.use(albedo, graph::Use::kStorageReadCompute);
-        if (has_normal) input.use(normal, graph::Use::kStorageReadCompute);
+        ids.use_inputs(input);
         input.use(state, graph::Use::kStorageReadCompute)
             .use(arena, graph::Use::kStorageWriteCompute)
-            .execute([this, bind, input_push](VkCommandBuffer cmd) {
-                bind(cmd, input_, &input_push, sizeof(input_push));
+            .execute([this, bind, input_push, images](VkCommandBuffer cmd) {
+                bind(cmd, images ? input_img_ : input_, &input_push, sizeof(input_push));
                 vkCmdDispatch(cmd, div_up(input_push.padded_width, kTileW), div_up(input_push.padded_height, kTileH),
                               1);
             });
@@ -536,8 +532,8 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
             push.width = pw / layer.scale;
             push.height = ph / layer.scale;
             push.mode = layer.final ? ConvMode::kOutput : layer.pool ? ConvMode::kPool : ConvMode::kStore;
-            push.out_pixel = first(request.output, tile.out_x, tile.out_y);
-            push.out_row = row_of(request.output);
+            push.out_pixel = request.output.pixel_index(tile.out_x, tile.out_y, w);
+            push.out_row = request.output.row_stride(w);
             push.image_width = tile.out_width;
             push.image_height = tile.out_height;
             push.transfer = transfer;
@@ -552,7 +548,7 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& requ
                 .use(weights, graph::Use::kStorageReadCompute);
             if (layer.final)
                 pass.use(state, graph::Use::kStorageReadCompute)
-                    .use(output, graph::Use::kStorageReadWriteCompute);  // atomics: UNET_STORE_RGB
+                    .use(ids.output.buffer, graph::Use::kStorageReadWriteCompute);  // atomics: UNET_STORE_RGB
             const VkDescriptorSet set = layer.final ? sets[1] : sets[0];
             const uint32_t variant = layer_variants_[k];
             const rhi::GpuTimer* timer = &tile == tiles.tiles.data() ? layer_timer_ : nullptr;

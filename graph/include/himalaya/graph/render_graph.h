@@ -81,6 +81,7 @@ struct ImportedImage {
     VkFormat format = VK_FORMAT_UNDEFINED;
     VkExtent2D extent{};
     VkImageAspectFlags aspect = VK_IMAGE_ASPECT_COLOR_BIT;
+    VkImageUsageFlags usage = 0;  // the image's usage where the importer says it (0: not known)
 };
 
 struct ImportOptions {

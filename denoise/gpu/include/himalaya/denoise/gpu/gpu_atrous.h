@@ -22,7 +22,8 @@
 namespace himalaya::denoise {
 
 // One denoise: the images and options of a GPU UNet request (storage buffers, RGBA or packed RGB,
-// fp32 or fp16; the output may be the colour buffer), plus how far the guides are trusted.
+// fp32 or fp16, or sampled-image inputs; the output may be the colour buffer), plus how far the
+// guides are trusted.
 struct GpuAtrousRequest : GpuUnetRequest {
     bool clean_aux = true;  // false: normal power / 4, albedo sigma x 2.5 (as DenoiseRequest::clean_aux)
 };
@@ -58,7 +59,9 @@ private:
     rhi::Context* ctx_ = nullptr;
     AtrousSettings settings_;
     rhi::DescriptorSetLayout set_layout_;
+    std::unique_ptr<InputImageSpares> spares_;  // placeholder image and sampler (caller_images.h)
     rhi::Pipeline load_;
+    rhi::Pipeline load_img_;  // built with UNET_IMAGE_INPUTS
     rhi::Pipeline exposure_bins_;
     rhi::Pipeline exposure_;
     rhi::Pipeline demodulate_;

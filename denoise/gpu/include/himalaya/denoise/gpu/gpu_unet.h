@@ -24,7 +24,8 @@
 
 namespace himalaya::denoise {
 
-class UnetConvKernel;  // the convolution kernel (internal)
+class UnetConvKernel;     // the convolution kernel (internal)
+struct InputImageSpares;  // placeholders of the sampled-image input bindings (internal)
 
 // Two RGBA fp32 images of one denoise against each other by OIDN's --ref rule (RGB only):
 // relErr = |a - e| / (|a| + |e| + 0.01), an outlier where |a - e| > 0.02 and relErr > 0.05 or where
@@ -49,28 +50,52 @@ struct KernelAgreement {
 // range, so it never holds Inf). Packed RGB fp16 pixels share 4-byte words with their neighbours:
 // the shaders read and write whole words (the neighbour's half left as it was, through atomics), so
 // such a buffer's `size` must cover the last pixel's word (bytes_needed rounds up to 4).
+//
+// Inputs (colour, albedo, normal; not the output) may instead be sampled images, read with
+// texelFetch: pixel (x, y) is texel (x, y) of mip 0 of the view, in any float format the device
+// samples (R32G32B32A32_SFLOAT, R16G16B16A16_SFLOAT, B10G11R11_UFLOAT, R8G8B8A8_UNORM, ...; the
+// image needs SAMPLED usage, at least width x height texels, at most 65535 on a side). No copy,
+// no buffer: the engine's stage reads the path tracer's images this way. Either `image` (its
+// `view` set; add_passes imports it with `state`, whose layout it keeps across frames; record()
+// takes a null state as "already in SHADER_READ_ONLY_OPTIMAL and visible") or `graph_image`, an
+// image the caller already imported into the graph given to add_passes (not record()).
 struct GpuUnetImage {
-    VkBuffer buffer = VK_NULL_HANDLE;  // VK_NULL_HANDLE: absent (albedo, normal)
+    VkBuffer buffer = VK_NULL_HANDLE;  // VK_NULL_HANDLE (and no image): absent (albedo, normal)
     VkDeviceSize size = 0;             // bytes of the buffer
     uint32_t first_pixel = 0;
     uint32_t row_pixels = 0;  // 0: the request's width
-    // Last access of the buffer, carried across frames by its owner (see graph::ResourceState).
-    // Required by add_passes; record() treats null as "made visible by the caller" and leaves
-    // synchronization with later uses to the caller (the output is read as well as written, for
-    // the packed fp16 atomics: make earlier accesses visible to compute-shader reads and writes).
+    // Last access of the buffer (or image), carried across frames by its owner (see
+    // graph::ResourceState). Required by add_passes; record() treats null as "made visible by the
+    // caller" and leaves synchronization with later uses to the caller (the output is read as well
+    // as written, for the packed fp16 atomics: make earlier accesses visible to compute-shader
+    // reads and writes).
     graph::ResourceState* state = nullptr;
-    bool half = false;  // fp16 channels instead of fp32
-    bool rgb = false;   // packed RGB texels instead of RGBA
+    bool half = false;             // fp16 channels instead of fp32
+    bool rgb = false;              // packed RGB texels instead of RGBA
+    graph::ImportedImage image{};  // a sampled image instead of a buffer (view set)
+    graph::ImageId graph_image{};  // add_passes only: an image already in its graph, sampled
 
+    [[nodiscard]] bool is_image() const { return image.view != VK_NULL_HANDLE || graph_image.valid(); }
+    [[nodiscard]] bool present() const { return buffer != VK_NULL_HANDLE || is_image(); }
     [[nodiscard]] uint32_t texel_bytes() const { return (half ? 2u : 4u) * (rgb ? 3u : 4u); }
-    // The shaders' format code (common/unet.glsl UNET_FORMAT): bit 0 fp16, bit 1 packed RGB.
-    [[nodiscard]] uint32_t format() const { return (half ? 1u : 0u) | (rgb ? 2u : 0u); }
+    // The shaders' format code (common/unet.glsl UNET_FORMAT): bit 0 fp16, bit 1 packed RGB, bit 2
+    // a sampled image.
+    [[nodiscard]] uint32_t format() const { return is_image() ? 4u : (half ? 1u : 0u) | (rgb ? 2u : 0u); }
+    // The shaders' row stride and index of pixel (x, y) (an image's index is y * 65536 + x).
+    [[nodiscard]] uint32_t row_stride(uint32_t width) const {
+        return is_image() ? 65536u : row_pixels ? row_pixels : width;
+    }
+    [[nodiscard]] uint32_t pixel_index(uint32_t x, uint32_t y, uint32_t width) const {
+        return (is_image() ? 0u : first_pixel) + y * row_stride(width) + x;
+    }
     // Bytes from the buffer's start through the last pixel of a width x height image (whole words).
     [[nodiscard]] uint64_t bytes_needed(uint32_t width, uint32_t height) const;
 };
 // Checks one image of a request (`who`: "gpu unet", `name`: "color"): a state, a row at least
 // `width` wide, a buffer large enough (kInvalidArgument, naming the bytes held and needed) and
-// within maxStorageBufferRange (kUnsupported).
+// within maxStorageBufferRange (kUnsupported). An image (`extent` its size: the view's or the
+// graph image's): at least width x height, at most 65535 on a side, not the output
+// (kInvalidArgument).
 [[nodiscard]] Status check_gpu_image(const GpuUnetImage& image, const char* who, const char* name, uint32_t width,
                                      uint32_t height, uint64_t max_storage_range);
 
@@ -208,8 +233,11 @@ private:
     std::vector<uint32_t> layer_variants_;  // per layer, 0 = the kernel's rule
     // While tune() runs: timestamps 2k and 2k + 1 around layer k of the first tile.
     const rhi::GpuTimer* layer_timer_ = nullptr;
+    std::unique_ptr<InputImageSpares> spares_;  // placeholder image and sampler (caller_images.h)
     rhi::Pipeline input_;
+    rhi::Pipeline input_img_;  // built with UNET_IMAGE_INPUTS: for requests with an image input
     rhi::Pipeline exposure_bins_;
+    rhi::Pipeline exposure_bins_img_;
     rhi::Pipeline exposure_;
     rhi::Buffer weights_;
     graph::ResourceState weights_state_;
