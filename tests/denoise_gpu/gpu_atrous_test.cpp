@@ -92,6 +92,11 @@ Inputs make_inputs(const Case& c) {
     return in;
 }
 
+using LayoutInputs = test::LayoutInputs<Inputs, GpuAtrousRequest>;
+LayoutInputs layout_inputs(uint32_t width, uint32_t height) {
+    return LayoutInputs(make_inputs(Case{.width = width, .height = height}), width, height);
+}
+
 HostImageView view_of(std::vector<float>& v, const Case& c) {
     HostImageView view;
     view.data = v.data();
@@ -293,33 +298,21 @@ TEST_F(GpuAtrousTest, CatchesAMissingPass) {
 // Caller images as packed RGB (OIDN's FLOAT3 / HALF3): the same pixels as RGBA images of the same
 // precision, bit for bit (test::expect_packed_matches_rgba).
 TEST_F(GpuAtrousTest, PackedRgbBuffersMatchRgba) {
-    Case c;
-    c.width = 29;
-    c.height = 21;
-    const Inputs in = make_inputs(c);
-    const std::vector<float>* const inputs[3] = {&in.color, &in.albedo, &in.normal};
+    const LayoutInputs c = layout_inputs(29, 21);
     auto gpu = GpuAtrous::create(ctx(), {});
     ASSERT_TRUE(gpu) << gpu.error().message;
-    GpuAtrousRequest request;
-    request.width = c.width;
-    request.height = c.height;
-    test::expect_packed_matches_rgba(ctx(), **gpu, request, inputs);
+    GpuAtrousRequest request = c.request;
+    test::expect_packed_matches_rgba(ctx(), **gpu, request, c.ptrs);
 }
 
 // Sampled-image inputs (the engine stage's path): the buffer runs' pixels, bit for bit
 // (test::expect_images_match_buffers).
 TEST_F(GpuAtrousTest, SampledImageInputsMatchBuffers) {
-    Case c;
-    c.width = 29;
-    c.height = 21;
-    const Inputs in = make_inputs(c);
-    const std::vector<float>* const inputs[3] = {&in.color, &in.albedo, &in.normal};
+    const LayoutInputs c = layout_inputs(29, 21);
     auto gpu = GpuAtrous::create(ctx(), {});
     ASSERT_TRUE(gpu) << gpu.error().message;
-    GpuAtrousRequest request;
-    request.width = c.width;
-    request.height = c.height;
-    test::expect_images_match_buffers(ctx(), **gpu, request, inputs);
+    GpuAtrousRequest request = c.request;
+    test::expect_images_match_buffers(ctx(), **gpu, request, c.ptrs);
 }
 
 TEST_F(GpuAtrousTest, RejectsBadRequests) {

@@ -89,6 +89,11 @@ Inputs make_inputs(const Case& c) {
     return in;
 }
 
+using LayoutInputs = test::LayoutInputs<Inputs, GpuUnetRequest>;
+LayoutInputs layout_inputs(uint32_t width, uint32_t height) {
+    return LayoutInputs(make_inputs(Case{.width = width, .height = height}), width, height);
+}
+
 HostImageView view_of(std::vector<float>& v, const Case& c) {
     HostImageView view;
     view.data = v.data();
@@ -829,38 +834,26 @@ std::shared_ptr<const UnetNetwork> synthetic_unet_small(const std::filesystem::p
 TEST_F(GpuUnetTest, PackedRgbBuffersMatchRgba) {
     const auto network = synthetic_unet_small(test::output_dir() / "packed.tza", 7);
     ASSERT_TRUE(network);
-    Case c;
-    c.width = 29;
-    c.height = 21;
-    const Inputs in = make_inputs(c);
-    const std::vector<float>* const inputs[3] = {&in.color, &in.albedo, &in.normal};
-    GpuUnetRequest request;
-    request.width = c.width;
-    request.height = c.height;
+    const LayoutInputs c = layout_inputs(29, 21);
+    GpuUnetRequest request = c.request;
     for (const GpuUnetKernel kernel : {GpuUnetKernel::kPortable, GpuUnetKernel::kCoopmatEmulated}) {
         auto gpu = GpuUnet::create(ctx(), network, kernel);
         ASSERT_TRUE(gpu) << gpu.error().message;
         SCOPED_TRACE((*gpu)->kernel_name());
-        test::expect_packed_matches_rgba(ctx(), **gpu, request, inputs, kernel != GpuUnetKernel::kPortable);
+        test::expect_packed_matches_rgba(ctx(), **gpu, request, c.ptrs, kernel != GpuUnetKernel::kPortable);
     }
     // Tiles write a packed fp16 output in separate dispatches; the words shared across the tile
     // boundary keep both tiles' halves: the tiled image is the untiled one, bit for bit.
-    Case wide;
-    wide.width = 250;
-    wide.height = 40;
-    const Inputs wide_in = make_inputs(wide);
-    const std::vector<float>* const wide_inputs[3] = {&wide_in.color, &wide_in.albedo, &wide_in.normal};
+    const LayoutInputs wide = layout_inputs(250, 40);
     auto gpu = GpuUnet::create(ctx(), network, GpuUnetKernel::kPortable);
     ASSERT_TRUE(gpu) << gpu.error().message;
-    GpuUnetRequest wide_request;
-    wide_request.width = wide.width;
-    wide_request.height = wide.height;
+    GpuUnetRequest wide_request = wide.request;
     const test::ImageLayout layouts[4] = {{}, {}, {}, {true, true, 1, 251}};
-    const test::PackedRun whole = test::run_packed(ctx(), **gpu, wide_request, wide_inputs, layouts, false);
+    const test::PackedRun whole = test::run_packed(ctx(), **gpu, wide_request, wide.ptrs, layouts, false);
     EXPECT_EQ((*gpu)->last_tile_count(), 1u);
     wide_request.max_arena_bytes = (*gpu)->plan_arena_bytes(224, 48);  // two tiles (kept 128 + 122 px)
     wide_request.min_tile = 224;
-    const test::PackedRun tiled = test::run_packed(ctx(), **gpu, wide_request, wide_inputs, layouts, false);
+    const test::PackedRun tiled = test::run_packed(ctx(), **gpu, wide_request, wide.ptrs, layouts, false);
     EXPECT_EQ((*gpu)->last_tile_count(), 2u);
     EXPECT_EQ(test::rgb_mismatches(whole.output, tiled.output), 0u);
     EXPECT_EQ(tiled.changed_outside, 0u);
@@ -872,35 +865,23 @@ TEST_F(GpuUnetTest, PackedRgbBuffersMatchRgba) {
 TEST_F(GpuUnetTest, SampledImageInputsMatchBuffers) {
     const auto network = synthetic_unet_small(test::output_dir() / "images.tza", 7);
     ASSERT_TRUE(network);
-    Case c;
-    c.width = 29;
-    c.height = 21;
-    const Inputs in = make_inputs(c);
-    const std::vector<float>* const inputs[3] = {&in.color, &in.albedo, &in.normal};
+    const LayoutInputs c = layout_inputs(29, 21);
     auto gpu = GpuUnet::create(ctx(), network, GpuUnetKernel::kPortable);
     ASSERT_TRUE(gpu) << gpu.error().message;
-    GpuUnetRequest request;
-    request.width = c.width;
-    request.height = c.height;
-    test::expect_images_match_buffers(ctx(), **gpu, request, inputs);
+    GpuUnetRequest request = c.request;
+    test::expect_images_match_buffers(ctx(), **gpu, request, c.ptrs);
     request.input_scale = 0.7f;  // no autoexposure: only the input kernel reads the images
-    test::expect_images_match_buffers(ctx(), **gpu, request, inputs);
+    test::expect_images_match_buffers(ctx(), **gpu, request, c.ptrs);
 
-    Case wide;
-    wide.width = 250;
-    wide.height = 40;
-    const Inputs wide_in = make_inputs(wide);
-    const std::vector<float>* const wide_inputs[3] = {&wide_in.color, &wide_in.albedo, &wide_in.normal};
-    GpuUnetRequest wide_request;
-    wide_request.width = wide.width;
-    wide_request.height = wide.height;
+    const LayoutInputs wide = layout_inputs(250, 40);
+    GpuUnetRequest wide_request = wide.request;
     const test::ImageLayout buffers[4] = {};
-    const test::PackedRun whole = test::run_packed(ctx(), **gpu, wide_request, wide_inputs, buffers, false);
+    const test::PackedRun whole = test::run_packed(ctx(), **gpu, wide_request, wide.ptrs, buffers, false);
     wide_request.max_arena_bytes = (*gpu)->plan_arena_bytes(224, 48);  // two tiles (kept 128 + 122 px)
     wide_request.min_tile = 224;
     test::ImageLayout images[4] = {};
     for (int i = 0; i < 3; ++i) images[i].image = true;
-    const test::PackedRun tiled = test::run_packed(ctx(), **gpu, wide_request, wide_inputs, images, false);
+    const test::PackedRun tiled = test::run_packed(ctx(), **gpu, wide_request, wide.ptrs, images, false);
     EXPECT_EQ((*gpu)->last_tile_count(), 2u);
     EXPECT_EQ(test::rgb_mismatches(whole.output, tiled.output), 0u);
 }

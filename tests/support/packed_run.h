@@ -12,6 +12,22 @@
 
 namespace himalaya::test {
 
+// The host inputs of a layout test (`Inputs`: colour, albedo, normal as RGBA fp32 vectors), the
+// pointers run_packed takes, and a request of their size.
+template <class Inputs, class Request>
+struct LayoutInputs {
+    Inputs in;
+    const std::vector<float>* ptrs[3];
+    Request request;
+    LayoutInputs(Inputs inputs, uint32_t width, uint32_t height)
+        : in(std::move(inputs)), ptrs{&in.color, &in.albedo, &in.normal} {
+        request.width = width;
+        request.height = height;
+    }
+    LayoutInputs(const LayoutInputs&) = delete;
+    LayoutInputs& operator=(const LayoutInputs&) = delete;
+};
+
 struct PackedRun {
     std::vector<float> output;   // RGBA fp32 (alpha as stored)
     size_t changed_outside = 0;  // bytes_changed_outside of the output buffer
