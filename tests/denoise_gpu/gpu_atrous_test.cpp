@@ -15,6 +15,7 @@
 #include <himalaya/base/half.h>
 #include <himalaya/denoise/atrous_backend.h>
 #include <himalaya/denoise/gpu/gpu_atrous.h>
+#include <himalaya/graph/gpu_transfer.h>
 #include <himalaya/rhi/commands.h>
 
 #include "support/gpu_fixture.h"
@@ -341,6 +342,26 @@ TEST_F(GpuAtrousTest, RejectsBadRequests) {
     const Status normal = (*gpu)->add_passes(graph, req);
     ASSERT_FALSE(normal);
     EXPECT_NE(normal.error().message.find("normal requires albedo"), std::string::npos) << normal.error().message;
+    // Image inputs go through the same checks as the UNet's (GpuUnetTest.RejectsBadImageInputs).
+    req.normal = {};
+    req.color = {};
+    req.color.image = {VK_NULL_HANDLE, VK_NULL_HANDLE, VK_FORMAT_R32G32B32A32_SFLOAT, {8, 8}};
+    req.color.graph_image = graph::ImageId{5};
+    const Status missing = (*gpu)->add_passes(graph, req);
+    ASSERT_FALSE(missing);
+    EXPECT_NE(missing.error().message.find("gpu atrous: graph_image is not in this graph"), std::string::npos)
+        << missing.error().message;
+    graph::ResourceState image_state;
+    auto image = graph::upload_image(ctx(), base::HostImage(8, 8, 4), VK_FORMAT_R32G32B32A32_SFLOAT,
+                                     VK_IMAGE_USAGE_SAMPLED_BIT, image_state, "no view", graph::Use::kSampledCompute);
+    ASSERT_TRUE(image) << image.error().message;
+    req.color.graph_image = {};
+    req.color.image.image = image->handle();  // and no view
+    req.color.state = &image_state;
+    const Status no_view = (*gpu)->add_passes(graph, req);
+    ASSERT_FALSE(no_view);
+    EXPECT_NE(no_view.error().message.find("gpu atrous: color image has no image or view"), std::string::npos)
+        << no_view.error().message;
 }
 
 }  // namespace

@@ -346,30 +346,33 @@ TEST_F(GpuDenoiserTest, CycleMatchesTheCpuUnet) {
 }
 
 // Images the graph knows to be sampleable are read by the filter itself: no copies, 32 B/px less
-// memory (beauty 16, albedo 8, normal 8), and the same denoised image bit for bit; for the unet
-// and the atrous stage.
+// memory (beauty 16, albedo 8, normal 8), and the same denoised image bit for bit; one Denoiser
+// switching between the two paths (copy, sample, copy: the stage reallocates), for the unet and
+// the atrous stage.
 TEST_F(GpuDenoiserTest, SampledInputsNeedNoCopies) {
     for (const char* backend : {"unet", "atrous"}) {
         SCOPED_TRACE(backend);
         DenoiserOptions options = gpu_options();
         options.backend.name = backend;
-        std::vector<uint16_t> results[2];
-        uint64_t memory[2] = {};
-        for (int sampled = 0; sampled < 2; ++sampled) {
-            declare_usage_ = sampled != 0;
-            Denoiser& d = make(options);
-            start(d, 1);
-            memory[sampled] = d.memory_bytes();
-            finish(d, 1);
+        Denoiser& d = make(options);
+        std::vector<uint16_t> results[3];
+        uint64_t memory[3] = {};
+        for (uint32_t cycle = 0; cycle < 3; ++cycle) {
+            declare_usage_ = cycle == 1;
+            start(d, cycle + 1);
+            memory[cycle] = d.memory_bytes();
+            finish(d, cycle + 1);
             auto bytes = graph::download_texels(ctx(), imported(denoised_), denoised_state_);
             ASSERT_TRUE(bytes) << bytes.error().message;
-            results[sampled].resize(bytes->size() / 2);
-            std::memcpy(results[sampled].data(), bytes->data(), bytes->size());
-            denoiser_.reset();
+            results[cycle].resize(bytes->size() / 2);
+            std::memcpy(results[cycle].data(), bytes->data(), bytes->size());
         }
         EXPECT_EQ(memory[0] - memory[1], uint64_t(w_) * h_ * 32);
+        EXPECT_EQ(memory[2], memory[0]);
         EXPECT_EQ(results[0], results[1]);
+        EXPECT_EQ(results[2], results[1]);
         EXPECT_NE(results[1][0], base::float_to_half(7.0f));  // the sentinel was overwritten
+        denoiser_.reset();
     }
     declare_usage_ = false;
 }

@@ -884,6 +884,15 @@ TEST_F(GpuUnetTest, SampledImageInputsMatchBuffers) {
     const test::PackedRun tiled = test::run_packed(ctx(), **gpu, wide_request, wide.ptrs, images, false);
     EXPECT_EQ((*gpu)->last_tile_count(), 2u);
     EXPECT_EQ(test::rgb_mismatches(whole.output, tiled.output), 0u);
+    // Tiles one above the other: the row part of each tile's texel index.
+    const LayoutInputs tall = layout_inputs(40, 250);
+    GpuUnetRequest tall_request = tall.request;
+    const test::PackedRun tall_whole = test::run_packed(ctx(), **gpu, tall_request, tall.ptrs, buffers, false);
+    tall_request.max_arena_bytes = (*gpu)->plan_arena_bytes(48, 224);
+    tall_request.min_tile = 224;
+    const test::PackedRun tall_tiled = test::run_packed(ctx(), **gpu, tall_request, tall.ptrs, images, false);
+    EXPECT_EQ((*gpu)->last_tile_count(), 2u);
+    EXPECT_EQ(test::rgb_mismatches(tall_whole.output, tall_tiled.output), 0u);
 }
 
 // Image inputs that cannot work: one line naming the problem, nothing recorded.
@@ -943,6 +952,43 @@ TEST_F(GpuUnetTest, RejectsBadImageInputs) {
     in_graph.color = {};
     in_graph.color.graph_image = graph::ImageId{0};
     expect_refused(in_graph, "graph_image is for add_passes", true);
+    expect_refused(in_graph, "graph_image is not in this graph", false);  // an empty graph
+    GpuUnetRequest no_view = req;
+    no_view.normal.image.view = VK_NULL_HANDLE;
+    expect_refused(no_view, "normal image has no image or view", false);
+    GpuUnetRequest unsampled = req;
+    unsampled.color.image.usage = VK_IMAGE_USAGE_STORAGE_BIT;
+    expect_refused(unsampled, "color image has no SAMPLED usage", false);
+    GpuUnetRequest integer = req;
+    integer.albedo.image.format = VK_FORMAT_R16G16B16A16_UINT;
+    expect_refused(integer, "albedo image has format", false);
+    GpuUnetRequest srgb = req;
+    srgb.hdr = false;
+    srgb.srgb = true;
+    srgb.color.image.format = VK_FORMAT_R8G8B8A8_SRGB;
+    expect_refused(srgb, "read as linear values", false);
+    GpuUnetRequest huge = req;
+    huge.width = 70000;
+    graph::RenderGraph graph(&ctx());
+    const Status too_wide = (*gpu)->add_passes(graph, huge);
+    ASSERT_FALSE(too_wide);
+    EXPECT_EQ(too_wide.error().code, ErrorCode::kUnsupported);
+    EXPECT_NE(too_wide.error().message.find("at most 65535"), std::string::npos) << too_wide.error().message;
+}
+
+// A sampled image's texel index: y * 65536 + x whatever first_pixel and row_pixels say, format
+// code 4 (common/unet.glsl UNET_FMT_IMAGE).
+TEST(GpuUnetImage, ImagesIndexByTexel) {
+    GpuUnetImage image;
+    image.first_pixel = 5;
+    image.row_pixels = 40;
+    EXPECT_EQ(image.pixel_index(3, 2, 30), 5u + 2 * 40 + 3);
+    image.graph_image = graph::ImageId{3};
+    EXPECT_TRUE(image.is_image());
+    EXPECT_TRUE(image.present());
+    EXPECT_EQ(image.format(), 4u);
+    EXPECT_EQ(image.row_stride(30), 65536u);
+    EXPECT_EQ(image.pixel_index(3, 2, 30), 2u * 65536 + 3);
 }
 
 // A packed RGB fp16 image ends inside a 4-byte word the shaders access whole: its buffer must

@@ -17,11 +17,14 @@ struct ImageLayout {
     bool rgb = false;    // packed RGB texels instead of RGBA
     uint32_t first = 0;  // first pixel
     uint32_t row = 0;    // row stride in pixels; 0: the width
-    // Inputs only: a sampled image instead of a buffer (RGBA32F, or RGBA16F with `half`; `rgb`,
-    // `first` and `row` unused), given as GpuUnetImage::image or, with `in_graph`, imported into the
-    // filter's graph by the caller and given as graph_image.
+    // Inputs only: a sampled image instead of a buffer (RGBA32F, RGBA16F with `half`, RGBA8 UNORM
+    // with `unorm8`; `rgb`, `first` and `row` unused), given as GpuUnetImage::image or, with
+    // `in_graph`, imported into the filter's graph by the caller and given as graph_image. `pad`
+    // more columns and rows of 1e4 (1 in RGBA8) lie beyond the request's pixels.
     bool image = false;
     bool in_graph = false;
+    bool unorm8 = false;
+    uint32_t pad = 0;
 };
 
 // Bytes of a buffer holding a width x height image in `layout` (whole 4-byte words).

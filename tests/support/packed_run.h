@@ -10,6 +10,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
 namespace himalaya::test {
 
 // The host inputs of a layout test (`Inputs`: colour, albedo, normal as RGBA fp32 vectors), the
@@ -35,10 +39,12 @@ struct PackedRun {
 
 // Runs `filter.add_passes(graph, request)` with colour / albedo / normal (RGBA fp32 host images;
 // null: absent) in layouts[0..2] and the output in layouts[3], or written over the colour when
-// `in_place` (then layouts[3] is unused). `request` carries everything but the images.
+// `in_place` (then layouts[3] is unused). `request` carries everything but the images. With
+// `record`: filter.record() into a command buffer of the test's, every state null (images left
+// ready for sampling by their upload, buffers written by the host before the submission).
 template <class Filter, class Request>
 PackedRun run_packed(rhi::Context& ctx, Filter& filter, Request request, const std::vector<float>* const inputs[3],
-                     const ImageLayout layouts[4], bool in_place) {
+                     const ImageLayout layouts[4], bool in_place, bool record = false) {
     const uint32_t w = request.width, h = request.height;
     PackedRun run;
     rhi::Buffer buffers[4];
@@ -51,20 +57,26 @@ PackedRun run_packed(rhi::Context& ctx, Filter& filter, Request request, const s
         if (i < 3 && !inputs[i]) continue;
         if (i == 3 && in_place) break;
         if (layouts[i].image) {
-            base::HostImage host(w, h, 4);
-            host.pixels = *inputs[i];
-            const VkFormat format = layouts[i].half ? VK_FORMAT_R16G16B16A16_SFLOAT : VK_FORMAT_R32G32B32A32_SFLOAT;
+            const uint32_t pw = w + layouts[i].pad, ph = h + layouts[i].pad;
+            base::HostImage host(pw, ph, 4, 1e4f);
+            for (uint32_t y = 0; y < h; ++y)
+                std::copy_n(inputs[i]->begin() + std::ptrdiff_t(y) * w * 4, w * 4,
+                            host.pixels.begin() + size_t(y) * pw * 4);
+            const VkFormat format = layouts[i].unorm8 ? VK_FORMAT_R8G8B8A8_UNORM
+                                    : layouts[i].half ? VK_FORMAT_R16G16B16A16_SFLOAT
+                                                      : VK_FORMAT_R32G32B32A32_SFLOAT;
             auto texture = graph::upload_image(ctx, host, format, VK_IMAGE_USAGE_SAMPLED_BIT, states[i], "test input",
                                                graph::Use::kSampledCompute);
             EXPECT_TRUE(texture) << texture.error().message;
             if (!texture) return run;
             textures[i] = std::move(*texture);
-            const graph::ImportedImage imported{textures[i].handle(), textures[i].view(), format, {w, h}};
+            const graph::ImportedImage imported{textures[i].handle(),      textures[i].view(), format, {pw, ph},
+                                                VK_IMAGE_ASPECT_COLOR_BIT, textures[i].usage()};
             *images[i] = {};
             if (layouts[i].in_graph)
                 images[i]->graph_image = graph.import_image("test input image", imported, states[i]);
             else
-                images[i]->image = imported, images[i]->state = &states[i];
+                images[i]->image = imported, images[i]->state = record ? nullptr : &states[i];
             continue;
         }
         const std::vector<uint8_t> bytes = pack_image(i < 3 ? *inputs[i] : blank, w, h, layouts[i]);
@@ -75,20 +87,41 @@ PackedRun run_packed(rhi::Context& ctx, Filter& filter, Request request, const s
         std::memcpy(buffer->mapped(), bytes.data(), bytes.size());
         EXPECT_TRUE(buffer->flush());
         buffers[i] = std::move(*buffer);
-        *images[i] = {buffers[i].handle(), bytes.size(),    layouts[i].first, layouts[i].row,
-                      &states[i],          layouts[i].half, layouts[i].rgb};
+        *images[i] = {buffers[i].handle(),           bytes.size(),    layouts[i].first, layouts[i].row,
+                      record ? nullptr : &states[i], layouts[i].half, layouts[i].rgb};
     }
     if (in_place) request.output = request.color;
     const int out = in_place ? 0 : 3;
-    const Status added = filter.add_passes(graph, request);
-    EXPECT_TRUE(added) << added.error().message;
-    if (!added) return run;
-    const graph::BufferId id =
-        graph.import_buffer("test output", buffers[out].handle(), buffers[out].size(), states[out]);
-    graph.add_pass("test readback").use(id, graph::Use::kHostRead);
-    EXPECT_TRUE(graph.compile());
-    const Status submitted = rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) { graph.execute(cmd); });
-    EXPECT_TRUE(submitted) << submitted.error().message;
+    if (record) {
+        Status recorded;
+        const Status submitted = rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) {
+            recorded = filter.record(cmd, request);
+            VkBufferMemoryBarrier2 barrier{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER_2};
+            barrier.srcStageMask = VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT;
+            barrier.srcAccessMask = VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT;
+            barrier.dstStageMask = VK_PIPELINE_STAGE_2_HOST_BIT;
+            barrier.dstAccessMask = VK_ACCESS_2_HOST_READ_BIT;
+            barrier.buffer = buffers[out].handle();
+            barrier.size = VK_WHOLE_SIZE;
+            VkDependencyInfo dependency{VK_STRUCTURE_TYPE_DEPENDENCY_INFO};
+            dependency.bufferMemoryBarrierCount = 1;
+            dependency.pBufferMemoryBarriers = &barrier;
+            vkCmdPipelineBarrier2(cmd, &dependency);
+        });
+        EXPECT_TRUE(submitted) << submitted.error().message;
+        EXPECT_TRUE(recorded) << recorded.error().message;
+        if (!recorded) return run;
+    } else {
+        const Status added = filter.add_passes(graph, request);
+        EXPECT_TRUE(added) << added.error().message;
+        if (!added) return run;
+        const graph::BufferId id =
+            graph.import_buffer("test output", buffers[out].handle(), buffers[out].size(), states[out]);
+        graph.add_pass("test readback").use(id, graph::Use::kHostRead);
+        EXPECT_TRUE(graph.compile());
+        const Status submitted = rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) { graph.execute(cmd); });
+        EXPECT_TRUE(submitted) << submitted.error().message;
+    }
     EXPECT_TRUE(buffers[out].invalidate());
     const auto* bytes = static_cast<const uint8_t*>(buffers[out].mapped());
     const ImageLayout& layout = layouts[out];
@@ -141,9 +174,12 @@ void expect_packed_matches_rgba(rhi::Context& ctx, Filter& filter, const Request
 }
 
 // Sampled-image inputs against buffers: colour, albedo and normal as RGBA32F / RGBA16F images in
-// both precision sets of expect_packed_matches_rgba, one set with every input an image, the other
-// mixed (colour and normal images, albedo a packed buffer) and its colour imported into the graph
-// by the caller (graph_image): each gives the buffer run's pixels bit for bit.
+// both precision sets of expect_packed_matches_rgba, one set with every input an image (once with
+// add_passes, once with record() and null states; the colour 3 px larger than the request), then
+// colour a packed buffer with albedo and normal images; the other set mixed (colour and normal
+// images, albedo a packed buffer) with its colour imported into the graph by the caller
+// (graph_image); an RGBA8 UNORM albedo against its 8-bit values in a buffer: each gives the buffer
+// run's pixels bit for bit.
 template <class Filter, class Request>
 void expect_images_match_buffers(rhi::Context& ctx, Filter& filter, const Request& request,
                                  const std::vector<float>* const inputs[3]) {
@@ -152,7 +188,12 @@ void expect_images_match_buffers(rhi::Context& ctx, Filter& filter, const Reques
     ASSERT_EQ(a.output.size(), size_t(request.width) * request.height * 4);
     ImageLayout a_images[4] = {{}, {true, false}, {}, {}};
     for (int i = 0; i < 3; ++i) a_images[i].image = true;
+    a_images[0].pad = 3;
     EXPECT_EQ(rgb_mismatches(run_packed(ctx, filter, request, inputs, a_images, false).output, a.output), 0u);
+    EXPECT_EQ(rgb_mismatches(run_packed(ctx, filter, request, inputs, a_images, false, true).output, a.output), 0u);
+    ImageLayout a_aux_images[4] = {{false, true, 1, 31}, {true, false}, {}, {}};
+    a_aux_images[1].image = a_aux_images[2].image = true;
+    EXPECT_EQ(rgb_mismatches(run_packed(ctx, filter, request, inputs, a_aux_images, false).output, a.output), 0u);
 
     const ImageLayout b_buffers[4] = {{true, false}, {}, {true, false}, {true, false}};
     const PackedRun b = run_packed(ctx, filter, request, inputs, b_buffers, false);
@@ -161,6 +202,17 @@ void expect_images_match_buffers(rhi::Context& ctx, Filter& filter, const Reques
     b_mixed[0].image = b_mixed[0].in_graph = true;
     b_mixed[2].image = true;
     EXPECT_EQ(rgb_mismatches(run_packed(ctx, filter, request, inputs, b_mixed, false).output, b.output), 0u);
+
+    // The 8-bit values as lavapipe converts UNORM (k x (1/255) in fp32; the spec allows other
+    // roundings, so on another device this comparison may need a tolerance).
+    std::vector<float> albedo8 = *inputs[1];
+    for (float& v : albedo8) v = float(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f)) * (1.0f / 255.0f);
+    const std::vector<float>* const inputs8[3] = {inputs[0], &albedo8, inputs[2]};
+    const ImageLayout c_buffers[4] = {};
+    const PackedRun c = run_packed(ctx, filter, request, inputs8, c_buffers, false);
+    ImageLayout c_image[4] = {{}, {}, {}, {}};
+    c_image[1].image = c_image[1].unorm8 = true;
+    EXPECT_EQ(rgb_mismatches(run_packed(ctx, filter, request, inputs8, c_image, false).output, c.output), 0u);
 }
 
 }  // namespace himalaya::test

@@ -33,12 +33,16 @@ struct InputImageBindings {
 }
 
 // The request with every graph_image slot's `image` filled from `graph` (view, format, extent), so
-// the checks and descriptor writes below see it.
+// the checks and descriptor writes below see it. kInvalidArgument for an id `graph` does not hold.
 template <class Request>
-[[nodiscard]] Request resolve_graph_images(const graph::RenderGraph& graph, const Request& request) {
+[[nodiscard]] Result<Request> resolve_graph_images(const graph::RenderGraph& graph, const Request& request,
+                                                   const char* who) {
     Request req = request;
     for (GpuUnetImage* image : {&req.color, &req.albedo, &req.normal, &req.output}) {
-        if (image->graph_image.valid()) image->image = graph.image(image->graph_image);
+        if (!image->graph_image.valid()) continue;
+        if (!graph.has_image(image->graph_image))
+            return make_error(ErrorCode::kInvalidArgument, std::string(who) + ": graph_image is not in this graph");
+        image->image = graph.image(image->graph_image);
     }
     return req;
 }
@@ -58,6 +62,13 @@ template <class Request>
         return make_error(ErrorCode::kInvalidArgument, prefix + "color and output are required");
     if (request.output.is_image())
         return make_error(ErrorCode::kInvalidArgument, prefix + "the output must be a storage buffer, not an image");
+    const VkFormat color_format = request.color.image.format;
+    if (request.color.is_image() && request.srgb &&
+        (color_format == VK_FORMAT_R8G8B8A8_SRGB || color_format == VK_FORMAT_B8G8R8A8_SRGB ||
+         color_format == VK_FORMAT_A8B8G8R8_SRGB_PACK32)) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          prefix + "an *_SRGB color view is read as linear values: leave srgb unset for it");
+    }
     VkPhysicalDeviceProperties props;
     vkGetPhysicalDeviceProperties(ctx.physical_device(), &props);
     const GpuUnetImage* images[] = {&request.color, &request.albedo, &request.normal, &request.output};
@@ -107,34 +118,22 @@ struct InputImageSpares {
     }
 };
 
-// Writes the inputs' descriptors of `set`: each input's buffer binding (`buffers`: colour, albedo,
-// normal) and image binding. A slot that is absent or of the other kind gets a placeholder the
-// shader never reads: the first input buffer (else the spare one), the first input image (else
-// the spare one).
-[[nodiscard]] inline Status write_caller_inputs(const rhi::Context& ctx, VkDescriptorSet set,
-                                                const GpuUnetRequest& request, const uint32_t (&buffers)[3],
-                                                const InputImageBindings& images, const InputImageSpares& spares) {
+// Writes the inputs' descriptors of `set` (a checked request): each input's buffer binding
+// (`buffers`: colour, albedo, normal) and image binding. A slot that is absent or of the other kind
+// gets the spare: a pass declares only the inputs it reads, and the spares are never written, so
+// the accesses synchronization validation attributes to statically used bindings race nothing.
+inline void write_caller_inputs(const rhi::Context& ctx, VkDescriptorSet set, const GpuUnetRequest& request,
+                                const uint32_t (&buffers)[3], const InputImageBindings& images,
+                                const InputImageSpares& spares) {
     const GpuUnetImage* inputs[] = {&request.color, &request.albedo, &request.normal};
-    const VkBuffer spare = spares.buffer.handle();
-    VkBuffer any_buffer = spare;
-    VkImageView any_view = VK_NULL_HANDLE;
-    for (const GpuUnetImage* input : inputs) {
-        if (input->buffer && !input->is_image() && any_buffer == spare) any_buffer = input->buffer;
-        if (input->is_image() && !any_view) any_view = input->image.view;
-    }
     const uint32_t image_bindings[] = {images.color, images.albedo, images.normal};
     for (size_t i = 0; i < 3; ++i) {
         const bool image = inputs[i]->is_image();
-        rhi::write_storage_buffer(ctx, set, buffers[i], !image && inputs[i]->buffer ? inputs[i]->buffer : any_buffer);
-        if (image && !inputs[i]->image.view)
-            return make_error(ErrorCode::kInvalidArgument, "an input image has no view");
-        rhi::write_combined_image(ctx, set, image_bindings[i],
-                                  image      ? inputs[i]->image.view
-                                  : any_view ? any_view
-                                             : spares.image.view(),
+        rhi::write_storage_buffer(ctx, set, buffers[i],
+                                  !image && inputs[i]->buffer ? inputs[i]->buffer : spares.buffer.handle());
+        rhi::write_combined_image(ctx, set, image_bindings[i], image ? inputs[i]->image.view : spares.image.view(),
                                   spares.sampler.handle(), VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
     }
-    return {};
 }
 
 // Records add_passes(graph, request) into `cmd` and compiles and executes a graph of its own around

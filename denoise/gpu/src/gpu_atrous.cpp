@@ -130,7 +130,9 @@ Status GpuAtrous::ensure_size(uint32_t width, uint32_t height, uint32_t bins) {
 }
 
 Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& caller_request) {
-    const GpuAtrousRequest request = resolve_graph_images(graph, caller_request);
+    auto resolved = resolve_graph_images(graph, caller_request, "gpu atrous");
+    if (!resolved) return resolved.error();
+    const GpuAtrousRequest& request = *resolved;
     HIMALAYA_TRY(check_caller_images(*ctx_, request, "gpu atrous"));
     if (request.hdr && request.srgb)
         return make_error(ErrorCode::kInvalidArgument, "gpu atrous: hdr and srgb cannot both be set");
@@ -162,8 +164,7 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
         rhi::write_storage_buffer(*ctx_, sets[k], kDst, radiance_[1 - k].handle());
         rhi::write_storage_buffer(*ctx_, sets[k], kState, state_.handle());
         rhi::write_storage_buffer(*ctx_, sets[k], kSrc, radiance_[k].handle());
-        HIMALAYA_TRY(
-            write_caller_inputs(*ctx_, sets[k], request, {kColor, kAlbedo, kNormal}, kImageBindings, *spares_));
+        write_caller_inputs(*ctx_, sets[k], request, {kColor, kAlbedo, kNormal}, kImageBindings, *spares_);
         rhi::write_storage_buffer(*ctx_, sets[k], kGuides, guides_.handle());
     }
 

@@ -133,14 +133,24 @@ Status check_gpu_image(const GpuUnetImage& image, const char* who, const char* n
     if (!image.state && !image.graph_image.valid())
         return make_error(ErrorCode::kInvalidArgument, what + " has no state");
     if (image.is_image()) {
-        const VkExtent2D e = image.image.extent;
-        if (e.width < width || e.height < height) {
-            return make_error(ErrorCode::kInvalidArgument, what + " image is " + std::to_string(e.width) + "x" +
-                                                               std::to_string(e.height) + ", the request " +
-                                                               std::to_string(width) + "x" + std::to_string(height));
+        const graph::ImportedImage& im = image.image;
+        if (!im.image || !im.view) return make_error(ErrorCode::kInvalidArgument, what + " image has no image or view");
+        if (im.usage && !(im.usage & VK_IMAGE_USAGE_SAMPLED_BIT))
+            return make_error(ErrorCode::kInvalidArgument, what + " image has no SAMPLED usage");
+        const std::span<const VkFormat> formats = sampled_input_formats();
+        if (std::find(formats.begin(), formats.end(), im.format) == formats.end()) {
+            return make_error(ErrorCode::kInvalidArgument,
+                              what + " image has format " + std::to_string(int(im.format)) +
+                                  "; sampled inputs are float or normalized colour formats (RGBA32F, RGBA16F, "
+                                  "B10G11R11, RGBA8...)");
         }
         if (width > 65535 || height > 65535)
             return make_error(ErrorCode::kUnsupported, what + " image: at most 65535 pixels on a side");
+        if (im.extent.width < width || im.extent.height < height) {
+            return make_error(ErrorCode::kInvalidArgument, what + " image is " + std::to_string(im.extent.width) + "x" +
+                                                               std::to_string(im.extent.height) + ", the request " +
+                                                               std::to_string(width) + "x" + std::to_string(height));
+        }
         return {};
     }
     const uint64_t need = image.bytes_needed(width, height);
@@ -152,6 +162,27 @@ Status check_gpu_image(const GpuUnetImage& image, const char* who, const char* n
     if (image.size > max_storage_range)
         return make_error(ErrorCode::kUnsupported, what + " buffer is above maxStorageBufferRange");
     return {};
+}
+
+std::span<const VkFormat> sampled_input_formats() {
+    static constexpr VkFormat kFormats[] = {VK_FORMAT_R32G32B32A32_SFLOAT,
+                                            VK_FORMAT_R32G32B32_SFLOAT,
+                                            VK_FORMAT_R16G16B16A16_SFLOAT,
+                                            VK_FORMAT_R16G16B16_SFLOAT,
+                                            VK_FORMAT_R16G16B16A16_UNORM,
+                                            VK_FORMAT_R16G16B16A16_SNORM,
+                                            VK_FORMAT_B10G11R11_UFLOAT_PACK32,
+                                            VK_FORMAT_E5B9G9R9_UFLOAT_PACK32,
+                                            VK_FORMAT_A2B10G10R10_UNORM_PACK32,
+                                            VK_FORMAT_A2R10G10B10_UNORM_PACK32,
+                                            VK_FORMAT_R8G8B8A8_UNORM,
+                                            VK_FORMAT_R8G8B8A8_SNORM,
+                                            VK_FORMAT_R8G8B8A8_SRGB,
+                                            VK_FORMAT_B8G8R8A8_UNORM,
+                                            VK_FORMAT_B8G8R8A8_SRGB,
+                                            VK_FORMAT_A8B8G8R8_UNORM_PACK32,
+                                            VK_FORMAT_A8B8G8R8_SRGB_PACK32};
+    return kFormats;
 }
 
 Status GpuUnet::prepare_variants(const std::vector<uint32_t>& table) {
@@ -384,7 +415,9 @@ Status GpuUnet::ensure_size(uint32_t padded_width, uint32_t padded_height, uint3
 }
 
 Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& caller_request) {
-    const GpuUnetRequest request = resolve_graph_images(graph, caller_request);
+    auto resolved = resolve_graph_images(graph, caller_request, "gpu unet");
+    if (!resolved) return resolved.error();
+    const GpuUnetRequest& request = *resolved;
     const uint32_t ic = network_->input_channels();
     HIMALAYA_TRY(check_caller_images(*ctx_, request, "gpu unet"));
     if (request.hdr && request.srgb)
@@ -441,7 +474,7 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& call
         rhi::write_storage_buffer(*ctx_, set, kArena, arena_.handle());
         rhi::write_storage_buffer(*ctx_, set, kWeights, weights_.handle());
         rhi::write_storage_buffer(*ctx_, set, kState, state_.handle());
-        HIMALAYA_TRY(write_caller_inputs(*ctx_, set, request, {kColor, kAlbedo, kNormal}, kImageBindings, *spares_));
+        write_caller_inputs(*ctx_, set, request, {kColor, kAlbedo, kNormal}, kImageBindings, *spares_);
         rhi::write_storage_buffer(*ctx_, set, kOutput, k == 0 ? arena_.handle() : request.output.buffer);
         sets[k] = set;
     }
@@ -470,10 +503,11 @@ Status GpuUnet::add_passes(graph::RenderGraph& graph, const GpuUnetRequest& call
                             formats};
         graph::PassBuilder pass = graph.add_pass("gpu unet exposure bins");
         ids.use_inputs(pass, true);
-        pass.use(state, graph::Use::kStorageWriteCompute).execute([this, bind, push, images](VkCommandBuffer cmd) {
-            bind(cmd, images ? exposure_bins_img_ : exposure_bins_, &push, sizeof(push));
-            vkCmdDispatch(cmd, push.bins_x, push.bins_y, 1);
-        });
+        pass.use(state, graph::Use::kStorageWriteCompute)
+            .execute([this, bind, push, image = request.color.is_image()](VkCommandBuffer cmd) {
+                bind(cmd, image ? exposure_bins_img_ : exposure_bins_, &push, sizeof(push));
+                vkCmdDispatch(cmd, push.bins_x, push.bins_y, 1);
+            });
     }
     ExposurePush exposure_push{bins_x * bins_y, autoexposure ? 0u : 1u,
                                std::isnan(request.input_scale) ? 1.0f : request.input_scale};

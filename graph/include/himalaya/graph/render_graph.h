@@ -155,6 +155,8 @@ public:
     void commit_states();
 
     [[nodiscard]] const ImportedImage& image(ImageId id) const { return images_.at(id.index).image; }
+    // Whether `id` names an image of this frame.
+    [[nodiscard]] bool has_image(ImageId id) const { return id.index < images_.size(); }
     [[nodiscard]] VkBuffer buffer(BufferId id) const { return buffers_.at(id.index).buffer; }
 
     // Barriers before pass i (compile() must have run); the final list holds end-of-frame transitions.

@@ -37,8 +37,6 @@ public:
     [[nodiscard]] double last_gpu_ms();
     // Bytes of the buffers held.
     [[nodiscard]] uint64_t bytes() const;
-    // Whether the last add_inputs gave the filter the images themselves (no copies).
-    [[nodiscard]] bool samples_inputs() const { return sampled_; }
 
 private:
     [[nodiscard]] Status ensure_buffers(uint32_t width, uint32_t height, bool sampled);

@@ -19,6 +19,7 @@
 
 #include <limits>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -75,7 +76,9 @@ struct GpuUnetImage {
     graph::ImportedImage image{};  // a sampled image instead of a buffer (view set)
     graph::ImageId graph_image{};  // add_passes only: an image already in its graph, sampled
 
-    [[nodiscard]] bool is_image() const { return image.view != VK_NULL_HANDLE || graph_image.valid(); }
+    [[nodiscard]] bool is_image() const {
+        return image.image != VK_NULL_HANDLE || image.view != VK_NULL_HANDLE || graph_image.valid();
+    }
     [[nodiscard]] bool present() const { return buffer != VK_NULL_HANDLE || is_image(); }
     [[nodiscard]] uint32_t texel_bytes() const { return (half ? 2u : 4u) * (rgb ? 3u : 4u); }
     // The shaders' format code (common/unet.glsl UNET_FORMAT): bit 0 fp16, bit 1 packed RGB, bit 2
@@ -93,11 +96,15 @@ struct GpuUnetImage {
 };
 // Checks one image of a request (`who`: "gpu unet", `name`: "color"): a state, a row at least
 // `width` wide, a buffer large enough (kInvalidArgument, naming the bytes held and needed) and
-// within maxStorageBufferRange (kUnsupported). An image (`extent` its size: the view's or the
-// graph image's): at least width x height, at most 65535 on a side, not the output
-// (kInvalidArgument).
+// within maxStorageBufferRange (kUnsupported). A sampled image (`image`, filled from the graph for
+// a graph_image): an image and a view, SAMPLED usage where `usage` says it, one of
+// sampled_input_formats(), at least width x height (kInvalidArgument); a request above 65535 px a
+// side (kUnsupported: the shaders' texel index).
 [[nodiscard]] Status check_gpu_image(const GpuUnetImage& image, const char* who, const char* name, uint32_t width,
                                      uint32_t height, uint64_t max_storage_range);
+// The formats a sampled-image input may have: float and normalized colour formats (integer
+// formats cannot be read as floats; an *_SRGB view is read as linear values).
+[[nodiscard]] std::span<const VkFormat> sampled_input_formats();
 
 // One denoise. The output may be the color buffer (in place).
 struct GpuUnetRequest {
