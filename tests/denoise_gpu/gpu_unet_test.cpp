@@ -599,15 +599,7 @@ TEST_F(GpuUnetTest, RecordTwiceWithResize) {
             req.height = sizes[k].height;
             ASSERT_TRUE((*gpu)->record(cmd, req));
         }
-        VkMemoryBarrier2 barrier{VK_STRUCTURE_TYPE_MEMORY_BARRIER_2};
-        barrier.srcStageMask = VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT;
-        barrier.srcAccessMask = VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT;
-        barrier.dstStageMask = VK_PIPELINE_STAGE_2_HOST_BIT;
-        barrier.dstAccessMask = VK_ACCESS_2_HOST_READ_BIT;
-        VkDependencyInfo dep{VK_STRUCTURE_TYPE_DEPENDENCY_INFO};
-        dep.memoryBarrierCount = 1;
-        dep.pMemoryBarriers = &barrier;
-        vkCmdPipelineBarrier2(cmd, &dep);
+        test::compute_writes_to_host(cmd);
     });
     ASSERT_TRUE(submitted) << submitted.error().message;
     for (int k = 0; k < 2; ++k) {

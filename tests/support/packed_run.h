@@ -32,6 +32,19 @@ struct LayoutInputs {
     LayoutInputs& operator=(const LayoutInputs&) = delete;
 };
 
+// Makes compute-shader storage writes visible to host reads (after a record() of the test's).
+inline void compute_writes_to_host(VkCommandBuffer cmd) {
+    VkMemoryBarrier2 barrier{VK_STRUCTURE_TYPE_MEMORY_BARRIER_2};
+    barrier.srcStageMask = VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT;
+    barrier.srcAccessMask = VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT;
+    barrier.dstStageMask = VK_PIPELINE_STAGE_2_HOST_BIT;
+    barrier.dstAccessMask = VK_ACCESS_2_HOST_READ_BIT;
+    VkDependencyInfo dependency{VK_STRUCTURE_TYPE_DEPENDENCY_INFO};
+    dependency.memoryBarrierCount = 1;
+    dependency.pMemoryBarriers = &barrier;
+    vkCmdPipelineBarrier2(cmd, &dependency);
+}
+
 struct PackedRun {
     std::vector<float> output;   // RGBA fp32 (alpha as stored)
     size_t changed_outside = 0;  // bytes_changed_outside of the output buffer
@@ -96,17 +109,7 @@ PackedRun run_packed(rhi::Context& ctx, Filter& filter, Request request, const s
         Status recorded;
         const Status submitted = rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) {
             recorded = filter.record(cmd, request);
-            VkBufferMemoryBarrier2 barrier{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER_2};
-            barrier.srcStageMask = VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT;
-            barrier.srcAccessMask = VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT;
-            barrier.dstStageMask = VK_PIPELINE_STAGE_2_HOST_BIT;
-            barrier.dstAccessMask = VK_ACCESS_2_HOST_READ_BIT;
-            barrier.buffer = buffers[out].handle();
-            barrier.size = VK_WHOLE_SIZE;
-            VkDependencyInfo dependency{VK_STRUCTURE_TYPE_DEPENDENCY_INFO};
-            dependency.bufferMemoryBarrierCount = 1;
-            dependency.pBufferMemoryBarriers = &barrier;
-            vkCmdPipelineBarrier2(cmd, &dependency);
+            compute_writes_to_host(cmd);
         });
         EXPECT_TRUE(submitted) << submitted.error().message;
         EXPECT_TRUE(recorded) << recorded.error().message;
