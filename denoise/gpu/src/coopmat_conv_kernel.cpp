@@ -8,7 +8,6 @@
 #include <array>
 #include <cstdlib>
 #include <cstring>
-#include <functional>
 #include <string>
 
 namespace himalaya::denoise {
@@ -18,9 +17,6 @@ constexpr uint32_t kChunk = 16;
 constexpr uint32_t kTileWords = kChunk * kChunk / 2;  // a 16x16 fp16 tile
 constexpr uint32_t kBiasWords = kChunk * kChunk;      // a 16x16 fp32 tile
 constexpr uint32_t kTileW = 32;                       // pixels per workgroup along x
-// Layers of at least this many pixels use 4 rows per subgroup (16-row workgroups); smaller ones
-// 2, for more workgroups to fill the GPU.
-constexpr uint64_t kRows4Pixels = 512ull * 512ull;
 
 // One unsigned word per pair of fp16 values, stored in the float vector the weights travel in.
 void put_word(std::vector<float>& packed, size_t at, uint32_t word) {
@@ -36,8 +32,8 @@ uint32_t env_choice(const char* name, uint32_t a, uint32_t b) {
 
 class CoopmatConvKernel final : public UnetConvKernel {
 public:
-    CoopmatConvKernel(std::array<rhi::Pipeline, 8> pipelines, const char* name, uint32_t rows, uint32_t nf)
-        : pipelines_(std::move(pipelines)), name_(name), force_rows_(rows), force_nf_(nf) {}
+    CoopmatConvKernel(std::array<rhi::Pipeline, 8> pipelines, const char* name, bool acc16, uint32_t rows, uint32_t nf)
+        : pipelines_(std::move(pipelines)), name_(name), acc16_(acc16), force_rows_(rows), force_nf_(nf) {}
 
     // [K-chunk][tap][N-block padded to NF][16 in][16 out] fp16 (16 sub-pixel taps for source 0's
     // chunks in a sub-pixel layer: sums in double, rounded to fp16 through fp32), then
@@ -86,10 +82,17 @@ public:
 
     void record(VkCommandBuffer cmd, VkDescriptorSet set, const ConvDispatch& d, uint32_t variant) const override {
         const uint32_t nf = nf_of(d.out_blocks);
-        uint32_t rows = uint64_t(d.width) * d.height >= kRows4Pixels ? 4 : 2;
-        if (variant >= 1 && variant <= 4) rows = (variant - 1) % 2 == 0 ? 2 : 4;  // variants(), in order
+        // The rule (variant 0), from the H100's per-layer tuning (docs/gpu-unet.md): rows 2 with
+        // the prefetch for every layer but the output one, which has a single N-block and runs
+        // fastest with rows 4 (prefetching only with fp16 accumulators).
+        const bool output = d.mode == ConvMode::kOutput;
+        uint32_t rows = output ? 4 : 2;
+        bool prefetch = !output || acc16_;
+        if (variant >= 1 && variant <= 4) {  // variants(), in order
+            rows = (variant - 1) % 2 == 0 ? 2 : 4;
+            prefetch = variant >= 3;
+        }
         if (force_rows_) rows = force_rows_;
-        const bool prefetch = variant >= 3 && variant <= 4;
         const rhi::Pipeline& pipeline = pipelines_[(prefetch ? 4 : 0) + (rows == 4 ? 2 : 0) + (nf == 2 ? 1 : 0)];
         vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.handle());
         vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout(), 0, 1, &set, 0, nullptr);
@@ -99,17 +102,8 @@ public:
     }
 
     [[nodiscard]] const char* name() const override { return name_; }
-    // Builds the prefetch pipelines the first time a table uses a prefetch variant (so that the
-    // kernel's creation compiles only the four a default run needs).
-    [[nodiscard]] Status prepare(const std::vector<uint32_t>& variants) override {
-        const bool wanted = std::any_of(variants.begin(), variants.end(), [](uint32_t v) { return v >= 3; });
-        if (!wanted || pipelines_[4].valid()) return {};
-        return prefetch_builder(&pipelines_[4]);
-    }
-
-    std::function<Status(rhi::Pipeline*)> prefetch_builder;
     // Rows of 16-pixel fragments per subgroup: 2 (8-row workgroups, more of them) or 4 (16 rows,
-    // weights read half as often). The rule: 4 for layers of at least 512x512 pixels.
+    // weights read half as often).
     // "prefetch": each dense chunk's tile and weights are read into registers while the previous
     // chunk's MMAs run (more registers, global latency hidden).
     [[nodiscard]] std::vector<std::string> variants() const override {
@@ -129,6 +123,7 @@ private:
 
     std::array<rhi::Pipeline, 8> pipelines_;  // (plain, prefetch) x rows 2 / 4 x NF 1 / 2
     const char* name_;
+    bool acc16_;
     uint32_t force_rows_;
     uint32_t force_nf_;
 };
@@ -151,18 +146,15 @@ Status make_pipelines(rhi::Context& ctx, const rhi::DescriptorSetLayout& layout,
 Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(rhi::Context& ctx,
                                                                    const rhi::DescriptorSetLayout& layout,
                                                                    bool emulated, bool acc16) {
-    std::array<rhi::Pipeline, 8> pipelines;  // the prefetch half is built when a variant needs it
+    std::array<rhi::Pipeline, 8> pipelines;  // plain, then prefetch
     HIMALAYA_TRY(make_pipelines(ctx, layout, emulated, acc16, "", pipelines.data()));
+    HIMALAYA_TRY(make_pipelines(ctx, layout, emulated, acc16, "_p", pipelines.data() + 4));
     // Tuning overrides (benchmarks): HIMALAYA_GPU_UNET_ROWS=2|4, HIMALAYA_GPU_UNET_NF=1|2.
     const char* name =
         acc16 ? (emulated ? "coopmat-acc16-emulated" : "coopmat-acc16") : (emulated ? "coopmat-emulated" : "coopmat");
-    auto kernel =
-        std::make_unique<CoopmatConvKernel>(std::move(pipelines), name, env_choice("HIMALAYA_GPU_UNET_ROWS", 2, 4),
-                                            env_choice("HIMALAYA_GPU_UNET_NF", 1, 2));
-    kernel->prefetch_builder = [&ctx, &layout, emulated, acc16](rhi::Pipeline* out) {
-        return make_pipelines(ctx, layout, emulated, acc16, "_p", out);
-    };
-    return std::unique_ptr<UnetConvKernel>(std::move(kernel));
+    return std::unique_ptr<UnetConvKernel>(std::make_unique<CoopmatConvKernel>(
+        std::move(pipelines), name, acc16, env_choice("HIMALAYA_GPU_UNET_ROWS", 2, 4),
+        env_choice("HIMALAYA_GPU_UNET_NF", 1, 2)));
 }
 
 }  // namespace himalaya::denoise
