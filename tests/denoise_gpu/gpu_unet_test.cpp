@@ -1042,11 +1042,35 @@ TEST_F(GpuUnetTest, CheckedCreationKeepsOnlyAnAgreeingKernel) {
     EXPECT_NE((*unsupported)->kernel_note().find("VK_NV_cooperative_matrix is not enabled: the portable kernel runs"),
               std::string::npos);
 
-    // Here (no cooperative matrices) kAuto is the portable kernel, unchecked.
-    auto automatic = GpuUnet::create(ctx(), shared);
-    ASSERT_TRUE(automatic) << automatic.error().message;
-    EXPECT_STREQ((*automatic)->kernel_name(), "portable");
-    EXPECT_TRUE((*automatic)->kernel_note().empty());
+    // Candidates in order (kAutoAcc16's chain: fp16 accumulators, then fp32): the first that runs
+    // and agrees is kept, and the note says what happened to each before it.
+    const GpuUnetKernel chain[] = {GpuUnetKernel::kCoopmatAcc16, GpuUnetKernel::kCoopmatEmulated};
+    auto second = GpuUnet::create_checked(ctx(), shared, chain, 16);
+    ASSERT_TRUE(second) << second.error().message;
+    std::printf("%s\n", (*second)->kernel_note().c_str());
+    EXPECT_STREQ((*second)->kernel_name(), "coopmat-emulated");
+    EXPECT_NE((*second)->kernel_note().find("VK_NV_cooperative_matrix is not enabled; coopmat-emulated on a 16x16"),
+              std::string::npos);
+    EXPECT_NE((*second)->kernel_note().find(": kept"), std::string::npos);
+    const GpuUnetKernel none_agree[] = {GpuUnetKernel::kCoopmatAcc16Emulated, GpuUnetKernel::kCoopmatEmulated};
+    auto neither = GpuUnet::create_checked(ctx(), shared, none_agree, 16, 1e-7);
+    ASSERT_TRUE(neither) << neither.error().message;
+    std::printf("%s\n", (*neither)->kernel_note().c_str());
+    EXPECT_STREQ((*neither)->kernel_name(), "portable");
+    EXPECT_NE((*neither)->kernel_note().find("coopmat-acc16-emulated on a 16x16 probe"), std::string::npos);
+    EXPECT_NE((*neither)->kernel_note().find("rejected; coopmat-emulated on a 16x16 probe"), std::string::npos);
+    EXPECT_NE((*neither)->kernel_note().find("rejected: the portable kernel runs"), std::string::npos);
+
+    // Here (no cooperative matrices) kAuto and kAutoAcc16 (quality below "high") are the portable
+    // kernel, unchecked.
+    for (const DenoiseQuality quality : {DenoiseQuality::kHigh, DenoiseQuality::kBalanced, DenoiseQuality::kFast}) {
+        auto automatic = GpuUnet::create(ctx(), shared, unet_kernel_for(quality));
+        ASSERT_TRUE(automatic) << automatic.error().message;
+        EXPECT_STREQ((*automatic)->kernel_name(), "portable");
+        EXPECT_TRUE((*automatic)->kernel_note().empty());
+    }
+    EXPECT_EQ(unet_kernel_for(DenoiseQuality::kHigh), GpuUnetKernel::kAuto);
+    EXPECT_EQ(unet_kernel_for(DenoiseQuality::kBalanced), GpuUnetKernel::kAutoAcc16);
 }
 
 // Per-layer tuning on the fast path's emulated build (the same variants as the real one): every

@@ -319,7 +319,8 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::s
     unet->set_layout_ = std::move(*set_layout);
     unet->spares_ = std::make_unique<InputImageSpares>();
     HIMALAYA_TRY(unet->spares_->create(ctx, "gpu unet spare input"));
-    if (kernel == GpuUnetKernel::kAuto) {
+    if (kernel == GpuUnetKernel::kAuto || kernel == GpuUnetKernel::kAutoAcc16) {
+        const bool try_acc16 = kernel == GpuUnetKernel::kAutoAcc16;
         const char* forced = std::getenv("HIMALAYA_GPU_UNET_KERNEL");
         const std::string name = forced ? forced : "";
         kernel = GpuUnetKernel::kPortable;
@@ -329,7 +330,13 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::s
         // The fast path where the device runs it, kept only if its output agrees with the
         // portable kernel's on this device (the check has not run on a GPU in this project's
         // tests: lavapipe has no cooperative matrices).
-        if (name.empty() && coopmat_support(ctx)) return create_checked(ctx, network, GpuUnetKernel::kCoopmat);
+        if (name.empty() && coopmat_support(ctx)) {
+            if (try_acc16 && coopmat_support(ctx, true)) {
+                const GpuUnetKernel candidates[] = {GpuUnetKernel::kCoopmatAcc16, GpuUnetKernel::kCoopmat};
+                return create_checked(ctx, network, candidates);
+            }
+            return create_checked(ctx, network, GpuUnetKernel::kCoopmat);
+        }
     }
     const bool acc16 = kernel == GpuUnetKernel::kCoopmatAcc16 || kernel == GpuUnetKernel::kCoopmatAcc16Emulated;
     const bool emulated = kernel == GpuUnetKernel::kCoopmatEmulated || kernel == GpuUnetKernel::kCoopmatAcc16Emulated;

@@ -8,6 +8,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <span>
+#include <string>
+#include <vector>
 
 namespace himalaya::denoise {
 
@@ -152,33 +155,60 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create_checked(rhi::Context& ctx,
                                                          const std::shared_ptr<const UnetNetwork>& network,
                                                          GpuUnetKernel candidate, uint32_t probe_size,
                                                          double max_mean_rel) {
+    return create_checked(ctx, network, std::span<const GpuUnetKernel>(&candidate, 1), probe_size, max_mean_rel);
+}
+
+Result<std::unique_ptr<GpuUnet>> GpuUnet::create_checked(rhi::Context& ctx,
+                                                         const std::shared_ptr<const UnetNetwork>& network,
+                                                         std::span<const GpuUnetKernel> candidates, uint32_t probe_size,
+                                                         double max_mean_rel) {
     auto portable = create(ctx, network, GpuUnetKernel::kPortable);
     if (!portable) return portable.error();
-    if (candidate == GpuUnetKernel::kPortable || candidate == GpuUnetKernel::kAuto) return portable;
-    // A candidate that cannot be built or run here leaves the portable kernel, which denoises.
-    const auto fall_back = [&](std::string why) -> Result<std::unique_ptr<GpuUnet>> {
+    std::string notes;  // what happened to each candidate, "; "-separated
+    auto note = [&notes](std::string why) {
         const std::string prefix = "gpu unet: ";  // errors of create() carry it; the log line adds it
         if (why.rfind(prefix, 0) == 0) why.erase(0, prefix.size());
-        (*portable)->kernel_note_ = why + ": the portable kernel runs";
-        spdlog::warn("gpu unet: {}", (*portable)->kernel_note_);
-        return std::move(*portable);
+        notes += (notes.empty() ? "" : "; ") + why;
     };
-    auto expected = (*portable)->probe(probe_size, probe_size);
-    if (!expected) return expected.error();
-    auto fast = create(ctx, network, candidate);
-    if (!fast) return fall_back(fast.error().message);
-    auto actual = (*fast)->probe(probe_size, probe_size);
-    if (!actual) return fall_back(std::string((*fast)->kernel_name()) + ": " + actual.error().message);
-    const KernelAgreement a = compare_kernel_outputs(*actual, *expected);
-    char line[256];
-    std::snprintf(line, sizeof(line), "%s on a %ux%u probe against the portable kernel: mean relErr %.2g, %zu outliers",
-                  (*fast)->kernel_name(), probe_size, probe_size, a.mean_rel, a.outliers);
-    if (a.agree(max_mean_rel)) {
-        (*fast)->kernel_note_ = std::string(line) + ": kept";
-        return fast;
+    std::vector<float> expected;
+    for (const GpuUnetKernel candidate : candidates) {
+        if (candidate == GpuUnetKernel::kPortable || candidate == GpuUnetKernel::kAuto ||
+            candidate == GpuUnetKernel::kAutoAcc16)
+            continue;
+        if (expected.empty()) {
+            auto probe = (*portable)->probe(probe_size, probe_size);
+            if (!probe) return probe.error();
+            expected = std::move(*probe);
+        }
+        // A candidate that cannot be built or run here, or disagrees (a driver or kernel bug on
+        // this device), leaves the next one, and finally the portable kernel, which denoises.
+        auto fast = create(ctx, network, candidate);
+        if (!fast) {
+            note(fast.error().message);
+            continue;
+        }
+        auto actual = (*fast)->probe(probe_size, probe_size);
+        if (!actual) {
+            note(std::string((*fast)->kernel_name()) + ": " + actual.error().message);
+            continue;
+        }
+        const KernelAgreement a = compare_kernel_outputs(*actual, expected);
+        char line[256];
+        std::snprintf(line, sizeof(line),
+                      "%s on a %ux%u probe against the portable kernel: mean relErr %.2g, %zu outliers",
+                      (*fast)->kernel_name(), probe_size, probe_size, a.mean_rel, a.outliers);
+        if (a.agree(max_mean_rel)) {
+            note(std::string(line) + ": kept");
+            (*fast)->kernel_note_ = notes;
+            return fast;
+        }
+        note(std::string(line) + ": rejected");
     }
-    // The fast path disagrees: a driver or kernel bug on this device. Denoise correctly, slower.
-    return fall_back(std::string(line) + ": rejected");
+    if (!notes.empty()) {
+        (*portable)->kernel_note_ = notes + ": the portable kernel runs";
+        spdlog::warn("gpu unet: {}", (*portable)->kernel_note_);
+    }
+    return portable;
 }
 
 }  // namespace himalaya::denoise

@@ -37,7 +37,8 @@ Result<std::unique_ptr<GpuUnetDenoiser>> GpuUnetDenoiser::create(GpuUnetDenoiser
     if (!d->folder_) {
         auto network = UnetNetwork::load(d->options_.weights);
         if (!network) return network.error();
-        auto unet = GpuUnet::create(*d->ctx_, std::make_shared<const UnetNetwork>(std::move(*network)));
+        auto unet = GpuUnet::create(*d->ctx_, std::make_shared<const UnetNetwork>(std::move(*network)),
+                                    unet_kernel_for(d->options_.quality));
         if (!unet) return unet.error();
         d->unet_ = std::move(*unet);
         d->network_path_ = d->options_.weights;
@@ -63,7 +64,8 @@ Status GpuUnetDenoiser::prepare(const DenoiseRequest& request) {
     if (unet_ && *path == network_path_) return {};
     auto network = UnetNetwork::load(*path);
     if (!network) return network.error();
-    auto unet = GpuUnet::create(*ctx_, std::make_shared<const UnetNetwork>(std::move(*network)));
+    auto unet = GpuUnet::create(*ctx_, std::make_shared<const UnetNetwork>(std::move(*network)),
+                                unet_kernel_for(options_.quality));
     if (!unet) return unet.error();
     unet_ = std::move(*unet);
     network_path_ = *path;

@@ -9,10 +9,11 @@ namespace himalaya::denoise {
 // them may still be in flight.
 GpuUnetStage::~GpuUnetStage() = default;
 
-Result<std::unique_ptr<GpuUnetStage>> GpuUnetStage::create(rhi::Context& ctx, const std::filesystem::path& weights) {
+Result<std::unique_ptr<GpuUnetStage>> GpuUnetStage::create(rhi::Context& ctx, const std::filesystem::path& weights,
+                                                           GpuUnetKernel kernel) {
     auto network = UnetNetwork::load(weights);
     if (!network) return network.error();
-    auto unet = GpuUnet::create(ctx, std::make_shared<const UnetNetwork>(std::move(*network)));
+    auto unet = GpuUnet::create(ctx, std::make_shared<const UnetNetwork>(std::move(*network)), kernel);
     if (!unet) return unet.error();
     std::unique_ptr<GpuUnetStage> stage(new GpuUnetStage());
     stage->ctx_ = &ctx;
@@ -71,7 +72,7 @@ Result<std::unique_ptr<GpuDenoiseStage>> create_gpu_denoise_stage(rhi::Context& 
     features.clean_aux = clean_aux;
     auto weights = resolve_unet_weights(options.weights, features, *quality);
     if (!weights) return weights.error();
-    auto stage = GpuUnetStage::create(ctx, *weights);
+    auto stage = GpuUnetStage::create(ctx, *weights, unet_kernel_for(*quality));
     if (!stage) return stage.error();
     return std::unique_ptr<GpuDenoiseStage>(std::move(*stage));
 }

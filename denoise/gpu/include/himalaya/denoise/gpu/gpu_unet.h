@@ -10,6 +10,7 @@
 // Threading: create, add_passes and record on one thread (the render thread); the object is not
 // thread-safe. It may be destroyed while work it recorded is still pending: its buffers,
 // pipelines and descriptor pool are released through Context::defer_destroy.
+#include <himalaya/denoise/denoise_backend.h>
 #include <himalaya/denoise/unet/unet_network.h>
 #include <himalaya/graph/render_graph.h>
 #include <himalaya/rhi/buffer.h>
@@ -137,6 +138,7 @@ struct GpuUnetLayerTuning {
 // The convolution kernel. Both share everything else (program, arena, transforms, passes).
 enum class GpuUnetKernel {
     kAuto,                  // kCoopmat where the device runs it and it passes its check at creation, else kPortable
+    kAutoAcc16,             // kCoopmatAcc16 where it runs and passes the check, else as kAuto (OIDN's balanced)
     kPortable,              // shared-memory tiled plain compute, fp32 weights: any Vulkan 1.3 device
     kCoopmat,               // cooperative matrices (VK_NV_cooperative_matrix), fp16 weights, fp32 accumulation
     kCoopmatEmulated,       // the fast-path kernel's emulated build: its indexing on any device (tests)
@@ -144,12 +146,20 @@ enum class GpuUnetKernel {
     kCoopmatAcc16Emulated,  // its emulated build (accumulators rounded to fp16 after every step)
 };
 
+// The kernel choice for a quality level: kAuto for "high", kAutoAcc16 below it (OIDN runs fp16
+// accumulation below its high quality).
+[[nodiscard]] inline GpuUnetKernel unet_kernel_for(DenoiseQuality quality) {
+    return quality == DenoiseQuality::kHigh ? GpuUnetKernel::kAuto : GpuUnetKernel::kAutoAcc16;
+}
+
 class GpuUnet {
 public:
     // Builds the pipelines and uploads the repacked weights (one submission, waited for: creation
     // is not per frame). kUnsupported when the network's program has a shape this kernel cannot
     // fuse (never for OIDN's networks), or kCoopmat on a context without it (the message says why).
     // kAuto: create_checked(kCoopmat) where coopmat_supported(ctx), else the portable kernel.
+    // kAutoAcc16: create_checked({kCoopmatAcc16, kCoopmat}) where the device has fp16
+    // accumulators (on the H100 10.6 instead of 16.5 ms at 1080p; docs/gpu-unet.md), else kAuto.
     // HIMALAYA_GPU_UNET_KERNEL=portable|coopmat|coopmat-acc16|emulated overrides kAuto (benchmarks,
     // triage; no check).
     [[nodiscard]] static Result<std::unique_ptr<GpuUnet>> create(rhi::Context& ctx,
@@ -161,6 +171,11 @@ public:
     // here; kernel_note() says which and why. Waits for the GPU (creation time).
     [[nodiscard]] static Result<std::unique_ptr<GpuUnet>> create_checked(
         rhi::Context& ctx, const std::shared_ptr<const UnetNetwork>& network, GpuUnetKernel candidate,
+        uint32_t probe_size = 64, double max_mean_rel = KernelAgreement::kMaxMeanRel);
+    // The same with candidates tried in order: the first that agrees is kept, else the portable
+    // kernel; kernel_note() says what happened to each ("; "-separated).
+    [[nodiscard]] static Result<std::unique_ptr<GpuUnet>> create_checked(
+        rhi::Context& ctx, const std::shared_ptr<const UnetNetwork>& network, std::span<const GpuUnetKernel> candidates,
         uint32_t probe_size = 64, double max_mean_rel = KernelAgreement::kMaxMeanRel);
     // Whether `ctx` runs kCoopmat, or with `acc16` kCoopmatAcc16 (the error says what is missing).
     [[nodiscard]] static Status coopmat_supported(rhi::Context& ctx, bool acc16 = false);

@@ -19,9 +19,10 @@ namespace himalaya::denoise {
 
 class GpuUnetStage final : public GpuDenoiseStage {
 public:
-    // Loads `weights` (a .tza file) and builds the GPU UNet on `ctx`.
+    // Loads `weights` (a .tza file) and builds the GPU UNet on `ctx` with `kernel`.
     [[nodiscard]] static Result<std::unique_ptr<GpuUnetStage>> create(rhi::Context& ctx,
-                                                                      const std::filesystem::path& weights);
+                                                                      const std::filesystem::path& weights,
+                                                                      GpuUnetKernel kernel = GpuUnetKernel::kAuto);
     ~GpuUnetStage() override;
 
     [[nodiscard]] std::string_view name() const override { return "unet-gpu"; }
@@ -43,7 +44,8 @@ private:
 
 // DenoiserOptions::gpu_stage_factory for this project's backends: "unet" gets a GpuUnetStage with
 // the weights create_unet_backend would use (options.weights, else HIMALAYA_WEIGHTS, else the
-// shipped ones; chosen for HDR colour + albedo + normal, clean or noisy aux as `clean_aux` says);
+// shipped ones; chosen for HDR colour + albedo + normal, clean or noisy aux as `clean_aux` says;
+// fp16 accumulators tried first below quality "high": unet_kernel_for);
 // "atrous" a GpuAtrousStage with the settings create_atrous_backend would use (gpu_atrous_stage.h);
 // every other backend (oidn): kUnsupported (no GPU stage).
 [[nodiscard]] Result<std::unique_ptr<GpuDenoiseStage>> create_gpu_denoise_stage(rhi::Context& ctx,
