@@ -23,7 +23,7 @@ echo "resuming $NINE rt_hdr_alb rt_hdr for $TL s"
 for v in $NINE rt_hdr_alb rt_hdr; do
   python3 $TR/train.py --resume $D/results/$v --time-limit $TL > $D/trainB_$v.log 2>&1 &
 done; wait
-mkdir -p $D/w
+mkdir -p $D/w && cp weights/rt_hdr_alb_nrm.tza $D/w/shipped_rt_hdr_alb_nrm.tza
 for v in $NINE rt_hdr_alb rt_hdr; do
   tail -n 2 $D/trainB_$v.log
   n=$v; [ $v = $NINE ] && n=rt_hdr_alb_nrm
@@ -31,7 +31,7 @@ for v in $NINE rt_hdr_alb rt_hdr; do
   cp $D/results/$v/checkpoints/$(cat $D/results/$v/checkpoints/latest) $OUT/$n.pth
 done
 echo "training ended at $(el) s"
-timeout ${EVAL_TIME:-70} python3 .devbin/denoise-table $D/ds --spp 4,16,64 --denoiser atrous --denoiser unet:$D/w/rt_hdr_alb_nrm.tza --himalaya $H --jobs 8 --csv $D/table.csv > $D/table.md 2>$D/table.err || tail -n 3 $D/table.err
+timeout ${EVAL_TIME:-70} python3 .devbin/denoise-table $D/ds --spp 4,16,64 --denoiser atrous --denoiser unet:$D/w/shipped_rt_hdr_alb_nrm.tza --denoiser unet:$D/w/rt_hdr_alb_nrm.tza --himalaya $H --jobs 8 --csv $D/table.csv > $D/table.md 2>$D/table.err || tail -n 3 $D/table.err
 cat $D/table.md
 if [ -n "$TM" ]; then  # the render thread with the trained UNet every 16 samples, GPU stage vs CPU worker
   for dev in gpu cpu; do

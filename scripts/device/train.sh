@@ -25,6 +25,7 @@ echo "dataset: $DS ($N0 training scenes already here: ${DS_TIME:-100} s more)"
 for i in $(seq 0 7); do timeout ${DS_TIME:-100} $H dataset -o $D/ds $DS --shard $i/8 > $D/ds_$i.log 2>&1 & done; wait
 echo "dataset phase ended at $(el) s: train $(ls $D/ds/train/*.json | wc -l), valid $(ls $D/ds/valid/*.json | wc -l) scenes"
 cat $D/ds_*.log | grep -c dropped
+[ -n "$DS_ONLY" ] && { du -sh $D/ds; echo "DS_ONLY: dataset only, end at $(el) s"; exit 0; }
 python3 - <<'PY'
 import glob, os
 for split in ("train", "valid"):
@@ -62,7 +63,8 @@ done
 echo "training ended at $(el) s"
 mkdir -p $D/w
 R=$D/results
-TABLE=""  # the 9-input runs (the table's images carry albedo and normal)
+cp weights/rt_hdr_alb_nrm.tza $D/w/shipped_rt_hdr_alb_nrm.tza  # the shipped weights on the same split
+TABLE="--denoiser unet:$D/w/shipped_rt_hdr_alb_nrm.tza"  # and the 9-input runs (the images carry albedo and normal)
 for r in $RUNS; do IFS=: read n v lr init <<< "$r"; [ "$v" = hdr,alb,nrm ] && TABLE="$TABLE --denoiser unet:$R/$n/$n.tza"; done
 timeout ${EVAL_TIME:-70} python3 .devbin/denoise-table $D/ds --spp 4,16,64 --denoiser atrous $TABLE --himalaya $H --jobs 8 --csv $D/table.csv > $D/table.md 2>$D/table.err || tail -n 3 $D/table.err
 cat $D/table.md
