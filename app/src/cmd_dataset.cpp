@@ -220,6 +220,9 @@ Status write_json(const std::filesystem::path& path, const nlohmann::json& j) {
     });
 }
 
+// PSNR gain of the longer reference try: three times the samples of the first.
+constexpr double kLongerTryGainDb = 4.77;
+
 struct SceneResult {
     bool dropped = false;
     double halves_psnr = 0.0;
@@ -260,7 +263,9 @@ Result<SceneResult> render_scene(SceneRenderer& sr, const SceneJob& job, const D
 
     // The reference: halves A and B, each a weighted mean of independent renders. When they disagree
     // (their PSNR after the display transform is low), each half is rendered once more with twice
-    // the samples; if they still disagree the scene is dropped.
+    // the samples; if they still disagree the scene is dropped. A scene whose first halves are too far
+    // off for the longer try to help (three times the samples: +4.77 dB if the noise falls as 1/N)
+    // is dropped at once: such scenes took two thirds of the GPU time of the whole try.
     WeightedImage half[2], albedo, normal;
     SceneResult result;
     uint32_t half_spp = std::max(1u, args.ref_spp / 2);
@@ -284,7 +289,10 @@ Result<SceneResult> render_scene(SceneRenderer& sr, const SceneJob& job, const D
         result.halves_psnr =
             base::psnr(base::display_transform(half[0].mean()), base::display_transform(half[1].mean()));
         if (result.halves_psnr + 6.02 >= double(args.ref_min_psnr)) break;
-        if (attempt == 1) result.dropped = true;
+        if (attempt == 1 || result.halves_psnr + 6.02 + kLongerTryGainDb < double(args.ref_min_psnr)) {
+            result.dropped = true;
+            break;
+        }
         half_spp *= 2;
     }
     if (result.dropped) {
@@ -537,8 +545,9 @@ void add_dataset_command(CLI::App& app, CommonOptions& common, int* exit_code) {
     cmd->add_option("--size", args->size, "image width and height")->capture_default_str();
     cmd->add_option("--spp", args->spp, "noisy sample counts, increasing")->capture_default_str();
     cmd->add_option("--ref-spp", args->ref_spp, "reference samples (two independent halves)")->capture_default_str();
-    cmd->add_option("--ref-min-psnr", args->ref_min_psnr,
-                    "least estimated reference PSNR (dB, from the halves); else render longer or drop")
+    cmd->add_option(
+           "--ref-min-psnr", args->ref_min_psnr,
+           "least estimated reference PSNR (dB, from the halves); else render longer (if that can reach it) or drop")
         ->capture_default_str();
     cmd->add_option("--env-dir", args->env_dir,
                     "environment maps (.exr/.hdr) to choose from instead of the bundled HDRIs");

@@ -139,7 +139,30 @@ TEST(Dataset, ValidationSplitCoversTheHardCasesAndNoisyReferencesAreDropped) {
         << out;
     EXPECT_NE(out.find("2 dropped"), std::string::npos) << out;
     EXPECT_EQ(files_in(noisy / "train"), (std::set<std::string>{"scene_000000.json"}));
-    EXPECT_EQ(json_of(noisy / "train/scene_000000.json")["ref_spp"], 12);  // 4, then 8 more
+    // Hopeless (200 dB): dropped after the first try, without the longer one.
+    const nlohmann::json hopeless = json_of(noisy / "train/scene_000000.json");
+    EXPECT_EQ(hopeless["ref_spp"], 4);
+    EXPECT_EQ(hopeless["dropped"], true);
+
+    // A threshold 1 dB above the first try's estimate: within reach of the longer try (4 then 8
+    // more samples), which is rendered; 6 dB above it: beyond the +4.77 dB that try can give.
+    const double first = hopeless["ref_halves_psnr"].get<double>() + 6.02;
+    for (const double above : {1.0, 6.0}) {
+        const fs::path again = output_dir(above < 2.0 ? "close" : "far");
+        ASSERT_EQ(run_command(himalaya_binary().string() + " dataset -o " + again.string() +
+                                  " --scenes 1 --valid 1 --size 16 --spp 1 --ref-spp 4 --ref-min-psnr " +
+                                  std::to_string(first + above),
+                              &out),
+                  0)
+            << out;
+        const nlohmann::json scene = json_of(again / "train/scene_000000.json");
+        EXPECT_EQ(scene["ref_spp"], above < 2.0 ? 12 : 4) << above;
+        if (above < 2.0) {  // the longer try's halves agree better than the first's
+            EXPECT_GT(scene["ref_halves_psnr"].get<double>(), hopeless["ref_halves_psnr"].get<double>());
+        } else {
+            EXPECT_EQ(scene["dropped"], true);
+        }
+    }
 }
 
 TEST(Dataset, ShardsSplitTheScenesAndTheLastWritesTheManifest) {
