@@ -1,7 +1,12 @@
 # himalaya_embed_shaders(<target> ID <id> SOURCES <glsl files...> [INCLUDE_DIRS <dirs...>]
-#                        [VARIANTS <name> <glsl file> <NAME=VALUE,...> ...])
+#                        [VARIANTS <name> <glsl file> <NAME=VALUE,...> ...]
+#                        [KHR_VARIANTS <name> <glsl file> <NAME=VALUE,...> ...])
 # VARIANTS: triples; the file is compiled once more per triple with those -D definitions and
-# embedded as <name> (e.g. unet_conv_cm_r4_n2.comp).
+# embedded as <name> (e.g. unet_conv_cm_r4_n2.comp). KHR_VARIANTS: the same with Debian trixie's
+# glslangValidator, spirv-opt -O and spirv-val (GL_KHR_cooperative_matrix, which bookworm's glslc
+# cannot compile), when scripts/setup brought them (HIMALAYA_TRIXIE_RUN); else they are skipped.
+# The pseudo-definition SPIRV_OPT=0 in a variant's list leaves its SPIR-V unoptimized (no glslc -O,
+# no spirv-opt): loops stay loops for the driver to unroll.
 # Compiles each GLSL file with glslc (include dependencies tracked through depfiles), validates the
 # SPIR-V with spirv-val, and adds to <target> (privately) a registry that maps the file name (e.g.
 # "tonemapping.frag") to its embedded words: `himalaya::shaders_<id>::find(name)`, declared in the
@@ -11,7 +16,7 @@
 # workgroup size with LocalSizeId, which needs the maintenance4 feature — a host that did not
 # enable it would get validation errors (examples/embed's device does not).
 function(himalaya_embed_shaders target)
-  cmake_parse_arguments(ARG "" "ID" "SOURCES;INCLUDE_DIRS;VARIANTS" ${ARGN})
+  cmake_parse_arguments(ARG "" "ID" "SOURCES;INCLUDE_DIRS;VARIANTS;KHR_VARIANTS" ${ARGN})
   if(NOT ARG_INCLUDE_DIRS)
     set(ARG_INCLUDE_DIRS "${PROJECT_SOURCE_DIR}/shaders")
   endif()
@@ -41,25 +46,67 @@ function(himalaya_embed_shaders target)
       list(APPEND builds "${vname}|${vsrc}|${vdefs}")
     endforeach()
   endif()
+  if(HIMALAYA_TRIXIE_RUN)
+    list(LENGTH ARG_KHR_VARIANTS variant_words)
+    if(variant_words GREATER 0)
+      math(EXPR last "${variant_words} - 1")
+      foreach(i RANGE 0 ${last} 3)
+        math(EXPR i1 "${i} + 1")
+        math(EXPR i2 "${i} + 2")
+        list(GET ARG_KHR_VARIANTS ${i} vname)
+        list(GET ARG_KHR_VARIANTS ${i1} vsrc)
+        list(GET ARG_KHR_VARIANTS ${i2} vdefs)
+        list(APPEND builds "${vname}|${vsrc}|${vdefs}|khr")
+      endforeach()
+    endif()
+  endif()
   foreach(build IN LISTS builds)
     string(REPLACE "|" ";" parts "${build}")
     list(GET parts 0 name)
     list(GET parts 1 src)
     list(LENGTH parts nparts)
     set(defines)
+    set(opt -O)
     if(nparts GREATER 2)
       list(GET parts 2 defs)
       string(REPLACE "," ";" defs "${defs}")
       foreach(d IN LISTS defs)
-        list(APPEND defines "-D${d}")
+        if(d STREQUAL "SPIRV_OPT=0")
+          set(opt -O0)
+        else()
+          list(APPEND defines "-D${d}")
+        endif()
       endforeach()
     endif()
     get_filename_component(abs "${src}" ABSOLUTE)
     set(spv "${out_dir}/${name}.spv")
     set(inc "${out_dir}/${name}.inc")
+    if(nparts GREATER 3)  # a KHR variant: trixie's tools, then the words as text for the registry
+      if(opt STREQUAL "-O")
+        set(khr_opt "${HIMALAYA_TRIXIE_RUN}" spirv-opt -O "${spv}.raw" -o "${spv}")
+      else()
+        set(khr_opt "${CMAKE_COMMAND}" -E copy "${spv}.raw" "${spv}")
+      endif()
+      add_custom_command(
+        OUTPUT "${spv}" "${inc}"
+        COMMAND "${HIMALAYA_TRIXIE_RUN}" glslangValidator --target-env vulkan1.3 --target-env spirv1.5 -V
+                --P "#extension GL_GOOGLE_include_directive : require" ${include_flags} ${defines} --depfile "${spv}.d" -o "${spv}.raw" "${abs}"
+        COMMAND ${khr_opt}
+        COMMAND "${HIMALAYA_TRIXIE_RUN}" spirv-val --target-env vulkan1.3 "${spv}"
+        COMMAND "${CMAKE_COMMAND}" -DSPV=${spv} -DINC=${inc} -P "${PROJECT_SOURCE_DIR}/cmake/spirv_words.cmake"
+        DEPENDS "${abs}" "${PROJECT_SOURCE_DIR}/cmake/spirv_words.cmake"
+        DEPFILE "${spv}.d"
+        COMMENT "glslang (trixie) + spirv-opt + spirv-val ${name}"
+        VERBATIM)
+      list(APPEND incs "${inc}")
+      string(APPEND entries "constexpr uint32_t k${index}[] = {\n#include \"${inc}\"\n};\n")
+      string(APPEND table "    {\"${name}\", {k${index}, sizeof(k${index}) / sizeof(uint32_t)}},\n")
+      math(EXPR index "${index} + 1")
+      continue()
+    endif()
     add_custom_command(
       OUTPUT "${spv}"
-      COMMAND "${HIMALAYA_GLSLC}" --target-env=vulkan1.3 --target-spv=spv1.5 -O -Werror ${include_flags} ${defines}
+      COMMAND "${HIMALAYA_GLSLC}" --target-env=vulkan1.3 --target-spv=spv1.5 ${opt} -Werror ${include_flags} ${defines}
               -MD -MF "${spv}.d" -o "${spv}" "${abs}"
       COMMAND "${HIMALAYA_SPIRV_VAL}" --target-env vulkan1.3 "${spv}"
       DEPENDS "${abs}"
@@ -68,7 +115,7 @@ function(himalaya_embed_shaders target)
       VERBATIM)
     add_custom_command(
       OUTPUT "${inc}"
-      COMMAND "${HIMALAYA_GLSLC}" --target-env=vulkan1.3 --target-spv=spv1.5 -O ${include_flags} ${defines} -mfmt=num
+      COMMAND "${HIMALAYA_GLSLC}" --target-env=vulkan1.3 --target-spv=spv1.5 ${opt} ${include_flags} ${defines} -mfmt=num
               -MD -MF "${inc}.d" -o "${inc}" "${abs}"
       DEPENDS "${abs}" "${spv}"
       DEPFILE "${inc}.d"

@@ -1,7 +1,8 @@
 #version 460
 // GPU UNet, fast path: one 3x3 convolution (+ bias, ReLU) as an implicit GEMM on cooperative
 // matrices (fp16 operands, fp32 accumulation; docs/gpu-unet.md). M = pixels, N = output channels,
-// K = taps x 16-channel input chunks. Built in variants (cmake: CM_ROWS, CM_NF, CM_EMULATE,
+// K = taps x 16-channel input chunks. Built in variants (cmake: CM_ROWS, CM_NF, CM_EMULATE, CM_KHR
+// = VK_KHR_cooperative_matrix instead of VK_NV_cooperative_matrix,
 // CM_ACC16 = fp16 accumulators, CM_PREFETCH = the next dense chunk read into registers during this
 // one's MMAs):
 //   workgroup = 4 subgroups of 32; it covers (4 CM_ROWS) rows x 32 px x (16 CM_NF) output channels.
@@ -25,7 +26,12 @@
 // stride; the epilogue maps pixel x0 + p back to fragment p & 1, row p / 2.
 // Weights: [K-chunk][tap][N-block padded to CM_NF][16 in][16 out] fp16 (16 sub-pixel taps for
 // source 0's chunks with up0 2); bias [N-block][16][16] fp32.
-#if !CM_EMULATE
+#if CM_KHR
+#extension GL_KHR_cooperative_matrix : require
+#extension GL_KHR_memory_scope_semantics : require
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_EXT_shader_explicit_arithmetic_types_float16 : require
+#elif !CM_EMULATE
 #extension GL_NV_cooperative_matrix : require
 #extension GL_KHR_memory_scope_semantics : require
 #extension GL_KHR_shader_subgroup_basic : require
@@ -216,7 +222,7 @@ void main() {
                 // Output row r = 2 j + py of this subgroup reads staged rows sg CM_ROWS/2 + py + j + ty;
                 // fragment px, tap tx reads staged pixels i + px + tx = i + c.
                 CM_UNROLL for (uint c = 0u; c < 3u; ++c) {
-                    CM_OPERAND b[4 * CM_NF];  // [px][ty][n] for tx = c - px
+                    CM_OPERAND_B b[4 * CM_NF];  // [px][ty][n] for tx = c - px
                     CM_UNROLL for (uint px = 0u; px < 2u; ++px) {
                         if (c >= px && c - px < 2u) {
                             CM_UNROLL for (uint ty = 0u; ty < 2u; ++ty)
@@ -226,7 +232,7 @@ void main() {
                         }
                     }
                     CM_UNROLL for (uint ir = 0u; ir <= CM_ROWS / 2u; ++ir) {
-                        CM_OPERAND a;
+                        CM_OPERAND_A a;
                         CM_LOAD_A(a, ((sg * (CM_ROWS / 2u) + py + ir) * kSubW + c) * CM_PX, CM_PX);
                         CM_UNROLL for (uint j = 0u; j < CM_ROWS / 2u; ++j) {
                             if (ir >= j && ir - j < 2u) {
@@ -267,13 +273,13 @@ void main() {
 #endif
 
         CM_UNROLL for (uint kx = 0u; kx < 3u; ++kx) {
-            CM_OPERAND b[3 * CM_NF];
+            CM_OPERAND_B b[3 * CM_NF];
             CM_UNROLL for (uint ky = 0u; ky < 3u; ++ky)
                 CM_UNROLL for (uint n = 0u; n < CM_NF; ++n)
                     CM_LOAD_B(b[ky * CM_NF + n], ((ky * 3u + kx) * CM_NF + n) * 32u, 2u);
             CM_UNROLL for (uint ir = 0u; ir < CM_ROWS + 2u; ++ir) {
                 CM_UNROLL for (uint f = 0u; f < 2u; ++f) {
-                    CM_OPERAND a;
+                    CM_OPERAND_A a;
                     CM_LOAD_A(a, ((sg * CM_ROWS + ir) * kHaloW + f * frag_step + kx) * CM_PX, a_stride);
                     CM_UNROLL for (uint r = 0u; r < CM_ROWS; ++r) {
                         if (ir >= r && ir - r < 3u) {

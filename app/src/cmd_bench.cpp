@@ -7,6 +7,7 @@
 #include "commands.h"
 #include "render_args.h"
 
+#include <himalaya/denoise/gpu/coopmat_peak.h>
 #include <himalaya/denoise/gpu/gpu_atrous.h>
 #include <himalaya/denoise/gpu/gpu_unet.h>
 #include <himalaya/denoise/unet/unet_denoiser.h>
@@ -57,6 +58,7 @@ struct BenchArgs {
     uint32_t lut_size = 65;                 // tonemap bench: samples per axis of the LUT path's LUT
     bool per_pass = false;                  // denoise bench: GPU time of each pass of the GPU filters
     bool tune = false;                      // denoise bench: GpuUnet::tune per kernel, then timed again
+    bool coopmat_peak = false;              // denoise bench: only the cooperative-matrix throughput probe
     bool auto_exposure = false;             // tonemap bench: include the histogram and adaptation passes
     std::string path = "both";              // tonemap bench: compute, graphics or both
 };
@@ -689,7 +691,22 @@ Status bench_cpu_unet_steps(const std::filesystem::path& weights, VkExtent2D siz
     return {};
 }
 
+// The register-only cooperative-matrix probe (denoise::measure_coopmat_peak): the tensor rate each
+// extension gives, the ceiling of the GPU UNet's fast path.
+Status bench_coopmat_peak(rhi::Context& ctx) {
+    std::printf("device: %s\n", ctx.info().name.c_str());
+    auto peaks = denoise::measure_coopmat_peak(ctx);
+    if (!peaks) return peaks.error();
+    std::printf("%-26s %-12s %7s %10s %9s\n", "coopmat peak: extension", "accumulator", "chains", "ms", "TFLOP/s");
+    for (const denoise::CoopmatPeak& p : *peaks) {
+        std::printf("%-26s %-12s %7u %10.3f %9.1f\n", p.api.c_str(), p.acc16 ? "fp16" : "fp32", p.chains, p.ms,
+                    p.tflops);
+    }
+    return {};
+}
+
 Status bench_denoise(rhi::Context& ctx, const BenchArgs& args) {
+    if (args.coopmat_peak) return bench_coopmat_peak(ctx);
     std::printf("device: %s, host threads: %u\n", ctx.info().name.c_str(), std::thread::hardware_concurrency());
     // Random weights of the named OIDN network (9 inputs) for the unet backend when no real ones are given.
     TempFile synthetic;
@@ -874,6 +891,9 @@ void add_bench_command(CLI::App& app, CommonOptions& common, int* exit_code) {
         "--per-pass", args->per_pass,
         "also the GPU time of each pass of the GPU UNet and atrous (a timestamp after every pass), and where the "
         "CPU unet spends its time (transforms, each oneDNN step)");
+    denoise->add_flag("--coopmat-peak", args->coopmat_peak,
+                      "only the cooperative-matrix throughput probe: TFLOP/s of register-only 16x16x16 "
+                      "multiply-adds per extension (NV, KHR), accumulator type and chain count");
     denoise->add_flag("--tune", args->tune,
                       "with --denoise-device gpu: also tune the GPU UNet's kernel variant per layer at the first size "
                       "(timestamps around each layer) and time it again with the variants kept");

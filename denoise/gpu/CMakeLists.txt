@@ -1,5 +1,6 @@
 # The OIDN UNet on the GPU (Vulkan compute): shared-memory tiled convolutions (portable) or
-# cooperative-matrix ones (fast path, VK_NV_cooperative_matrix; its emulated build runs on lavapipe)
+# cooperative-matrix ones (fast path, VK_NV_ or VK_KHR_cooperative_matrix; its emulated build runs on
+# lavapipe)
 # with pooling, upsampling, concatenation and the output transform fused; autoexposure on the GPU.
 # The atrous filter on the GPU (Vulkan compute, the CPU backend's filter tap for tap; autoexposure
 # through the UNet's two exposure shaders).
@@ -11,6 +12,7 @@ list(TRANSFORM _gpu_shaders PREPEND "${PROJECT_SOURCE_DIR}/shaders/")
 # Fast-path variants: rows per subgroup (2, 4) x N-blocks per workgroup (1, 2) x fp32 or fp16
 # accumulators (suffix _h) x register prefetch of the next chunk (suffix _p), real and emulated.
 set(_unet_cm_variants)
+set(_unet_khr_variants)  # VK_KHR_cooperative_matrix builds (trixie's glslang, HimalayaShaders.cmake)
 foreach(_rows 2 4)
   foreach(_nf 1 2)
     foreach(_acc 0 1)
@@ -26,8 +28,28 @@ foreach(_rows 2 4)
         list(APPEND _unet_cm_variants
           unet_conv_cm_r${_rows}_n${_nf}${_suffix}.comp "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp" "CM_EMULATE=0,${_defs}"
           unet_conv_em_r${_rows}_n${_nf}${_suffix}.comp "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp" "CM_EMULATE=1,${_defs}")
+        list(APPEND _unet_khr_variants
+          unet_conv_ck_r${_rows}_n${_nf}${_suffix}.comp "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp"
+          "CM_EMULATE=0,CM_KHR=1,${_defs}"
+          unet_conv_ckraw_r${_rows}_n${_nf}${_suffix}.comp "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp"
+          "CM_EMULATE=0,CM_KHR=1,${_defs},SPIRV_OPT=0")
+        # Unoptimized SPIR-V (loops left to the driver; HIMALAYA_GPU_UNET_SPIRV=raw): A/B benchmarks.
+        list(APPEND _unet_cm_variants
+          unet_conv_cmraw_r${_rows}_n${_nf}${_suffix}.comp "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp"
+          "CM_EMULATE=0,${_defs},SPIRV_OPT=0")
       endforeach()
     endforeach()
+  endforeach()
+endforeach()
+# The cooperative-matrix throughput probe (measure_coopmat_peak): NV and KHR, fp32 and fp16
+# accumulators, 2 and 8 independent chains per subgroup.
+foreach(_acc 0 1)
+  foreach(_chains 2 8)
+    set(_defs "CM_EMULATE=0,CM_ACC16=${_acc},PEAK_CHAINS=${_chains}")
+    list(APPEND _unet_cm_variants
+      coopmat_peak_nv_a${_acc}_c${_chains}.comp "${PROJECT_SOURCE_DIR}/shaders/coopmat_peak.comp" "${_defs}")
+    list(APPEND _unet_khr_variants
+      coopmat_peak_khr_a${_acc}_c${_chains}.comp "${PROJECT_SOURCE_DIR}/shaders/coopmat_peak.comp" "CM_KHR=1,${_defs}")
   endforeach()
 endforeach()
 # Sampled-image inputs (GpuUnetImage::image): the three shaders that read the caller's inputs.
@@ -37,4 +59,4 @@ list(APPEND _unet_cm_variants
   atrous_load_img.comp "${PROJECT_SOURCE_DIR}/shaders/atrous_load.comp" "UNET_IMAGE_INPUTS=1")
 himalaya_module(denoise_gpu DIR denoise/gpu
   PUBLIC himalaya::denoise himalaya::denoise_unet himalaya::denoise_atrous himalaya::graph PRIVATE spdlog::spdlog
-  SHADERS ${_gpu_shaders} SHADER_VARIANTS ${_unet_cm_variants})
+  SHADERS ${_gpu_shaders} SHADER_VARIANTS ${_unet_cm_variants} KHR_VARIANTS ${_unet_khr_variants})

@@ -1,4 +1,5 @@
 #include <himalaya/rhi/context.h>
+#include <himalaya/rhi/khr_cooperative_matrix.h>
 
 #include <spdlog/spdlog.h>
 
@@ -62,8 +63,8 @@ DeviceInfo describe(VkPhysicalDevice pd, uint32_t index) {
     info.features.storage_16bit = f11.storageBuffer16BitAccess == VK_TRUE;
 
     const auto exts = device_extensions(pd);
-    info.features.cooperative_matrix =
-        has_extension(exts, "VK_KHR_cooperative_matrix") || has_extension(exts, "VK_NV_cooperative_matrix");
+    info.features.cooperative_matrix = has_extension(exts, "VK_NV_cooperative_matrix");
+    info.features.cooperative_matrix_khr = has_extension(exts, VK_KHR_COOPERATIVE_MATRIX_EXTENSION_NAME);
     info.features.ray_query = has_extension(exts, "VK_KHR_ray_query");
     info.features.swapchain = has_extension(exts, VK_KHR_SWAPCHAIN_EXTENSION_NAME);
 
@@ -383,6 +384,22 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
             use12.vulkanMemoryModel = VK_TRUE;
         }
     }
+    // And VK_KHR_cooperative_matrix, the fast path's KHR build (both when the device has both).
+    VkPhysicalDeviceCooperativeMatrixFeaturesKHR have_cm_khr{
+        VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_COOPERATIVE_MATRIX_FEATURES_KHR};
+    VkPhysicalDeviceCooperativeMatrixFeaturesKHR use_cm_khr{
+        VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_COOPERATIVE_MATRIX_FEATURES_KHR};
+    if (has_extension(device_extensions(ctx->physical_device_), VK_KHR_COOPERATIVE_MATRIX_EXTENSION_NAME)) {
+        VkPhysicalDeviceFeatures2 query{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2, &have_cm_khr};
+        vkGetPhysicalDeviceFeatures2(ctx->physical_device_, &query);
+        if (have_cm_khr.cooperativeMatrix && have12.vulkanMemoryModel && have12.shaderFloat16) {
+            extensions.push_back(VK_KHR_COOPERATIVE_MATRIX_EXTENSION_NAME);
+            use_cm_khr.cooperativeMatrix = VK_TRUE;
+            use_cm_khr.pNext = use.pNext;
+            use.pNext = &use_cm_khr;
+            use12.vulkanMemoryModel = VK_TRUE;
+        }
+    }
     const float priority = 1.0f;
     VkDeviceQueueCreateInfo queue_info{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
     queue_info.queueFamilyIndex = ctx->queue_family_;
@@ -400,6 +417,7 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
                                         return std::strcmp(e, VK_KHR_SWAPCHAIN_EXTENSION_NAME) == 0;
                                     }) != extensions.end();
     ctx->info_.features.cooperative_matrix = use_cm.cooperativeMatrix == VK_TRUE;
+    ctx->info_.features.cooperative_matrix_khr = use_cm_khr.cooperativeMatrix == VK_TRUE;
     ctx->info_.features.ray_query = false;
     ctx->info_.features.shader_float16 = use12.shaderFloat16 == VK_TRUE;
     ctx->info_.features.storage_16bit = use11.storageBuffer16BitAccess == VK_TRUE;

@@ -1,7 +1,8 @@
 // The matrix layer of the GPU UNet's fast path (shaders/unet_conv_cm.comp): every cooperative-matrix
 // operation the kernel uses, as macros over 16x16 tiles, so that the kernel reads the same with
-// VK_NV_cooperative_matrix (CM_EMULATE 0) and with the emulation (CM_EMULATE 1) that runs its
-// indexing on lavapipe. A KHR build is a change of this file only.
+// VK_NV_cooperative_matrix (CM_EMULATE 0), with VK_KHR_cooperative_matrix (CM_KHR 1: A, B and
+// accumulators are distinct types there; built with trixie's glslang) and with the emulation
+// (CM_EMULATE 1) that runs its indexing on lavapipe.
 //
 // Operands: A = 16 pixels x 16 channels from s_in (fp16, row stride in uvec4), B = 16 x 16 weights
 // from s_w (fp16), accumulator = 16 pixels x 16 output channels (fp32). Element-wise access of an
@@ -20,6 +21,9 @@
 #ifndef CM_ACC16
 #define CM_ACC16 0
 #endif
+#ifndef CM_KHR
+#define CM_KHR 0
+#endif
 #ifndef HIMALAYA_COOPMAT_GLSL
 #define HIMALAYA_COOPMAT_GLSL
 
@@ -28,7 +32,8 @@
 struct CmAcc {
     float v[8];
 };
-#define CM_OPERAND uvec2  // (first uvec4, row stride in uvec4)
+#define CM_OPERAND_A uvec2  // (first uvec4, row stride in uvec4)
+#define CM_OPERAND_B uvec2
 #define CM_ACC CmAcc
 #define CM_ACC_T float
 #define CM_LEN(c) 8
@@ -83,9 +88,42 @@ void cm_stage(CmAcc c, uint elem) {
 #define CM_STAGE(c, elem) cm_stage(c, elem)
 #define CM_SUBGROUP (gl_LocalInvocationIndex >> 5)
 
+#elif CM_KHR  // the including shader enables GL_KHR_cooperative_matrix and its companions
+
+#define CM_OPERAND_A coopmat<float16_t, gl_ScopeSubgroup, 16, 16, gl_MatrixUseA>
+#define CM_OPERAND_B coopmat<float16_t, gl_ScopeSubgroup, 16, 16, gl_MatrixUseB>
+#define CM_ACC32 coopmat<float, gl_ScopeSubgroup, 16, 16, gl_MatrixUseAccumulator>
+#if CM_ACC16
+#define CM_ACC coopmat<float16_t, gl_ScopeSubgroup, 16, 16, gl_MatrixUseAccumulator>
+#define CM_ACC_T float16_t
+#else
+#define CM_ACC CM_ACC32
+#define CM_ACC_T float
+#endif
+#define CM_LEN(c) c.length()
+#define CM_AT(c, i) c[i]
+#define CM_ROW_MAJOR gl_CooperativeMatrixLayoutRowMajor
+#define CM_LOAD_A(m, elem, stride) coopMatLoad(m, s_in, elem, stride, CM_ROW_MAJOR)
+#define CM_LOAD_B(m, elem, stride) coopMatLoad(m, s_w, elem, stride, CM_ROW_MAJOR)
+#define CM_MAD(c, a, b) c = coopMatMulAdd(a, b, c)
+#if CM_ACC16
+#define CM_LOAD_BIAS(c, elem)                                \
+    do {                                                     \
+        CM_ACC32 cm_bias;                                    \
+        coopMatLoad(cm_bias, wbuf, elem, 4u, CM_ROW_MAJOR);  \
+        c = CM_ACC(cm_bias);                                 \
+    } while (false)
+#define CM_STAGE(c, elem) coopMatStore(CM_ACC32(c), s_in, elem, 4u, CM_ROW_MAJOR)
+#else
+#define CM_LOAD_BIAS(c, elem) coopMatLoad(c, wbuf, elem, 4u, CM_ROW_MAJOR)
+#define CM_STAGE(c, elem) coopMatStore(c, s_in, elem, 4u, CM_ROW_MAJOR)
+#endif
+#define CM_SUBGROUP gl_SubgroupID
+
 #else  // the including shader enables GL_NV_cooperative_matrix and its companions
 
-#define CM_OPERAND fcoopmatNV<16, gl_ScopeSubgroup, 16, 16>
+#define CM_OPERAND_A fcoopmatNV<16, gl_ScopeSubgroup, 16, 16>
+#define CM_OPERAND_B CM_OPERAND_A
 #define CM_ACC32 fcoopmatNV<32, gl_ScopeSubgroup, 16, 16>
 #if CM_ACC16
 #define CM_ACC fcoopmatNV<16, gl_ScopeSubgroup, 16, 16>

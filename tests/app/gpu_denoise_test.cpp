@@ -169,6 +169,24 @@ TEST(GpuDenoise, BenchTimesTheGpuUnetAndSaysWhatItCannotTune) {
     EXPECT_EQ(out.find("validation layer"), std::string::npos) << out;
 }
 
+// `bench denoise --coopmat-peak` where no cooperative matrices are (lavapipe): one line naming what
+// each extension lacks, exit 3 (unsupported); `devices` names the builds this binary has (the KHR one
+// through scripts/setup's trixie glslang, which CI runs).
+TEST(GpuDenoise, CoopmatPeakSaysWhyNotAndDevicesNamesTheBuilds) {
+    std::string out;
+    EXPECT_EQ(run_command(himalaya_binary().string() + " --validation bench denoise --coopmat-peak", &out), 3) << out;
+    EXPECT_NE(out.find("himalaya: coopmat peak: no cooperative matrices here: VK_NV_cooperative_matrix is not "
+                       "enabled; VK_KHR_cooperative_matrix is not enabled"),
+              std::string::npos)
+        << out;
+    EXPECT_EQ(out.find("validation layer"), std::string::npos) << out;
+    ASSERT_EQ(run_command(himalaya_binary().string() + " devices", &out), 0) << out;
+    EXPECT_NE(out.find("cooperative matrix: NV no, KHR no"), std::string::npos) << out;
+    EXPECT_NE(out.find("GPU UNet fast path built for: VK_NV_cooperative_matrix, VK_KHR_cooperative_matrix"),
+              std::string::npos)
+        << out;
+}
+
 // `bench denoise --denoise-device gpu --denoiser atrous --per-pass`: GPU timestamps of the GPU
 // atrous, one line per size (the GPU UNet's code path), then one line per pass.
 TEST(GpuDenoise, BenchTimesTheGpuAtrous) {

@@ -4,6 +4,7 @@
 // (oidn-compat.md §7.7). Also the arena planner, GPU-free.
 #include <himalaya/base/half.h>
 #include <himalaya/denoise/gpu/arena_plan.h>
+#include <himalaya/denoise/gpu/coopmat_peak.h>
 #include <himalaya/denoise/gpu/gpu_unet.h>
 #include <himalaya/denoise/gpu/gpu_unet_denoiser.h>
 #include <himalaya/denoise/unet/unet_denoiser.h>
@@ -23,10 +24,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <random>
 #include <string>
+#include <tuple>
 #include <vector>
 
 namespace himalaya::denoise {
@@ -1005,6 +1008,39 @@ TEST(GpuUnetImage, SizesCoverWholeWords) {
         EXPECT_EQ(formats[f].format(), f);
         EXPECT_EQ(formats[f].texel_bytes(), texels[f]);
         EXPECT_EQ(formats[f].bytes_needed(5, 3), (size_t(texels[f]) * 15 + 3) / 4 * 4);
+    }
+}
+
+// The fast path's two builds (VK_NV_ and VK_KHR_cooperative_matrix): both in this build, the KHR
+// one chosen with HIMALAYA_GPU_UNET_COOPMAT=khr and refused here with its own reason; the
+// throughput probe names what each extension lacks and checks its arguments.
+TEST_F(GpuUnetTest, CoopmatBuildsAndPeakProbeSayWhatIsMissing) {
+    EXPECT_EQ(coopmat_builds(), (std::vector<std::string>{"VK_NV_cooperative_matrix", "VK_KHR_cooperative_matrix"}));
+    const auto shared = synthetic_unet_small(test::output_dir() / "khr.tza", 12);
+    ASSERT_TRUE(shared);
+    ASSERT_EQ(setenv("HIMALAYA_GPU_UNET_COOPMAT", "khr", 1), 0);
+    auto khr = GpuUnet::create_checked(ctx(), shared, GpuUnetKernel::kCoopmat, 16);
+    const Status direct = GpuUnet::coopmat_supported(ctx());
+    ASSERT_EQ(unsetenv("HIMALAYA_GPU_UNET_COOPMAT"), 0);
+    ASSERT_TRUE(khr) << khr.error().message;
+    EXPECT_STREQ((*khr)->kernel_name(), "portable");
+    EXPECT_NE((*khr)->kernel_note().find("VK_KHR_cooperative_matrix is not enabled: the portable kernel runs"),
+              std::string::npos)
+        << (*khr)->kernel_note();
+    ASSERT_FALSE(direct);
+    EXPECT_EQ(direct.error().code, ErrorCode::kUnsupported);
+    EXPECT_NE(direct.error().message.find("VK_KHR_cooperative_matrix is not enabled"), std::string::npos);
+
+    auto peak = measure_coopmat_peak(ctx());
+    ASSERT_FALSE(peak);
+    EXPECT_EQ(peak.error().code, ErrorCode::kUnsupported);
+    EXPECT_EQ(peak.error().message,
+              "coopmat peak: no cooperative matrices here: VK_NV_cooperative_matrix is not enabled; "
+              "VK_KHR_cooperative_matrix is not enabled");
+    for (const auto& [workgroups, iterations, repeats] : {std::tuple{0u, 1u, 1u}, {1u, 0u, 1u}, {1u, 1u, 0u}}) {
+        auto bad = measure_coopmat_peak(ctx(), workgroups, iterations, repeats);
+        ASSERT_FALSE(bad);
+        EXPECT_EQ(bad.error().code, ErrorCode::kInvalidArgument);
     }
 }
 

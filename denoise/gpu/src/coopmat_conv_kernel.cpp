@@ -1,6 +1,8 @@
 // The fast-path convolution kernel of GpuUnet (shaders/unet_conv_cm.comp): cooperative matrices
 // (VK_NV_cooperative_matrix, fp16 x fp16 -> fp32, 16x16x16), or the same kernel's emulated build.
 #include <himalaya/base/half.h>
+#include <himalaya/rhi/khr_cooperative_matrix.h>
+#include <himalaya/shaders_denoise_gpu.h>
 
 #include "unet_conv_kernel.h"
 
@@ -32,8 +34,9 @@ uint32_t env_choice(const char* name, uint32_t a, uint32_t b) {
 
 class CoopmatConvKernel final : public UnetConvKernel {
 public:
-    CoopmatConvKernel(std::array<rhi::Pipeline, 8> pipelines, const char* name, bool acc16, uint32_t rows, uint32_t nf)
-        : pipelines_(std::move(pipelines)), name_(name), acc16_(acc16), force_rows_(rows), force_nf_(nf) {}
+    CoopmatConvKernel(std::array<rhi::Pipeline, 8> pipelines, std::string name, bool acc16, uint32_t rows,
+                      uint32_t nf)
+        : pipelines_(std::move(pipelines)), name_(std::move(name)), acc16_(acc16), force_rows_(rows), force_nf_(nf) {}
 
     // [K-chunk][tap][N-block padded to NF][16 in][16 out] fp16 (16 sub-pixel taps for source 0's
     // chunks in a sub-pixel layer: sums in double, rounded to fp16 through fp32), then
@@ -101,7 +104,7 @@ public:
                       (d.out_blocks + nf - 1) / nf);
     }
 
-    [[nodiscard]] const char* name() const override { return name_; }
+    [[nodiscard]] const char* name() const override { return name_.c_str(); }
     // Rows of 16-pixel fragments per subgroup: 2 (8-row workgroups, more of them) or 4 (16 rows,
     // weights read half as often).
     // "prefetch": each dense chunk's tile and weights are read into registers while the previous
@@ -122,7 +125,7 @@ private:
     }
 
     std::array<rhi::Pipeline, 8> pipelines_;  // (plain, prefetch) x rows 2 / 4 x NF 1 / 2
-    const char* name_;
+    std::string name_;
     bool acc16_;
     uint32_t force_rows_;
     uint32_t force_nf_;
@@ -131,9 +134,8 @@ private:
 }  // namespace
 
 // The four pipelines (rows 2 / 4 x NF 1 / 2) of one build: "" or the prefetch one ("_p").
-Status make_pipelines(rhi::Context& ctx, const rhi::DescriptorSetLayout& layout, bool emulated, bool acc16,
+Status make_pipelines(rhi::Context& ctx, const rhi::DescriptorSetLayout& layout, const char* prefix, bool acc16,
                       const char* build, rhi::Pipeline* out) {
-    const char* prefix = emulated ? "unet_conv_em_" : "unet_conv_cm_";
     for (const char* variant : {"r2_n1", "r2_n2", "r4_n1", "r4_n2"}) {
         const std::string shader = std::string(prefix) + variant + (acc16 ? "_h" : "") + build + ".comp";
         auto pipeline = make_unet_pipeline(ctx, shader.c_str(), layout, sizeof(ConvDispatch));
@@ -147,11 +149,18 @@ Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(rhi::Context&
                                                                    const rhi::DescriptorSetLayout& layout,
                                                                    bool emulated, bool acc16) {
     std::array<rhi::Pipeline, 8> pipelines;  // plain, then prefetch
-    HIMALAYA_TRY(make_pipelines(ctx, layout, emulated, acc16, "", pipelines.data()));
-    HIMALAYA_TRY(make_pipelines(ctx, layout, emulated, acc16, "_p", pipelines.data() + 4));
+    const bool khr = !emulated && coopmat_api(ctx) == CoopmatApi::kKhr;
+    // HIMALAYA_GPU_UNET_SPIRV=raw (A/B benchmarks): the SPIR-V as the compiler wrote it, loops not
+    // unrolled by spirv-opt, so the driver unrolls them itself.
+    const char* spirv = std::getenv("HIMALAYA_GPU_UNET_SPIRV");
+    const bool raw = !emulated && spirv && std::string(spirv) == "raw";
+    const std::string prefix = std::string(emulated ? "unet_conv_em" : khr ? "unet_conv_ck" : "unet_conv_cm") +
+                               (raw ? "raw_" : "_");
+    HIMALAYA_TRY(make_pipelines(ctx, layout, prefix.c_str(), acc16, "", pipelines.data()));
+    HIMALAYA_TRY(make_pipelines(ctx, layout, prefix.c_str(), acc16, "_p", pipelines.data() + 4));
     // Tuning overrides (benchmarks): HIMALAYA_GPU_UNET_ROWS=2|4, HIMALAYA_GPU_UNET_NF=1|2.
-    const char* name =
-        acc16 ? (emulated ? "coopmat-acc16-emulated" : "coopmat-acc16") : (emulated ? "coopmat-emulated" : "coopmat");
+    const std::string name = std::string(acc16 ? "coopmat-acc16" : "coopmat") +
+                             (emulated ? "-emulated" : khr ? "-khr" : "") + (raw ? "-raw" : "");
     return std::unique_ptr<UnetConvKernel>(std::make_unique<CoopmatConvKernel>(
         std::move(pipelines), name, acc16, env_choice("HIMALAYA_GPU_UNET_ROWS", 2, 4),
         env_choice("HIMALAYA_GPU_UNET_NF", 1, 2)));
@@ -161,11 +170,33 @@ Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(rhi::Context&
 
 namespace himalaya::denoise {
 
+CoopmatApi coopmat_api(const rhi::Context& ctx) {
+    const char* forced = std::getenv("HIMALAYA_GPU_UNET_COOPMAT");
+    if (forced && std::string(forced) == "khr") return CoopmatApi::kKhr;
+    if (forced && std::string(forced) == "nv") return CoopmatApi::kNv;
+    return !ctx.info().features.cooperative_matrix && ctx.info().features.cooperative_matrix_khr ? CoopmatApi::kKhr
+                                                                                                 : CoopmatApi::kNv;
+}
+
+const char* coopmat_api_name(CoopmatApi api) {
+    return api == CoopmatApi::kKhr ? "VK_KHR_cooperative_matrix" : "VK_NV_cooperative_matrix";
+}
+
 Status coopmat_support(rhi::Context& ctx, bool acc16) {
+    return coopmat_support(ctx, acc16, coopmat_api(ctx));
+}
+
+Status coopmat_support(rhi::Context& ctx, bool acc16, CoopmatApi api) {
     auto missing = [](const std::string& what) {
         return make_error(ErrorCode::kUnsupported, "gpu unet: no cooperative-matrix kernel here: " + what);
     };
-    if (!ctx.info().features.cooperative_matrix) return missing("VK_NV_cooperative_matrix is not enabled");
+    const bool khr = api == CoopmatApi::kKhr;
+    const bool enabled = khr ? ctx.info().features.cooperative_matrix_khr : ctx.info().features.cooperative_matrix;
+    if (!enabled) return missing(std::string(coopmat_api_name(api)) + " is not enabled");
+    if (khr && shaders_denoise_gpu::find("unet_conv_ck_r2_n1.comp").empty())
+        return missing(
+            "this build has no VK_KHR_cooperative_matrix shaders (built without trixie's glslang: "
+            "scripts/setup brings it)");
     VkPhysicalDeviceVulkan11Properties props11{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_1_PROPERTIES};
     VkPhysicalDeviceProperties2 props{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2, &props11};
     vkGetPhysicalDeviceProperties2(ctx.physical_device(), &props);
@@ -175,6 +206,26 @@ Status coopmat_support(rhi::Context& ctx, bool acc16) {
     if (props.properties.limits.maxComputeSharedMemorySize < kSharedBytes)
         return missing(std::to_string(props.properties.limits.maxComputeSharedMemorySize) +
                        " bytes of shared memory (the kernel needs " + std::to_string(kSharedBytes) + ")");
+    if (khr) {
+        auto list = reinterpret_cast<PFN_vkGetPhysicalDeviceCooperativeMatrixPropertiesKHR>(
+            vkGetInstanceProcAddr(ctx.instance(), "vkGetPhysicalDeviceCooperativeMatrixPropertiesKHR"));
+        if (!list) return missing("vkGetPhysicalDeviceCooperativeMatrixPropertiesKHR is not exported");
+        uint32_t count = 0;
+        list(ctx.physical_device(), &count, nullptr);
+        std::vector<VkCooperativeMatrixPropertiesKHR> shapes(count,
+                                                             {VK_STRUCTURE_TYPE_COOPERATIVE_MATRIX_PROPERTIES_KHR});
+        list(ctx.physical_device(), &count, shapes.data());
+        const VkComponentTypeKHR acc = acc16 ? VK_COMPONENT_TYPE_FLOAT16_KHR : VK_COMPONENT_TYPE_FLOAT32_KHR;
+        const bool found = std::any_of(shapes.begin(), shapes.end(), [acc](const VkCooperativeMatrixPropertiesKHR& s) {
+            return s.MSize == 16 && s.NSize == 16 && s.KSize == 16 && s.AType == VK_COMPONENT_TYPE_FLOAT16_KHR &&
+                   s.BType == VK_COMPONENT_TYPE_FLOAT16_KHR && s.CType == acc && s.ResultType == acc &&
+                   s.scope == VK_SCOPE_SUBGROUP_KHR;
+        });
+        if (!found)
+            return missing(acc16 ? "no 16x16x16 fp16 x fp16 -> fp16 subgroup shape (KHR)"
+                                 : "no 16x16x16 fp16 x fp16 -> fp32 subgroup shape (KHR)");
+        return {};
+    }
     auto list = reinterpret_cast<PFN_vkGetPhysicalDeviceCooperativeMatrixPropertiesNV>(
         vkGetInstanceProcAddr(ctx.instance(), "vkGetPhysicalDeviceCooperativeMatrixPropertiesNV"));
     if (!list) return missing("vkGetPhysicalDeviceCooperativeMatrixPropertiesNV is not exported");

@@ -98,17 +98,27 @@ public:
 [[nodiscard]] Result<rhi::Pipeline> make_unet_pipeline(rhi::Context& ctx, const char* shader,
                                                        const rhi::DescriptorSetLayout& layout, uint32_t push_bytes);
 
+// Which extension the fast path's real kernel is built for: VK_NV_cooperative_matrix (glslc) or
+// VK_KHR_cooperative_matrix (trixie's glslang; shaders unet_conv_ck_*).
+enum class CoopmatApi { kNv, kKhr };
+// The one used on `ctx`: HIMALAYA_GPU_UNET_COOPMAT=nv|khr where set (A/B benchmarks), else NV where
+// enabled, else KHR.
+[[nodiscard]] CoopmatApi coopmat_api(const rhi::Context& ctx);
+[[nodiscard]] const char* coopmat_api_name(CoopmatApi api);
+
 // shaders/unet_conv_cm.comp: cooperative matrices (fp16 weights, fp32 accumulation, or fp16 with
-// `acc16`), or with `emulated` the same kernel's emulated build (plain compute: tests its indexing
-// on any device). The real one needs coopmat_support(ctx, acc16) to be fine.
+// `acc16`) for coopmat_api(ctx), or with `emulated` the same kernel's emulated build (plain
+// compute: tests its indexing on any device). The real one needs coopmat_support(ctx, acc16).
 [[nodiscard]] Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(rhi::Context& ctx,
                                                                                  const rhi::DescriptorSetLayout& layout,
                                                                                  bool emulated, bool acc16 = false);
 
-// Whether `ctx` runs the cooperative-matrix kernel: VK_NV_cooperative_matrix enabled (with the
-// Vulkan memory model and shaderFloat16), a 16x16x16 fp16 -> fp32 (fp16 with `acc16`) subgroup-scope
-// shape, subgroups of 32, enough shared memory. The error says what is missing.
+// Whether `ctx` runs the cooperative-matrix kernel of `api` (coopmat_api(ctx) by default): the
+// extension enabled (with the Vulkan memory model and shaderFloat16), its shaders built, a 16x16x16
+// fp16 -> fp32 (fp16 with `acc16`) subgroup-scope shape, subgroups of 32, enough shared memory.
+// The error says what is missing.
 [[nodiscard]] Status coopmat_support(rhi::Context& ctx, bool acc16 = false);
+[[nodiscard]] Status coopmat_support(rhi::Context& ctx, bool acc16, CoopmatApi api);
 
 // shaders/unet_conv.comp: shared-memory tiled, fp32 weights and accumulation, fp16 activations.
 [[nodiscard]] Result<std::unique_ptr<UnetConvKernel>> create_portable_conv_kernel(

@@ -27,10 +27,13 @@ namespace himalaya::rhi {
 // (Context::create enables what it uses; Context::wrap takes what the host enabled, never guesses).
 struct DeviceFeatures {
     bool descriptor_indexing = false;  // runtime arrays + partially bound + update-after-bind
-    // Supported: VK_KHR_ or VK_NV_cooperative_matrix. Enabled: VK_NV_cooperative_matrix with its
+    // Supported: VK_NV_cooperative_matrix. Enabled: VK_NV_cooperative_matrix with its
     // cooperativeMatrix feature, vulkanMemoryModel and shaderFloat16 (what the GPU UNet's fast path
     // needs; Context::create enables them where the device has them).
     bool cooperative_matrix = false;
+    // The same for VK_KHR_cooperative_matrix (supported: the extension; enabled: with its
+    // cooperativeMatrix feature, vulkanMemoryModel and shaderFloat16): the fast path's KHR build.
+    bool cooperative_matrix_khr = false;
     bool shader_float16 = false;
     bool storage_16bit = false;
     bool timestamps = false;  // timestampComputeAndGraphics
