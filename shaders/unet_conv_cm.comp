@@ -2,7 +2,7 @@
 // GPU UNet, fast path: one 3x3 convolution (+ bias, ReLU) as an implicit GEMM on cooperative
 // matrices (fp16 operands, fp32 accumulation; docs/gpu-unet.md). M = pixels, N = output channels,
 // K = taps x 16-channel input chunks. Built in variants (cmake: CM_ROWS, CM_NF, CM_EMULATE, CM_KHR
-// = VK_KHR_cooperative_matrix instead of VK_NV_cooperative_matrix,
+// = VK_KHR_cooperative_matrix instead of VK_NV_cooperative_matrix, CM_SUBPIXEL (below),
 // CM_ACC16 = fp16 accumulators, CM_PREFETCH = the next dense chunk read into registers during this
 // one's MMAs):
 //   workgroup = 4 subgroups of 32; it covers (4 CM_ROWS) rows x 32 px x (16 CM_NF) output channels.
@@ -42,6 +42,13 @@
 
 #ifndef CM_PREFETCH  // 1: each dense chunk's tile and weights are read into registers during the
 #define CM_PREFETCH 0  // previous chunk's MMAs (variants "... prefetch"; GpuUnet::tune picks)
+#endif
+// CM_SUBPIXEL 0: the build for layers without the sub-pixel decomposition; 1: for those with it
+// (unet_conv_cmsub_*). Two builds, not one that branches on pc.up0: with the branch, the operand
+// strides were run-time values and the kernel carried both paths' code and registers — on the
+// H100 every layer ran 1.6-3.6x slower (docs/gpu-unet.md, "Speed").
+#ifndef CM_SUBPIXEL
+#define CM_SUBPIXEL 0
 #endif
 
 // The GPU build unrolls the tile loops (constant accumulator indices: registers); the emulated one
@@ -186,7 +193,7 @@ void main() {
             CM_UNROLL for (uint n = 0u; n < CM_NF; ++n)
                 CM_LOAD_BIAS(acc[acc_index(r, f, n)], pc.bias / 4u + (nb0 + n) * 64u);
 
-    bool sub_layer = pc.up0 == 2u;
+    const bool sub_layer = CM_SUBPIXEL != 0;  // pc.up0 == 2u
     uint taps0 = sub_layer ? 16u : 9u;
     uint frag_step = sub_layer ? 1u : 16u;  // staged pixels from fragment 0 to fragment 1
     uint a_stride = sub_layer ? 2u * CM_PX : CM_PX;

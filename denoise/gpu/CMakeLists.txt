@@ -10,7 +10,10 @@ set(_atrous_shaders atrous_load.comp atrous_demodulate.comp atrous_fireflies.com
 set(_gpu_shaders ${_unet_shaders} ${_atrous_shaders})
 list(TRANSFORM _gpu_shaders PREPEND "${PROJECT_SOURCE_DIR}/shaders/")
 # Fast-path variants: rows per subgroup (2, 4) x N-blocks per workgroup (1, 2) x fp32 or fp16
-# accumulators (suffix _h) x register prefetch of the next chunk (suffix _p), real and emulated.
+# accumulators (suffix _h) x register prefetch of the next chunk (suffix _p), each built for the
+# layers without the sub-pixel decomposition (unet_conv_cm_*) and for those with it
+# (unet_conv_cmsub_*, CM_SUBPIXEL=1); real (NV: glslc; KHR: unet_conv_ck*, trixie's glslang) and
+# emulated (unet_conv_em*).
 set(_unet_cm_variants)
 set(_unet_khr_variants)  # VK_KHR_cooperative_matrix builds (trixie's glslang, HimalayaShaders.cmake)
 foreach(_rows 2 4)
@@ -24,19 +27,20 @@ foreach(_rows 2 4)
         if(_pf)
           set(_suffix "${_suffix}_p")
         endif()
+        set(_shape "r${_rows}_n${_nf}${_suffix}")
         set(_defs "CM_ROWS=${_rows},CM_NF=${_nf},CM_ACC16=${_acc},CM_PREFETCH=${_pf}")
-        list(APPEND _unet_cm_variants
-          unet_conv_cm_r${_rows}_n${_nf}${_suffix}.comp "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp" "CM_EMULATE=0,${_defs}"
-          unet_conv_em_r${_rows}_n${_nf}${_suffix}.comp "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp" "CM_EMULATE=1,${_defs}")
-        list(APPEND _unet_khr_variants
-          unet_conv_ck_r${_rows}_n${_nf}${_suffix}.comp "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp"
-          "CM_EMULATE=0,CM_KHR=1,${_defs}"
-          unet_conv_ckraw_r${_rows}_n${_nf}${_suffix}.comp "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp"
-          "CM_EMULATE=0,CM_KHR=1,${_defs},SPIRV_OPT=0")
-        # Unoptimized SPIR-V (loops left to the driver; HIMALAYA_GPU_UNET_SPIRV=raw): A/B benchmarks.
-        list(APPEND _unet_cm_variants
-          unet_conv_cmraw_r${_rows}_n${_nf}${_suffix}.comp "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp"
-          "CM_EMULATE=0,${_defs},SPIRV_OPT=0")
+        foreach(_sub 0 1)
+          set(_s "")
+          if(_sub)
+            set(_s "sub")
+          endif()
+          set(_src "${PROJECT_SOURCE_DIR}/shaders/unet_conv_cm.comp")
+          list(APPEND _unet_cm_variants
+            unet_conv_cm${_s}_${_shape}.comp "${_src}" "CM_EMULATE=0,CM_SUBPIXEL=${_sub},${_defs}"
+            unet_conv_em${_s}_${_shape}.comp "${_src}" "CM_EMULATE=1,CM_SUBPIXEL=${_sub},${_defs}")
+          list(APPEND _unet_khr_variants
+            unet_conv_ck${_s}_${_shape}.comp "${_src}" "CM_EMULATE=0,CM_KHR=1,CM_SUBPIXEL=${_sub},${_defs}")
+        endforeach()
       endforeach()
     endforeach()
   endforeach()

@@ -49,8 +49,9 @@ struct Case {
     GpuUnetKernel kernel = GpuUnetKernel::kPortable;
     const char* rows = nullptr;  // fast path: HIMALAYA_GPU_UNET_ROWS / _NF tuning overrides
     const char* nf = nullptr;
-    const char* subpixel = nullptr;            // HIMALAYA_GPU_UNET_SUBPIXEL ("0": the upsample through the loads)
-    const char* weights = nullptr;             // a file of the shipped weights/ (trained) instead of synthetic ones
+    const char* subpixel =
+        nullptr;                    // HIMALAYA_GPU_UNET_SUBPIXEL ("0": the upsample through the loads, "1": decomposed)
+    const char* weights = nullptr;  // a file of the shipped weights/ (trained) instead of synthetic ones
     std::vector<float>* gpu_output = nullptr;  // receives the GPU's image (RGBA fp32)
 };
 
@@ -165,7 +166,9 @@ protected:
         unsetenv("HIMALAYA_GPU_UNET_NF");
         unsetenv("HIMALAYA_GPU_UNET_SUBPIXEL");
         ASSERT_TRUE(gpu) << gpu.error().message;
-        EXPECT_EQ((*gpu)->subpixel(), !c.subpixel || std::string(c.subpixel) != "0");
+        // Sub-pixel decomposition: the portable kernel's default, not the fast path's.
+        EXPECT_EQ((*gpu)->subpixel(),
+                  c.subpixel ? std::string(c.subpixel) != "0" : c.kernel == GpuUnetKernel::kPortable);
         EXPECT_STREQ((*gpu)->kernel_name(), c.kernel == GpuUnetKernel::kCoopmatEmulated ? "coopmat-emulated"
                                             : c.kernel == GpuUnetKernel::kCoopmatAcc16Emulated
                                                 ? "coopmat-acc16-emulated"
@@ -371,9 +374,11 @@ TEST_F(GpuUnetTest, EmulatedFastPathUnet9HdrOdd) {
     check(c);
 }
 
+// With the sub-pixel decomposition (not the fast path's default: its CM_SUBPIXEL build).
 TEST_F(GpuUnetTest, EmulatedFastPathUnetSmall6HalfInPlace) {
     Case c;
     c.kernel = GpuUnetKernel::kCoopmatEmulated;
+    c.subpixel = "1";
     c.variant = "unet_small";
     c.channels = 6;
     c.width = 37;
@@ -408,11 +413,10 @@ TEST_F(GpuUnetTest, EmulatedFastPathAcc16ShippedWeights) {
     EXPECT_GT(differ, acc16.size() / 10);
 }
 
-// The decoder's upsampled layers run sub-pixel decomposed by default (4 phases of 2x2 summed taps
-// on the upsampled source). Against reading the upsample through the loads: both within the rule,
-// not the same image (the decomposition ran: other weights, other summation), and the executed
-// work of OIDN's unet at 1920x1088 (9 inputs) goes from 565 to 430 GFLOP (docs/gpu-unet.md; the
-// dense network is 524).
+// The decoder's upsampled layers run sub-pixel decomposed by default on the portable kernel (4
+// phases of 2x2 summed taps on the upsampled source). Against reading the upsample through the loads: both within the
+// rule, not the same image (the decomposition ran: other weights, other summation), and the executed work of OIDN's
+// unet at 1920x1088 (9 inputs) goes from 565 to 430 GFLOP (docs/gpu-unet.md; the dense network is 524).
 TEST_F(GpuUnetTest, SubpixelDecompositionMatchesTheUpsampleLoads) {
     std::vector<float> decomposed, loaded;
     Case c;
@@ -444,8 +448,8 @@ TEST_F(GpuUnetTest, SubpixelDecompositionMatchesTheUpsampleLoads) {
     EXPECT_NEAR(shared->flops(1920, 1088) * 1e-9, 523.936, 1e-3);
 }
 
-// The fast path's other way (the A/B baseline of the benchmarks): the upsample read through the
-// loads, fragments of 16 consecutive pixels, in the emulated build.
+// The fast path's default (the faster on the H100): the upsample read through the loads,
+// fragments of 16 consecutive pixels, in the emulated build.
 TEST_F(GpuUnetTest, EmulatedFastPathUpsampleLoads) {
     Case c;
     c.kernel = GpuUnetKernel::kCoopmatEmulated;

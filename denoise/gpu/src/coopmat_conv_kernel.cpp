@@ -34,9 +34,8 @@ uint32_t env_choice(const char* name, uint32_t a, uint32_t b) {
 
 class CoopmatConvKernel final : public UnetConvKernel {
 public:
-    CoopmatConvKernel(std::array<rhi::Pipeline, 8> pipelines, std::string name, bool acc16, uint32_t rows,
-                      uint32_t nf)
-        : pipelines_(std::move(pipelines)), name_(std::move(name)), acc16_(acc16), force_rows_(rows), force_nf_(nf) {}
+    CoopmatConvKernel(std::array<rhi::Pipeline, 16> pipelines, std::string name, uint32_t rows, uint32_t nf)
+        : pipelines_(std::move(pipelines)), name_(std::move(name)), force_rows_(rows), force_nf_(nf) {}
 
     // [K-chunk][tap][N-block padded to NF][16 in][16 out] fp16 (16 sub-pixel taps for source 0's
     // chunks in a sub-pixel layer: sums in double, rounded to fp16 through fp32), then
@@ -85,18 +84,22 @@ public:
 
     void record(VkCommandBuffer cmd, VkDescriptorSet set, const ConvDispatch& d, uint32_t variant) const override {
         const uint32_t nf = nf_of(d.out_blocks);
-        // The rule (variant 0), from the H100's per-layer tuning (docs/gpu-unet.md): rows 2 with
-        // the prefetch for every layer but the output one, which has a single N-block and runs
-        // fastest with rows 4 (prefetching only with fp16 accumulators).
+        // The rule (variant 0), from the H100's per-layer tuning (docs/gpu-unet.md): the register
+        // prefetch everywhere; rows 4 (16-row workgroups, weights read half as often) for layers of
+        // at least 100k pixels (a quarter of 1080p and up) with two N-blocks per workgroup or the
+        // output layer, rows 2 (more workgroups) for the rest.
         const bool output = d.mode == ConvMode::kOutput;
-        uint32_t rows = output ? 4 : 2;
-        bool prefetch = !output || acc16_;
+        const bool large = uint64_t(d.width) * d.height >= 100000;
+        uint32_t rows = large && (nf == 2 || output) ? 4 : 2;
+        bool prefetch = true;
         if (variant >= 1 && variant <= 4) {  // variants(), in order
             rows = (variant - 1) % 2 == 0 ? 2 : 4;
             prefetch = variant >= 3;
         }
         if (force_rows_) rows = force_rows_;
-        const rhi::Pipeline& pipeline = pipelines_[(prefetch ? 4 : 0) + (rows == 4 ? 2 : 0) + (nf == 2 ? 1 : 0)];
+        const bool sub = d.up0 == 2;  // a sub-pixel layer: the CM_SUBPIXEL build
+        const rhi::Pipeline& pipeline =
+            pipelines_[(sub ? 8 : 0) + (prefetch ? 4 : 0) + (rows == 4 ? 2 : 0) + (nf == 2 ? 1 : 0)];
         vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.handle());
         vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout(), 0, 1, &set, 0, nullptr);
         vkCmdPushConstants(cmd, pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(ConvDispatch), &d);
@@ -124,9 +127,9 @@ private:
         return (out_blocks + nf - 1) / nf * nf;
     }
 
-    std::array<rhi::Pipeline, 8> pipelines_;  // (plain, prefetch) x rows 2 / 4 x NF 1 / 2
+    // (plain, prefetch) x rows 2 / 4 x NF 1 / 2 for plain layers, then the same for sub-pixel ones.
+    std::array<rhi::Pipeline, 16> pipelines_;
     std::string name_;
-    bool acc16_;
     uint32_t force_rows_;
     uint32_t force_nf_;
 };
@@ -147,23 +150,25 @@ Status make_pipelines(rhi::Context& ctx, const rhi::DescriptorSetLayout& layout,
 
 Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(rhi::Context& ctx,
                                                                    const rhi::DescriptorSetLayout& layout,
-                                                                   bool emulated, bool acc16) {
-    std::array<rhi::Pipeline, 8> pipelines;  // plain, then prefetch
+                                                                   bool emulated, bool acc16, bool subpixel) {
+    std::array<rhi::Pipeline, 16> pipelines;  // plain, prefetch; then the sub-pixel layers' (if any)
     const bool khr = !emulated && coopmat_api(ctx) == CoopmatApi::kKhr;
-    // HIMALAYA_GPU_UNET_SPIRV=raw (A/B benchmarks): the SPIR-V as the compiler wrote it, loops not
-    // unrolled by spirv-opt, so the driver unrolls them itself.
-    const char* spirv = std::getenv("HIMALAYA_GPU_UNET_SPIRV");
-    const bool raw = !emulated && spirv && std::string(spirv) == "raw";
-    const std::string prefix = std::string(emulated ? "unet_conv_em" : khr ? "unet_conv_ck" : "unet_conv_cm") +
-                               (raw ? "raw_" : "_");
+    const std::string base = emulated ? "unet_conv_em" : khr ? "unet_conv_ck" : "unet_conv_cm";
+    const std::string prefix = base + "_";
+    const std::string sub_prefix = base + "sub_";  // the sub-pixel layers' build
     HIMALAYA_TRY(make_pipelines(ctx, layout, prefix.c_str(), acc16, "", pipelines.data()));
     HIMALAYA_TRY(make_pipelines(ctx, layout, prefix.c_str(), acc16, "_p", pipelines.data() + 4));
+    if (subpixel) {
+        HIMALAYA_TRY(make_pipelines(ctx, layout, sub_prefix.c_str(), acc16, "", pipelines.data() + 8));
+        HIMALAYA_TRY(make_pipelines(ctx, layout, sub_prefix.c_str(), acc16, "_p", pipelines.data() + 12));
+    }
     // Tuning overrides (benchmarks): HIMALAYA_GPU_UNET_ROWS=2|4, HIMALAYA_GPU_UNET_NF=1|2.
-    const std::string name = std::string(acc16 ? "coopmat-acc16" : "coopmat") +
-                             (emulated ? "-emulated" : khr ? "-khr" : "") + (raw ? "-raw" : "");
-    return std::unique_ptr<UnetConvKernel>(std::make_unique<CoopmatConvKernel>(
-        std::move(pipelines), name, acc16, env_choice("HIMALAYA_GPU_UNET_ROWS", 2, 4),
-        env_choice("HIMALAYA_GPU_UNET_NF", 1, 2)));
+    const std::string name = std::string(acc16 ? "coopmat-acc16" : "coopmat") + (emulated ? "-emulated"
+                                                                                 : khr    ? "-khr"
+                                                                                          : "");
+    return std::unique_ptr<UnetConvKernel>(
+        std::make_unique<CoopmatConvKernel>(std::move(pipelines), name, env_choice("HIMALAYA_GPU_UNET_ROWS", 2, 4),
+                                            env_choice("HIMALAYA_GPU_UNET_NF", 1, 2)));
 }
 
 }  // namespace himalaya::denoise

@@ -308,12 +308,6 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::s
         }
     }
     if (unet->layers_.empty() || !unet->layers_.back().final) return unsupported("the program ends without a layer");
-    // Sub-pixel decomposition of every upsampled layer that stores plainly (OIDN's dec_conv*a);
-    // HIMALAYA_GPU_UNET_SUBPIXEL=0 reads the upsample through the loads instead (A/B benchmarks).
-    const char* subpixel_env = std::getenv("HIMALAYA_GPU_UNET_SUBPIXEL");
-    const bool subpixel = !subpixel_env || std::string(subpixel_env) != "0";
-    for (Layer& layer : unet->layers_) layer.subpixel = subpixel && layer.up0 && !layer.pool && !layer.final;
-
     auto set_layout = make_caller_set_layout(ctx, kBufferBindings, kImageBindings, "gpu unet");
     if (!set_layout) return set_layout.error();
     unet->set_layout_ = std::move(*set_layout);
@@ -342,11 +336,19 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::s
     const bool emulated = kernel == GpuUnetKernel::kCoopmatEmulated || kernel == GpuUnetKernel::kCoopmatAcc16Emulated;
     if (kernel == GpuUnetKernel::kCoopmat || kernel == GpuUnetKernel::kCoopmatAcc16)
         HIMALAYA_TRY(coopmat_support(ctx, acc16));
+    // Sub-pixel decomposition of every upsampled layer that stores plainly (OIDN's dec_conv*a): on
+    // for the portable kernel (1.15x on the H100), off for the cooperative-matrix one, whose plain
+    // path is the faster one there (6.75 vs 10.59 ms at 1080p; docs/gpu-unet.md, "Speed").
+    // HIMALAYA_GPU_UNET_SUBPIXEL=0|1 decides for either (A/B benchmarks, tests).
+    const char* subpixel_env = std::getenv("HIMALAYA_GPU_UNET_SUBPIXEL");
+    const bool subpixel =
+        subpixel_env && *subpixel_env ? std::string(subpixel_env) != "0" : kernel == GpuUnetKernel::kPortable;
     auto conv = kernel == GpuUnetKernel::kPortable
                     ? create_portable_conv_kernel(ctx, unet->set_layout_)
-                    : create_coopmat_conv_kernel(ctx, unet->set_layout_, emulated, acc16);
+                    : create_coopmat_conv_kernel(ctx, unet->set_layout_, emulated, acc16, subpixel);
     if (!conv) return conv.error();
     unet->conv_ = std::move(*conv);
+    for (Layer& layer : unet->layers_) layer.subpixel = subpixel && layer.up0 && !layer.pool && !layer.final;
     unet->layer_variants_.assign(unet->layers_.size(), 0);
 
     // Weights, repacked once into the kernel's layout, one buffer for the whole network.

@@ -109,9 +109,12 @@ enum class CoopmatApi { kNv, kKhr };
 // shaders/unet_conv_cm.comp: cooperative matrices (fp16 weights, fp32 accumulation, or fp16 with
 // `acc16`) for coopmat_api(ctx), or with `emulated` the same kernel's emulated build (plain
 // compute: tests its indexing on any device). The real one needs coopmat_support(ctx, acc16).
+// `subpixel`: also the build for sub-pixel layers (unet_conv_cmsub_*; its pipelines are made only
+// then: creating pipelines is what a first denoise waits for).
 [[nodiscard]] Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(rhi::Context& ctx,
                                                                                  const rhi::DescriptorSetLayout& layout,
-                                                                                 bool emulated, bool acc16 = false);
+                                                                                 bool emulated, bool acc16,
+                                                                                 bool subpixel);
 
 // Whether `ctx` runs the cooperative-matrix kernel of `api` (coopmat_api(ctx) by default): the
 // extension enabled (with the Vulkan memory model and shaderFloat16), its shaders built, a 16x16x16
