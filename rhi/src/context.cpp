@@ -367,39 +367,32 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
     if (info.features.swapchain && (options.require_swapchain || !options.instance_extensions.empty())) {
         extensions.push_back(VK_KHR_SWAPCHAIN_EXTENSION_NAME);
     }
-    // Cooperative matrices (the GPU UNet's fast path): VK_NV_cooperative_matrix, whose shaders also
-    // declare the Vulkan memory model and fp16 arithmetic.
+    // Cooperative matrices (the GPU UNet's fast path): VK_NV_cooperative_matrix and
+    // VK_KHR_cooperative_matrix (its KHR build; both when the device has both), whose shaders also
+    // declare the Vulkan memory model and fp16 arithmetic. `supported` is the extension's feature
+    // query, `used` what goes into the device's chain.
+    const std::vector<VkExtensionProperties> device_exts = device_extensions(ctx->physical_device_);
+    auto enable_cooperative_matrix = [&](const char* name, auto& supported, auto& used) {
+        if (!has_extension(device_exts, name)) return;
+        VkPhysicalDeviceFeatures2 query{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2, &supported};
+        vkGetPhysicalDeviceFeatures2(ctx->physical_device_, &query);
+        if (!supported.cooperativeMatrix || !have12.vulkanMemoryModel || !have12.shaderFloat16) return;
+        extensions.push_back(name);
+        used.cooperativeMatrix = VK_TRUE;
+        used.pNext = use.pNext;
+        use.pNext = &used;
+        use12.vulkanMemoryModel = VK_TRUE;
+    };
     VkPhysicalDeviceCooperativeMatrixFeaturesNV have_cm{
         VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_COOPERATIVE_MATRIX_FEATURES_NV};
     VkPhysicalDeviceCooperativeMatrixFeaturesNV use_cm{
         VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_COOPERATIVE_MATRIX_FEATURES_NV};
-    if (has_extension(device_extensions(ctx->physical_device_), VK_NV_COOPERATIVE_MATRIX_EXTENSION_NAME)) {
-        VkPhysicalDeviceFeatures2 query{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2, &have_cm};
-        vkGetPhysicalDeviceFeatures2(ctx->physical_device_, &query);
-        if (have_cm.cooperativeMatrix && have12.vulkanMemoryModel && have12.shaderFloat16) {
-            extensions.push_back(VK_NV_COOPERATIVE_MATRIX_EXTENSION_NAME);
-            use_cm.cooperativeMatrix = VK_TRUE;
-            use_cm.pNext = use.pNext;
-            use.pNext = &use_cm;
-            use12.vulkanMemoryModel = VK_TRUE;
-        }
-    }
-    // And VK_KHR_cooperative_matrix, the fast path's KHR build (both when the device has both).
+    enable_cooperative_matrix(VK_NV_COOPERATIVE_MATRIX_EXTENSION_NAME, have_cm, use_cm);
     VkPhysicalDeviceCooperativeMatrixFeaturesKHR have_cm_khr{
         VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_COOPERATIVE_MATRIX_FEATURES_KHR};
     VkPhysicalDeviceCooperativeMatrixFeaturesKHR use_cm_khr{
         VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_COOPERATIVE_MATRIX_FEATURES_KHR};
-    if (has_extension(device_extensions(ctx->physical_device_), VK_KHR_COOPERATIVE_MATRIX_EXTENSION_NAME)) {
-        VkPhysicalDeviceFeatures2 query{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2, &have_cm_khr};
-        vkGetPhysicalDeviceFeatures2(ctx->physical_device_, &query);
-        if (have_cm_khr.cooperativeMatrix && have12.vulkanMemoryModel && have12.shaderFloat16) {
-            extensions.push_back(VK_KHR_COOPERATIVE_MATRIX_EXTENSION_NAME);
-            use_cm_khr.cooperativeMatrix = VK_TRUE;
-            use_cm_khr.pNext = use.pNext;
-            use.pNext = &use_cm_khr;
-            use12.vulkanMemoryModel = VK_TRUE;
-        }
-    }
+    enable_cooperative_matrix(VK_KHR_COOPERATIVE_MATRIX_EXTENSION_NAME, have_cm_khr, use_cm_khr);
     const float priority = 1.0f;
     VkDeviceQueueCreateInfo queue_info{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
     queue_info.queueFamilyIndex = ctx->queue_family_;

@@ -88,45 +88,27 @@ void cm_stage(CmAcc c, uint elem) {
 #define CM_STAGE(c, elem) cm_stage(c, elem)
 #define CM_SUBGROUP (gl_LocalInvocationIndex >> 5)
 
-#elif CM_KHR  // the including shader enables GL_KHR_cooperative_matrix and its companions
+#else  // the including shader enables GL_KHR_ or GL_NV_cooperative_matrix and its companions
 
+#if CM_KHR  // A, B and accumulators are distinct types; loads and stores take a layout
 #define CM_OPERAND_A coopmat<float16_t, gl_ScopeSubgroup, 16, 16, gl_MatrixUseA>
 #define CM_OPERAND_B coopmat<float16_t, gl_ScopeSubgroup, 16, 16, gl_MatrixUseB>
 #define CM_ACC32 coopmat<float, gl_ScopeSubgroup, 16, 16, gl_MatrixUseAccumulator>
-#if CM_ACC16
-#define CM_ACC coopmat<float16_t, gl_ScopeSubgroup, 16, 16, gl_MatrixUseAccumulator>
-#define CM_ACC_T float16_t
-#else
-#define CM_ACC CM_ACC32
-#define CM_ACC_T float
-#endif
-#define CM_LEN(c) c.length()
-#define CM_AT(c, i) c[i]
-#define CM_ROW_MAJOR gl_CooperativeMatrixLayoutRowMajor
-#define CM_LOAD_A(m, elem, stride) coopMatLoad(m, s_in, elem, stride, CM_ROW_MAJOR)
-#define CM_LOAD_B(m, elem, stride) coopMatLoad(m, s_w, elem, stride, CM_ROW_MAJOR)
+#define CM_ACC16_T coopmat<float16_t, gl_ScopeSubgroup, 16, 16, gl_MatrixUseAccumulator>
+#define CM_LOAD(m, buf, elem, stride) coopMatLoad(m, buf, elem, stride, gl_CooperativeMatrixLayoutRowMajor)
+#define CM_STORE(m, buf, elem, stride) coopMatStore(m, buf, elem, stride, gl_CooperativeMatrixLayoutRowMajor)
 #define CM_MAD(c, a, b) c = coopMatMulAdd(a, b, c)
-#if CM_ACC16
-#define CM_LOAD_BIAS(c, elem)                                \
-    do {                                                     \
-        CM_ACC32 cm_bias;                                    \
-        coopMatLoad(cm_bias, wbuf, elem, 4u, CM_ROW_MAJOR);  \
-        c = CM_ACC(cm_bias);                                 \
-    } while (false)
-#define CM_STAGE(c, elem) coopMatStore(CM_ACC32(c), s_in, elem, 4u, CM_ROW_MAJOR)
 #else
-#define CM_LOAD_BIAS(c, elem) coopMatLoad(c, wbuf, elem, 4u, CM_ROW_MAJOR)
-#define CM_STAGE(c, elem) coopMatStore(c, s_in, elem, 4u, CM_ROW_MAJOR)
-#endif
-#define CM_SUBGROUP gl_SubgroupID
-
-#else  // the including shader enables GL_NV_cooperative_matrix and its companions
-
 #define CM_OPERAND_A fcoopmatNV<16, gl_ScopeSubgroup, 16, 16>
 #define CM_OPERAND_B CM_OPERAND_A
 #define CM_ACC32 fcoopmatNV<32, gl_ScopeSubgroup, 16, 16>
+#define CM_ACC16_T fcoopmatNV<16, gl_ScopeSubgroup, 16, 16>
+#define CM_LOAD(m, buf, elem, stride) coopMatLoadNV(m, buf, elem, stride, false)
+#define CM_STORE(m, buf, elem, stride) coopMatStoreNV(m, buf, elem, stride, false)
+#define CM_MAD(c, a, b) c = coopMatMulAddNV(a, b, c)
+#endif
 #if CM_ACC16
-#define CM_ACC fcoopmatNV<16, gl_ScopeSubgroup, 16, 16>
+#define CM_ACC CM_ACC16_T
 #define CM_ACC_T float16_t
 #else
 #define CM_ACC CM_ACC32
@@ -134,20 +116,19 @@ void cm_stage(CmAcc c, uint elem) {
 #endif
 #define CM_LEN(c) c.length()
 #define CM_AT(c, i) c[i]
-#define CM_LOAD_A(m, elem, stride) coopMatLoadNV(m, s_in, elem, stride, false)
-#define CM_LOAD_B(m, elem, stride) coopMatLoadNV(m, s_w, elem, stride, false)
-#define CM_MAD(c, a, b) c = coopMatMulAddNV(a, b, c)
+#define CM_LOAD_A(m, elem, stride) CM_LOAD(m, s_in, elem, stride)
+#define CM_LOAD_B(m, elem, stride) CM_LOAD(m, s_w, elem, stride)
 #if CM_ACC16
-#define CM_LOAD_BIAS(c, elem)                          \
-    do {                                               \
-        CM_ACC32 cm_bias;                              \
-        coopMatLoadNV(cm_bias, wbuf, elem, 4u, false); \
-        c = CM_ACC(cm_bias);                           \
+#define CM_LOAD_BIAS(c, elem)                  \
+    do {                                       \
+        CM_ACC32 cm_bias;                      \
+        CM_LOAD(cm_bias, wbuf, elem, 4u);      \
+        c = CM_ACC(cm_bias);                   \
     } while (false)
-#define CM_STAGE(c, elem) coopMatStoreNV(CM_ACC32(c), s_in, elem, 4u, false)
+#define CM_STAGE(c, elem) CM_STORE(CM_ACC32(c), s_in, elem, 4u)
 #else
-#define CM_LOAD_BIAS(c, elem) coopMatLoadNV(c, wbuf, elem, 4u, false)
-#define CM_STAGE(c, elem) coopMatStoreNV(c, s_in, elem, 4u, false)
+#define CM_LOAD_BIAS(c, elem) CM_LOAD(c, wbuf, elem, 4u)
+#define CM_STAGE(c, elem) CM_STORE(c, s_in, elem, 4u)
 #endif
 #define CM_SUBGROUP gl_SubgroupID
 

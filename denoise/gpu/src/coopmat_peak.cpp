@@ -66,8 +66,8 @@ Result<std::vector<CoopmatPeak>> measure_coopmat_peak(rhi::Context& ctx, uint32_
     if (!set) return set.error();
     // A and B (32 uvec4 each: small fp16 values), then the words a store would write.
     constexpr uint32_t kWords = (64 + 128) * 4;
-    auto data = rhi::Buffer::create(
-        ctx, {kWords * 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, rhi::MemoryUsage::kCpuToGpu, "coopmat peak data"});
+    auto data = rhi::Buffer::create(ctx, {VkDeviceSize(kWords) * 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
+                                          rhi::MemoryUsage::kCpuToGpu, "coopmat peak data"});
     if (!data) return data.error();
     auto* words = static_cast<uint32_t*>(data->mapped());
     for (uint32_t i = 0; i < kWords; ++i) words[i] = 0x2c002c00u;  // fp16 1/16 twice: no overflow in fp16
@@ -119,7 +119,7 @@ Result<std::vector<CoopmatPeak>> measure_coopmat_peak(rhi::Context& ctx, uint32_
                 if (!ticks) return ticks.error();
                 std::vector<double> ms;
                 for (uint32_t r = 1; r <= repeats; ++r)
-                    ms.push_back(timer->ticks_to_ms((*ticks)[2 * r + 1] - (*ticks)[2 * r]));
+                    ms.push_back(timer->ticks_to_ms((*ticks)[size_t(2) * r + 1] - (*ticks)[size_t(2) * r]));
                 std::sort(ms.begin(), ms.end());
                 CoopmatPeak peak;
                 peak.api = coopmat_api_name(api);
