@@ -1,8 +1,8 @@
 #!/bin/bash
 # Call 2 (issue 13, then 12): the cooperative-matrix throughput probe (`bench denoise
 # --coopmat-peak`: register-only MMAs through VK_NV_ and VK_KHR_cooperative_matrix), the GPU UNet at
-# 1080p with each fast-path build in the same run (NV / KHR x optimized / raw SPIR-V:
-# HIMALAYA_GPU_UNET_COOPMAT, HIMALAYA_GPU_UNET_SPIRV), the best build's per-layer table, then the
+# 1080p through each extension in the same run (HIMALAYA_GPU_UNET_COOPMAT; on 2026-12-21 also with
+# unoptimized SPIR-V, a build since removed), both per layer, then the
 # GPU dataset (DS, 8 shards) for the rest of LIMIT s when at least 120 s remain. Steps as call1.sh.
 source ${COMMON_SH:-.devbin/common.sh}
 L=${LIMIT:-560}
@@ -15,11 +15,7 @@ U="bench denoise --denoise-device gpu --denoiser unet --weights $W9 --iterations
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader
 $H devices | grep -E '^[0-9]|subgroup|cooperative|fast path'
 step 40 $H bench denoise --coopmat-peak
-for api in nv khr; do for spirv in opt raw; do
-  step 45 env HIMALAYA_GPU_UNET_COOPMAT=$api HIMALAYA_GPU_UNET_SPIRV=$spirv $H $U
-done; done
-step 45 env HIMALAYA_GPU_UNET_COOPMAT=${BEST_API:-khr} HIMALAYA_GPU_UNET_SPIRV=${BEST_SPIRV:-opt} $H $U --per-pass
-step 45 env HIMALAYA_GPU_UNET_COOPMAT=nv $H $U --per-pass
+for api in nv khr; do step 45 env HIMALAYA_GPU_UNET_COOPMAT=$api $H $U --per-pass; done
 echo "benches done at $(el) s"
 DS=${DS:-"--scenes 200 --valid 12 --seed 1 --size 384 --ref-spp 4096"}
 REM=$(( L - $(el) - ${DS_RESERVE:-15} ))
