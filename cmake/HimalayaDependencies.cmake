@@ -52,13 +52,11 @@ endif()
 find_program(HIMALAYA_GLSLC glslc REQUIRED)
 find_program(HIMALAYA_SPIRV_VAL spirv-val REQUIRED)
 # Debian trixie's glslang and spirv-tools (scripts/setup; run through trixie's loader): the shaders
-# that need GL_KHR_cooperative_matrix (the GPU UNet's KHR build). Without them those variants are
-# not built and the KHR kernel reports so at run time.
+# that need GL_KHR_cooperative_matrix (the GPU UNet's KHR build).
 find_program(HIMALAYA_TRIXIE_RUN trixie-run PATHS "${HIMALAYA_DEPS_PREFIX}/bin" NO_DEFAULT_PATH)
-if(HIMALAYA_TRIXIE_RUN)
-  message(STATUS "trixie's glslang: the KHR cooperative-matrix shaders are built")
-else()
-  message(STATUS "no trixie glslang (run scripts/setup): the KHR cooperative-matrix shaders are not built")
+if(NOT HIMALAYA_TRIXIE_RUN)
+  message(FATAL_ERROR "trixie-run not found: run scripts/setup first "
+                      "(looked in ${HIMALAYA_DEPS_PREFIX}/bin; it brings trixie's glslang and spirv-tools)")
 endif()
 # The command-line tool and viewer only (HIMALAYA_BUILD_APP).
 if(HIMALAYA_BUILD_APP)

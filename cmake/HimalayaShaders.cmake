@@ -4,9 +4,7 @@
 # VARIANTS: triples; the file is compiled once more per triple with those -D definitions and
 # embedded as <name> (e.g. unet_conv_cm_r4_n2.comp). KHR_VARIANTS: the same with Debian trixie's
 # glslangValidator, spirv-opt -O and spirv-val (GL_KHR_cooperative_matrix, which bookworm's glslc
-# cannot compile), when scripts/setup brought them (HIMALAYA_TRIXIE_RUN); else they are skipped.
-# The pseudo-definition SPIRV_OPT=0 in a variant's list leaves its SPIR-V unoptimized (no glslc -O,
-# no spirv-opt): loops stay loops for the driver to unroll.
+# cannot compile), which scripts/setup brings (HIMALAYA_TRIXIE_RUN, required).
 # Compiles each GLSL file with glslc (include dependencies tracked through depfiles), validates the
 # SPIR-V with spirv-val, and adds to <target> (privately) a registry that maps the file name (e.g.
 # "tonemapping.frag") to its embedded words: `himalaya::shaders_<id>::find(name)`, declared in the
@@ -54,41 +52,30 @@ function(himalaya_embed_shaders target)
     list(APPEND builds "${name}|${src}|")
   endforeach()
   _himalaya_variant_builds(builds "" ${ARG_VARIANTS})
-  if(HIMALAYA_TRIXIE_RUN)
-    _himalaya_variant_builds(builds "|khr" ${ARG_KHR_VARIANTS})
-  endif()
+  _himalaya_variant_builds(builds "|khr" ${ARG_KHR_VARIANTS})
   foreach(build IN LISTS builds)
     string(REPLACE "|" ";" parts "${build}")
     list(GET parts 0 name)
     list(GET parts 1 src)
     list(LENGTH parts nparts)
     set(defines)
-    set(opt -O)
     if(nparts GREATER 2)
       list(GET parts 2 defs)
       string(REPLACE "," ";" defs "${defs}")
       foreach(d IN LISTS defs)
-        if(d STREQUAL "SPIRV_OPT=0")
-          set(opt -O0)
-        else()
-          list(APPEND defines "-D${d}")
-        endif()
+        list(APPEND defines "-D${d}")
       endforeach()
     endif()
     get_filename_component(abs "${src}" ABSOLUTE)
     set(spv "${out_dir}/${name}.spv")
     set(inc "${out_dir}/${name}.inc")
     if(nparts GREATER 3)  # a KHR variant: trixie's tools, then the words as text for the registry
-      if(opt STREQUAL "-O")
-        set(khr_opt "${HIMALAYA_TRIXIE_RUN}" spirv-opt -O "${spv}.raw" -o "${spv}")
-      else()
-        set(khr_opt "${CMAKE_COMMAND}" -E copy "${spv}.raw" "${spv}")
-      endif()
+      # The raw SPIR-V is the first output: glslang's depfile names it.
       add_custom_command(
-        OUTPUT "${spv}" "${inc}"
+        OUTPUT "${spv}.raw" "${spv}" "${inc}"
         COMMAND "${HIMALAYA_TRIXIE_RUN}" glslangValidator --target-env vulkan1.3 --target-env spirv1.5 -V
                 --P "#extension GL_GOOGLE_include_directive : require" ${include_flags} ${defines} --depfile "${spv}.d" -o "${spv}.raw" "${abs}"
-        COMMAND ${khr_opt}
+        COMMAND "${HIMALAYA_TRIXIE_RUN}" spirv-opt --target-env=vulkan1.3 -O "${spv}.raw" -o "${spv}"
         COMMAND "${HIMALAYA_TRIXIE_RUN}" spirv-val --target-env vulkan1.3 "${spv}"
         COMMAND "${CMAKE_COMMAND}" -DSPV=${spv} -DINC=${inc} -P "${PROJECT_SOURCE_DIR}/cmake/spirv_words.cmake"
         DEPENDS "${abs}" "${PROJECT_SOURCE_DIR}/cmake/spirv_words.cmake"
@@ -103,7 +90,7 @@ function(himalaya_embed_shaders target)
     endif()
     add_custom_command(
       OUTPUT "${spv}"
-      COMMAND "${HIMALAYA_GLSLC}" --target-env=vulkan1.3 --target-spv=spv1.5 ${opt} -Werror ${include_flags} ${defines}
+      COMMAND "${HIMALAYA_GLSLC}" --target-env=vulkan1.3 --target-spv=spv1.5 -O -Werror ${include_flags} ${defines}
               -MD -MF "${spv}.d" -o "${spv}" "${abs}"
       COMMAND "${HIMALAYA_SPIRV_VAL}" --target-env vulkan1.3 "${spv}"
       DEPENDS "${abs}"
@@ -112,7 +99,7 @@ function(himalaya_embed_shaders target)
       VERBATIM)
     add_custom_command(
       OUTPUT "${inc}"
-      COMMAND "${HIMALAYA_GLSLC}" --target-env=vulkan1.3 --target-spv=spv1.5 ${opt} ${include_flags} ${defines} -mfmt=num
+      COMMAND "${HIMALAYA_GLSLC}" --target-env=vulkan1.3 --target-spv=spv1.5 -O ${include_flags} ${defines} -mfmt=num
               -MD -MF "${inc}.d" -o "${inc}" "${abs}"
       DEPENDS "${abs}" "${spv}"
       DEPFILE "${inc}.d"

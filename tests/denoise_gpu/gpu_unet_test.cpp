@@ -1158,6 +1158,24 @@ TEST_F(GpuUnetTest, EmulatedFastPathTuneKeepsTheFasterVariantPerLayer) {
     bool varies = false;  // a real image, not a constant
     for (size_t i = 0; i < outputs[0].size(); i += 4) varies = varies || outputs[0][i] != outputs[0][0];
     EXPECT_TRUE(varies);
+    // The sub-pixel layers' build (not the fast path's default) in each variant: the same bits too.
+    setenv("HIMALAYA_GPU_UNET_SUBPIXEL", "1", 1);
+    setenv("HIMALAYA_GPU_UNET_NF", "2", 1);
+    auto sub = GpuUnet::create(ctx(), shared, GpuUnetKernel::kCoopmatEmulated);
+    unsetenv("HIMALAYA_GPU_UNET_NF");
+    unsetenv("HIMALAYA_GPU_UNET_SUBPIXEL");
+    ASSERT_TRUE(sub) << sub.error().message;
+    ASSERT_TRUE((*sub)->subpixel());
+    std::vector<std::vector<float>> sub_outputs;
+    for (const uint32_t v : {1u, 2u, 3u, 4u}) {
+        ASSERT_TRUE((*sub)->set_layer_variants(std::vector<uint32_t>(layers, v)));
+        auto out = (*sub)->probe(32, 16);
+        ASSERT_TRUE(out) << out.error().message;
+        sub_outputs.push_back(std::move(*out));
+    }
+    for (size_t i = 1; i < sub_outputs.size(); ++i)
+        EXPECT_EQ(std::memcmp(sub_outputs[0].data(), sub_outputs[i].data(), sub_outputs[0].size() * sizeof(float)), 0)
+            << "sub-pixel, variant " << i + 1;
     const std::vector<uint32_t> before = unet.layer_variants();
     const Status short_table = unet.set_layer_variants(std::vector<uint32_t>(layers - 1, 1));
     ASSERT_FALSE(short_table);

@@ -1,5 +1,6 @@
 // The fast-path convolution kernel of GpuUnet (shaders/unet_conv_cm.comp): cooperative matrices
-// (VK_NV_cooperative_matrix, fp16 x fp16 -> fp32, 16x16x16), or the same kernel's emulated build.
+// (VK_NV_ or VK_KHR_cooperative_matrix, fp16 x fp16 -> fp32 or fp16, 16x16x16), or the same
+// kernel's emulated build; each variant built for plain and for sub-pixel layers.
 #include <himalaya/base/half.h>
 #include <himalaya/rhi/khr_cooperative_matrix.h>
 #include <himalaya/shaders_denoise_gpu.h>

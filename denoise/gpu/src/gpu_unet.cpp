@@ -339,16 +339,21 @@ Result<std::unique_ptr<GpuUnet>> GpuUnet::create(rhi::Context& ctx, const std::s
     // Sub-pixel decomposition of every upsampled layer that stores plainly (OIDN's dec_conv*a): on
     // for the portable kernel (1.15x on the H100), off for the cooperative-matrix one, whose plain
     // path is the faster one there (6.75 vs 10.59 ms at 1080p; docs/gpu-unet.md, "Speed").
-    // HIMALAYA_GPU_UNET_SUBPIXEL=0|1 decides for either (A/B benchmarks, tests).
+    // HIMALAYA_GPU_UNET_SUBPIXEL=0|1 decides for either (A/B benchmarks, tests; other values: the
+    // default). The sub-pixel layers' pipelines are made only where a layer is decomposed.
     const char* subpixel_env = std::getenv("HIMALAYA_GPU_UNET_SUBPIXEL");
-    const bool subpixel =
-        subpixel_env && *subpixel_env ? std::string(subpixel_env) != "0" : kernel == GpuUnetKernel::kPortable;
+    const std::string forced_subpixel = subpixel_env ? subpixel_env : "";
+    const bool subpixel = forced_subpixel == "1"   ? true
+                          : forced_subpixel == "0" ? false
+                                                   : kernel == GpuUnetKernel::kPortable;
+    const auto decomposed = [subpixel](const Layer& l) { return subpixel && l.up0 && !l.pool && !l.final; };
+    const bool any_subpixel = std::any_of(unet->layers_.begin(), unet->layers_.end(), decomposed);
     auto conv = kernel == GpuUnetKernel::kPortable
                     ? create_portable_conv_kernel(ctx, unet->set_layout_)
-                    : create_coopmat_conv_kernel(ctx, unet->set_layout_, emulated, acc16, subpixel);
+                    : create_coopmat_conv_kernel(ctx, unet->set_layout_, emulated, acc16, any_subpixel);
     if (!conv) return conv.error();
     unet->conv_ = std::move(*conv);
-    for (Layer& layer : unet->layers_) layer.subpixel = subpixel && layer.up0 && !layer.pool && !layer.final;
+    for (Layer& layer : unet->layers_) layer.subpixel = decomposed(layer);
     unet->layer_variants_.assign(unet->layers_.size(), 0);
 
     // Weights, repacked once into the kernel's layout, one buffer for the whole network.
