@@ -446,7 +446,7 @@ Status bench_gpu_passes(rhi::Context& ctx, const BenchArgs& args, const GpuFilte
     return {};
 }
 
-// GPU time (two timestamps around one run, one submission per run, two warm-up runs first) of a
+// GPU time (two timestamps around one run, one submission per run, after warm-up runs) of a
 // filter on constant inputs, at each size.
 Status bench_gpu_filter(rhi::Context& ctx, const BenchArgs& args, const GpuFilterBench& filter) {
     auto timer = rhi::GpuTimer::create(ctx, 2);
@@ -484,8 +484,13 @@ Status bench_gpu_filter(rhi::Context& ctx, const BenchArgs& args, const GpuFilte
                 VK_STRUCTURE_TYPE_DEPENDENCY_INFO, nullptr, 0, 1, &barrier, 0, nullptr, 0, nullptr};
             vkCmdPipelineBarrier2(cmd, &dep);
         }));
+        // Warm-up: at least two runs (scratch allocation, caches) and 0.3 s of them, so that a GPU
+        // that just woke up has raised its clocks (an H100's first 1080p runs after a start took 3x).
         std::vector<double> ms;
-        for (uint32_t it = 0; it < iterations + 2; ++it) {  // two warm-up runs (scratch allocation, caches)
+        uint32_t warm_ups = 0;
+        const auto warm_until = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
+        for (uint32_t it = 0; it < iterations + warm_ups || warm_ups == 0; ++it) {
+            const bool warming = warm_ups == 0;
             Status recorded;
             HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) {
                 timer->begin(cmd);
@@ -496,7 +501,11 @@ Status bench_gpu_filter(rhi::Context& ctx, const BenchArgs& args, const GpuFilte
             HIMALAYA_TRY(recorded);
             auto ticks = timer->read(2);
             if (!ticks) return ticks.error();
-            if (it >= 2) ms.push_back(timer->ticks_to_ms((*ticks)[1] - (*ticks)[0]));
+            if (warming) {
+                if (it >= 1 && std::chrono::steady_clock::now() >= warm_until) warm_ups = it + 1;
+                continue;
+            }
+            ms.push_back(timer->ticks_to_ms((*ticks)[1] - (*ticks)[0]));
         }
         const double t = median(ms);
         std::printf("%-16s %4ux%-5u %9.3f ms GPU (p10 %.3f, p90 %.3f, %u runs), %s\n", filter.name, size.width,
