@@ -89,21 +89,13 @@ Result<double> copy_bandwidth(rhi::Context& ctx, VkDeviceSize bytes, uint32_t it
     if (!a) return a.error();
     auto b = rhi::Buffer::create(ctx, {bytes, usage, rhi::MemoryUsage::kGpuOnly, "bench copy dst"});
     if (!b) return b.error();
-    const VkDescriptorSetLayoutBinding bindings[] = {
-        {0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
-        {1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr}};
-    auto layout = rhi::DescriptorSetLayout::create(ctx, bindings, "bandwidth copy");
-    if (!layout) return layout.error();
-    const rhi::DescriptorSetLayout* layouts[] = {&*layout};
-    auto pool = rhi::DescriptorPool::create(ctx, layouts, 1);
-    if (!pool) return pool.error();
-    auto set = pool->allocate(*layout);
+    auto set = rhi::StorageBufferSet::create(ctx, 2, "bandwidth copy");
     if (!set) return set.error();
-    rhi::write_storage_buffer(ctx, *set, 0, a->handle());
-    rhi::write_storage_buffer(ctx, *set, 1, b->handle());
+    rhi::write_storage_buffer(ctx, set->set, 0, a->handle());
+    rhi::write_storage_buffer(ctx, set->set, 1, b->handle());
     rhi::ComputePipelineDesc desc;
     desc.shader.spirv = shaders_app::find("bandwidth_copy.comp");
-    desc.set_layouts = {layout->handle()};
+    desc.set_layouts = {set->layout.handle()};
     desc.push_constants = {{VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(uint32_t)}};
     auto pipeline = rhi::Pipeline::create_compute(ctx, desc);
     if (!pipeline) return pipeline.error();
@@ -124,7 +116,7 @@ Result<double> copy_bandwidth(rhi::Context& ctx, VkDeviceSize bytes, uint32_t it
             .execute([&, i](VkCommandBuffer cmd) {
                 timer->write(cmd, 2 * i, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
                 vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline->handle());
-                vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline->layout(), 0, 1, &*set, 0,
+                vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline->layout(), 0, 1, &set->set, 0,
                                         nullptr);
                 vkCmdPushConstants(cmd, pipeline->layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(uint32_t), &words);
                 vkCmdDispatch(cmd, (words + 255) / 256, 1, 1);

@@ -107,6 +107,24 @@ void write_uniform_buffer(const Context& ctx, VkDescriptorSet set, uint32_t bind
     write(ctx, set, binding, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 0, &info, nullptr);
 }
 
+Result<StorageBufferSet> StorageBufferSet::create(Context& ctx, uint32_t buffers, const char* name) {
+    std::vector<VkDescriptorSetLayoutBinding> bindings(buffers);
+    for (uint32_t b = 0; b < buffers; ++b)
+        bindings[b] = {b, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+    StorageBufferSet result;
+    auto layout = DescriptorSetLayout::create(ctx, bindings, name);
+    if (!layout) return layout.error();
+    result.layout = std::move(*layout);
+    const DescriptorSetLayout* layouts[] = {&result.layout};
+    auto pool = DescriptorPool::create(ctx, layouts, 1);
+    if (!pool) return pool.error();
+    result.pool = std::move(*pool);
+    auto set = result.pool.allocate(result.layout);
+    if (!set) return set.error();
+    result.set = *set;
+    return result;
+}
+
 void write_storage_buffer(const Context& ctx, VkDescriptorSet set, uint32_t binding, VkBuffer buffer,
                           VkDeviceSize offset, VkDeviceSize range) {
     const VkDescriptorBufferInfo info{buffer, offset, range};

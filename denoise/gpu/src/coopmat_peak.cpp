@@ -55,14 +55,7 @@ Result<std::vector<CoopmatPeak>> measure_coopmat_peak(rhi::Context& ctx, uint32_
     if (apis.empty())
         return make_error(ErrorCode::kUnsupported, "coopmat peak: no cooperative matrices here: " + missing);
 
-    const VkDescriptorSetLayoutBinding binding{0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT,
-                                               nullptr};
-    auto layout = rhi::DescriptorSetLayout::create(ctx, std::span(&binding, 1), "coopmat peak");
-    if (!layout) return layout.error();
-    const rhi::DescriptorSetLayout* layouts[] = {&*layout};
-    auto pool = rhi::DescriptorPool::create(ctx, layouts, 1);
-    if (!pool) return pool.error();
-    auto set = pool->allocate(*layout);
+    auto set = rhi::StorageBufferSet::create(ctx, 1, "coopmat peak");
     if (!set) return set.error();
     // A and B (32 uvec4 each: small fp16 values), then the words a store would write.
     constexpr uint32_t kWords = (64 + 128) * 4;
@@ -72,7 +65,7 @@ Result<std::vector<CoopmatPeak>> measure_coopmat_peak(rhi::Context& ctx, uint32_
     auto* words = static_cast<uint32_t*>(data->mapped());
     for (uint32_t i = 0; i < kWords; ++i) words[i] = 0x2c002c00u;  // fp16 1/16 twice: no overflow in fp16
     HIMALAYA_TRY(data->flush());
-    rhi::write_storage_buffer(ctx, *set, 0, data->handle());
+    rhi::write_storage_buffer(ctx, set->set, 0, data->handle());
     auto timer = rhi::GpuTimer::create(ctx, 2 * (repeats + 1));
     if (!timer) return timer.error();
 
@@ -87,7 +80,7 @@ Result<std::vector<CoopmatPeak>> measure_coopmat_peak(rhi::Context& ctx, uint32_
                 if (spirv.empty()) continue;
                 rhi::ComputePipelineDesc desc;
                 desc.shader.spirv = spirv;
-                desc.set_layouts = {layout->handle()};
+                desc.set_layouts = {set->layout.handle()};
                 desc.push_constants = {{VK_SHADER_STAGE_COMPUTE_BIT, 0, uint32_t(sizeof(PeakPush))}};
                 desc.name = shader.c_str();
                 auto pipeline = rhi::Pipeline::create_compute(ctx, desc);
@@ -96,7 +89,7 @@ Result<std::vector<CoopmatPeak>> measure_coopmat_peak(rhi::Context& ctx, uint32_
                 HIMALAYA_TRY(rhi::one_time_submit(ctx, [&](VkCommandBuffer cmd) {
                     timer->begin(cmd);
                     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline->handle());
-                    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline->layout(), 0, 1, &*set, 0,
+                    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline->layout(), 0, 1, &set->set, 0,
                                             nullptr);
                     vkCmdPushConstants(cmd, pipeline->layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(push), &push);
                     for (uint32_t r = 0; r <= repeats; ++r) {  // the first is the warm-up

@@ -52,6 +52,15 @@ private:
     VkDescriptorPool pool_ = VK_NULL_HANDLE;
 };
 
+// A layout of `buffers` storage buffers for compute (bindings 0 .. buffers - 1), a pool and one set
+// of it: what a small compute program needs (benchmarks, probes).
+struct StorageBufferSet {
+    DescriptorSetLayout layout;
+    DescriptorPool pool;
+    VkDescriptorSet set = VK_NULL_HANDLE;
+    [[nodiscard]] static Result<StorageBufferSet> create(Context& ctx, uint32_t buffers, const char* name);
+};
+
 // Single-descriptor writes (immediately applied).
 void write_uniform_buffer(const Context& ctx, VkDescriptorSet set, uint32_t binding, VkBuffer buffer,
                           VkDeviceSize offset, VkDeviceSize range);
