@@ -176,6 +176,26 @@ Result<std::unique_ptr<UnetConvKernel>> create_coopmat_conv_kernel(rhi::Context&
 
 namespace himalaya::denoise {
 
+namespace {
+
+// Whether the device lists a cooperative-matrix shape that `accept`s, through the instance-level
+// query `name` (both extensions' queries have the same signature); an error when it is not exported.
+template <class Props, class Accept>
+Result<bool> has_shape(rhi::Context& ctx, const char* name, VkStructureType type, Accept accept) {
+    using List = VkResult(VKAPI_PTR*)(VkPhysicalDevice, uint32_t*, Props*);
+    auto list = reinterpret_cast<List>(vkGetInstanceProcAddr(ctx.instance(), name));
+    if (!list) return make_error(ErrorCode::kUnsupported, name);
+    uint32_t count = 0;
+    list(ctx.physical_device(), &count, nullptr);
+    Props blank{};
+    blank.sType = type;
+    std::vector<Props> shapes(count, blank);
+    list(ctx.physical_device(), &count, shapes.data());
+    return std::any_of(shapes.begin(), shapes.end(), accept);
+}
+
+}  // namespace
+
 CoopmatApi coopmat_api(const rhi::Context& ctx) {
     const char* forced = std::getenv("HIMALAYA_GPU_UNET_COOPMAT");
     if (forced && std::string(forced) == "khr") return CoopmatApi::kKhr;
@@ -212,42 +232,31 @@ Status coopmat_support(rhi::Context& ctx, bool acc16, CoopmatApi api) {
     if (props.properties.limits.maxComputeSharedMemorySize < kSharedBytes)
         return missing(std::to_string(props.properties.limits.maxComputeSharedMemorySize) +
                        " bytes of shared memory (the kernel needs " + std::to_string(kSharedBytes) + ")");
-    if (khr) {
-        auto list = reinterpret_cast<PFN_vkGetPhysicalDeviceCooperativeMatrixPropertiesKHR>(
-            vkGetInstanceProcAddr(ctx.instance(), "vkGetPhysicalDeviceCooperativeMatrixPropertiesKHR"));
-        if (!list) return missing("vkGetPhysicalDeviceCooperativeMatrixPropertiesKHR is not exported");
-        uint32_t count = 0;
-        list(ctx.physical_device(), &count, nullptr);
-        std::vector<VkCooperativeMatrixPropertiesKHR> shapes(count,
-                                                             {VK_STRUCTURE_TYPE_COOPERATIVE_MATRIX_PROPERTIES_KHR});
-        list(ctx.physical_device(), &count, shapes.data());
-        const VkComponentTypeKHR acc = acc16 ? VK_COMPONENT_TYPE_FLOAT16_KHR : VK_COMPONENT_TYPE_FLOAT32_KHR;
-        const bool found = std::any_of(shapes.begin(), shapes.end(), [acc](const VkCooperativeMatrixPropertiesKHR& s) {
-            return s.MSize == 16 && s.NSize == 16 && s.KSize == 16 && s.AType == VK_COMPONENT_TYPE_FLOAT16_KHR &&
-                   s.BType == VK_COMPONENT_TYPE_FLOAT16_KHR && s.CType == acc && s.ResultType == acc &&
-                   s.scope == VK_SCOPE_SUBGROUP_KHR;
-        });
-        if (!found)
-            return missing(acc16 ? "no 16x16x16 fp16 x fp16 -> fp16 subgroup shape (KHR)"
-                                 : "no 16x16x16 fp16 x fp16 -> fp32 subgroup shape (KHR)");
-        return {};
-    }
-    auto list = reinterpret_cast<PFN_vkGetPhysicalDeviceCooperativeMatrixPropertiesNV>(
-        vkGetInstanceProcAddr(ctx.instance(), "vkGetPhysicalDeviceCooperativeMatrixPropertiesNV"));
-    if (!list) return missing("vkGetPhysicalDeviceCooperativeMatrixPropertiesNV is not exported");
-    uint32_t count = 0;
-    list(ctx.physical_device(), &count, nullptr);
-    std::vector<VkCooperativeMatrixPropertiesNV> shapes(count, {VK_STRUCTURE_TYPE_COOPERATIVE_MATRIX_PROPERTIES_NV});
-    list(ctx.physical_device(), &count, shapes.data());
-    const VkComponentTypeNV acc = acc16 ? VK_COMPONENT_TYPE_FLOAT16_NV : VK_COMPONENT_TYPE_FLOAT32_NV;
-    const bool found = std::any_of(shapes.begin(), shapes.end(), [acc](const VkCooperativeMatrixPropertiesNV& s) {
-        return s.MSize == 16 && s.NSize == 16 && s.KSize == 16 && s.AType == VK_COMPONENT_TYPE_FLOAT16_NV &&
-               s.BType == VK_COMPONENT_TYPE_FLOAT16_NV && s.CType == acc && s.DType == acc &&
-               s.scope == VK_SCOPE_SUBGROUP_NV;
-    });
-    if (!found)
-        return missing(acc16 ? "no 16x16x16 fp16 x fp16 -> fp16 subgroup shape"
-                             : "no 16x16x16 fp16 x fp16 -> fp32 subgroup shape");
+    const char* query =
+        khr ? "vkGetPhysicalDeviceCooperativeMatrixPropertiesKHR" : "vkGetPhysicalDeviceCooperativeMatrixPropertiesNV";
+    Result<bool> found =
+        khr ? has_shape<VkCooperativeMatrixPropertiesKHR>(
+                  ctx, query, VK_STRUCTURE_TYPE_COOPERATIVE_MATRIX_PROPERTIES_KHR,
+                  [acc16](const VkCooperativeMatrixPropertiesKHR& s) {
+                      const VkComponentTypeKHR acc =
+                          acc16 ? VK_COMPONENT_TYPE_FLOAT16_KHR : VK_COMPONENT_TYPE_FLOAT32_KHR;
+                      return s.MSize == 16 && s.NSize == 16 && s.KSize == 16 &&
+                             s.AType == VK_COMPONENT_TYPE_FLOAT16_KHR && s.BType == VK_COMPONENT_TYPE_FLOAT16_KHR &&
+                             s.CType == acc && s.ResultType == acc && s.scope == VK_SCOPE_SUBGROUP_KHR;
+                  })
+            : has_shape<VkCooperativeMatrixPropertiesNV>(
+                  ctx, query, VK_STRUCTURE_TYPE_COOPERATIVE_MATRIX_PROPERTIES_NV,
+                  [acc16](const VkCooperativeMatrixPropertiesNV& s) {
+                      const VkComponentTypeNV acc = acc16 ? VK_COMPONENT_TYPE_FLOAT16_NV : VK_COMPONENT_TYPE_FLOAT32_NV;
+                      return s.MSize == 16 && s.NSize == 16 && s.KSize == 16 &&
+                             s.AType == VK_COMPONENT_TYPE_FLOAT16_NV && s.BType == VK_COMPONENT_TYPE_FLOAT16_NV &&
+                             s.CType == acc && s.DType == acc && s.scope == VK_SCOPE_SUBGROUP_NV;
+                  });
+    if (!found) return missing(std::string(query) + " is not exported");
+    if (!*found)
+        return missing(std::string(acc16 ? "no 16x16x16 fp16 x fp16 -> fp16 subgroup shape"
+                                         : "no 16x16x16 fp16 x fp16 -> fp32 subgroup shape") +
+                       (khr ? " (KHR)" : ""));
     return {};
 }
 
