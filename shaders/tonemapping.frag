@@ -12,6 +12,9 @@ layout(location = 0) out vec4 out_color;
 void main() {
     ivec2 p = ivec2(gl_FragCoord.xy);
     vec3 hdr = texelFetch(rt_hdr_color, p, 0).rgb;
-    vec3 color = tonemap_display(hdr, tonemap_exposure(), global.debug_render_mode);
-    out_color = vec4(kOutput == OUTPUT_SRGB ? tonemap_output(color, p, kEncodeSrgb) : tonemap_hdr_output(color), 1.0);
+    const float exposure = tonemap_exposure();
+    const uint mode = global.debug_render_mode;
+    out_color = vec4(kOutput == OUTPUT_SRGB ? tonemap_sdr(hdr, exposure, mode, p, kEncodeSrgb)
+                                            : tonemap_hdr_output(tonemap_display(hdr, exposure, mode)),
+                     1.0);
 }

@@ -88,7 +88,7 @@ Status upload_texels(rhi::Context& ctx, const ImportedImage& image, std::span<co
     graph.add_pass("upload").use(src, Use::kTransferSrc).use(dst, Use::kTransferDst).execute([&](VkCommandBuffer cmd) {
         VkBufferImageCopy region{};
         region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-        region.imageExtent = {image.extent.width, image.extent.height, 1};
+        region.imageExtent = {image.extent.width, image.extent.height, image.depth};
         vkCmdCopyBufferToImage(cmd, src_buffer, image.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
     });
     if (first_use) graph.add_pass("make visible").use(dst, *first_use);
@@ -98,14 +98,20 @@ Status upload_texels(rhi::Context& ctx, const ImportedImage& image, std::span<co
 
 Result<rhi::Image> upload_image(rhi::Context& ctx, const base::HostImage& image, VkFormat format,
                                 VkImageUsageFlags usage, ResourceState& state, const char* name,
-                                std::optional<Use> first_use) {
+                                std::optional<Use> first_use, uint32_t depth) {
+    if (depth == 0 || image.height % depth != 0) {
+        return make_error(ErrorCode::kInvalidArgument, std::string("upload_image: ") + std::to_string(image.height) +
+                                                           " rows are not " + std::to_string(depth) + " slices");
+    }
     auto texels = pack_texels(image, format);
     if (!texels) return texels.error();
-    auto gpu =
-        rhi::Image::create(ctx, {image.width, image.height, format, usage | VK_IMAGE_USAGE_TRANSFER_DST_BIT, name});
+    auto gpu = rhi::Image::create(
+        ctx, {image.width, image.height / depth, format, usage | VK_IMAGE_USAGE_TRANSFER_DST_BIT, name, depth});
     if (!gpu) return gpu.error();
     state = ResourceState{};
-    HIMALAYA_TRY(upload_texels(ctx, {gpu->handle(), gpu->view(), format, gpu->extent()}, *texels, state, first_use));
+    ImportedImage target{gpu->handle(), gpu->view(), format, gpu->extent()};
+    target.depth = depth;
+    HIMALAYA_TRY(upload_texels(ctx, target, *texels, state, first_use));
     return std::move(*gpu);
 }
 

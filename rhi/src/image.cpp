@@ -31,14 +31,16 @@ bool format_is_srgb(VkFormat format) {
 }
 
 Result<Image> Image::create(Context& ctx, const ImageDesc& desc) {
-    if (desc.width == 0 || desc.height == 0) {
-        return make_error(ErrorCode::kInvalidArgument,
-                          "image size " + std::to_string(desc.width) + "x" + std::to_string(desc.height) + " is empty");
+    if (desc.width == 0 || desc.height == 0 || desc.depth == 0) {
+        return make_error(ErrorCode::kInvalidArgument, "image size " + std::to_string(desc.width) + "x" +
+                                                           std::to_string(desc.height) + "x" +
+                                                           std::to_string(desc.depth) + " is empty");
     }
+    const bool volume = desc.depth > 1;
     VkImageCreateInfo info{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
-    info.imageType = VK_IMAGE_TYPE_2D;
+    info.imageType = volume ? VK_IMAGE_TYPE_3D : VK_IMAGE_TYPE_2D;
     info.format = desc.format;
-    info.extent = {desc.width, desc.height, 1};
+    info.extent = {desc.width, desc.height, desc.depth};
     info.mipLevels = 1;
     info.arrayLayers = 1;
     info.samples = VK_SAMPLE_COUNT_1_BIT;
@@ -51,6 +53,7 @@ Result<Image> Image::create(Context& ctx, const ImageDesc& desc) {
     img.ctx_ = &ctx;
     img.format_ = desc.format;
     img.extent_ = {desc.width, desc.height};
+    img.depth_ = desc.depth;
     img.usage_ = desc.usage;
     VkResult r = vmaCreateImage(ctx.allocator(), &info, &alloc, &img.image_, &img.allocation_, nullptr);
     if (r != VK_SUCCESS) {
@@ -68,7 +71,7 @@ Result<Image> Image::create(Context& ctx, const ImageDesc& desc) {
                        desc.format == VK_FORMAT_D16_UNORM;
     VkImageViewCreateInfo view{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
     view.image = img.image_;
-    view.viewType = VK_IMAGE_VIEW_TYPE_2D;
+    view.viewType = volume ? VK_IMAGE_VIEW_TYPE_3D : VK_IMAGE_VIEW_TYPE_2D;
     view.format = desc.format;
     view.subresourceRange = {VkImageAspectFlags(depth ? VK_IMAGE_ASPECT_DEPTH_BIT : VK_IMAGE_ASPECT_COLOR_BIT), 0, 1, 0,
                              1};
@@ -91,6 +94,7 @@ Image& Image::operator=(Image&& other) noexcept {
         allocation_ = std::exchange(other.allocation_, VK_NULL_HANDLE);
         format_ = std::exchange(other.format_, VK_FORMAT_UNDEFINED);
         extent_ = std::exchange(other.extent_, VkExtent2D{});
+        depth_ = std::exchange(other.depth_, 1u);
         usage_ = std::exchange(other.usage_, 0);
     }
     return *this;
@@ -114,7 +118,7 @@ void Image::reset() {
 }
 
 VkDeviceSize Image::byte_size() const {
-    return VkDeviceSize(extent_.width) * extent_.height * format_texel_size(format_);
+    return VkDeviceSize(extent_.width) * extent_.height * depth_ * format_texel_size(format_);
 }
 
 Result<Sampler> Sampler::create(Context& ctx, VkFilter filter, VkSamplerAddressMode mode) {

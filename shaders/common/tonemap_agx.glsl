@@ -6,14 +6,14 @@
 #ifndef HIMALAYA_TONEMAP_AGX_GLSL
 #define HIMALAYA_TONEMAP_AGX_GLSL
 
+// The polynomial in Horner form (six multiply-adds per channel).
 vec3 agx_sigmoid(vec3 x) {
-    vec3 x2 = x * x;
-    vec3 x4 = x2 * x2;
-    return 15.5 * x4 * x2 - 40.14 * x4 * x + 31.96 * x4 - 6.868 * x2 * x + 0.4298 * x2 + 0.1191 * x - 0.00232;
+    return ((((((15.5 * x - 40.14) * x + 31.96) * x - 6.868) * x + 0.4298) * x + 0.1191) * x) - 0.00232;
 }
 
+// AgX's display value before its 2.2 power (>= 0): agx() is clamp(pow(this, 2.2), 0, 1).
 // `look`: 0 none, 1 punchy.
-vec3 agx(vec3 color, uint look) {
+vec3 agx_pre_power(vec3 color, uint look) {
     const mat3 inset = mat3(vec3(0.842479062253094, 0.0423282422610123, 0.0423756549057051),
                             vec3(0.0784335999999992, 0.878468636469772, 0.0784336),
                             vec3(0.0792237451477643, 0.0791661274605434, 0.879142973793104));
@@ -31,8 +31,23 @@ vec3 agx(vec3 color, uint look) {
         float luma = dot(v, lw);
         v = luma + 1.4 * (v - luma);
     }
-    v = outset * v;
-    return clamp(pow(max(v, vec3(0.0)), vec3(2.2)), 0.0, 1.0);
+    return max(outset * v, vec3(0.0));
+}
+
+vec3 agx(vec3 color, uint look) {
+    return clamp(pow(agx_pre_power(color, look), vec3(2.2)), 0.0, 1.0);
+}
+
+// srgb_encode(agx(...)) from agx_pre_power's v with one log2 and one exp2 per channel instead of
+// two of each: above the sRGB knee (v^2.2 > 0.0031308, i.e. v > 0.0031308^(1/2.2)) the encoding is
+// 1.055 v^(2.2/2.4) - 0.055; below it 12.92 v^2.2, evaluated only where a lane needs it.
+vec3 agx_srgb_encoded(vec3 v) {
+    const float knee = 0.07265;  // 0.0031308^(1/2.2) = 0.072652...
+    vec3 lv = log2(min(v, vec3(1.0)));
+    vec3 e = 1.055 * exp2(lv * (2.2 / 2.4)) - 0.055;
+    bvec3 low = lessThanEqual(v, vec3(knee));
+    if (any(low)) e = mix(e, 12.92 * exp2(lv * 2.2), low);
+    return e;
 }
 
 #endif

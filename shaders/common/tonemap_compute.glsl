@@ -23,8 +23,9 @@ void main() {
     const float exposure = tonemap_exposure();
     for (int i = 0; i < kRows; ++i) {
         ivec2 p = ivec2(p0.x, p0.y + 8 * i);
-        vec3 color = tonemap_display(hdr[i], exposure, global.debug_render_mode);
-        vec3 out_value = kOutput == OUTPUT_SRGB ? tonemap_output(color, p, true) : tonemap_hdr_output(color);
+        vec3 out_value = kOutput == OUTPUT_SRGB
+                             ? tonemap_sdr(hdr[i], exposure, global.debug_render_mode, p, true)
+                             : tonemap_hdr_output(tonemap_display(hdr[i], exposure, global.debug_render_mode));
         if (p.y < size.y) imageStore(target, p, vec4(out_value, 1.0));
     }
 }

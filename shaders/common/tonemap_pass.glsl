@@ -33,10 +33,11 @@ layout(constant_id = 3) const uint kOutput = OUTPUT_SRGB;
 // Dithering (8-bit SDR targets): without it the noise code is not compiled in at all.
 layout(constant_id = 4) const bool kDither = false;
 layout(set = 3, binding = 1, std140) uniform AutoExposure { ExposureState state; } auto_exposure;
-// TONEMAP_LUT: the baked display transform (display_lut.h), an N x N*N RGBA16F atlas, linear filter.
-layout(set = 3, binding = 2) uniform sampler2D display_lut;
-// Dithering: 64 x 64 tiled blue noise, triangular PDF per channel (dither_noise.h), UNORM (n + 1) / 2.
-layout(set = 3, binding = 3) uniform sampler2D dither_noise;
+// TONEMAP_LUT: the baked display transform (display_lut.h), an N^3 RGBA16F 3D texture, linear filter.
+layout(set = 3, binding = 2) uniform sampler3D display_lut;
+// Dithering: 64 x 64 tiled blue noise, triangular PDF per channel (dither_noise.h), UNORM (n + 1) / 2
+// as RGBA8 texels, row-major (a storage buffer: one load-path read instead of a texture fetch).
+layout(set = 3, binding = 3, std430) readonly buffer DitherNoise { uint dither_noise[]; };
 
 // The exposure of this frame: the GlobalUBO's 2^EV, or the adapted one.
 float tonemap_exposure() {
@@ -59,14 +60,20 @@ vec3 srgb_decode(vec3 encoded) {
     return mix(hi, lo, lessThanEqual(encoded, vec3(0.04045)));
 }
 
+// The exposed scene value the operators (other than the seed's ACES) take: NaN and negatives 0,
+// +Inf and huge values 65504.
+vec3 tonemap_exposed(vec3 hdr, float exposure) {
+    const float inf = 1.0 / 0.0;
+    return tonemap_sanitize(tonemap_sanitize(hdr, inf) * exposure, 65504.0);
+}
+
 // The operator's linear display value in [0, 1]. Same input rules as the seed: NaN and negatives
 // black, +Inf white (clamped to a finite limit past every curve's shoulder), debug modes >= 4 pass
 // the HDR value through.
 vec3 tonemap_display(vec3 hdr, float exposure, uint debug_mode) {
     if (kOperator == TONEMAP_ACES) return tonemap(hdr, exposure, debug_mode);
     if (debug_mode >= 4u) return tonemap_sanitize(hdr, 1.0);
-    const float inf = 1.0 / 0.0;
-    vec3 x = tonemap_sanitize(tonemap_sanitize(hdr, inf) * exposure, 65504.0);
+    vec3 x = tonemap_exposed(hdr, exposure);
     if (kOperator == TONEMAP_ACES_HILL) return aces_hill(x);
     if (kOperator == TONEMAP_AGX) return agx(x, params.agx_look);
     if (kOperator == TONEMAP_PBR_NEUTRAL) return pbr_neutral(x);
@@ -100,7 +107,14 @@ vec3 tonemap_hdr_output(vec3 display) {
 // the tile offset in `offset` (x | y << 8).
 vec3 tonemap_tpdf_noise(ivec2 p, uint offset) {
     ivec2 q = (p + ivec2(offset & 63u, (offset >> 8) & 63u)) & 63;
-    return texelFetch(dither_noise, q, 0).rgb * 2.0 - 1.0;
+    return unpackUnorm4x8(dither_noise[q.y * 64 + q.x]).rgb * 2.0 - 1.0;
+}
+
+// Dithering of encoded values `e` (the 8-bit steps are there): noise added where `inside` (display
+// values strictly between black and white).
+vec3 tonemap_dither(vec3 e, bvec3 inside, ivec2 p) {
+    vec3 noise = tonemap_tpdf_noise(p, params.dither_seed) * params.dither_amplitude;
+    return mix(e, clamp(e + noise, 0.0, 1.0), inside);
 }
 
 // What the pass writes for `display` (tonemap_display) at pixel p: sRGB-encoded when `encode`
@@ -115,10 +129,23 @@ vec3 tonemap_output(vec3 display, ivec2 p, bool encode) {
     }
     vec3 l = clamp(display, 0.0, 1.0);
     vec3 e = coded ? l : srgb_encode(l);
-    vec3 noise = tonemap_tpdf_noise(p, params.dither_seed) * params.dither_amplitude;
     bvec3 inside = bvec3(l.r > 0.0 && l.r < 1.0, l.g > 0.0 && l.g < 1.0, l.b > 0.0 && l.b < 1.0);
-    e = mix(e, clamp(e + noise, 0.0, 1.0), inside);
+    e = tonemap_dither(e, inside, p);
     return encode ? e : srgb_decode(e);
+}
+
+// The SDR value the pass writes for `hdr` at pixel p: tonemap_output(tonemap_display(...)). AgX
+// into a UNORM target takes a shortcut to the same values: its 2.2 power and the sRGB encoding
+// folded into one power (agx_srgb_encoded).
+vec3 tonemap_sdr(vec3 hdr, float exposure, uint debug_mode, ivec2 p, bool encode) {
+    if (kOperator == TONEMAP_AGX && encode && debug_mode < 4u) {
+        vec3 v = agx_pre_power(tonemap_exposed(hdr, exposure), params.agx_look);
+        vec3 e = agx_srgb_encoded(v);
+        if (!kDither) return e;
+        bvec3 inside = bvec3(v.r > 0.0 && v.r < 1.0, v.g > 0.0 && v.g < 1.0, v.b > 0.0 && v.b < 1.0);
+        return tonemap_dither(e, inside, p);
+    }
+    return tonemap_output(tonemap_display(hdr, exposure, debug_mode), p, encode);
 }
 
 #endif

@@ -375,38 +375,43 @@ TEST_F(DisplayTransformTest, DitheringRemovesBandsFromASmoothGradient) {
     for (const auto& [format, path] : {std::pair{VK_FORMAT_R8G8B8A8_SRGB, passes::TonemapPath::kGraphics},
                                        std::pair{VK_FORMAT_R8G8B8A8_UNORM, passes::TonemapPath::kGraphics},
                                        std::pair{compute.format, compute.path}}) {
-        TonemapSettings s = make(TonemapOperator::kNone);
-        s.dither = false;
-        const std::vector<uint8_t> plain = run(grad, VK_FORMAT_R32G32B32A32_SFLOAT, format, path, s, 1.0f);
-        s.dither = true;
-        const std::vector<uint8_t> dithered = run(grad, VK_FORMAT_R32G32B32A32_SFLOAT, format, path, s, 1.0f);
-        ASSERT_EQ(plain.size(), grad.pixel_count() * 4);
-        ASSERT_EQ(dithered.size(), grad.pixel_count() * 4);
-        constexpr uint32_t kMaxBand = 8;
-        for (int c = 0; c < 3; ++c) {
-            EXPECT_GT(widest_band(plain, grad.width, grad.height, c), 3 * kMaxBand) << "format " << format;
-            EXPECT_LE(widest_band(dithered, grad.width, grad.height, c), kMaxBand) << "format " << format;
-        }
-        // The noise stays within one 8-bit step of the undithered value and keeps the mean.
-        double sum_plain = 0.0, sum_dithered = 0.0;
-        for (size_t i = 0; i < plain.size(); ++i) {
-            if (i % 4 == 3) continue;
-            ASSERT_LE(std::abs(int(plain[i]) - int(dithered[i])), 1) << "byte " << i;
-            sum_plain += plain[i];
-            sum_dithered += dithered[i];
-        }
-        EXPECT_NEAR(sum_dithered / sum_plain, 1.0, 0.01);
-        // Exact black and white are never dithered.
-        HostImage flat(32, 8, 4, 0.0f);
-        for (uint32_t y = 4; y < 8; ++y) {
-            for (uint32_t x = 0; x < 32; ++x) {
-                for (uint32_t c = 0; c < 3; ++c) flat.at(x, y, c) = 100.0f;
+        // AgX into UNORM targets dithers on its own shortcut (tonemap_sdr in tonemap_pass.glsl).
+        for (const TonemapOperator op : {TonemapOperator::kNone, TonemapOperator::kAgx}) {
+            SCOPED_TRACE(passes::tonemap_operator_name(op));
+            TonemapSettings s = make(op);
+            s.dither = false;
+            const std::vector<uint8_t> plain = run(grad, VK_FORMAT_R32G32B32A32_SFLOAT, format, path, s, 1.0f);
+            s.dither = true;
+            const std::vector<uint8_t> dithered = run(grad, VK_FORMAT_R32G32B32A32_SFLOAT, format, path, s, 1.0f);
+            ASSERT_EQ(plain.size(), grad.pixel_count() * 4);
+            ASSERT_EQ(dithered.size(), grad.pixel_count() * 4);
+            constexpr uint32_t kMaxBand = 8;
+            for (int c = 0; c < 3; ++c) {
+                EXPECT_GT(widest_band(plain, grad.width, grad.height, c), 3 * kMaxBand) << "format " << format;
+                EXPECT_LE(widest_band(dithered, grad.width, grad.height, c), kMaxBand) << "format " << format;
             }
-        }
-        const std::vector<uint8_t> ends = run(flat, VK_FORMAT_R32G32B32A32_SFLOAT, format, path, s, 1.0f);
-        ASSERT_EQ(ends.size(), flat.pixel_count() * 4);
-        for (size_t i = 0; i < flat.pixel_count(); ++i) {
-            EXPECT_EQ(ends[i * 4], i < flat.pixel_count() / 2 ? 0 : 255) << i;
+            // The noise stays within one 8-bit step of the undithered value and keeps the mean.
+            double sum_plain = 0.0, sum_dithered = 0.0;
+            for (size_t i = 0; i < plain.size(); ++i) {
+                if (i % 4 == 3) continue;
+                ASSERT_LE(std::abs(int(plain[i]) - int(dithered[i])), 1) << "byte " << i;
+                sum_plain += plain[i];
+                sum_dithered += dithered[i];
+            }
+            EXPECT_NEAR(sum_dithered / sum_plain, 1.0, 0.01);
+            // Exact black and white are never dithered (AgX's curve ends just below white).
+            if (op != TonemapOperator::kNone) continue;
+            HostImage flat(32, 8, 4, 0.0f);
+            for (uint32_t y = 4; y < 8; ++y) {
+                for (uint32_t x = 0; x < 32; ++x) {
+                    for (uint32_t c = 0; c < 3; ++c) flat.at(x, y, c) = 100.0f;
+                }
+            }
+            const std::vector<uint8_t> ends = run(flat, VK_FORMAT_R32G32B32A32_SFLOAT, format, path, s, 1.0f);
+            ASSERT_EQ(ends.size(), flat.pixel_count() * 4);
+            for (size_t i = 0; i < flat.pixel_count(); ++i) {
+                EXPECT_EQ(ends[i * 4], i < flat.pixel_count() / 2 ? 0 : 255) << i;
+            }
         }
     }
 }

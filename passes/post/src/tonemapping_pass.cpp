@@ -118,7 +118,7 @@ Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& c
     if (path == TonemapPath::kCompute) bindings.push_back({0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, stage, nullptr});
     bindings.push_back({1, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, stage, nullptr});
     bindings.push_back({2, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, stage, nullptr});
-    bindings.push_back({3, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, stage, nullptr});
+    bindings.push_back({3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, stage, nullptr});
     auto layout = rhi::DescriptorSetLayout::create(ctx, bindings, "Tonemapping Set 3");
     if (!layout) return layout.error();
     pass->target_layout_ = std::move(*layout);
@@ -129,20 +129,17 @@ Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& c
     auto sampler = rhi::Sampler::create(ctx, VK_FILTER_LINEAR, VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE);
     if (!sampler) return sampler.error();
     pass->lut_sampler_ = std::move(*sampler);
-    base::HostImage noise(kDitherNoiseSize, kDitherNoiseSize, 4);
-    const std::span<const uint8_t> noise_bytes = dither_noise_rgba8();
-    for (size_t i = 0; i < noise_bytes.size(); ++i) noise.pixels[i] = float(noise_bytes[i]) / 255.0f;
-    auto noise_image = graph::upload_image(ctx, noise, VK_FORMAT_R8G8B8A8_UNORM, VK_IMAGE_USAGE_SAMPLED_BIT,
-                                           pass->noise_state_, "dither noise", graph::Use::kSampledAllShaders);
-    if (!noise_image) return noise_image.error();
-    pass->noise_image_ = std::move(*noise_image);
+    const std::span<const uint8_t> noise_bytes = dither_noise_rgba8();  // one uint (RGBA8) per texel
+    auto noise = graph::upload_buffer(ctx, std::as_bytes(noise_bytes), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
+                                      graph::Use::kStorageReadAllShaders, pass->noise_state_, "dither noise");
+    if (!noise) return noise.error();
+    pass->noise_buffer_ = std::move(*noise);
     for (uint32_t slot = 0; slot < ctx.frames_in_flight(); ++slot) {
         auto set = pass->target_pool_.allocate(pass->target_layout_);
         if (!set) return set.error();
         pass->target_sets_[slot] = *set;
         rhi::write_uniform_buffer(ctx, *set, 1, pass->exposure_.handle(), 0, kExposureStateBytes);
-        rhi::write_combined_image(ctx, *set, 3, pass->noise_image_.view(), resources.nearest_sampler(),
-                                  VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+        rhi::write_storage_buffer(ctx, *set, 3, pass->noise_buffer_.handle(), 0, noise_bytes.size());
     }
     HIMALAYA_TRY(pass->upload_lut(settings.lut));
     auto pipeline = pass->build(target_format, settings);
@@ -156,13 +153,13 @@ Status TonemappingPass::upload_lut(std::shared_ptr<const DisplayLut> lut) {
     const DisplayLut placeholder = lut ? DisplayLut{} : make_shaper_display_lut(2);
     const DisplayLut& source = lut ? *lut : placeholder;
     const uint32_t n = source.size;
-    base::HostImage atlas(n, n * n, 4, 1.0f);
+    base::HostImage slices(n, n * n, 4, 1.0f);  // n slices (blue) of n rows (green) of n texels (red)
     for (size_t i = 0; i < size_t(n) * n * n; ++i) {
-        for (int c = 0; c < 3; ++c) atlas.pixels[i * 4 + c] = source.rgb[i * 3 + c];
+        for (int c = 0; c < 3; ++c) slices.pixels[i * 4 + c] = source.rgb[i * 3 + c];
     }
     graph::ResourceState state;
-    auto image = graph::upload_image(*ctx_, atlas, VK_FORMAT_R16G16B16A16_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, state,
-                                     "display LUT", graph::Use::kSampledAllShaders);
+    auto image = graph::upload_image(*ctx_, slices, VK_FORMAT_R16G16B16A16_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT, state,
+                                     "display LUT", graph::Use::kSampledAllShaders, n);
     if (!image) return image.error();
     lut_image_ = std::move(*image);  // the old one is destroyed once the GPU is done with it
     lut_state_ = state;
@@ -413,11 +410,9 @@ void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContex
                                  {lut_image_.handle(), lut_image_.view(), lut_image_.format(), lut_image_.extent()},
                                  lut_state_);
     }
-    std::optional<graph::ImageId> noise;
+    std::optional<graph::BufferId> noise;
     if (dithers(settings_, format_)) {
-        noise = graph.import_image(
-            "dither noise", {noise_image_.handle(), noise_image_.view(), noise_image_.format(), noise_image_.extent()},
-            noise_state_);
+        noise = graph.import_buffer("dither noise", noise_buffer_.handle(), noise_buffer_.size(), noise_state_);
     }
     const std::array<VkDescriptorSet, 4> sets = {frame.global_set, frame.texture_set, frame.render_target_set, set3};
     const VkPipeline pipeline = current().handle();
@@ -435,7 +430,7 @@ void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContex
         pass.use(frame.hdr_color, graph::Use::kSampledCompute).use(frame.target, graph::Use::kStorageWriteCompute);
         if (exposure) pass.use(*exposure, graph::Use::kUniformRead);
         if (lut) pass.use(*lut, graph::Use::kSampledCompute);
-        if (noise) pass.use(*noise, graph::Use::kSampledCompute);
+        if (noise) pass.use(*noise, graph::Use::kStorageReadAllShaders);
         pass.execute([=](VkCommandBuffer cmd) {
             vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline);
             vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout, 0, 4, sets.data(), 0, nullptr);
@@ -448,7 +443,7 @@ void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContex
     pass.use(frame.hdr_color, graph::Use::kSampledFragment).use(frame.target, graph::Use::kColorAttachmentWrite);
     if (exposure) pass.use(*exposure, graph::Use::kUniformRead);
     if (lut) pass.use(*lut, graph::Use::kSampledFragment);
-    if (noise) pass.use(*noise, graph::Use::kSampledFragment);
+    if (noise) pass.use(*noise, graph::Use::kStorageReadAllShaders);
     pass.execute([=](VkCommandBuffer cmd) { draw(cmd, pipeline, layout, push, target.view, target.extent, sets); });
 }
 

@@ -20,10 +20,11 @@ namespace himalaya::graph {
 
 // Creates a GPU image of `format` holding `image` (usage gets TRANSFER_DST added). Without
 // `first_use` it is left in TRANSFER_DST layout; with it, the submission ends with the transition
-// to that use. `state` records where it is.
+// to that use. `state` records where it is. `depth` > 1 makes a 3D image of image.height / depth
+// rows and `depth` slices (the host image's rows are the slices' rows, slice after slice).
 [[nodiscard]] Result<rhi::Image> upload_image(rhi::Context& ctx, const base::HostImage& image, VkFormat format,
                                               VkImageUsageFlags usage, ResourceState& state, const char* name,
-                                              std::optional<Use> first_use = std::nullopt);
+                                              std::optional<Use> first_use = std::nullopt, uint32_t depth = 1);
 // Copies raw bytes into an existing image (sizes must match the image's texel size).
 [[nodiscard]] Status upload_texels(rhi::Context& ctx, const ImportedImage& image, std::span<const std::byte> texels,
                                    ResourceState& state, std::optional<Use> first_use = std::nullopt);

@@ -1,5 +1,5 @@
 #pragma once
-// RAII 2D images with one default view (none for transfer-only usage), and samplers. Move-only; destruction deferred
+// RAII 2D (or 3D: depth > 1) images with one default view (none for transfer-only usage), and samplers. Move-only; destruction deferred
 // through the Context until the GPU is done with them.
 #include <himalaya/rhi/context.h>
 
@@ -11,6 +11,7 @@ struct ImageDesc {
     VkFormat format = VK_FORMAT_R16G16B16A16_SFLOAT;
     VkImageUsageFlags usage = 0;
     const char* name = nullptr;
+    uint32_t depth = 1;  // > 1: a 3D image (and view), e.g. a display LUT
 };
 
 class Image {
@@ -29,6 +30,7 @@ public:
     [[nodiscard]] VkImageView view() const { return view_; }
     [[nodiscard]] VkFormat format() const { return format_; }
     [[nodiscard]] VkExtent2D extent() const { return extent_; }
+    [[nodiscard]] uint32_t depth() const { return depth_; }
     [[nodiscard]] VkImageUsageFlags usage() const { return usage_; }
     [[nodiscard]] bool valid() const { return image_ != VK_NULL_HANDLE; }
     [[nodiscard]] VkDeviceSize byte_size() const;
@@ -40,6 +42,7 @@ private:
     VmaAllocation allocation_ = VK_NULL_HANDLE;
     VkFormat format_ = VK_FORMAT_UNDEFINED;
     VkExtent2D extent_{};
+    uint32_t depth_ = 1;
     VkImageUsageFlags usage_ = 0;
 };
 

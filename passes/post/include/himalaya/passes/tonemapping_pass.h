@@ -12,7 +12,8 @@
 // their parameters afterwards builds nothing. Changing the source never rebuilds the pipeline; a
 // new target format does (set_target_format). Set 3 (the pass's own) holds the compute path's
 // storage target (binding 0), the automatic-exposure state (binding 1, a uniform buffer), the kLut
-// atlas (binding 2, RGBA16F, linear filter) and the blue-noise dither tile (binding 3).
+// LUT (binding 2, a 3D RGBA16F image, linear filter) and the blue-noise dither tile (binding 3, a
+// storage buffer of RGBA8 texels: read through the load path, not the texture units).
 //
 // Automatic exposure (TonemapSettings::auto_exposure): record(graph) adds "Exposure histogram" and
 // "Exposure adaptation" compute passes before "Tonemapping" (record(cmd, ...) records the same
@@ -175,13 +176,13 @@ private:
     VkDescriptorSet exposure_set_ = VK_NULL_HANDLE;
     rhi::Pipeline histogram_pipeline_;
     rhi::Pipeline adapt_pipeline_;
-    // kLut: the LUT atlas (N x N*N, RGBA16F, sampled with lut_sampler_) of lut_ (a placeholder
-    // until one is set).
+    // kLut: the 3D LUT (N^3, RGBA16F, sampled with lut_sampler_) of lut_ (a placeholder until one
+    // is set).
     std::shared_ptr<const DisplayLut> lut_;
     rhi::Image lut_image_;
     rhi::Sampler lut_sampler_;
     // Dithering: the blue-noise tile (dither_noise.h), Set 3 binding 3.
-    rhi::Image noise_image_;
+    rhi::Buffer noise_buffer_;
     mutable graph::ResourceState noise_state_;
     mutable graph::ResourceState lut_state_;
     mutable std::array<VkImageView, rhi::kMaxFramesInFlight> lut_views_{};
