@@ -8,14 +8,25 @@ layout(local_size_x = 16, local_size_y = 8) in;
 layout(set = 0, binding = ATROUS_BINDING_DST, std430) writeonly buffer Dst { vec4 dst[]; };
 layout(set = 0, binding = ATROUS_BINDING_SRC, std430) readonly buffer Src { vec4 src[]; };
 layout(set = 0, binding = ATROUS_BINDING_GUIDES, std430) readonly buffer Guides { vec4 guides[]; };
+layout(set = 0, binding = ATROUS_BINDING_WEIGHTS, std430) readonly buffer Weights { vec4 weights[]; };
 
+// Rows strided by the step: workgroup row gy covers rows base + phase + step * (0..7) of the band of
+// 8 * step rows that starts at base = (gy / step) * 8 * step (phase = gy % step), so the taps of its
+// 16 x 8 pixels lie in 12 rows and five 16-pixel segments of them instead of a block of
+// (16 + 4 step) x (8 + 4 step) pixels: a small, coalesced footprint at every step
+// (GpuAtrous dispatches ceil(height / (8 step)) * step workgroup rows).
 void main() {
-    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    uint sy = pc.step;
+    uint gy = gl_WorkGroupID.y;
+    ivec2 p = ivec2(gl_GlobalInvocationID.x, (gy / sy) * 8u * sy + gy % sy + sy * gl_LocalInvocationID.y);
     if (!atrous_inside(p)) return;
     uint i = atrous_index(p);
     vec4 ap = guides[2u * i], np = guides[2u * i + 1u];
 
-    // The centre's noise level and reference luminance, from its 3x3 Gaussian neighbourhood.
+    // The centre's noise level and reference luminance, from its 3x3 Gaussian neighbourhood (guide
+    // weights as atrous_variance.comp stored them).
+    vec4 g0 = weights[2u * i], g1 = weights[2u * i + 1u];
+    float ring[8] = float[8](g0.x, g0.y, g0.z, g0.w, g1.x, g1.y, g1.z, g1.w);
     float vs = 0.0, vw = 0.0, ls = 0.0, lw = 0.0;
     for (int ky = -1; ky <= 1; ++ky) {
         for (int kx = -1; kx <= 1; ++kx) {
@@ -26,7 +37,7 @@ void main() {
             vec4 r = src[j];
             vs += k * r.a;
             vw += k;
-            float kg = k * (kx == 0 && ky == 0 ? 1.0 : atrous_guide_weight(ap, np, guides[2u * j], guides[2u * j + 1u]));
+            float kg = k * (kx == 0 && ky == 0 ? 1.0 : ring[atrous_ring_slot(kx, ky)]);
             ls += kg * atrous_luminance(r.rgb);
             lw += kg;
         }

@@ -98,10 +98,6 @@ UseInfo use_info(Use use) {
         case Use::kStorageReadCompute:
             return {VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT,
                     VK_IMAGE_LAYOUT_GENERAL, false};
-        case Use::kStorageReadAllShaders:
-            return {VK_PIPELINE_STAGE_2_VERTEX_SHADER_BIT | VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT |
-                        VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT,
-                    VK_ACCESS_2_SHADER_STORAGE_READ_BIT, VK_IMAGE_LAYOUT_GENERAL, false};
         case Use::kStorageWriteCompute:
             return {VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
                     VK_IMAGE_LAYOUT_GENERAL, true};
@@ -152,8 +148,6 @@ const char* use_name(Use use) {
             return "sampled (all shaders)";
         case Use::kStorageReadCompute:
             return "storage read (compute)";
-        case Use::kStorageReadAllShaders:
-            return "storage read (all shaders)";
         case Use::kStorageWriteCompute:
             return "storage write (compute)";
         case Use::kStorageReadWriteCompute:

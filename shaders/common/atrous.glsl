@@ -18,9 +18,10 @@
 #define ATROUS_BINDING_NORMAL 5
 #define ATROUS_BINDING_COLOR 6
 #define ATROUS_BINDING_GUIDES 7
-#define ATROUS_BINDING_COLOR_IMAGE 8  // sampled-image inputs (atrous_load_img.comp)
-#define ATROUS_BINDING_ALBEDO_IMAGE 9
-#define ATROUS_BINDING_NORMAL_IMAGE 10
+#define ATROUS_BINDING_WEIGHTS 8       // the 3x3 guide weights (atrous_variance.comp -> atrous_pass.comp)
+#define ATROUS_BINDING_COLOR_IMAGE 9  // sampled-image inputs (atrous_load_img.comp)
+#define ATROUS_BINDING_ALBEDO_IMAGE 10
+#define ATROUS_BINDING_NORMAL_IMAGE 11
 
 // Push-constant bits.
 #define ATROUS_ALBEDO 1u  // flags: albedo given
@@ -42,7 +43,6 @@ layout(push_constant) uniform Params {
     uint formats;  // UNET_FORMAT of each caller image (common/unet.glsl)
     uint flags;    // ATROUS_ALBEDO, ...
     uint step;     // atrous_pass.comp: tap spacing
-    uint normal_power_log2;
     float inv_sigma_albedo2;
     float sigma_luminance;
     float firefly_factor;
@@ -80,10 +80,14 @@ float atrous_exp_neg(float x) {
     return p * intBitsToFloat((i + 127) << 23);
 }
 
+// The normal weight's power 2^kNormalPowerLog2 (atrous_variance.comp and atrous_pass.comp are built
+// per value: the squarings unrolled).
+layout(constant_id = 0) const uint kNormalPowerLog2 = 0u;
+
 // Normal weight: both without a normal alike, one without different, else max(0, dot)^(2^power).
 float atrous_normal_weight(vec4 np, vec4 nq) {
     float d = max(0.0, np.x * nq.x + np.y * nq.y + np.z * nq.z);
-    for (uint k = 0u; k < pc.normal_power_log2; ++k) d *= d;
+    for (uint k = 0u; k < kNormalPowerLog2; ++k) d *= d;
     return np.w * nq.w * d + (1.0 - np.w) * (1.0 - nq.w);
 }
 
@@ -109,6 +113,13 @@ bool atrous_inside(ivec2 q) {
 
 uint atrous_index(ivec2 q) {
     return uint(q.y) * pc.width + uint(q.x);
+}
+
+// The slot (0..7) of the 3x3 neighbour (kx, ky) != (0, 0) in the stored guide weights: row-major,
+// the centre left out. Weights buffer: two vec4 per pixel; -1 marks a neighbour outside the image.
+int atrous_ring_slot(int kx, int ky) {
+    int r = (ky + 1) * 3 + kx + 1;
+    return r < 4 ? r : r - 1;
 }
 
 #endif

@@ -2,14 +2,15 @@
 // TONEMAP_TARGET_FORMAT: the same transform as tonemapping.frag (tonemap_pass.glsl). On GPUs whose
 // graphics pipeline is narrow (compute-class parts) this runs near the memory-bandwidth floor.
 // Each invocation handles kRows pixels of one column, 8 rows apart (a 16 x 8 workgroup covers
-// 16 x 8*kRows pixels): all loads are issued before any arithmetic.
+// 16 x 8*kRows pixels): all loads are issued before any arithmetic, so more bytes are in flight
+// per thread (TonemappingPass::compute_rows()).
 #ifndef HIMALAYA_TONEMAP_COMPUTE_GLSL
 #define HIMALAYA_TONEMAP_COMPUTE_GLSL
 
 #include "bindings.glsl"
 #include "tonemap_pass.glsl"
 
-const int kRows = 2;
+layout(constant_id = 5) const int kRows = 2;
 
 layout(local_size_x = 16, local_size_y = 8) in;
 layout(set = 3, binding = 0, TONEMAP_TARGET_FORMAT) uniform writeonly image2D target;

@@ -35,9 +35,8 @@ layout(constant_id = 4) const bool kDither = false;
 layout(set = 3, binding = 1, std140) uniform AutoExposure { ExposureState state; } auto_exposure;
 // TONEMAP_LUT: the baked display transform (display_lut.h), an N^3 RGBA16F 3D texture, linear filter.
 layout(set = 3, binding = 2) uniform sampler3D display_lut;
-// Dithering: 64 x 64 tiled blue noise, triangular PDF per channel (dither_noise.h), UNORM (n + 1) / 2
-// as RGBA8 texels, row-major (a storage buffer: one load-path read instead of a texture fetch).
-layout(set = 3, binding = 3, std430) readonly buffer DitherNoise { uint dither_noise[]; };
+// Dithering: 64 x 64 tiled blue noise, triangular PDF per channel (dither_noise.h), UNORM (n + 1) / 2.
+layout(set = 3, binding = 3) uniform sampler2D dither_noise;
 
 // The exposure of this frame: the GlobalUBO's 2^EV, or the adapted one.
 float tonemap_exposure() {
@@ -107,7 +106,7 @@ vec3 tonemap_hdr_output(vec3 display) {
 // the tile offset in `offset` (x | y << 8).
 vec3 tonemap_tpdf_noise(ivec2 p, uint offset) {
     ivec2 q = (p + ivec2(offset & 63u, (offset >> 8) & 63u)) & 63;
-    return unpackUnorm4x8(dither_noise[q.y * 64 + q.x]).rgb * 2.0 - 1.0;
+    return texelFetch(dither_noise, q, 0).rgb * 2.0 - 1.0;
 }
 
 // Dithering of encoded values `e` (the 8-bit steps are there): noise added where `inside` (display

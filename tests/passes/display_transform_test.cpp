@@ -15,6 +15,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <random>
 
@@ -268,6 +269,35 @@ TEST_F(DisplayTransformTest, EveryOperatorMatchesItsReferenceOnTheComputePath) {
     const passes::OffscreenTonemapTarget target = passes::preferred_offscreen_target(ctx());
     ASSERT_EQ(target.path, passes::TonemapPath::kCompute);
     check_against_reference(target.format, target.path);
+}
+
+TEST_F(DisplayTransformTest, ComputeRowsPerInvocationChangeNothingButTheSpeed) {
+    // HIMALAYA_TONEMAP_ROWS (a benchmark knob): every allowed value writes the same bytes, on an odd
+    // size whose last workgroup is partly outside; another value is refused with the allowed ones.
+    const passes::OffscreenTonemapTarget compute = passes::preferred_offscreen_target(ctx());
+    ASSERT_EQ(compute.path, passes::TonemapPath::kCompute);
+    HostImage src(37, 75, 4, 1.0f);
+    for (uint32_t y = 0; y < src.height; ++y) {
+        for (uint32_t x = 0; x < src.width; ++x) {
+            for (uint32_t c = 0; c < 3; ++c) src.at(x, y, c) = 0.01f * float((x * 7 + y * 3 + c * 11) % 97);
+        }
+    }
+    TonemapSettings s = make(TonemapOperator::kAgx);
+    s.dither = true;
+    const std::vector<uint8_t> want = run(src, VK_FORMAT_R32G32B32A32_SFLOAT, compute.format, compute.path, s, 1.0f);
+    ASSERT_EQ(want.size(), src.pixel_count() * 4);
+    for (const char* rows : {"1", "4", "8"}) {
+        setenv("HIMALAYA_TONEMAP_ROWS", rows, 1);
+        EXPECT_EQ(run(src, VK_FORMAT_R32G32B32A32_SFLOAT, compute.format, compute.path, s, 1.0f), want) << rows;
+    }
+    setenv("HIMALAYA_TONEMAP_ROWS", "3", 1);
+    auto resources = graph::FrameResources::create(ctx());
+    ASSERT_TRUE(resources);
+    auto refused = passes::TonemappingPass::create(ctx(), **resources, compute.format, compute.path, s);
+    unsetenv("HIMALAYA_TONEMAP_ROWS");
+    ASSERT_FALSE(refused);
+    EXPECT_EQ(refused.error().code, ErrorCode::kInvalidArgument);
+    EXPECT_EQ(refused.error().message, "HIMALAYA_TONEMAP_ROWS must be 1, 2, 4 or 8, not '3'");
 }
 
 TEST_F(DisplayTransformTest, GreyRampsAreMonotonicOnTheGpu) {

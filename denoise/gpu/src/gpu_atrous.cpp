@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -23,16 +24,17 @@ constexpr uint32_t kMaxIterations = 12;      // as the CPU backend
 constexpr uint32_t kMaxNormalPowerLog2 = 8;  // as the CPU backend
 constexpr VkDeviceSize kRadianceTexel = 16;  // vec4(r, g, b, variance)
 constexpr VkDeviceSize kGuidesTexel = 32;    // (albedo, 0), (normal, valid)
+constexpr VkDeviceSize kWeightsTexel = 32;   // 8 guide weights of the 3x3 neighbours
 
 // shaders/common/atrous.glsl's bindings and push-constant bits.
-enum Binding : uint32_t { kOutput, kDst, kState, kSrc, kAlbedo, kNormal, kColor, kGuides, kBufferBindings };
-constexpr InputImageBindings kImageBindings{8, 9, 10};  // ATROUS_BINDING_*_IMAGE
+enum Binding : uint32_t { kOutput, kDst, kState, kSrc, kAlbedo, kNormal, kColor, kGuides, kWeights, kBufferBindings };
+constexpr InputImageBindings kImageBindings{9, 10, 11};  // ATROUS_BINDING_*_IMAGE
 constexpr uint32_t kFlagAlbedo = 1, kFlagNormal = 2, kFlagHdr = 4, kFlagSrgb = 8;
 
 // Push constants (std430: 4-byte members in order).
 struct AtrousPush {
     uint32_t width, height, color_pixel, color_row, albedo_pixel, albedo_row, normal_pixel, normal_row;
-    uint32_t out_pixel, out_row, formats, flags, step, normal_power_log2;
+    uint32_t out_pixel, out_row, formats, flags, step;
     float inv_sigma_albedo2, sigma_luminance, firefly_factor;
 };
 // unet_exposure_bins.comp / unet_exposure.comp.
@@ -46,6 +48,13 @@ struct ExposurePush {
 
 uint32_t div_up(uint32_t a, uint32_t b) {
     return (a + b - 1) / b;
+}
+
+// The normal weight's power (log2) with clean or noisy guides, as the CPU backend's job.
+uint32_t normal_power_log2(const AtrousSettings& settings, bool clean_aux) {
+    const uint32_t power = std::min(settings.normal_power_log2, kMaxNormalPowerLog2);
+    if (clean_aux) return power;
+    return power >= 2 ? power - 2 : 0;
 }
 
 }  // namespace
@@ -66,13 +75,20 @@ Result<std::unique_ptr<GpuAtrous>> GpuAtrous::create(rhi::Context& ctx, const At
                                                                      {&atrous->load_img_, "atrous_load_img.comp"},
                                                                      {&atrous->demodulate_, "atrous_demodulate.comp"},
                                                                      {&atrous->fireflies_, "atrous_fireflies.comp"},
-                                                                     {&atrous->variance_, "atrous_variance.comp"},
-                                                                     {&atrous->pass_, "atrous_pass.comp"},
                                                                      {&atrous->output_, "atrous_output.comp"}};
     for (const auto& [pipeline, shader] : atrous_shaders) {
         auto made = make_unet_pipeline(ctx, shader, atrous->set_layout_, sizeof(AtrousPush));
         if (!made) return made.error();
         *pipeline = std::move(*made);
+    }
+    for (uint32_t noisy = 0; noisy < 2; ++noisy) {
+        const std::vector<rhi::SpecConstant> power = {{0, normal_power_log2(atrous->settings_, noisy == 0)}};
+        for (const auto& [pipeline, shader] : {std::pair{&atrous->variance_[noisy], "atrous_variance.comp"},
+                                               std::pair{&atrous->pass_[noisy], "atrous_pass.comp"}}) {
+            auto made = make_unet_pipeline(ctx, shader, atrous->set_layout_, sizeof(AtrousPush), power);
+            if (!made) return made.error();
+            *pipeline = std::move(*made);
+        }
     }
     auto bins = make_unet_pipeline(ctx, "unet_exposure_bins.comp", atrous->set_layout_, sizeof(BinsPush));
     if (!bins) return bins.error();
@@ -85,7 +101,8 @@ Result<std::unique_ptr<GpuAtrous>> GpuAtrous::create(rhi::Context& ctx, const At
 
 uint64_t GpuAtrous::scratch_bytes() const {
     uint64_t bytes = 0;
-    for (const rhi::Buffer* b : {&radiance_[0], &radiance_[1], &guides_, &state_}) bytes += b->valid() ? b->size() : 0;
+    for (const rhi::Buffer* b : {&radiance_[0], &radiance_[1], &guides_, &weights_, &state_})
+        bytes += b->valid() ? b->size() : 0;
     return bytes;
 }
 
@@ -115,12 +132,17 @@ Status GpuAtrous::ensure_size(uint32_t width, uint32_t height, uint32_t bins) {
     auto guides = rhi::Buffer::create(*ctx_, {pixels * kGuidesTexel, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                                               rhi::MemoryUsage::kGpuOnly, "gpu atrous guides"});
     if (!guides) return guides.error();
+    auto weights = rhi::Buffer::create(*ctx_, {pixels * kWeightsTexel, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
+                                               rhi::MemoryUsage::kGpuOnly, "gpu atrous weights"});
+    if (!weights) return weights.error();
     auto state = rhi::Buffer::create(
         *ctx_, {(kStateHeader + std::max(bins, 1u)) * sizeof(float), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                 rhi::MemoryUsage::kGpuOnly, "gpu atrous state"});
     if (!state) return state.error();
     guides_ = std::move(*guides);
     guides_state_ = {};
+    weights_ = std::move(*weights);
+    weights_state_ = {};
     state_ = std::move(*state);
     state_state_ = {};
     width_ = width;
@@ -166,6 +188,7 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
         rhi::write_storage_buffer(*ctx_, sets[k], kSrc, radiance_[k].handle());
         write_caller_inputs(*ctx_, sets[k], request, {kColor, kAlbedo, kNormal}, kImageBindings, *spares_);
         rhi::write_storage_buffer(*ctx_, sets[k], kGuides, guides_.handle());
+        rhi::write_storage_buffer(*ctx_, sets[k], kWeights, weights_.handle());
     }
 
     const graph::BufferId radiance[2] = {
@@ -173,17 +196,16 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
         graph.import_buffer("gpu atrous radiance 1", radiance_[1].handle(), radiance_[1].size(), radiance_states_[1])};
     const graph::BufferId guides =
         graph.import_buffer("gpu atrous guides", guides_.handle(), guides_.size(), guides_state_);
+    const graph::BufferId weights =
+        graph.import_buffer("gpu atrous weights", weights_.handle(), weights_.size(), weights_state_);
     const graph::BufferId state = graph.import_buffer("gpu atrous state", state_.handle(), state_.size(), state_state_);
     const ImportedImages ids = import_images(graph, request, "gpu atrous");
     const uint32_t w = request.width;
 
-    // The CPU backend's job parameters.
+    // The CPU backend's job parameters (the normal power: the pipelines' specialization).
     float sigma_albedo = std::max(settings_.sigma_albedo, 1e-4f);
-    uint32_t normal_power_log2 = std::min(settings_.normal_power_log2, kMaxNormalPowerLog2);
-    if (!request.clean_aux) {
-        sigma_albedo *= 2.5f;
-        normal_power_log2 = normal_power_log2 >= 2 ? normal_power_log2 - 2 : 0;
-    }
+    if (!request.clean_aux) sigma_albedo *= 2.5f;
+    const uint32_t noisy = request.clean_aux ? 0 : 1;
     AtrousPush push{};
     push.width = request.width;
     push.height = request.height;
@@ -198,7 +220,6 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
     push.formats = caller_formats(request);
     push.flags = (has_albedo ? kFlagAlbedo : 0u) | (has_normal ? kFlagNormal : 0u) | (request.hdr ? kFlagHdr : 0u) |
                  (request.srgb ? kFlagSrgb : 0u);
-    push.normal_power_log2 = normal_power_log2;
     push.inv_sigma_albedo2 = 1.0f / (sigma_albedo * sigma_albedo);
     push.sigma_luminance = settings_.sigma_luminance;
     push.firefly_factor = settings_.firefly_factor;
@@ -209,12 +230,14 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
         vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout(), 0, 1, &set, 0, nullptr);
         vkCmdPushConstants(cmd, pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, bytes, data);
     };
-    // A per-pixel pass of an atrous shader with sets[set_index].
+    // A per-pixel pass of an atrous shader with sets[set_index]; `row_step` > 0: atrous_pass.comp's
+    // rows strided by the step (ceil(height / (8 step)) bands of `step` workgroup rows).
     auto image_pass = [&](graph::PassBuilder pass, const rhi::Pipeline& pipeline, uint32_t set_index,
-                          const AtrousPush& p) {
-        pass.execute([bind, &pipeline, set = sets[set_index], p](VkCommandBuffer cmd) {
+                          const AtrousPush& p, uint32_t row_step = 0) {
+        const uint32_t rows = row_step > 0 ? div_up(p.height, kTileH * row_step) * row_step : div_up(p.height, kTileH);
+        pass.execute([bind, &pipeline, set = sets[set_index], p, rows](VkCommandBuffer cmd) {
             bind(cmd, pipeline, set, &p, sizeof(p));
-            vkCmdDispatch(cmd, div_up(p.width, kTileW), div_up(p.height, kTileH), 1);
+            vkCmdDispatch(cmd, div_up(p.width, kTileW), rows, 1);
         });
     };
 
@@ -247,21 +270,24 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
         });
     // 3. Scale and demodulation, firefly suppression, variance, the à-trous passes: cur -> 1 - cur.
     auto filter_pass = [&](const char* name, const rhi::Pipeline& pipeline, bool reads_guides, bool reads_state,
-                           uint32_t step) {
+                           std::optional<graph::Use> weights_use, uint32_t step) {
         graph::PassBuilder pass = graph.add_pass(name);
         pass.use(radiance[cur], graph::Use::kStorageReadCompute)
             .use(radiance[1 - cur], graph::Use::kStorageWriteCompute);
         if (reads_guides) pass.use(guides, graph::Use::kStorageReadCompute);
         if (reads_state) pass.use(state, graph::Use::kStorageReadCompute);
+        if (weights_use) pass.use(weights, *weights_use);
         AtrousPush p = push;
         p.step = step;
-        image_pass(pass, pipeline, cur, p);
+        image_pass(pass, pipeline, cur, p, step);  // step 0: the dense passes
         cur = 1 - cur;
     };
-    filter_pass("gpu atrous demodulate", demodulate_, true, true, 0);
-    if (settings_.suppress_fireflies) filter_pass("gpu atrous fireflies", fireflies_, false, false, 0);
-    filter_pass("gpu atrous variance", variance_, true, false, 0);
-    for (uint32_t i = 0; i < settings_.iterations; ++i) filter_pass("gpu atrous pass", pass_, true, false, 1u << i);
+    filter_pass("gpu atrous demodulate", demodulate_, true, true, std::nullopt, 0);
+    if (settings_.suppress_fireflies) filter_pass("gpu atrous fireflies", fireflies_, false, false, std::nullopt, 0);
+    filter_pass("gpu atrous variance", variance_[noisy], true, false, graph::Use::kStorageWriteCompute, 0);
+    for (uint32_t i = 0; i < settings_.iterations; ++i) {
+        filter_pass("gpu atrous pass", pass_[noisy], true, false, graph::Use::kStorageReadCompute, 1u << i);
+    }
     // 4. Remodulate, unscale, write the caller's image.
     {
         graph::PassBuilder pass = graph.add_pass("gpu atrous output");

@@ -84,11 +84,12 @@ uint32_t div_up(uint32_t a, uint32_t b) {
 }  // namespace
 
 Result<rhi::Pipeline> make_unet_pipeline(rhi::Context& ctx, const char* shader, const rhi::DescriptorSetLayout& layout,
-                                         uint32_t push_bytes) {
+                                         uint32_t push_bytes, std::vector<rhi::SpecConstant> constants) {
     const std::span<const uint32_t> words = shaders_denoise_gpu::find(shader);
     if (words.empty()) return make_error(ErrorCode::kInternal, std::string("gpu unet: shader ") + shader + " missing");
     rhi::ComputePipelineDesc desc;
     desc.shader.spirv = words;
+    desc.shader.constants = std::move(constants);
     desc.set_layouts = {layout.handle()};
     desc.push_constants = {{VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes}};
     desc.name = shader;

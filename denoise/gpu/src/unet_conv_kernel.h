@@ -96,7 +96,8 @@ public:
 // A compute pipeline of this module's embedded shader `shader` with GpuUnet's set layout and a
 // push-constant range of `push_bytes`.
 [[nodiscard]] Result<rhi::Pipeline> make_unet_pipeline(rhi::Context& ctx, const char* shader,
-                                                       const rhi::DescriptorSetLayout& layout, uint32_t push_bytes);
+                                                       const rhi::DescriptorSetLayout& layout, uint32_t push_bytes,
+                                                       std::vector<rhi::SpecConstant> constants = {});
 
 // Which extension the fast path's real kernel is built for: VK_NV_cooperative_matrix (glslc) or
 // VK_KHR_cooperative_matrix (trixie's glslang; shaders unet_conv_ck_*).

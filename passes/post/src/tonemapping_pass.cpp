@@ -8,6 +8,7 @@
 #include <himalaya/shaders_post.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <optional>
 
@@ -55,6 +56,20 @@ bool tonemapping_target_is_8bit(VkFormat target_format) {
 
 namespace {
 
+// Pixels per invocation of the compute path: kDefaultComputeRows, or HIMALAYA_TONEMAP_ROWS (1, 2, 4
+// or 8) for benchmarks.
+constexpr uint32_t kDefaultComputeRows = 2;
+
+Result<uint32_t> compute_rows_from_env() {
+    const char* env = std::getenv("HIMALAYA_TONEMAP_ROWS");
+    if (env == nullptr || *env == '\0') return kDefaultComputeRows;
+    const std::string value = env;
+    for (const char* allowed : {"1", "2", "4", "8"}) {
+        if (value == allowed) return uint32_t(std::stoul(value));
+    }
+    return make_error(ErrorCode::kInvalidArgument, "HIMALAYA_TONEMAP_ROWS must be 1, 2, 4 or 8, not '" + value + "'");
+}
+
 bool storage_capable(const rhi::Context& ctx, VkFormat format) {
     VkFormatProperties props;
     vkGetPhysicalDeviceFormatProperties(ctx.physical_device(), format, &props);
@@ -98,6 +113,9 @@ Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& c
     pass->ctx_ = &ctx;
     pass->resources_ = &resources;
     pass->path_ = path;
+    auto rows = compute_rows_from_env();
+    if (!rows) return rows.error();
+    pass->compute_rows_ = *rows;
     if (path == TonemapPath::kCompute) {
         if (!compute_shader_for(target_format) || !storage_capable(ctx, target_format)) {
             return make_error(ErrorCode::kUnsupported,
@@ -118,7 +136,7 @@ Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& c
     if (path == TonemapPath::kCompute) bindings.push_back({0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, stage, nullptr});
     bindings.push_back({1, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, stage, nullptr});
     bindings.push_back({2, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, stage, nullptr});
-    bindings.push_back({3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, stage, nullptr});
+    bindings.push_back({3, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, stage, nullptr});
     auto layout = rhi::DescriptorSetLayout::create(ctx, bindings, "Tonemapping Set 3");
     if (!layout) return layout.error();
     pass->target_layout_ = std::move(*layout);
@@ -129,17 +147,20 @@ Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& c
     auto sampler = rhi::Sampler::create(ctx, VK_FILTER_LINEAR, VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE);
     if (!sampler) return sampler.error();
     pass->lut_sampler_ = std::move(*sampler);
-    const std::span<const uint8_t> noise_bytes = dither_noise_rgba8();  // one uint (RGBA8) per texel
-    auto noise = graph::upload_buffer(ctx, std::as_bytes(noise_bytes), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
-                                      graph::Use::kStorageReadAllShaders, pass->noise_state_, "dither noise");
-    if (!noise) return noise.error();
-    pass->noise_buffer_ = std::move(*noise);
+    base::HostImage noise(kDitherNoiseSize, kDitherNoiseSize, 4);
+    const std::span<const uint8_t> noise_bytes = dither_noise_rgba8();
+    for (size_t i = 0; i < noise_bytes.size(); ++i) noise.pixels[i] = float(noise_bytes[i]) / 255.0f;
+    auto noise_image = graph::upload_image(ctx, noise, VK_FORMAT_R8G8B8A8_UNORM, VK_IMAGE_USAGE_SAMPLED_BIT,
+                                           pass->noise_state_, "dither noise", graph::Use::kSampledAllShaders);
+    if (!noise_image) return noise_image.error();
+    pass->noise_image_ = std::move(*noise_image);
     for (uint32_t slot = 0; slot < ctx.frames_in_flight(); ++slot) {
         auto set = pass->target_pool_.allocate(pass->target_layout_);
         if (!set) return set.error();
         pass->target_sets_[slot] = *set;
         rhi::write_uniform_buffer(ctx, *set, 1, pass->exposure_.handle(), 0, kExposureStateBytes);
-        rhi::write_storage_buffer(ctx, *set, 3, pass->noise_buffer_.handle(), 0, noise_bytes.size());
+        rhi::write_combined_image(ctx, *set, 3, pass->noise_image_.view(), resources.nearest_sampler(),
+                                  VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
     }
     HIMALAYA_TRY(pass->upload_lut(settings.lut));
     auto pipeline = pass->build(target_format, settings);
@@ -236,11 +257,9 @@ Result<rhi::Pipeline> TonemappingPass::build(VkFormat format, const TonemapSetti
     if (path_ == TonemapPath::kCompute) {
         rhi::ComputePipelineDesc desc;
         desc.shader.spirv = shaders_post::find(compute_shader_for(format));
-        desc.shader.constants = {{1, op_value},
-                                 {2, ae_value},
-                                 {3, output_value},
-                                 {4, dither_value},
-                                 {100, resources_->layouts().texture_array_size}};
+        desc.shader.constants = {{1, op_value},      {2, ae_value},
+                                 {3, output_value},  {4, dither_value},
+                                 {5, compute_rows_}, {100, resources_->layouts().texture_array_size}};
         const auto layouts = resources_->layouts().handles();
         desc.set_layouts = {layouts[0], layouts[1], layouts[2], target_layout_.handle()};
         desc.push_constants = {{VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushConstants)}};
@@ -410,9 +429,11 @@ void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContex
                                  {lut_image_.handle(), lut_image_.view(), lut_image_.format(), lut_image_.extent()},
                                  lut_state_);
     }
-    std::optional<graph::BufferId> noise;
+    std::optional<graph::ImageId> noise;
     if (dithers(settings_, format_)) {
-        noise = graph.import_buffer("dither noise", noise_buffer_.handle(), noise_buffer_.size(), noise_state_);
+        noise = graph.import_image(
+            "dither noise", {noise_image_.handle(), noise_image_.view(), noise_image_.format(), noise_image_.extent()},
+            noise_state_);
     }
     const std::array<VkDescriptorSet, 4> sets = {frame.global_set, frame.texture_set, frame.render_target_set, set3};
     const VkPipeline pipeline = current().handle();
@@ -424,18 +445,17 @@ void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContex
             target_views_[frame.frame_index] = target.view;
         }
         const VkExtent2D extent = target.extent;
-        constexpr uint32_t kWorkgroupRows =
-            16;  // pixel rows per workgroup (kRows = 2 per invocation, tonemap_compute.glsl)
+        const uint32_t rows = 8 * compute_rows_;  // pixel rows per workgroup (tonemap_compute.glsl)
         graph::PassBuilder pass = graph.add_pass("Tonemapping");
         pass.use(frame.hdr_color, graph::Use::kSampledCompute).use(frame.target, graph::Use::kStorageWriteCompute);
         if (exposure) pass.use(*exposure, graph::Use::kUniformRead);
         if (lut) pass.use(*lut, graph::Use::kSampledCompute);
-        if (noise) pass.use(*noise, graph::Use::kStorageReadAllShaders);
+        if (noise) pass.use(*noise, graph::Use::kSampledCompute);
         pass.execute([=](VkCommandBuffer cmd) {
             vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline);
             vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout, 0, 4, sets.data(), 0, nullptr);
             vkCmdPushConstants(cmd, layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushConstants), &push);
-            vkCmdDispatch(cmd, (extent.width + 15) / 16, (extent.height + kWorkgroupRows - 1) / kWorkgroupRows, 1);
+            vkCmdDispatch(cmd, (extent.width + 15) / 16, (extent.height + rows - 1) / rows, 1);
         });
         return;
     }
@@ -443,7 +463,7 @@ void TonemappingPass::record(graph::RenderGraph& graph, const graph::FrameContex
     pass.use(frame.hdr_color, graph::Use::kSampledFragment).use(frame.target, graph::Use::kColorAttachmentWrite);
     if (exposure) pass.use(*exposure, graph::Use::kUniformRead);
     if (lut) pass.use(*lut, graph::Use::kSampledFragment);
-    if (noise) pass.use(*noise, graph::Use::kStorageReadAllShaders);
+    if (noise) pass.use(*noise, graph::Use::kSampledFragment);
     pass.execute([=](VkCommandBuffer cmd) { draw(cmd, pipeline, layout, push, target.view, target.extent, sets); });
 }
 

@@ -31,7 +31,6 @@ enum class Use {
     kDepthAttachment,           // image: depth test and write
     kTransferSrc,               // image/buffer: copy source (all transfer stages: copy, blit, clear)
     kTransferDst,               // image/buffer: copy, blit or clear destination
-    kStorageReadAllShaders,     // buffer: read as storage by vertex, fragment and compute shaders (tables)
     kUniformRead,               // buffer: uniform buffer in vertex/fragment/compute
     kVertexIndexRead,           // buffer: vertex or index buffer
     kHostRead,                  // buffer: read by the host after the submission completes
@@ -83,7 +82,7 @@ struct ImportedImage {
     VkExtent2D extent{};
     VkImageAspectFlags aspect = VK_IMAGE_ASPECT_COLOR_BIT;
     VkImageUsageFlags usage = 0;  // the image's usage where the importer says it (0: not known)
-    uint32_t depth = 1;           // > 1: a 3D image (uploads and downloads copy every slice)
+    uint32_t depth = 1;           // > 1: a 3D image (upload_texels copies every slice)
 };
 
 struct ImportOptions {

@@ -12,8 +12,7 @@
 // their parameters afterwards builds nothing. Changing the source never rebuilds the pipeline; a
 // new target format does (set_target_format). Set 3 (the pass's own) holds the compute path's
 // storage target (binding 0), the automatic-exposure state (binding 1, a uniform buffer), the kLut
-// LUT (binding 2, a 3D RGBA16F image, linear filter) and the blue-noise dither tile (binding 3, a
-// storage buffer of RGBA8 texels: read through the load path, not the texture units).
+// LUT (binding 2, a 3D RGBA16F image, linear filter) and the blue-noise dither tile (binding 3).
 //
 // Automatic exposure (TonemapSettings::auto_exposure): record(graph) adds "Exposure histogram" and
 // "Exposure adaptation" compute passes before "Tonemapping" (record(cmd, ...) records the same
@@ -76,6 +75,9 @@ public:
     [[nodiscard]] const TonemapSettings& settings() const { return settings_; }
     // Pipelines built so far (tests check that switching settings builds nothing it need not).
     [[nodiscard]] uint64_t pipeline_builds() const { return pipeline_builds_; }
+    // Pixels per invocation of the compute path (one column, 8 rows apart): 2, or
+    // HIMALAYA_TONEMAP_ROWS (1, 2, 4 or 8; another value fails create with kInvalidArgument).
+    [[nodiscard]] uint32_t compute_rows() const { return compute_rows_; }
 
     // Rebuilds the pipeline only if the format differs (e.g. a recreated swapchain); the old one is
     // kept when the rebuild fails.
@@ -157,6 +159,7 @@ private:
     TonemapSettings settings_;
     std::array<rhi::Pipeline, (kTonemapOperators.size() + 1) * 2 * 3 * 2> pipelines_;  // by pipeline_index, for format_
     uint64_t pipeline_builds_ = 0;
+    uint32_t compute_rows_ = 2;
     mutable uint32_t dither_frame_ = 0;  // frames recorded with temporal dithering
     // Set 3, one per frame in flight: binding 0 the compute path's storage target (rewritten on
     // change), binding 1 the exposure state.
@@ -182,7 +185,7 @@ private:
     rhi::Image lut_image_;
     rhi::Sampler lut_sampler_;
     // Dithering: the blue-noise tile (dither_noise.h), Set 3 binding 3.
-    rhi::Buffer noise_buffer_;
+    rhi::Image noise_image_;
     mutable graph::ResourceState noise_state_;
     mutable graph::ResourceState lut_state_;
     mutable std::array<VkImageView, rhi::kMaxFramesInFlight> lut_views_{};

@@ -8,8 +8,13 @@
 // - 1 without firefly suppression), one per graph pass. No shared memory, no subgroup operations:
 // it runs on any Vulkan 1.3 device, lavapipe included.
 //
-// Memory: 64 B/px of scratch (two fp32 RGBA+variance radiance buffers, albedo and normal guides),
-// (re)allocated when the extent changes, plus the autoexposure bins.
+// The variance pass stores the guide weights of each pixel's 3x3 neighbours (the guides do not
+// change between passes), which the à-trous passes read instead of recomputing them; the normal
+// weight's power is a specialization constant (variance and pass pipelines built for the clean and
+// the noisy-aux power).
+//
+// Memory: 96 B/px of scratch (two fp32 RGBA+variance radiance buffers, albedo and normal guides,
+// the 3x3 guide weights), (re)allocated when the extent changes, plus the autoexposure bins.
 //
 // Threading: create, add_passes and record on one thread (the render thread); not thread-safe. It
 // may be destroyed while work it recorded is pending: buffers, pipelines and the descriptor pool
@@ -66,8 +71,8 @@ private:
     rhi::Pipeline exposure_;
     rhi::Pipeline demodulate_;
     rhi::Pipeline fireflies_;
-    rhi::Pipeline variance_;
-    rhi::Pipeline pass_;
+    rhi::Pipeline variance_[2];  // [clean_aux ? 0 : 1]: the normal power of each
+    rhi::Pipeline pass_[2];
     rhi::Pipeline output_;
 
     uint32_t width_ = 0;
@@ -77,6 +82,8 @@ private:
     graph::ResourceState radiance_states_[2];
     rhi::Buffer guides_;  // (albedo, 0), (normal, valid) per pixel
     graph::ResourceState guides_state_;
+    rhi::Buffer weights_;  // the 8 guide weights of the 3x3 neighbours per pixel (-1: outside)
+    graph::ResourceState weights_state_;
     rhi::Buffer state_;  // input/output scale + autoexposure bins (common/unet.glsl's layout)
     graph::ResourceState state_state_;
     rhi::DescriptorPool pool_;  // of the sets last written; replaced (deferred) by the next call
