@@ -20,12 +20,17 @@ void main() {
     ivec2 p0 = ivec2(gl_WorkGroupID.xy) * ivec2(16, 8 * kRows) + ivec2(gl_LocalInvocationID.xy);
     if (p0.x >= size.x || p0.y >= size.y) return;
     vec3 hdr[kRows];
-    for (int i = 0; i < kRows; ++i) hdr[i] = texelFetch(rt_hdr_color, ivec2(p0.x, min(p0.y + 8 * i, size.y - 1)), 0).rgb;
+    vec3 noise[kRows];
+    for (int i = 0; i < kRows; ++i) {
+        ivec2 p = ivec2(p0.x, min(p0.y + 8 * i, size.y - 1));
+        hdr[i] = texelFetch(rt_hdr_color, p, 0).rgb;
+        noise[i] = tonemap_dither_noise(p);
+    }
     const float exposure = tonemap_exposure();
     for (int i = 0; i < kRows; ++i) {
         ivec2 p = ivec2(p0.x, p0.y + 8 * i);
         vec3 out_value = kOutput == OUTPUT_SRGB
-                             ? tonemap_sdr(hdr[i], exposure, global.debug_render_mode, p, true)
+                             ? tonemap_sdr(hdr[i], exposure, global.debug_render_mode, noise[i], true)
                              : tonemap_hdr_output(tonemap_display(hdr[i], exposure, global.debug_render_mode));
         if (p.y < size.y) imageStore(target, p, vec4(out_value, 1.0));
     }

@@ -102,25 +102,27 @@ vec3 tonemap_hdr_output(vec3 display) {
     return pq_encode(max(to2020 * display, vec3(0.0)) * params.paper_white_nits);
 }
 
-// Triangular-PDF noise in (-1, 1) at pixel p: one texel of the tiled blue-noise table, shifted by
-// the tile offset in `offset` (x | y << 8).
-vec3 tonemap_tpdf_noise(ivec2 p, uint offset) {
+// Triangular-PDF noise in (-1, 1) at pixel p, times one 8-bit step: one texel of the tiled
+// blue-noise table, shifted by the tile offset. Zero without dithering. The callers fetch it next to
+// the source texel, before any arithmetic, so that it is not a second dependent fetch.
+vec3 tonemap_dither_noise(ivec2 p) {
+    if (!kDither) return vec3(0.0);
+    uint offset = params.dither_seed;  // x | y << 8
     ivec2 q = (p + ivec2(offset & 63u, (offset >> 8) & 63u)) & 63;
-    return texelFetch(dither_noise, q, 0).rgb * 2.0 - 1.0;
+    return (texelFetch(dither_noise, q, 0).rgb * 2.0 - 1.0) * params.dither_amplitude;
 }
 
-// Dithering of encoded values `e` (the 8-bit steps are there): noise added where `inside` (display
+// Dithering of encoded values `e` (the 8-bit steps are there): `noise` added where `inside` (display
 // values strictly between black and white).
-vec3 tonemap_dither(vec3 e, bvec3 inside, ivec2 p) {
-    vec3 noise = tonemap_tpdf_noise(p, params.dither_seed) * params.dither_amplitude;
+vec3 tonemap_dither(vec3 e, bvec3 inside, vec3 noise) {
     return mix(e, clamp(e + noise, 0.0, 1.0), inside);
 }
 
-// What the pass writes for `display` (tonemap_display) at pixel p: sRGB-encoded when `encode`
-// (UNORM targets), else linear (sRGB targets encode in hardware). The LUT's display values are
-// already code values. With dithering the noise is added in the encoded domain (where the 8-bit
-// steps are), except to exact black and white.
-vec3 tonemap_output(vec3 display, ivec2 p, bool encode) {
+// What the pass writes for `display` (tonemap_display) with the pixel's `noise`
+// (tonemap_dither_noise): sRGB-encoded when `encode` (UNORM targets), else linear (sRGB targets
+// encode in hardware). The LUT's display values are already code values. With dithering the noise
+// is added in the encoded domain (where the 8-bit steps are), except to exact black and white.
+vec3 tonemap_output(vec3 display, vec3 noise, bool encode) {
     const bool coded = kOperator == TONEMAP_LUT;
     if (!kDither) {
         if (coded) return encode ? display : srgb_decode(display);
@@ -129,22 +131,22 @@ vec3 tonemap_output(vec3 display, ivec2 p, bool encode) {
     vec3 l = clamp(display, 0.0, 1.0);
     vec3 e = coded ? l : srgb_encode(l);
     bvec3 inside = bvec3(l.r > 0.0 && l.r < 1.0, l.g > 0.0 && l.g < 1.0, l.b > 0.0 && l.b < 1.0);
-    e = tonemap_dither(e, inside, p);
+    e = tonemap_dither(e, inside, noise);
     return encode ? e : srgb_decode(e);
 }
 
-// The SDR value the pass writes for `hdr` at pixel p: tonemap_output(tonemap_display(...)). AgX
-// into a UNORM target takes a shortcut to the same values: its 2.2 power and the sRGB encoding
+// The SDR value the pass writes for `hdr` with the pixel's `noise`: tonemap_output(tonemap_display(...)).
+// AgX into a UNORM target takes a shortcut to the same values: its 2.2 power and the sRGB encoding
 // folded into one power (agx_srgb_encoded).
-vec3 tonemap_sdr(vec3 hdr, float exposure, uint debug_mode, ivec2 p, bool encode) {
+vec3 tonemap_sdr(vec3 hdr, float exposure, uint debug_mode, vec3 noise, bool encode) {
     if (kOperator == TONEMAP_AGX && encode && debug_mode < 4u) {
         vec3 v = agx_pre_power(tonemap_exposed(hdr, exposure), params.agx_look);
         vec3 e = agx_srgb_encoded(v);
         if (!kDither) return e;
         bvec3 inside = bvec3(v.r > 0.0 && v.r < 1.0, v.g > 0.0 && v.g < 1.0, v.b > 0.0 && v.b < 1.0);
-        return tonemap_dither(e, inside, p);
+        return tonemap_dither(e, inside, noise);
     }
-    return tonemap_output(tonemap_display(hdr, exposure, debug_mode), p, encode);
+    return tonemap_output(tonemap_display(hdr, exposure, debug_mode), noise, encode);
 }
 
 #endif

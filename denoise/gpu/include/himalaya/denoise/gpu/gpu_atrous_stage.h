@@ -3,7 +3,7 @@
 // tracer's images are copied into device-local buffers (beauty RGBA fp32, albedo and normal RGBA
 // fp16), GpuAtrous's passes denoise them into an RGBA fp16 result buffer, and add_copy_result
 // copies that into the denoised image. Everything is recorded into the host's frame; nothing is
-// read back. Memory: 16 + 8 + 8 + 8 B/px (inputs, result) plus GpuAtrous's 64 B/px of scratch;
+// read back. Memory: 16 + 8 + 8 + 8 B/px (inputs, result) plus GpuAtrous's 96 B/px of scratch;
 // (re)allocated when the extent changes.
 //
 // Threading: create on any thread; then one thread (the render thread).
