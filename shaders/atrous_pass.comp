@@ -2,13 +2,22 @@
 // GPU atrous, one à-trous pass with taps `step` pixels apart: the 5x5 B3-spline kernel weighed by
 // luminance (distance to the guided 3x3 mean at the centre, sigma from the 3x3-filtered noise
 // deviation), normal and albedo similarity; the variance filtered with the squared weights (SVGF).
+// Built with ATROUS_FINAL (atrous_pass_final.comp) the pass writes the caller's image instead
+// (common/atrous_output.glsl): the last pass and the output step in one dispatch.
 #include "common/atrous.glsl"
 
 layout(local_size_x = 16, local_size_y = 8) in;
+#ifndef ATROUS_FINAL
 layout(set = 0, binding = ATROUS_BINDING_DST, std430) writeonly buffer Dst { vec4 dst[]; };
+#endif
 layout(set = 0, binding = ATROUS_BINDING_SRC, std430) readonly buffer Src { vec4 src[]; };
 layout(set = 0, binding = ATROUS_BINDING_GUIDES, std430) readonly buffer Guides { vec4 guides[]; };
 layout(set = 0, binding = ATROUS_BINDING_WEIGHTS, std430) readonly buffer Weights { vec4 weights[]; };
+#ifdef ATROUS_FINAL
+layout(set = 0, binding = ATROUS_BINDING_OUTPUT, std430) buffer Output { uint out_pixels[]; };  // not writeonly: UNET_STORE_RGB
+layout(set = 0, binding = ATROUS_BINDING_STATE, std430) readonly buffer State { float state[]; };
+#include "common/atrous_output.glsl"
+#endif
 
 // Rows strided by the step: workgroup row gy covers rows base + phase + step * (0..7) of the band of
 // 8 * step rows that starts at base = (gy / step) * 8 * step (phase = gy % step), so the taps of its
@@ -69,5 +78,9 @@ void main() {
         }
     }
     float inv = 1.0 / sw;
+#ifdef ATROUS_FINAL
+    atrous_write_output(uvec2(p), i, sc * inv);
+#else
     dst[i] = vec4(sc * inv, sv * inv * inv);
+#endif
 }

@@ -61,6 +61,9 @@ list(APPEND _unet_cm_variants
   unet_input_img.comp "${PROJECT_SOURCE_DIR}/shaders/unet_input.comp" "UNET_IMAGE_INPUTS=1"
   unet_exposure_bins_img.comp "${PROJECT_SOURCE_DIR}/shaders/unet_exposure_bins.comp" "UNET_IMAGE_INPUTS=1"
   atrous_load_img.comp "${PROJECT_SOURCE_DIR}/shaders/atrous_load.comp" "UNET_IMAGE_INPUTS=1")
+# The last à-trous pass, writing the caller's image (the output step folded in).
+list(APPEND _unet_cm_variants
+  atrous_pass_final.comp "${PROJECT_SOURCE_DIR}/shaders/atrous_pass.comp" "ATROUS_FINAL=1")
 himalaya_module(denoise_gpu DIR denoise/gpu
   PUBLIC himalaya::denoise himalaya::denoise_unet himalaya::denoise_atrous himalaya::graph PRIVATE spdlog::spdlog
   SHADERS ${_gpu_shaders} SHADER_VARIANTS ${_unet_cm_variants} KHR_VARIANTS ${_unet_khr_variants})

@@ -200,17 +200,18 @@ TEST(GpuDenoise, BenchTimesTheGpuAtrous) {
     EXPECT_NE(out.find("atrous-gpu"), std::string::npos) << out;
     EXPECT_NE(out.find("40x24"), std::string::npos) << out;
     EXPECT_NE(out.find("ms GPU (p10"), std::string::npos) << out;
-    EXPECT_NE(out.find("12 dispatches, 5 passes"), std::string::npos) << out;
+    EXPECT_NE(out.find("11 dispatches, 5 passes"), std::string::npos) << out;
     EXPECT_NE(out.find("gpu atrous variance"), std::string::npos) << out;
-    EXPECT_NE(out.find("(sum of 12 passes)"), std::string::npos) << out;
+    EXPECT_NE(out.find("gpu atrous pass + output"), std::string::npos) << out;  // the output step folded in
+    EXPECT_NE(out.find("(sum of 11 passes)"), std::string::npos) << out;
     // Every pass line: a finite, non-negative time (a wrong timestamp index would wrap or go negative).
-    const std::regex pass_line(R"(\n  gpu atrous [a-z ]+ +([-0-9.e+]+) ms +([-0-9.]+) %)");
+    const std::regex pass_line(R"(\n  gpu atrous [a-z +]+ +([-0-9.e+]+) ms +([-0-9.]+) %)");
     size_t lines = 0;
     for (auto it = std::sregex_iterator(out.begin(), out.end(), pass_line); it != std::sregex_iterator(); ++it) {
         const double ms = std::stod((*it)[1]);
         EXPECT_TRUE(std::isfinite(ms) && ms >= 0.0 && ms < 1e5) << (*it)[0];
         ++lines;
     }
-    EXPECT_EQ(lines, 12u) << out;  // one size (40x24), 12 passes
+    EXPECT_EQ(lines, 11u) << out;  // one size (40x24), 11 passes
     EXPECT_EQ(out.find("validation layer"), std::string::npos) << out;
 }

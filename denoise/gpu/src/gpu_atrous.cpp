@@ -82,10 +82,13 @@ Result<std::unique_ptr<GpuAtrous>> GpuAtrous::create(rhi::Context& ctx, const At
         *pipeline = std::move(*made);
     }
     for (uint32_t noisy = 0; noisy < 2; ++noisy) {
-        const std::vector<rhi::SpecConstant> power = {{0, normal_power_log2(atrous->settings_, noisy == 0)}};
-        for (const auto& [pipeline, shader] : {std::pair{&atrous->variance_[noisy], "atrous_variance.comp"},
-                                               std::pair{&atrous->pass_[noisy], "atrous_pass.comp"}}) {
-            auto made = make_unet_pipeline(ctx, shader, atrous->set_layout_, sizeof(AtrousPush), power);
+        const uint32_t power = normal_power_log2(atrous->settings_, noisy == 0);
+        const std::pair<rhi::Pipeline*, const char*> variants[] = {
+            {&atrous->variance_[noisy], "atrous_variance.comp"},
+            {&atrous->pass_[noisy], "atrous_pass.comp"},
+            {&atrous->final_pass_[noisy], "atrous_pass_final.comp"}};
+        for (const auto& [pipeline, shader] : variants) {
+            auto made = make_unet_pipeline(ctx, shader, atrous->set_layout_, sizeof(AtrousPush), {{0, power}});
             if (!made) return made.error();
             *pipeline = std::move(*made);
         }
@@ -107,7 +110,8 @@ uint64_t GpuAtrous::scratch_bytes() const {
 }
 
 size_t GpuAtrous::dispatch_count(bool autoexposure) const {
-    return 4 + (autoexposure ? 1 : 0) + (settings_.suppress_fireflies ? 1 : 0) + settings_.iterations + 1;
+    // The output step is folded into the last à-trous pass (a dispatch of its own without passes).
+    return 4 + (autoexposure ? 1 : 0) + (settings_.suppress_fireflies ? 1 : 0) + std::max(settings_.iterations, 1u);
 }
 
 Status GpuAtrous::ensure_size(uint32_t width, uint32_t height, uint32_t bins) {
@@ -285,16 +289,22 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
     filter_pass("gpu atrous demodulate", demodulate_, true, true, std::nullopt, 0);
     if (settings_.suppress_fireflies) filter_pass("gpu atrous fireflies", fireflies_, false, false, std::nullopt, 0);
     filter_pass("gpu atrous variance", variance_[noisy], true, false, graph::Use::kStorageWriteCompute, 0);
-    for (uint32_t i = 0; i < settings_.iterations; ++i) {
+    const uint32_t passes = settings_.iterations;
+    for (uint32_t i = 0; i + 1 < passes; ++i) {
         filter_pass("gpu atrous pass", pass_[noisy], true, false, graph::Use::kStorageReadCompute, 1u << i);
     }
-    // 4. Remodulate, unscale, write the caller's image.
-    {
-        graph::PassBuilder pass = graph.add_pass("gpu atrous output");
-        pass.use(radiance[cur], graph::Use::kStorageReadCompute)
-            .use(guides, graph::Use::kStorageReadCompute)
-            .use(state, graph::Use::kStorageReadCompute)
-            .use(ids.output.buffer, graph::Use::kStorageReadWriteCompute);  // atomics: UNET_STORE_RGB
+    // 4. Remodulate, unscale, write the caller's image: in the last à-trous pass, or on its own.
+    graph::PassBuilder pass = graph.add_pass(passes > 0 ? "gpu atrous pass + output" : "gpu atrous output");
+    pass.use(radiance[cur], graph::Use::kStorageReadCompute)
+        .use(guides, graph::Use::kStorageReadCompute)
+        .use(state, graph::Use::kStorageReadCompute)
+        .use(ids.output.buffer, graph::Use::kStorageReadWriteCompute);  // atomics: UNET_STORE_RGB
+    if (passes > 0) {
+        pass.use(weights, graph::Use::kStorageReadCompute);
+        AtrousPush p = push;
+        p.step = 1u << (passes - 1);
+        image_pass(pass, final_pass_[noisy], cur, p, p.step);
+    } else {
         image_pass(pass, output_, cur, push);
     }
     return {};
