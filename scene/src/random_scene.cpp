@@ -1112,7 +1112,7 @@ void Generator::build_lights() {
     const bool sun = rng.chance(interior_ ? 0.55f : 0.75f);
     const float elevation = glm::radians(rng.range(interior_ ? 20.0f : 12.0f, interior_ ? 50.0f : 70.0f));
     float azimuth = rng.range(0.0f, 2.0f * kPi);
-    const float angular_radius = glm::radians(rng.range(0.6f, 2.0f));
+    const float angular_radius = glm::radians(rng.range(2.0f, 5.0f));
     const glm::vec3 sun_color = light_color(rng);
     if (interior_ && !windows_.empty()) {
         // Shine in through a window: from outside, opposite its inward normal.
@@ -1187,7 +1187,7 @@ void Generator::build_lights() {
         const bool near_caustic = i == 0 && caustic_object_ >= 0;
         const Placed& anchor = near_caustic ? placed_[size_t(caustic_object_)]
                                             : placed_[rng.below(uint32_t(std::max<size_t>(placed_.size(), 1)))];
-        const float radius = rng.range(0.02f, 0.06f);
+        const float radius = rng.range(0.05f, 0.12f);
         const float a = rng.range(0.0f, 2.0f * kPi);
         const float gap = anchor.footprint + rng.range(0.15f, 0.5f);
         const glm::vec3 pos(anchor.xz.x + gap * std::cos(a), std::max(anchor.height * rng.range(0.6f, 1.6f), 0.15f),
