@@ -23,7 +23,7 @@ layout(set = 0, binding = ATROUS_BINDING_STATE, std430) readonly buffer State { 
 // 8 * step rows that starts at base = (gy / step) * 8 * step (phase = gy % step), so the taps of its
 // 16 x 8 pixels lie in 12 rows and five 16-pixel segments of them instead of a block of
 // (16 + 4 step) x (8 + 4 step) pixels: a small, coalesced footprint at every step
-// (GpuAtrous dispatches ceil(height / (8 step)) * step workgroup rows).
+// (GpuAtrous dispatches `step` workgroup rows per full band, one per phase with rows in the last).
 void main() {
     uint sy = pc.step;
     uint gy = gl_WorkGroupID.y;

@@ -42,8 +42,8 @@ vec3 agx(vec3 color, uint look) {
 // two of each: above the sRGB knee (v^2.2 > 0.0031308, i.e. v > 0.0031308^(1/2.2)) the encoding is
 // 1.055 v^(2.2/2.4) - 0.055; below it 12.92 v^2.2, evaluated only where a lane needs it.
 vec3 agx_srgb_encoded(vec3 v) {
-    const float knee = 0.07265;  // 0.0031308^(1/2.2) = 0.072652...
-    vec3 lv = log2(min(v, vec3(1.0)));
+    const float knee = 0.072721;  // 0.0031308^(1/2.2) = 0.0727213...
+    vec3 lv = log2(clamp(v, vec3(1e-30), vec3(1.0)));  // log2(0) is undefined; black takes the low branch
     vec3 e = 1.055 * exp2(lv * (2.2 / 2.4)) - 0.055;
     bvec3 low = lessThanEqual(v, vec3(knee));
     if (any(low)) e = mix(e, 12.92 * exp2(lv * 2.2), low);

@@ -288,13 +288,18 @@ TEST_F(DisplayTransformTest, ComputeRowsPerInvocationChangeNothingButTheSpeed) {
     ASSERT_EQ(want.size(), src.pixel_count() * 4);
     for (const char* rows : {"1", "4", "8"}) {
         setenv("HIMALAYA_TONEMAP_ROWS", rows, 1);
-        EXPECT_EQ(run(src, VK_FORMAT_R32G32B32A32_SFLOAT, compute.format, compute.path, s, 1.0f), want) << rows;
+        const std::vector<uint8_t> got = run(src, VK_FORMAT_R32G32B32A32_SFLOAT, compute.format, compute.path, s, 1.0f);
+        unsetenv("HIMALAYA_TONEMAP_ROWS");
+        EXPECT_EQ(got, want) << rows;
     }
-    setenv("HIMALAYA_TONEMAP_ROWS", "3", 1);
     auto resources = graph::FrameResources::create(ctx());
     ASSERT_TRUE(resources);
+    setenv("HIMALAYA_TONEMAP_ROWS", "3", 1);
     auto refused = passes::TonemappingPass::create(ctx(), **resources, compute.format, compute.path, s);
+    auto graphics =
+        passes::TonemappingPass::create(ctx(), **resources, VK_FORMAT_R8G8B8A8_SRGB, passes::TonemapPath::kGraphics, s);
     unsetenv("HIMALAYA_TONEMAP_ROWS");
+    EXPECT_TRUE(graphics) << "the graphics path ignores HIMALAYA_TONEMAP_ROWS";
     ASSERT_FALSE(refused);
     EXPECT_EQ(refused.error().code, ErrorCode::kInvalidArgument);
     EXPECT_EQ(refused.error().message, "HIMALAYA_TONEMAP_ROWS must be 1, 2, 4 or 8, not '3'");

@@ -235,10 +235,13 @@ Status GpuAtrous::add_passes(graph::RenderGraph& graph, const GpuAtrousRequest& 
         vkCmdPushConstants(cmd, pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, bytes, data);
     };
     // A per-pixel pass of an atrous shader with sets[set_index]; `row_step` > 0: atrous_pass.comp's
-    // rows strided by the step (ceil(height / (8 step)) bands of `step` workgroup rows).
+    // rows strided by the step (bands of 8 step rows, `step` workgroup rows each).
     auto image_pass = [&](graph::PassBuilder pass, const rhi::Pipeline& pipeline, uint32_t set_index,
                           const AtrousPush& p, uint32_t row_step = 0) {
-        const uint32_t rows = row_step > 0 ? div_up(p.height, kTileH * row_step) * row_step : div_up(p.height, kTileH);
+        // Strided: full bands of row_step workgroup rows, then one per phase that has a row left.
+        const uint32_t band = kTileH * row_step;
+        const uint32_t rows =
+            row_step > 0 ? p.height / band * row_step + std::min(row_step, p.height % band) : div_up(p.height, kTileH);
         pass.execute([bind, &pipeline, set = sets[set_index], p, rows](VkCommandBuffer cmd) {
             bind(cmd, pipeline, set, &p, sizeof(p));
             vkCmdDispatch(cmd, div_up(p.width, kTileW), rows, 1);

@@ -28,7 +28,7 @@ void apply_display_lut_reference(const DisplayLut& lut, const double in[3], doub
         const size_t index = ((size_t(i0[2] + db) * n + size_t(i0[1] + dg)) * n + size_t(i0[0] + dr)) * 3 + c;
         return double(lut.rgb[index]);
     };
-    // Trilinear (the shader: two bilinear reads of neighbouring blue slices, mixed).
+    // Trilinear (the shader: one hardware-trilinear read of the 3D texture).
     for (int c = 0; c < 3; ++c) {
         double v = 0.0;
         for (int corner = 0; corner < 8; ++corner) {

@@ -113,10 +113,10 @@ Result<std::unique_ptr<TonemappingPass>> TonemappingPass::create(rhi::Context& c
     pass->ctx_ = &ctx;
     pass->resources_ = &resources;
     pass->path_ = path;
-    auto rows = compute_rows_from_env();
-    if (!rows) return rows.error();
-    pass->compute_rows_ = *rows;
     if (path == TonemapPath::kCompute) {
+        auto rows = compute_rows_from_env();
+        if (!rows) return rows.error();
+        pass->compute_rows_ = *rows;
         if (!compute_shader_for(target_format) || !storage_capable(ctx, target_format)) {
             return make_error(ErrorCode::kUnsupported,
                               "the compute tonemapping path needs an R8G8B8A8_UNORM, R16G16B16A16_UNORM or "

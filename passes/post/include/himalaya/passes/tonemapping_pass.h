@@ -76,7 +76,8 @@ public:
     // Pipelines built so far (tests check that switching settings builds nothing it need not).
     [[nodiscard]] uint64_t pipeline_builds() const { return pipeline_builds_; }
     // Pixels per invocation of the compute path (one column, 8 rows apart): 2, or
-    // HIMALAYA_TONEMAP_ROWS (1, 2, 4 or 8; another value fails create with kInvalidArgument).
+    // HIMALAYA_TONEMAP_ROWS (1, 2, 4 or 8; another value fails create of a compute-path pass with
+    // kInvalidArgument; the graphics path ignores it).
     [[nodiscard]] uint32_t compute_rows() const { return compute_rows_; }
 
     // Rebuilds the pipeline only if the format differs (e.g. a recreated swapchain); the old one is

@@ -4,8 +4,9 @@
 // approximation included), so it matches the CPU backend within float rounding. Everything stays on
 // the GPU: load and sanitize (NaN/Inf -> 0), OIDN autoexposure (GpuUnet's two shaders, run on the
 // sanitized radiance), demodulation, firefly suppression, variance estimate, `iterations` à-trous
-// passes, the last of which remodulates into the caller's image: 4 + iterations dispatches (+ 1
-// with autoexposure, - 1 without firefly suppression; 5 with no pass), one per graph pass. No shared memory, no subgroup operations:
+// passes, the last of which remodulates into the caller's image: 5 + iterations dispatches (+ 1
+// with autoexposure, - 1 without firefly suppression; with no pass the output step is a dispatch
+// of its own), one per graph pass. No shared memory, no subgroup operations:
 // it runs on any Vulkan 1.3 device, lavapipe included.
 //
 // The variance pass stores the guide weights of each pixel's 3x3 neighbours (the guides do not
