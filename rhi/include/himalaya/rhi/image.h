@@ -1,6 +1,6 @@
 #pragma once
-// RAII 2D (or 3D: depth > 1) images with one default view (none for transfer-only usage), and samplers. Move-only; destruction deferred
-// through the Context until the GPU is done with them.
+// RAII 2D (or 3D: depth > 1) images with one default view (none for transfer-only usage), and samplers. Move-only;
+// destruction deferred through the Context until the GPU is done with them.
 #include <himalaya/rhi/context.h>
 
 namespace himalaya::rhi {
