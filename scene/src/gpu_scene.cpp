@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 namespace himalaya::scene {
 
@@ -38,19 +39,27 @@ Result<GpuScene> flatten_scene(const Scene& scene, const BvhBuildOptions& option
     std::vector<uint32_t> gpu_index_of(refs.size(), kGpuInvalidIndex);
     for (uint32_t i = 0; i < bvh->triangle_order().size(); ++i) gpu_index_of[bvh->triangle_order()[i]] = i;
     std::vector<uint32_t> emitter_of(refs.size(), kGpuInvalidIndex);
+    auto usable = [&](const EmissiveTriangle& e) {
+        return e.triangle < refs.size() && e.power > 0.0f && std::isfinite(e.power) && e.mesh < scene.meshes.size();
+    };
     double total_power = 0.0;
+    std::vector<double> light_power(scene.meshes.size(), 0.0);
     for (const EmissiveTriangle& e : scene.emissive_triangles) {
-        if (e.triangle < refs.size() && e.power > 0.0f && std::isfinite(e.power)) total_power += e.power;
+        if (!usable(e)) continue;
+        total_power += e.power;
+        light_power[e.mesh] += e.power;
     }
+    const auto lights = double(std::count_if(light_power.begin(), light_power.end(), [](double p) { return p > 0.0; }));
     if (total_power > 0.0) {
         double cumulative = 0.0;
         for (const EmissiveTriangle& e : scene.emissive_triangles) {
-            if (!(e.triangle < refs.size() && e.power > 0.0f && std::isfinite(e.power))) continue;
-            cumulative += e.power;
+            if (!usable(e)) continue;
+            const double pdf = (1.0 - kEmitterLightShare) * double(e.power) / total_power +
+                               kEmitterLightShare * double(e.power) / (light_power[e.mesh] * lights);
+            cumulative += pdf;
             emitter_of[e.triangle] = uint32_t(gpu.emissive.size());
-            gpu.emissive.push_back(GpuEmissiveTriangle{gpu_index_of[e.triangle], e.area,
-                                                       float(double(e.power) / total_power),
-                                                       float(cumulative / total_power)});
+            gpu.emissive.push_back(
+                GpuEmissiveTriangle{gpu_index_of[e.triangle], e.area, float(pdf), float(std::min(cumulative, 1.0))});
         }
         gpu.emissive.back().cdf = 1.0f;
     }

@@ -107,7 +107,8 @@ void Scene::update_derived() {
             if (!(area > 0.0f) || !std::isfinite(area)) continue;
             const glm::vec3 radiance = material_radiance[mesh.material];
             const float power = std::numbers::pi_v<float> * luminance(radiance) * area;
-            emissive_triangles.push_back(EmissiveTriangle{traced, area, radiance, power});
+            emissive_triangles.push_back(
+                EmissiveTriangle{traced, area, radiance, power, uint32_t(&mesh - meshes.data())});
         }
     }
 }

@@ -23,7 +23,8 @@
 // - Hits count for t in the open interval (t_min, t_max); directions need not be unit length.
 // - Materials: texture indices index the Set 1 texture array, -1 = none; base colour and emissive
 //   textures are sRGB (sample an sRGB view or decode), metallic = B, roughness = G of their texture.
-// - Emitters: pick one with scene_pick_emissive(u) (probability pdf, ∝ power), then a point with
+// - Emitters: pick one with scene_pick_emissive(u) (probability pdf: half by power, half one light
+//   uniformly, then by power within it; scene/gpu_scene.h), then a point with
 //   scene_sample_triangle(); the area density of the point is pdf / area.
 #ifndef HIMALAYA_SCENE_GLSL
 #define HIMALAYA_SCENE_GLSL

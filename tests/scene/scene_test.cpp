@@ -13,6 +13,7 @@
 #include <optional>
 #include <random>
 #include <string>
+#include <vector>
 
 using namespace himalaya::scene;
 using namespace himalaya::base;  // NOLINT: test code
@@ -294,6 +295,60 @@ TEST(Scene, FlattenCornellBox) {
     EXPECT_EQ(gpu->materials[1].base_color, glm::vec3(0.63f, 0.065f, 0.05f));
     EXPECT_EQ(gpu->materials[3].emission, glm::vec3(17, 12, 4));
     EXPECT_EQ(gpu->materials[0].base_color_texture, -1);
+}
+
+// Next-event estimation picks a light uniformly half the time, by power the other half: a "sun"
+// (a far, huge, bright disc whose power is a million times the lamp's) still leaves the Cornell
+// box's lamp a quarter of the samples, where power alone gave it a millionth.
+TEST(Scene, EmitterSelectionMixesPowerAndOneShareEachLight) {
+    Scene scene = make_cornell_box_scene();
+    const uint32_t lamp_mesh = scene.emissive_triangles.at(0).mesh;
+    Mesh sun = scene.meshes[lamp_mesh];
+    for (Vertex& v : sun.vertices) v.position = v.position * 1000.0f + glm::vec3(0.0f, 1e6f, 0.0f);
+    Material sun_material = scene.materials[3];
+    sun_material.emission = glm::vec3(10.0f);
+    sun.material = uint32_t(scene.materials.size());
+    scene.materials.push_back(sun_material);
+    scene.meshes.push_back(sun);
+    scene.update_derived();
+    ASSERT_EQ(scene.emissive_triangles.size(), 4u);
+    auto gpu = flatten_scene(scene);
+    ASSERT_TRUE(gpu) << gpu.error().message;
+    ASSERT_EQ(gpu->emissive.size(), 4u);
+
+    double power[2]{}, pdf[2]{}, total = 0.0;
+    for (const EmissiveTriangle& e : scene.emissive_triangles) {
+        power[e.mesh == lamp_mesh ? 0 : 1] += e.power;
+        total += e.power;
+    }
+    ASSERT_GT(power[1], 1e5 * power[0]);
+    float previous = 0.0f;
+    std::vector<float> lamp_pdfs, sun_pdfs;
+    for (const GpuEmissiveTriangle& g : gpu->emissive) {
+        const bool lamp = gpu->triangles[g.triangle].material == 3u;
+        pdf[lamp ? 0 : 1] += g.pdf;
+        EXPECT_GE(g.cdf, previous);
+        EXPECT_NEAR(g.cdf, previous + g.pdf, 1e-6f);
+        previous = g.cdf;
+        (lamp ? lamp_pdfs : sun_pdfs).push_back(g.pdf);
+    }
+    // Within a light by power (here by area: the radiance is uniform, the triangles halves of a quad).
+    ASSERT_EQ(lamp_pdfs.size(), 2u);
+    ASSERT_EQ(sun_pdfs.size(), 2u);
+    EXPECT_NEAR(lamp_pdfs[0], lamp_pdfs[1], 1e-6f);
+    EXPECT_NEAR(sun_pdfs[0], sun_pdfs[1], 1e-6f);
+    EXPECT_EQ(previous, 1.0f);
+    EXPECT_NEAR(pdf[0] + pdf[1], 1.0, 1e-6);
+    const double share = kEmitterLightShare / 2.0;  // one of two lights
+    EXPECT_NEAR(pdf[0], share + (1.0 - kEmitterLightShare) * power[0] / total, 1e-6);
+    EXPECT_NEAR(pdf[1], share + (1.0 - kEmitterLightShare) * power[1] / total, 1e-6);
+    EXPECT_GT(pdf[0], 0.24);
+    EXPECT_NEAR(gpu->header.emissive_power, total, 1e-6 * total);
+
+    // One light: exactly power sampling (what the Cornell box always had).
+    auto single = flatten_scene(make_cornell_box_scene());
+    ASSERT_TRUE(single);
+    EXPECT_NEAR(single->emissive[0].pdf, 0.5f, 1e-6f);
 }
 
 TEST(Scene, FlattenedLayoutTraversesLikeTheBvh) {

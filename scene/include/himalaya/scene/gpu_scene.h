@@ -163,9 +163,16 @@ static_assert(offsetof(GpuMaterial, roughness) == 28);
 static_assert(offsetof(GpuMaterial, base_color_texture) == 32);
 static_assert(offsetof(GpuMaterial, normal_scale) == 48);
 
-// An emitter for next-event estimation, chosen with probability `pdf` (∝ power) by searching the
-// inclusive `cdf` (the last entry's cdf is exactly 1); then a point uniform in area, so the area
-// density of a sampled point is pdf / area.
+// An emitter for next-event estimation, chosen with probability `pdf` by searching the inclusive
+// `cdf` (the last entry's cdf is exactly 1); then a point uniform in area, so the area density of a
+// sampled point is pdf / area. `pdf` mixes two choices (kEmitterLightShare): by power over all
+// emissive triangles, and one light (emissive mesh) uniformly, then by power within it — so a light
+// whose power mostly misses the scene (a sun disc 500 m away, whose power grows with the square of
+// its distance) cannot starve the lamps next to the objects of samples.
+// The share of next-event samples that pick a light uniformly (the rest pick by power): at most a
+// 2x variance cost where power sampling was right, unbounded gains where it was not.
+inline constexpr double kEmitterLightShare = 0.5;
+
 struct alignas(16) GpuEmissiveTriangle {
     uint32_t triangle = 0;  // index into the triangle buffers
     float area = 0.0f;

@@ -200,6 +200,7 @@ struct EmissiveTriangle {
     float area = 0.0f;         // scene units squared
     glm::vec3 radiance{0.0f};  // mean emitted radiance (emission × mean of the emissive texture)
     float power = 0.0f;        // pi × luminance(radiance) × area: one-sided Lambertian emitter
+    uint32_t mesh = 0;         // index into Scene::meshes (its light: the selection mixes per light)
 };
 
 struct Scene {
