@@ -33,6 +33,8 @@ layout(push_constant) uniform PathTraceParams {
 
 #define FLAG_NEE 1u
 #define FLAG_LIGHT_ONLY 2u  // tests: emitters and the map only through next-event estimation
+#define DELTA_ALPHA 1e-3      // GGX alpha below which a dielectric is a delta surface (kGpuDeltaAlpha)
+#define MAX_PASS_THROUGH 16u  // straight pass-throughs of thin shells a path may make without a bounce
 
 // --- random numbers: a PCG hash stream per (pixel, sample, seed), deterministic -------------------
 uint pcg(uint v) {
@@ -118,17 +120,6 @@ Bsdf material_at(SceneSurface s, float pick) {
     b.f90 = specular_f90(m, scene_materials[mi].specular);
     b.alpha = max(b.alpha, 2e-3);
     return b;
-}
-
-// Exact Fresnel reflectance of a dielectric interface for cos_i (> 0) and eta = n_t / n_i; 1 under
-// total internal reflection.
-float fresnel_dielectric(float cos_i, float eta) {
-    float sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
-    if (sin2_t >= 1.0) return 1.0;
-    float cos_t = sqrt(1.0 - sin2_t);
-    float rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
-    float rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
-    return 0.5 * (rs * rs + rp * rp);
 }
 
 // GGX distribution of visible normals (Heitz 2018) in the frame where the normal is +z.
@@ -223,9 +214,24 @@ float light_pdf(uint e, vec3 origin, vec3 p, vec3 light_normal) {
 // mirrored back through the surface, so no energy is lost — what single scattering loses at high
 // roughness is returned as if scattered again between microfacets (energy-conserving, as the
 // white furnace checks).
-vec3 sample_dielectric(Bsdf b, vec3 n, vec3 face_ng, vec3 v, bool entering, inout vec3 weight, inout vec3 medium) {
+vec3 sample_dielectric(Bsdf b, vec3 n, vec3 face_ng, vec3 v, bool entering, inout vec3 weight, inout vec3 medium,
+                       out bool passed_through) {
+    passed_through = false;
     if (dot(v, n) <= 1e-6) n = face_ng;
-    bool smooth_surface = b.alpha < 1e-3;
+    bool smooth_surface = b.alpha < DELTA_ALPHA;
+    if (smooth_surface && b.thin) {
+        // A smooth thin shell: Fresnel at the geometric normal (the shell's two faces are
+        // parallel), reflection about the shading normal, transmission straight on — the
+        // expectation scene_surface_transmittance gives shadow rays.
+        if (rnd() < fresnel_dielectric(max(dot(v, face_ng), 1e-6), b.ior)) {
+            vec3 r = reflect(-v, n);
+            if (dot(r, face_ng) <= 0.0) r -= 2.0 * dot(r, face_ng) * face_ng;
+            return abs(dot(r, face_ng)) < 1e-7 ? vec3(0.0) : normalize(r);
+        }
+        weight *= b.tint;
+        passed_through = true;
+        return -v;
+    }
     vec3 t, bt;
     basis(n, t, bt);
     vec3 m = n;
@@ -275,6 +281,8 @@ void main() {
     vec3 medium = vec3(0.0);   // absorption coefficient along the current ray (inside a volume)
     float prev_pdf = 0.0;      // solid-angle pdf of the last BSDF sample
     bool prev_nee = false;     // the last vertex did next-event estimation (MIS applies to what it finds)
+    vec3 nee_origin = origin;  // where it did (the path may since have passed through thin shells)
+    uint passes = 0u;          // straight pass-throughs of shadow-transparent shells so far
     bool light_only = (pc.flags & FLAG_LIGHT_ONLY) != 0u;
     bool nee = (pc.flags & FLAG_NEE) != 0u && scene_header.emissive_count > 0u;
     bool env_nee = (pc.flags & FLAG_NEE) != 0u && (scene_header.env_flags & SCENE_ENV_SAMPLEABLE) != 0u;
@@ -300,7 +308,7 @@ void main() {
         if (front && any(greaterThan(b.emission, vec3(0.0)))) {
             float w = 1.0;
             if (nee && prev_nee && s.emissive != SCENE_INVALID_INDEX) {
-                w = light_only ? 0.0 : power_heuristic(prev_pdf, light_pdf(s.emissive, origin, s.position, ng));
+                w = light_only ? 0.0 : power_heuristic(prev_pdf, light_pdf(s.emissive, nee_origin, s.position, ng));
             }
             radiance += throughput * b.emission * w;
         }
@@ -325,12 +333,24 @@ void main() {
                 first_normal = n;
                 aux_done = true;
             }
-            if (bounce == pc.max_bounces) break;
+            // A straight pass-through a shadow-transparent shell (which next-event estimation saw
+            // through) is no vertex for MIS and the bounce limit: the path goes on as if the
+            // shell were not there, with the last opaque vertex's pdf.
+            bool shadow_transparent = (scene_materials[s.material].flags & SCENE_MATERIAL_SHADOW_TRANSPARENT) != 0u;
+            if (bounce == pc.max_bounces && !shadow_transparent) break;
             vec3 weight = vec3(1.0);
-            vec3 l = sample_dielectric(b, n, face_ng, v, front, weight, medium);
+            bool passed_through;
+            vec3 l = sample_dielectric(b, n, face_ng, v, front, weight, medium, passed_through);
             if (dot(l, l) == 0.0) break;
             throughput *= weight;
-            prev_nee = false;
+            bool seen_through = shadow_transparent && passed_through && prev_nee && passes < MAX_PASS_THROUGH;
+            if (seen_through) {
+                ++passes;
+                --bounce;  // >= 1: prev_nee needs an opaque vertex before; the loop's ++ restores it
+            } else {
+                if (bounce == pc.max_bounces) break;
+                prev_nee = false;
+            }
             origin = s.position + (dot(l, face_ng) > 0.0 ? face_ng : -face_ng) * eps;
             direction = l;
         } else {
@@ -355,14 +375,15 @@ void main() {
                 if (cos_l > 0.0 && dot(l, face_ng) > 0.0) {
                     float bsdf_pdf;
                     vec3 f = eval_bsdf(b, n, v, l, bsdf_pdf);
-                    if (any(greaterThan(f, vec3(0.0))) &&
-                        !scene_trace_occluded(p, l, 0.0, dist * (1.0 - 1e-4) - eps)) {
+                    vec3 tr = any(greaterThan(f, vec3(0.0))) ? scene_trace_transmittance(p, l, 0.0, dist * (1.0 - 1e-4) - eps)
+                                                             : vec3(0.0);
+                    if (any(greaterThan(tr, vec3(0.0)))) {
                         SceneTriangleAttributes la = scene_attributes[lt_index];
                         vec2 luv = (1.0 - bary.x - bary.y) * la.uv[0] + bary.x * la.uv[1] + bary.y * la.uv[2];
                         vec3 le = material_emission(scene_triangles[lt_index].material, luv);
                         float lpdf = scene_emissive[e].pdf / scene_emissive[e].area * dist * dist / cos_l;
                         float w = light_only ? 1.0 : power_heuristic(lpdf, bsdf_pdf);
-                        radiance += throughput * f * le * (w / lpdf);
+                        radiance += throughput * f * tr * le * (w / lpdf);
                     }
                 }
             }
@@ -373,9 +394,10 @@ void main() {
                 if (lpdf > 0.0 && dot(l, face_ng) > 0.0) {
                     float bsdf_pdf;
                     vec3 f = eval_bsdf(b, n, v, l, bsdf_pdf);
-                    if (any(greaterThan(f, vec3(0.0))) && !scene_trace_occluded(p, l, 0.0, 1e30)) {
+                    vec3 tr = any(greaterThan(f, vec3(0.0))) ? scene_trace_transmittance(p, l, 0.0, 1e30) : vec3(0.0);
+                    if (any(greaterThan(tr, vec3(0.0)))) {
                         float w = light_only ? 1.0 : power_heuristic(lpdf, bsdf_pdf);
-                        radiance += throughput * f * scene_env_radiance(l) * (w / lpdf);
+                        radiance += throughput * f * tr * scene_env_radiance(l) * (w / lpdf);
                     }
                 }
             }
@@ -391,6 +413,7 @@ void main() {
             prev_pdf = pdf;
             prev_nee = true;
             origin = p;
+            nee_origin = p;
             direction = l;
         }
         if (bounce >= 3u) {

@@ -105,6 +105,12 @@ Result<GpuScene> flatten_scene(const Scene& scene, const BvhBuildOptions& option
         g.transmission_texture = m.transmission_texture;
         g.flags = m.thin_walled ? kGpuMaterialThinWalled : 0u;
         g.transmission = std::clamp(m.transmission, 0.0f, 1.0f);
+        const bool untextured = m.base_color_texture < 0 && m.metallic_roughness_texture < 0 && m.normal_texture < 0 &&
+                                m.transmission_texture < 0 && m.emissive_texture < 0;
+        if (m.thin_walled && g.transmission > 0.0f && m.metallic < 1.0f && m.roughness * m.roughness < kGpuDeltaAlpha &&
+            untextured && !m.is_emissive()) {
+            g.flags |= kGpuMaterialShadowTransparent;
+        }
         g.ior = std::max(m.ior, 1.0f);
         if (!m.thin_walled && m.attenuation_distance > 0.0f) {
             // transmittance attenuation_color at attenuation_distance: sigma = -ln(c) / d

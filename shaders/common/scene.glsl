@@ -119,6 +119,7 @@ struct SceneMaterial {
     vec4 uv_transform[10];  // slot k: [2k] = 2x2 columns (xy, zw), [2k + 1].xy = offset
 };
 #define SCENE_MATERIAL_THIN_WALLED 1u
+#define SCENE_MATERIAL_SHADOW_TRANSPARENT 2u  // see kGpuMaterialShadowTransparent
 #define SCENE_SLOT_BASE_COLOR 0
 #define SCENE_SLOT_METALLIC_ROUGHNESS 1
 #define SCENE_SLOT_NORMAL 2
@@ -348,20 +349,51 @@ bool scene_trace_closest(vec3 origin, vec3 direction, float t_min, float t_max, 
     return hit.kind != SCENE_HIT_NONE;
 }
 
-// True if anything blocks the segment (t_min, t_max): shadow and visibility rays. For a light
-// sample at distance d along a unit direction, pass t_max = d × (1 - small) or d - ray_epsilon.
-bool scene_trace_occluded(vec3 origin, vec3 direction, float t_min, float t_max) {
+// Exact Fresnel reflectance of a dielectric interface for cos_i (> 0) and eta = n_t / n_i; 1 under
+// total internal reflection.
+float fresnel_dielectric(float cos_i, float eta) {
+    float sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
+    if (sin2_t >= 1.0) return 1.0;
+    float cos_t = sqrt(1.0 - sin2_t);
+    float rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    float rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    return 0.5 * (rs * rs + rp * rp);
+}
+
+// What a shadow ray keeps crossing material `m` at |cos| `cos_g` to its geometric normal: 0 for an
+// opaque surface; for a shadow-transparent one (a smooth thin shell) the expected weight of the
+// path tracer's straight pass-through, transmission weight × (1 − F) × base colour.
+vec3 scene_surface_transmittance(uint m, float cos_g) {
+    if ((scene_materials[m].flags & SCENE_MATERIAL_SHADOW_TRANSPARENT) == 0u) return vec3(0.0);
+    float t_w = (1.0 - scene_materials[m].metallic) * scene_materials[m].transmission;
+    return scene_materials[m].base_color * (t_w * (1.0 - fresnel_dielectric(max(cos_g, 1e-6), scene_materials[m].ior)));
+}
+
+// Transmittance of the segment (t_min, t_max): 0 as soon as an opaque surface blocks it, else the
+// product of scene_surface_transmittance over every surface it crosses (each hit once: both
+// walls of a shell). Shadow rays: for a light sample at distance d along a unit direction, pass
+// t_max = d × (1 - small) or d - ray_epsilon.
+vec3 scene_trace_transmittance(vec3 origin, vec3 direction, float t_min, float t_max) {
+    vec3 transmittance = vec3(1.0);
+    vec3 unit = normalize(direction);
     for (uint i = 0u; i < scene_header.sphere_count; ++i) {
+        SceneSphere sphere = scene_spheres[i];
+        float t_from = t_min;
         float t;
-        if (scene_intersect_sphere(origin, direction, scene_spheres[i], t_min, t_max, t)) return true;
+        for (int wall = 0; wall < 2 && scene_intersect_sphere(origin, direction, sphere, t_from, t_max, t); ++wall) {
+            vec3 n = normalize(origin + t * direction - sphere.center);
+            transmittance *= scene_surface_transmittance(sphere.material, abs(dot(n, unit)));
+            if (all(equal(transmittance, vec3(0.0)))) return transmittance;
+            t_from = t;
+        }
     }
-    if (scene_header.node_count == 0u) return false;
+    if (scene_header.node_count == 0u) return transmittance;
 
     vec3 inv_direction = scene_safe_inverse(direction);
     float t_enter;
     if (!scene_intersect_box(scene_nodes[0].bounds_min, scene_nodes[0].bounds_max, origin, inv_direction, t_min,
                              t_max, t_enter)) {
-        return false;
+        return transmittance;
     }
     uint stack_node[SCENE_BVH_STACK_SIZE];
     uint size = 0u;
@@ -374,7 +406,9 @@ bool scene_trace_occluded(vec3 origin, vec3 direction, float t_min, float t_max)
                 float t;
                 vec2 bary;
                 if (scene_intersect_triangle(origin, direction, tri.v0, tri.e1, tri.e2, t_min, t_max, t, bary)) {
-                    return true;
+                    vec3 ng = normalize(cross(tri.e1, tri.e2));
+                    transmittance *= scene_surface_transmittance(tri.material, abs(dot(ng, unit)));
+                    if (all(equal(transmittance, vec3(0.0)))) return transmittance;
                 }
             }
         } else {
@@ -403,7 +437,12 @@ bool scene_trace_occluded(vec3 origin, vec3 direction, float t_min, float t_max)
         --size;
         node = stack_node[size];
     }
-    return false;
+    return transmittance;
+}
+
+// True if nothing gets through the segment (t_min, t_max): visibility rays.
+bool scene_trace_occluded(vec3 origin, vec3 direction, float t_min, float t_max) {
+    return all(equal(scene_trace_transmittance(origin, direction, t_min, t_max), vec3(0.0)));
 }
 
 // Surface data at a hit returned by scene_trace_closest (hit.kind != SCENE_HIT_NONE).

@@ -206,6 +206,93 @@ TEST_F(ReferenceViewTest, MisBsdfOnlyAndLightOnlyAgreeOnAnEnvLitScene) {
     EXPECT_LT(variance(mis), variance(bsdf_only));
 }
 
+// A lamp seen only through glass: a thin smooth pane (triangles) under a small downward lamp and
+// a thin smooth glass ball (an analytic sphere: two walls) on the lit floor. Shadow rays pass
+// through both (scene_trace_transmittance); MIS, BSDF sampling alone and light sampling alone must
+// agree on the mean, which they do only if the pass-through keeps the last opaque vertex's pdf
+// and origin and costs no bounce — and light sampling alone sees the lamp at all only through the
+// shadow-transparent glass. A rough or textured pane stays opaque to shadow rays.
+TEST_F(ReferenceViewTest, LampBehindThinGlassIsSeenByNextEventEstimation) {
+    scene::Scene s;
+    s.name = "thin glass";
+    scene::Material glass;
+    glass.base_color = glm::vec3(0.9f, 0.7f, 0.5f);
+    glass.transmission = 1.0f;
+    glass.roughness = 0.0f;
+    glass.ior = 1.5f;
+    glass.thin_walled = true;
+    scene::Material lamp;
+    lamp.base_color = glm::vec3(0.0f);
+    lamp.emission = glm::vec3(20.0f);
+    s.materials = {lambert(glm::vec3(0.8f)), glass, lamp};
+    scene::Mesh pane = ground(0.6f, 1);
+    for (scene::Vertex& v : pane.vertices) v.position.y = 0.8f;
+    scene::Mesh light = ground(0.15f, 2);
+    for (scene::Vertex& v : light.vertices) {
+        v.position.y = 1.2f;
+        v.normal = glm::vec3(0.0f, -1.0f, 0.0f);
+    }
+    light.indices = {0, 1, 2, 0, 2, 3};  // facing down
+    s.meshes = {ground(20.0f, 0), pane, light};
+    s.spheres = {scene::Sphere{glm::vec3(0.2f, 0.25f, 0.0f), 0.25f, 1}};
+    s.camera.position = {0.0f, 0.5f, 1.6f};
+    s.camera.target = {0.0f, 0.0f, 0.0f};
+    s.camera.vertical_fov_degrees = 50.0f;
+    s.update_derived();
+    auto gpu = scene::flatten_scene(s);
+    ASSERT_TRUE(gpu) << gpu.error().message;
+    EXPECT_NE(gpu->materials[1].flags & scene::kGpuMaterialShadowTransparent, 0u);
+    EXPECT_EQ(gpu->materials[0].flags & scene::kGpuMaterialShadowTransparent, 0u);
+
+    const uint32_t w = 16, h = 12, spp = 512;
+    base::HostImage mis, mis2, bsdf_only, bsdf_only2, light_only;
+    settings_.max_bounces = 3;
+    trace(s, w, h, spp, 21, &mis);
+    trace(s, w, h, spp, 25, &mis2);
+    settings_.next_event_estimation = false;
+    trace(s, w, h, spp, 22, &bsdf_only);
+    trace(s, w, h, spp, 26, &bsdf_only2);
+    settings_.next_event_estimation = true;
+    settings_.light_sampling_only = true;
+    trace(s, w, h, spp, 23, &light_only);
+    settings_.light_sampling_only = false;
+    for (int ch = 0; ch < 3; ++ch) {
+        const float m = mean(mis, ch);
+        EXPECT_GT(m, 0.02f) << "channel " << ch;
+        EXPECT_NEAR(mean(bsdf_only, ch), m, 0.05f * m) << "channel " << ch;
+        EXPECT_NEAR(mean(light_only, ch), m, 0.05f * m) << "channel " << ch;
+    }
+    // The glass's tint reaches the floor: red over blue as the tint.
+    EXPECT_GT(mean(light_only, 0), 1.4f * mean(light_only, 2));
+    // Noise (the difference of two renders): next-event estimation through the glass is what
+    // removes most of it.
+    auto noise = [&](const base::HostImage& a, const base::HostImage& b) {
+        double v = 0.0;
+        for (uint32_t y = 0; y < h; ++y) {
+            for (uint32_t x = 0; x < w; ++x) v += std::pow(a.at(x, y, 1) - b.at(x, y, 1), 2.0);
+        }
+        return v;
+    };
+    EXPECT_LT(4.0 * noise(mis, mis2), noise(bsdf_only, bsdf_only2));
+
+    // A rough or textured pane is no shell to see through.
+    s.materials[1].roughness = 0.3f;
+    s.update_derived();
+    auto rough = scene::flatten_scene(s);
+    ASSERT_TRUE(rough);
+    EXPECT_EQ(rough->materials[1].flags & scene::kGpuMaterialShadowTransparent, 0u);
+    s.materials[1].roughness = 0.0f;
+    s.materials[1].transmission_texture = 0;
+    s.textures.resize(1);
+    s.textures[0].width = s.textures[0].height = 1;
+    s.textures[0].rgba8 = {255, 255, 255, 255};
+    s.textures[0].srgb = false;
+    s.update_derived();
+    auto textured = scene::flatten_scene(s);
+    ASSERT_TRUE(textured) << textured.error().message;
+    EXPECT_EQ(textured->materials[1].flags & scene::kGpuMaterialShadowTransparent, 0u);
+}
+
 class DielectricFurnace : public ReferenceViewTest, public ::testing::WithParamInterface<float> {};
 
 TEST_P(DielectricFurnace, GlassSphereInAWhiteEnvironmentIsInvisible) {

@@ -145,7 +145,7 @@ struct alignas(16) GpuMaterial {
     float normal_scale = 1.0f;
     float specular = 1.0f;  // dielectric F0 = 0.04 × specular (0: pure Lambertian)
     int32_t transmission_texture = -1;
-    uint32_t flags = 0;          // kGpuMaterialThinWalled
+    uint32_t flags = 0;          // kGpuMaterialThinWalled | kGpuMaterialShadowTransparent
     glm::vec3 absorption{0.0f};  // Beer's law coefficient per scene unit (volume only)
     float transmission = 0.0f;
     float ior = 1.5f;
@@ -153,6 +153,14 @@ struct alignas(16) GpuMaterial {
     glm::vec4 uv_transform[kTextureSlotCount][2]{};
 };
 inline constexpr uint32_t kGpuMaterialThinWalled = 1u;
+// Shadow rays pass through it (scene_trace_transmittance): a smooth thin-walled dielectric whose
+// transmittance is a constant of the material and the angle — transmission > 0, GGX alpha below
+// the shader's delta threshold, no base-colour, metallic-roughness, normal, transmission or
+// emissive texture and no emission. Light through such a shell keeps its direction, so next-event
+// estimation can see lamps behind glass panes and thin glass shells exactly.
+inline constexpr uint32_t kGpuMaterialShadowTransparent = 2u;
+// GGX alpha (roughness²) below which a dielectric is a delta surface (pathtrace.comp).
+inline constexpr float kGpuDeltaAlpha = 1e-3f;
 static_assert(sizeof(GpuMaterial) == 256);
 static_assert(offsetof(GpuMaterial, specular) == 52);
 static_assert(offsetof(GpuMaterial, absorption) == 64);
