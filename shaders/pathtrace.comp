@@ -34,7 +34,6 @@ layout(push_constant) uniform PathTraceParams {
 #define FLAG_NEE 1u
 #define FLAG_LIGHT_ONLY 2u  // tests: emitters and the map only through next-event estimation
 #define DELTA_ALPHA 1e-3      // GGX alpha below which a dielectric is a delta surface (kGpuDeltaAlpha)
-#define MAX_PASS_THROUGH 16u  // straight pass-throughs of thin shells a path may make without a bounce
 
 // --- random numbers: a PCG hash stream per (pixel, sample, seed), deterministic -------------------
 uint pcg(uint v) {
@@ -282,7 +281,7 @@ void main() {
     float prev_pdf = 0.0;      // solid-angle pdf of the last BSDF sample
     bool prev_nee = false;     // the last vertex did next-event estimation (MIS applies to what it finds)
     vec3 nee_origin = origin;  // where it did (the path may since have passed through thin shells)
-    uint passes = 0u;          // straight pass-throughs of shadow-transparent shells so far
+    uint passes = 0u;          // straight pass-throughs of shadow-transparent shells since then
     bool light_only = (pc.flags & FLAG_LIGHT_ONLY) != 0u;
     bool nee = (pc.flags & FLAG_NEE) != 0u && scene_header.emissive_count > 0u;
     bool env_nee = (pc.flags & FLAG_NEE) != 0u && (scene_header.env_flags & SCENE_ENV_SAMPLEABLE) != 0u;
@@ -343,7 +342,7 @@ void main() {
             vec3 l = sample_dielectric(b, n, face_ng, v, front, weight, medium, passed_through);
             if (dot(l, l) == 0.0) break;
             throughput *= weight;
-            bool seen_through = shadow_transparent && passed_through && prev_nee && passes < MAX_PASS_THROUGH;
+            bool seen_through = shadow_transparent && passed_through && prev_nee && passes < SCENE_MAX_SHADOW_WALLS;
             if (seen_through) {
                 ++passes;
                 --bounce;  // >= 1: prev_nee needs an opaque vertex before; the loop's ++ restores it
@@ -360,6 +359,10 @@ void main() {
                 aux_done = true;
             }
             vec3 p = s.position + face_ng * eps;
+            // The last vertex: its light would be MIS-weighted against a BSDF sample that is never
+            // traced, so it samples nothing (paths of up to max_bounces + 1 segments, each found
+            // by both strategies).
+            if (bounce == pc.max_bounces) break;
 
             // Next-event estimation towards one emitter.
             if (nee) {
@@ -401,7 +404,6 @@ void main() {
                     }
                 }
             }
-            if (bounce == pc.max_bounces) break;
 
             // Continue the path by sampling the BSDF.
             vec3 l = sample_bsdf(b, n, v);
@@ -414,6 +416,7 @@ void main() {
             prev_nee = true;
             origin = p;
             nee_origin = p;
+            passes = 0u;
             direction = l;
         }
         if (bounce >= 3u) {

@@ -120,6 +120,9 @@ struct SceneMaterial {
 };
 #define SCENE_MATERIAL_THIN_WALLED 1u
 #define SCENE_MATERIAL_SHADOW_TRANSPARENT 2u  // see kGpuMaterialShadowTransparent
+// Walls of shadow-transparent shells a shadow ray sees through (more: blocked); the path tracer's
+// straight pass-throughs after one opaque vertex stop counting for MIS at the same number.
+#define SCENE_MAX_SHADOW_WALLS 16u
 #define SCENE_SLOT_BASE_COLOR 0
 #define SCENE_SLOT_METALLIC_ROUGHNESS 1
 #define SCENE_SLOT_NORMAL 2
@@ -231,11 +234,12 @@ bool scene_intersect_triangle(vec3 origin, vec3 direction, vec3 v0, vec3 e1, vec
     return t > t_min && t < t_max;
 }
 
-// Nearest sphere intersection in (t_min, t_max), from outside or inside. Uses the numerically
-// stable form of Ray Tracing Gems ch. 7 (discriminant from the perpendicular distance).
-bool scene_intersect_sphere(vec3 origin, vec3 direction, SceneSphere sphere, float t_min, float t_max,
-                            out float t) {
-    t = 0.0;
+// Both ray parameters where the line meets the sphere (t_near <= t_far; false if it misses), in
+// the numerically stable form of Ray Tracing Gems ch. 7 (discriminant from the perpendicular
+// distance). t_near may be +-inf when the origin is at the center on a tangent.
+bool scene_sphere_roots(vec3 origin, vec3 direction, SceneSphere sphere, out float t_near, out float t_far) {
+    t_near = 0.0;
+    t_far = 0.0;
     vec3 f = origin - sphere.center;
     float a = dot(direction, direction);
     float b = -dot(f, direction);
@@ -246,10 +250,20 @@ bool scene_intersect_sphere(vec3 origin, vec3 direction, SceneSphere sphere, flo
     float root = sqrt(disc);
     float qq = b + (b >= 0.0 ? root : -root);
     float c = dot(f, f) - r2;
-    float ta = c / qq;  // may be +-inf when qq == 0 (origin at the center on a tangent): rejected below
+    float ta = c / qq;  // may be +-inf when qq == 0 (origin at the center on a tangent)
     float tb = qq / a;
-    float t_near = min(ta, tb);
-    float t_far = max(ta, tb);
+    t_near = min(ta, tb);
+    t_far = max(ta, tb);
+    return true;
+}
+
+// Nearest sphere intersection in (t_min, t_max), from outside or inside.
+bool scene_intersect_sphere(vec3 origin, vec3 direction, SceneSphere sphere, float t_min, float t_max,
+                            out float t) {
+    t = 0.0;
+    float t_near;
+    float t_far;
+    if (!scene_sphere_roots(origin, direction, sphere, t_near, t_far)) return false;
     if (t_near > t_min && t_near < t_max) {
         t = t_near;
         return true;
@@ -369,22 +383,24 @@ vec3 scene_surface_transmittance(uint m, float cos_g) {
     return scene_materials[m].base_color * (t_w * (1.0 - fresnel_dielectric(max(cos_g, 1e-6), scene_materials[m].ior)));
 }
 
-// Transmittance of the segment (t_min, t_max): 0 as soon as an opaque surface blocks it, else the
-// product of scene_surface_transmittance over every surface it crosses (each hit once: both
-// walls of a shell). Shadow rays: for a light sample at distance d along a unit direction, pass
-// t_max = d × (1 - small) or d - ray_epsilon.
+// Transmittance of the segment (t_min, t_max): 0 as soon as an opaque surface blocks it (or more
+// than SCENE_MAX_SHADOW_WALLS transparent walls), else the product of scene_surface_transmittance
+// over every surface it crosses (each hit once: both walls of a shell). Shadow rays: for a light
+// sample at distance d along a unit direction, pass t_max = d × (1 - small) or d - ray_epsilon.
 vec3 scene_trace_transmittance(vec3 origin, vec3 direction, float t_min, float t_max) {
     vec3 transmittance = vec3(1.0);
     vec3 unit = normalize(direction);
+    uint walls = 0u;
     for (uint i = 0u; i < scene_header.sphere_count; ++i) {
         SceneSphere sphere = scene_spheres[i];
-        float t_from = t_min;
-        float t;
-        for (int wall = 0; wall < 2 && scene_intersect_sphere(origin, direction, sphere, t_from, t_max, t); ++wall) {
+        float t_wall[2];
+        if (!scene_sphere_roots(origin, direction, sphere, t_wall[0], t_wall[1])) continue;
+        for (int k = 0; k < 2; ++k) {
+            float t = t_wall[k];
+            if (!(t > t_min && t < t_max)) continue;
             vec3 n = normalize(origin + t * direction - sphere.center);
             transmittance *= scene_surface_transmittance(sphere.material, abs(dot(n, unit)));
-            if (all(equal(transmittance, vec3(0.0)))) return transmittance;
-            t_from = t;
+            if (all(equal(transmittance, vec3(0.0))) || ++walls > SCENE_MAX_SHADOW_WALLS) return vec3(0.0);
         }
     }
     if (scene_header.node_count == 0u) return transmittance;
@@ -408,7 +424,7 @@ vec3 scene_trace_transmittance(vec3 origin, vec3 direction, float t_min, float t
                 if (scene_intersect_triangle(origin, direction, tri.v0, tri.e1, tri.e2, t_min, t_max, t, bary)) {
                     vec3 ng = normalize(cross(tri.e1, tri.e2));
                     transmittance *= scene_surface_transmittance(tri.material, abs(dot(ng, unit)));
-                    if (all(equal(transmittance, vec3(0.0)))) return transmittance;
+                    if (all(equal(transmittance, vec3(0.0))) || ++walls > SCENE_MAX_SHADOW_WALLS) return vec3(0.0);
                 }
             }
         } else {
@@ -440,7 +456,8 @@ vec3 scene_trace_transmittance(vec3 origin, vec3 direction, float t_min, float t
     return transmittance;
 }
 
-// True if nothing gets through the segment (t_min, t_max): visibility rays.
+// True if nothing gets through the segment (t_min, t_max): visibility rays. (Not the CPU
+// Bvh::occluded, which is true for any hit: shadow-transparent shells let light through here.)
 bool scene_trace_occluded(vec3 origin, vec3 direction, float t_min, float t_max) {
     return all(equal(scene_trace_transmittance(origin, direction, t_min, t_max), vec3(0.0)));
 }

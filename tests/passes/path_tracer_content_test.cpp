@@ -256,11 +256,11 @@ TEST_F(ReferenceViewTest, LampBehindThinGlassIsSeenByNextEventEstimation) {
     settings_.light_sampling_only = true;
     trace(s, w, h, spp, 23, &light_only);
     settings_.light_sampling_only = false;
-    for (int ch = 0; ch < 3; ++ch) {
-        const float m = mean(mis, ch);
+    for (int ch = 0; ch < 3; ++ch) {  // BSDF sampling alone is the noisy one: two renders' mean
+        const float m = 0.5f * (mean(mis, ch) + mean(mis2, ch));
         EXPECT_GT(m, 0.02f) << "channel " << ch;
-        EXPECT_NEAR(mean(bsdf_only, ch), m, 0.05f * m) << "channel " << ch;
-        EXPECT_NEAR(mean(light_only, ch), m, 0.05f * m) << "channel " << ch;
+        EXPECT_NEAR(0.5f * (mean(bsdf_only, ch) + mean(bsdf_only2, ch)), m, 0.04f * m) << "channel " << ch;
+        EXPECT_NEAR(mean(light_only, ch), m, 0.04f * m) << "channel " << ch;
     }
     // The glass's tint reaches the floor: red over blue as the tint.
     EXPECT_GT(mean(light_only, 0), 1.4f * mean(light_only, 2));
@@ -273,7 +273,8 @@ TEST_F(ReferenceViewTest, LampBehindThinGlassIsSeenByNextEventEstimation) {
         }
         return v;
     };
-    EXPECT_LT(4.0 * noise(mis, mis2), noise(bsdf_only, bsdf_only2));
+    EXPECT_LT(4.0 * noise(mis, mis2), noise(bsdf_only, bsdf_only2))
+        << "BSDF-only / MIS noise " << noise(bsdf_only, bsdf_only2) / noise(mis, mis2);
 
     // A rough or textured pane is no shell to see through.
     s.materials[1].roughness = 0.3f;
