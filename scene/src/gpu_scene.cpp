@@ -110,6 +110,7 @@ Result<GpuScene> flatten_scene(const Scene& scene, const BvhBuildOptions& option
         if (m.thin_walled && g.transmission > 0.0f && m.metallic < 1.0f && m.roughness * m.roughness < kGpuDeltaAlpha &&
             untextured && !m.is_emissive()) {
             g.flags |= kGpuMaterialShadowTransparent;
+            gpu.header.flags |= kGpuSceneHasShadowTransparent;
         }
         g.ior = std::max(m.ior, 1.0f);
         if (!m.thin_walled && m.attenuation_distance > 0.0f) {

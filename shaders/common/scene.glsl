@@ -66,7 +66,7 @@ struct SceneHeader {
     float env_rotation_sin;
     float env_intensity;
     uint env_flags;        // SCENE_ENV_HAS_MAP | SCENE_ENV_SAMPLEABLE
-    uint env_reserved0;
+    uint flags;            // SCENE_HAS_SHADOW_TRANSPARENT
     uint env_reserved1;
 };
 #define SCENE_ENV_HAS_MAP 1u
@@ -123,6 +123,9 @@ struct SceneMaterial {
 // Walls of shadow-transparent shells a shadow ray sees through (more: blocked); the path tracer's
 // straight pass-throughs after one opaque vertex stop counting for MIS at the same number.
 #define SCENE_MAX_SHADOW_WALLS 16u
+#define SCENE_HAS_SHADOW_TRANSPARENT 1u  // GpuSceneHeader::flags: some material is shadow-transparent
+// Whether scene_trace_transmittance may see through shells (false: always the any-hit walk).
+layout(constant_id = 101) const bool kSceneShadowTransparency = true;
 #define SCENE_SLOT_BASE_COLOR 0
 #define SCENE_SLOT_METALLIC_ROUGHNESS 1
 #define SCENE_SLOT_NORMAL 2
@@ -374,11 +377,14 @@ float fresnel_dielectric(float cos_i, float eta) {
     return 0.5 * (rs * rs + rp * rp);
 }
 
-// What a shadow ray keeps crossing material `m` at |cos| `cos_g` to its geometric normal: 0 for an
-// opaque surface; for a shadow-transparent one (a smooth thin shell) the expected weight of the
-// path tracer's straight pass-through, transmission weight × (1 − F) × base colour.
+bool scene_shadow_transparent(uint m) {
+    return (scene_materials[m].flags & SCENE_MATERIAL_SHADOW_TRANSPARENT) != 0u;
+}
+
+// What a shadow ray keeps crossing shadow-transparent material `m` (a smooth thin shell) at |cos|
+// `cos_g` to its geometric normal: the expected weight of the path tracer's straight
+// pass-through, transmission weight × (1 − F) × base colour.
 vec3 scene_surface_transmittance(uint m, float cos_g) {
-    if ((scene_materials[m].flags & SCENE_MATERIAL_SHADOW_TRANSPARENT) == 0u) return vec3(0.0);
     float t_w = (1.0 - scene_materials[m].metallic) * scene_materials[m].transmission;
     return scene_materials[m].base_color * (t_w * (1.0 - fresnel_dielectric(max(cos_g, 1e-6), scene_materials[m].ior)));
 }
@@ -387,79 +393,41 @@ vec3 scene_surface_transmittance(uint m, float cos_g) {
 // than SCENE_MAX_SHADOW_WALLS transparent walls), else the product of scene_surface_transmittance
 // over every surface it crosses (each hit once: both walls of a shell). Shadow rays: for a light
 // sample at distance d along a unit direction, pass t_max = d × (1 - small) or d - ray_epsilon.
+// True if anything blocks the segment (t_min, t_max), as the CPU Bvh::occluded: visibility rays.
+// Shadow rays use scene_trace_transmittance (shadow-transparent shells let light through).
+bool scene_trace_occluded(vec3 origin, vec3 direction, float t_min, float t_max) {
+#define SCENE_WALK_SPHERE_HIT(sphere, t) return true
+#define SCENE_WALK_TRIANGLE_HIT(tri) return true
+#define SCENE_WALK_DONE false
+#include "scene_walk.glsl"
+#undef SCENE_WALK_SPHERE_HIT
+#undef SCENE_WALK_TRIANGLE_HIT
+#undef SCENE_WALK_DONE
+}
+
 vec3 scene_trace_transmittance(vec3 origin, vec3 direction, float t_min, float t_max) {
+    // Without shadow-transparent materials the first hit ends it: the lighter any-hit walk (a
+    // pipeline specialized with kSceneShadowTransparency = false has no other code: the
+    // transmittance walk's registers cost ~10 % of the path tracer even where it never runs).
+    if (!kSceneShadowTransparency || (scene_header.flags & SCENE_HAS_SHADOW_TRANSPARENT) == 0u) {
+        return scene_trace_occluded(origin, direction, t_min, t_max) ? vec3(0.0) : vec3(1.0);
+    }
     vec3 transmittance = vec3(1.0);
     vec3 unit = normalize(direction);
     uint walls = 0u;
-    for (uint i = 0u; i < scene_header.sphere_count; ++i) {
-        SceneSphere sphere = scene_spheres[i];
-        float t_wall[2];
-        if (!scene_sphere_roots(origin, direction, sphere, t_wall[0], t_wall[1])) continue;
-        for (int k = 0; k < 2; ++k) {
-            float t = t_wall[k];
-            if (!(t > t_min && t < t_max)) continue;
-            vec3 n = normalize(origin + t * direction - sphere.center);
-            transmittance *= scene_surface_transmittance(sphere.material, abs(dot(n, unit)));
-            if (all(equal(transmittance, vec3(0.0))) || ++walls > SCENE_MAX_SHADOW_WALLS) return vec3(0.0);
-        }
-    }
-    if (scene_header.node_count == 0u) return transmittance;
-
-    vec3 inv_direction = scene_safe_inverse(direction);
-    float t_enter;
-    if (!scene_intersect_box(scene_nodes[0].bounds_min, scene_nodes[0].bounds_max, origin, inv_direction, t_min,
-                             t_max, t_enter)) {
-        return transmittance;
-    }
-    uint stack_node[SCENE_BVH_STACK_SIZE];
-    uint size = 0u;
-    uint node = 0u;
-    for (;;) {
-        SceneBvhNode n = scene_nodes[node];
-        if (n.count > 0u) {
-            for (uint i = n.first; i < n.first + n.count; ++i) {
-                SceneTriangle tri = scene_triangles[i];
-                float t;
-                vec2 bary;
-                if (scene_intersect_triangle(origin, direction, tri.v0, tri.e1, tri.e2, t_min, t_max, t, bary)) {
-                    vec3 ng = normalize(cross(tri.e1, tri.e2));
-                    transmittance *= scene_surface_transmittance(tri.material, abs(dot(ng, unit)));
-                    if (all(equal(transmittance, vec3(0.0))) || ++walls > SCENE_MAX_SHADOW_WALLS) return vec3(0.0);
-                }
-            }
-        } else {
-            uint left = node + 1u;
-            uint right = n.first;
-            float t_left;
-            float t_right;
-            bool hit_left = scene_intersect_box(scene_nodes[left].bounds_min, scene_nodes[left].bounds_max, origin,
-                                                inv_direction, t_min, t_max, t_left);
-            bool hit_right = scene_intersect_box(scene_nodes[right].bounds_min, scene_nodes[right].bounds_max,
-                                                 origin, inv_direction, t_min, t_max, t_right);
-            if (hit_left && hit_right) {
-                if (size < SCENE_BVH_STACK_SIZE) {
-                    stack_node[size] = right;
-                    ++size;
-                }
-                node = left;
-                continue;
-            }
-            if (hit_left || hit_right) {
-                node = hit_left ? left : right;
-                continue;
-            }
-        }
-        if (size == 0u) break;
-        --size;
-        node = stack_node[size];
-    }
-    return transmittance;
-}
-
-// True if nothing gets through the segment (t_min, t_max): visibility rays. (Not the CPU
-// Bvh::occluded, which is true for any hit: shadow-transparent shells let light through here.)
-bool scene_trace_occluded(vec3 origin, vec3 direction, float t_min, float t_max) {
-    return all(equal(scene_trace_transmittance(origin, direction, t_min, t_max), vec3(0.0)));
+#define SCENE_WALK_CROSS(m, ng)                                                              \
+    if (!scene_shadow_transparent(m)) return vec3(0.0);                                      \
+    transmittance *= scene_surface_transmittance(m, abs(dot(ng, unit)));                     \
+    if (all(equal(transmittance, vec3(0.0))) || ++walls > SCENE_MAX_SHADOW_WALLS) return vec3(0.0)
+#define SCENE_WALK_SPHERE_HIT(sphere, t) \
+    SCENE_WALK_CROSS(sphere.material, normalize(origin + t * direction - sphere.center))
+#define SCENE_WALK_TRIANGLE_HIT(tri) SCENE_WALK_CROSS(tri.material, normalize(cross(tri.e1, tri.e2)))
+#define SCENE_WALK_DONE transmittance
+#include "scene_walk.glsl"
+#undef SCENE_WALK_CROSS
+#undef SCENE_WALK_SPHERE_HIT
+#undef SCENE_WALK_TRIANGLE_HIT
+#undef SCENE_WALK_DONE
 }
 
 // Surface data at a hit returned by scene_trace_closest (hit.kind != SCENE_HIT_NONE).

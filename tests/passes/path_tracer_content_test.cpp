@@ -243,6 +243,7 @@ TEST_F(ReferenceViewTest, LampBehindThinGlassIsSeenByNextEventEstimation) {
     ASSERT_TRUE(gpu) << gpu.error().message;
     EXPECT_NE(gpu->materials[1].flags & scene::kGpuMaterialShadowTransparent, 0u);
     EXPECT_EQ(gpu->materials[0].flags & scene::kGpuMaterialShadowTransparent, 0u);
+    EXPECT_EQ(gpu->header.flags, scene::kGpuSceneHasShadowTransparent);
 
     const uint32_t w = 16, h = 12, spp = 512;
     base::HostImage mis, mis2, bsdf_only, bsdf_only2, light_only;
@@ -282,6 +283,7 @@ TEST_F(ReferenceViewTest, LampBehindThinGlassIsSeenByNextEventEstimation) {
     auto rough = scene::flatten_scene(s);
     ASSERT_TRUE(rough);
     EXPECT_EQ(rough->materials[1].flags & scene::kGpuMaterialShadowTransparent, 0u);
+    EXPECT_EQ(rough->header.flags, 0u);  // shadow rays take the any-hit walk
     s.materials[1].roughness = 0.0f;
     s.materials[1].transmission_texture = 0;
     s.textures.resize(1);

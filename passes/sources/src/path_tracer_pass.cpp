@@ -71,16 +71,18 @@ Result<std::unique_ptr<PathTracerPass>> PathTracerPass::create(rhi::Context& ctx
         pass->output_sets_[slot] = *s;
     }
 
-    rhi::ComputePipelineDesc desc;
-    desc.shader.spirv = shaders_sources::find("pathtrace.comp");
-    desc.shader.constants = {{100, resources.layouts().texture_array_size}};
-    const auto seed = resources.layouts().handles();
-    desc.set_layouts = {seed[0], seed[1], seed[2], pass->scene_layout_.handle(), pass->output_layout_.handle()};
-    desc.push_constants = {{VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushConstants)}};
-    desc.name = "Reference View";
-    auto pipeline = rhi::Pipeline::create_compute(ctx, desc);
-    if (!pipeline) return pipeline.error();
-    pass->pipeline_ = std::move(*pipeline);
+    for (uint32_t see_through = 0; see_through < 2; ++see_through) {
+        rhi::ComputePipelineDesc desc;
+        desc.shader.spirv = shaders_sources::find("pathtrace.comp");
+        desc.shader.constants = {{100, resources.layouts().texture_array_size}, {101, see_through}};
+        const auto seed = resources.layouts().handles();
+        desc.set_layouts = {seed[0], seed[1], seed[2], pass->scene_layout_.handle(), pass->output_layout_.handle()};
+        desc.push_constants = {{VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushConstants)}};
+        desc.name = see_through != 0 ? "Reference View (shadow-transparent)" : "Reference View";
+        auto pipeline = rhi::Pipeline::create_compute(ctx, desc);
+        if (!pipeline) return pipeline.error();
+        pass->pipelines_[see_through] = std::move(*pipeline);
+    }
     HIMALAYA_TRY(pass->set_scene(scene));
     return pass;
 }
@@ -148,8 +150,9 @@ void PathTracerPass::record(graph::RenderGraph& graph, const graph::FrameContext
     pc.height = extent.height;
     const std::array<VkDescriptorSet, 5> sets = {frame.global_set, frame.texture_set, frame.render_target_set,
                                                  scene_set_, output_set};
-    const VkPipeline pipeline = pipeline_.handle();
-    const VkPipelineLayout layout = pipeline_.layout();
+    const rhi::Pipeline& chosen = pipelines_[(header_.flags & scene::kGpuSceneHasShadowTransparent) != 0u ? 1 : 0];
+    const VkPipeline pipeline = chosen.handle();
+    const VkPipelineLayout layout = chosen.layout();
     const graph::Use acc_use =
         sample_index == 0 ? graph::Use::kStorageWriteCompute : graph::Use::kStorageReadWriteCompute;
     graph.add_pass("Reference View")

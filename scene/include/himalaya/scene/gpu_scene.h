@@ -76,7 +76,8 @@ struct alignas(16) GpuSceneHeader {
     float env_rotation_sin = 0.0f;
     float env_intensity = 1.0f;
     uint32_t env_flags = 0;  // kGpuEnvHasMap | kGpuEnvSampleable
-    uint32_t env_reserved[2]{};
+    uint32_t flags = 0;      // kGpuSceneHasShadowTransparent
+    uint32_t env_reserved = 0;
 };
 static_assert(sizeof(GpuSceneHeader) == 112);
 static_assert(offsetof(GpuSceneHeader, env_width) == 80);
@@ -159,6 +160,8 @@ inline constexpr uint32_t kGpuMaterialThinWalled = 1u;
 // emissive texture and no emission. Light through such a shell keeps its direction, so next-event
 // estimation can see lamps behind glass panes and thin glass shells exactly.
 inline constexpr uint32_t kGpuMaterialShadowTransparent = 2u;
+// GpuSceneHeader::flags: some material is shadow-transparent (else shadow rays take the any-hit walk).
+inline constexpr uint32_t kGpuSceneHasShadowTransparent = 1u;
 // GGX alpha (roughness²) below which a dielectric is a delta surface (pathtrace.comp).
 inline constexpr float kGpuDeltaAlpha = 1e-3f;
 static_assert(sizeof(GpuMaterial) == 256);

@@ -59,7 +59,9 @@ private:
     VkDescriptorSet scene_set_ = VK_NULL_HANDLE;
     std::array<VkDescriptorSet, rhi::kMaxFramesInFlight> output_sets_{};
     std::array<std::array<VkImageView, 3>, rhi::kMaxFramesInFlight> output_views_{};
-    rhi::Pipeline pipeline_;
+    // [0]: shadow rays take the any-hit walk; [1]: they see through shadow-transparent shells
+    // (specialization constant 101; chosen by the scene's header flag).
+    rhi::Pipeline pipelines_[2];
     std::vector<rhi::Buffer> buffers_;
     scene::GpuSceneHeader header_;
 };
